@@ -1,0 +1,41 @@
+# Front door. `make demo` runs the main job on the built-in default; `make test` runs the tests.
+# Each installs missing Debian packages (scripts/install_deps.sh) and builds what is missing.
+BUILD      ?= build
+BUILD_ASAN ?= build-asan
+JOBS       ?= $(shell nproc)
+CMAKE_ARGS ?=
+
+.PHONY: all deps configure build test test-asan demo bench clean
+
+all: build
+
+deps:
+	@./scripts/install_deps.sh
+
+$(BUILD)/CMakeCache.txt: | deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
+
+configure: $(BUILD)/CMakeCache.txt
+
+build: deps configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (Debug build).
+test-asan: deps
+	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DVIFAULT_SANITIZE=ON -DVIFAULT_BUILD_BENCH=OFF
+	cmake --build $(BUILD_ASAN) -j $(JOBS)
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --test-dir $(BUILD_ASAN) --output-on-failure -j $(JOBS) -E '^(slow_|e2e_)'
+
+DEMO_OUT ?= out/demo
+demo: build
+	./scripts/demo.sh $(BUILD) $(DEMO_OUT)
+
+bench: build
+	./$(BUILD)/bench/vifault_bench --out $(BUILD)/bench.json
+
+clean:
+	rm -rf $(BUILD) $(BUILD_ASAN)

@@ -1,0 +1,51 @@
+#pragma once
+// Small I/O helpers: strict number parsing, CSV splitting, whole-file read/write, and atomic
+// output folders (written beside the target under a temporary name and renamed when complete).
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace vifault {
+
+/// Splits on `sep`, trimming spaces and tabs around each field.
+std::vector<std::string_view> split_fields(std::string_view line, char sep);
+/// Splits on runs of whitespace.
+std::vector<std::string_view> split_ws(std::string_view line);
+std::string_view trim(std::string_view s);
+
+/// Strict parsing of a whole field; throws InputError "<where>: <what>: '<field>' is not a
+/// finite number" (NaN and Inf are rejected unless allow_nonfinite).
+double parse_double(std::string_view field, const std::string& where, bool allow_nonfinite = false);
+/// Parses a decimal time in seconds ("1403715273.262142976") exactly into nanoseconds
+/// (a double would lose the nanoseconds of a Unix time stamp).
+long long parse_seconds_to_ns(std::string_view field, const std::string& where);
+long long parse_int64(std::string_view field, const std::string& where);
+
+std::string read_text_file(const std::filesystem::path& file);
+/// Writes via a temporary file in the same folder and renames it into place.
+void write_text_file(const std::filesystem::path& file, std::string_view content);
+
+/// An output folder made atomically: files go into a temporary sibling folder; commit()
+/// renames it to the target. If destroyed without commit() the temporary folder is removed.
+/// An existing target is refused (InputError) unless `force`, in which case it is replaced on
+/// commit.
+class AtomicOutputDir {
+ public:
+  AtomicOutputDir(const std::filesystem::path& target, bool force);
+  ~AtomicOutputDir();
+  AtomicOutputDir(const AtomicOutputDir&) = delete;
+  AtomicOutputDir& operator=(const AtomicOutputDir&) = delete;
+
+  const std::filesystem::path& path() const { return tmp_; }  ///< where to write now
+  const std::filesystem::path& target() const { return target_; }
+  void commit();
+
+ private:
+  std::filesystem::path target_;
+  std::filesystem::path tmp_;
+  bool force_ = false;
+  bool committed_ = false;
+};
+
+}  // namespace vifault

@@ -1,0 +1,169 @@
+#include "vifault/core/io.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+#include <unistd.h>
+
+#include "vifault/core/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace vifault {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+std::vector<std::string_view> split_fields(std::string_view line, char sep) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t pos = line.find(sep, start);
+    if (pos == std::string_view::npos) {
+      out.push_back(trim(line.substr(start)));
+      break;
+    }
+    out.push_back(trim(line.substr(start, pos - start)));
+    start = pos + 1;
+  }
+  return out;
+}
+
+std::vector<std::string_view> split_ws(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    std::size_t j = i;
+    while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j]))) ++j;
+    if (j > i) out.push_back(line.substr(i, j - i));
+    i = j;
+  }
+  return out;
+}
+
+double parse_double(std::string_view field, const std::string& where, bool allow_nonfinite) {
+  double v = 0.0;
+  const char* b = field.data();
+  const char* e = field.data() + field.size();
+  if (!field.empty() && *b == '+') ++b;
+  const auto res = std::from_chars(b, e, v);
+  if (field.empty() || res.ec != std::errc() || res.ptr != e)
+    throw InputError(where + ": '" + std::string(field) + "' is not a number");
+  if (!allow_nonfinite && !std::isfinite(v))
+    throw InputError(where + ": '" + std::string(field) + "' is not a finite number");
+  return v;
+}
+
+long long parse_int64(std::string_view field, const std::string& where) {
+  long long v = 0;
+  const char* b = field.data();
+  const char* e = field.data() + field.size();
+  const auto res = std::from_chars(b, e, v);
+  if (field.empty() || res.ec != std::errc() || res.ptr != e)
+    throw InputError(where + ": '" + std::string(field) + "' is not an integer");
+  return v;
+}
+
+long long parse_seconds_to_ns(std::string_view field, const std::string& where) {
+  const std::string_view f = trim(field);
+  const auto bad = [&] {
+    return InputError(where + ": '" + std::string(field) + "' is not a time in seconds");
+  };
+  const std::size_t dot = f.find('.');
+  const std::string_view ip = f.substr(0, dot);
+  const std::string_view fp = dot == std::string_view::npos ? std::string_view() : f.substr(dot + 1);
+  if (fp.find_first_of("eE") != std::string_view::npos || ip.find_first_of("eE") != std::string_view::npos) {
+    // Scientific notation: fall back to double precision.
+    return static_cast<long long>(std::llround(parse_double(f, where) * 1e9));
+  }
+  const bool neg = !ip.empty() && ip.front() == '-';
+  const std::string_view digits = neg ? ip.substr(1) : ip;
+  if ((digits.empty() && fp.empty()) || digits.size() > 10) throw bad();
+  long long sec = 0;
+  for (char c : digits) {
+    if (c < '0' || c > '9') throw bad();
+    sec = sec * 10 + (c - '0');
+  }
+  long long ns = 0;
+  int n = 0;
+  for (char c : fp) {
+    if (c < '0' || c > '9') throw bad();
+    if (n < 9) ns = ns * 10 + (c - '0');
+    else if (n == 9 && c >= '5') ns += 1;  // round half up at the 10th digit
+    ++n;
+  }
+  for (; n < 9; ++n) ns *= 10;
+  const long long t = sec * 1000000000LL + ns;
+  return neg ? -t : t;
+}
+
+std::string read_text_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file.string() + ": cannot open for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write_text_file(const fs::path& file, std::string_view content) {
+  const fs::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw RuntimeFailure(file.string() + ": cannot open for writing");
+    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw RuntimeFailure(file.string() + ": write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw RuntimeFailure(file.string() + ": cannot rename into place");
+  }
+}
+
+AtomicOutputDir::AtomicOutputDir(const fs::path& target, bool force)
+    : target_(fs::absolute(target).lexically_normal()), force_(force) {
+  if (target_.filename().empty()) target_ = target_.parent_path();
+  std::error_code ec;
+  if (fs::exists(target_, ec) && !force_)
+    throw InputError(target.string() + ": output already exists (use --force to overwrite)");
+  const fs::path parent = target_.parent_path();
+  fs::create_directories(parent, ec);
+  if (ec) throw InputError(parent.string() + ": cannot create output folder: " + ec.message());
+  tmp_ = parent / ("." + target_.filename().string() + ".partial" + std::to_string(::getpid()));
+  fs::remove_all(tmp_, ec);
+  fs::create_directory(tmp_, ec);
+  if (ec) throw InputError(tmp_.string() + ": cannot create output folder: " + ec.message());
+}
+
+AtomicOutputDir::~AtomicOutputDir() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(tmp_, ec);
+  }
+}
+
+void AtomicOutputDir::commit() {
+  std::error_code ec;
+  if (fs::exists(target_, ec)) {
+    if (!force_) throw InputError(target_.string() + ": output already exists (use --force)");
+    fs::remove_all(target_, ec);
+    if (ec) throw RuntimeFailure(target_.string() + ": cannot replace: " + ec.message());
+  }
+  fs::rename(tmp_, target_, ec);
+  if (ec) throw RuntimeFailure(target_.string() + ": cannot move output into place: " + ec.message());
+  committed_ = true;
+}
+
+}  // namespace vifault

@@ -1,0 +1,411 @@
+#include "vifault/core/sequence.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "vifault/core/config.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace vifault {
+
+namespace {
+
+const char* kImuHeader =
+    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+    "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]";
+const char* kCamHeader = "#timestamp [ns],filename";
+const char* kGtHeader =
+    "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
+    "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
+    "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
+    "b_a_RS_S_z [m s^-2]";
+
+// Shortest representation that round-trips a double exactly.
+std::string fmt(double v) {
+  char buf[32];
+  for (int prec = 6; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+// Calls fn(fields, where) for every non-comment, non-empty line of a CSV file.
+template <typename Fn>
+void for_each_csv_row(const fs::path& file, char sep, Fn&& fn) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": cannot open for reading");
+  std::string line;
+  std::size_t lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    const std::string_view t = trim(line);
+    if (t.empty() || t.front() == '#') continue;
+    const auto fields = sep == ' ' ? split_ws(t) : split_fields(t, sep);
+    fn(fields, file.string() + ":" + std::to_string(lineno));
+  }
+}
+
+void check_increasing(TimeNs prev, TimeNs t, bool first, const std::string& where) {
+  if (!first && t <= prev)
+    throw InputError(where + ": timestamp " + std::to_string(t) +
+                     " is not after the previous one (" + std::to_string(prev) +
+                     "), timestamps must increase strictly");
+}
+
+Pose read_T_BS(const YAML::Node& root, const std::string& where) {
+  const YAML::Node t = root["T_BS"];
+  if (!t) throw InputError(where + ": key 'T_BS' missing");
+  const YAML::Node d = t["data"] ? t["data"] : t;
+  if (!d.IsSequence() || d.size() != 16)
+    throw InputError(where + ": key 'T_BS.data' must hold 16 numbers (row-major 4x4)");
+  Mat4 T;
+  for (int i = 0; i < 16; ++i) T(i / 4, i % 4) = d[i].as<double>();
+  const Mat3 R = T.topLeftCorner<3, 3>();
+  if (!T.allFinite() || std::abs(R.determinant() - 1.0) > 1e-3)
+    throw InputError(where + ": key 'T_BS' is not a rigid transform");
+  return Pose::from_matrix(T);
+}
+
+template <typename T>
+T yaml_get(const YAML::Node& root, const std::string& key, const std::string& where) {
+  const YAML::Node n = root[key];
+  if (!n) throw InputError(where + ": key '" + key + "' missing");
+  try {
+    return n.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(where + ": key '" + key + "' has the wrong type");
+  }
+}
+
+YAML::Node load_yaml(const fs::path& file) {
+  if (!fs::exists(file)) throw InputError(file.string() + ": file not found");
+  try {
+    return YAML::LoadFile(file.string());
+  } catch (const YAML::Exception& e) {
+    throw InputError(file.string() + ":" + std::to_string(e.mark.line + 1) +
+                     ": invalid YAML: " + e.msg);
+  }
+}
+
+std::string matrix_row_major(const Pose& T) {
+  const Mat4 M = T.matrix();
+  std::string s = "[";
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      s += fmt(M(r, c));
+      if (r * 4 + c < 15) s += (c == 3 ? ",\n         " : ", ");
+    }
+  }
+  return s + "]";
+}
+
+CameraStream read_camera_stream(const fs::path& dir) {
+  CameraStream cs;
+  cs.calib = read_camera_sensor_yaml(dir / "sensor.yaml");
+  bool first = true;
+  TimeNs prev = 0;
+  for_each_csv_row(dir / "data.csv", ',', [&](const auto& f, const std::string& where) {
+    if (f.size() != 2) throw InputError(where + ": expected 2 fields (timestamp, filename)");
+    const TimeNs t = parse_int64(f[0], where);
+    check_increasing(prev, t, first, where);
+    first = false;
+    prev = t;
+    cs.t_ns.push_back(t);
+    cs.filenames.emplace_back(f[1]);
+  });
+  return cs;
+}
+
+}  // namespace
+
+fs::path Sequence::image_path(int cam, std::size_t i) const {
+  const CameraStream& cs = cam == 0 ? cam0 : cam1;
+  return root / "mav0" / (cam == 0 ? "cam0" : "cam1") / "data" / cs.filenames.at(i);
+}
+
+cv::Mat Sequence::load_image(int cam, std::size_t i) const {
+  const fs::path p = image_path(cam, i);
+  cv::Mat img = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+  if (img.empty()) throw InputError(p.string() + ": missing or unreadable image");
+  if (img.type() != CV_8UC1)
+    throw InputError(p.string() + ": expected an 8-bit single-channel image");
+  const CameraModel& m = (cam == 0 ? cam0 : cam1).calib.model;
+  if (img.cols != m.width() || img.rows != m.height())
+    throw InputError(p.string() + ": image is " + std::to_string(img.cols) + "x" +
+                     std::to_string(img.rows) + ", sensor.yaml says " + std::to_string(m.width()) +
+                     "x" + std::to_string(m.height()));
+  return img;
+}
+
+std::string camera_sensor_yaml(const CameraCalib& c) {
+  const Vec4& k = c.model.intrinsics();
+  const Vec4& d = c.model.distortion();
+  std::ostringstream s;
+  s << "# General sensor definitions.\n"
+    << "sensor_type: camera\n"
+    << "comment: " << c.comment << "\n"
+    << "# Sensor extrinsics wrt. the body-frame.\n"
+    << "T_BS:\n  cols: 4\n  rows: 4\n  data: " << matrix_row_major(c.T_B_C) << "\n\n"
+    << "# Camera specific definitions.\n"
+    << "rate_hz: " << fmt(c.rate_hz) << "\n"
+    << "resolution: [" << c.model.width() << ", " << c.model.height() << "]\n"
+    << "camera_model: pinhole\n"
+    << "intrinsics: [" << fmt(k[0]) << ", " << fmt(k[1]) << ", " << fmt(k[2]) << ", "
+    << fmt(k[3]) << "] #fu, fv, cu, cv\n"
+    << "distortion_model: " << to_string(c.model.model()) << "\n"
+    << "distortion_coefficients: [" << fmt(d[0]) << ", " << fmt(d[1]) << ", " << fmt(d[2])
+    << ", " << fmt(d[3]) << "]\n\n";
+  return s.str();
+}
+
+std::string imu_sensor_yaml(const ImuCalib& c) {
+  std::ostringstream s;
+  s << "#Default imu sensor yaml file\n"
+    << "sensor_type: imu\n"
+    << "comment: VI-Sensor IMU (ADIS16448)\n\n"
+    << "# Sensor extrinsics wrt. the body-frame.\n"
+    << "T_BS:\n  cols: 4\n  rows: 4\n  data: " << matrix_row_major(c.T_B_S) << "\n"
+    << "rate_hz: " << fmt(c.rate_hz) << "\n\n"
+    << "# inertial sensor noise model parameters (static)\n"
+    << "gyroscope_noise_density: " << fmt(c.noise.gyro_noise_density)
+    << "     # [ rad / s / sqrt(Hz) ]   ( gyro \"white noise\" )\n"
+    << "gyroscope_random_walk: " << fmt(c.noise.gyro_random_walk)
+    << "       # [ rad / s^2 / sqrt(Hz) ] ( gyro bias diffusion )\n"
+    << "accelerometer_noise_density: " << fmt(c.noise.accel_noise_density)
+    << "  # [ m / s^2 / sqrt(Hz) ]   ( accel \"white noise\" )\n"
+    << "accelerometer_random_walk: " << fmt(c.noise.accel_random_walk)
+    << "    # [ m / s^3 / sqrt(Hz) ].  ( accel bias diffusion )\n\n";
+  return s.str();
+}
+
+CameraCalib read_camera_sensor_yaml(const fs::path& file) {
+  const YAML::Node y = load_yaml(file);
+  const std::string w = file.string();
+  CameraCalib c;
+  c.comment = y["comment"] ? y["comment"].as<std::string>() : "";
+  c.T_B_C = read_T_BS(y, w);
+  c.rate_hz = yaml_get<double>(y, "rate_hz", w);
+  if (!(c.rate_hz > 0.0)) throw InputError(w + ": key 'rate_hz' must be positive");
+  const auto res = yaml_get<std::vector<int>>(y, "resolution", w);
+  if (res.size() != 2 || res[0] <= 0 || res[1] <= 0)
+    throw InputError(w + ": key 'resolution' must be [width, height] with positive values");
+  const auto model = yaml_get<std::string>(y, "camera_model", w);
+  if (model != "pinhole") throw InputError(w + ": key 'camera_model': only 'pinhole' is supported");
+  const auto intr = yaml_get<std::vector<double>>(y, "intrinsics", w);
+  if (intr.size() != 4) throw InputError(w + ": key 'intrinsics' must hold fu, fv, cu, cv");
+  DistortionModel dm;
+  try {
+    dm = distortion_model_from_string(yaml_get<std::string>(y, "distortion_model", w));
+  } catch (const InputError& e) {
+    throw InputError(w + ": key 'distortion_model': " + e.what());
+  }
+  const auto dist = yaml_get<std::vector<double>>(y, "distortion_coefficients", w);
+  if (dist.size() != 4) throw InputError(w + ": key 'distortion_coefficients' must hold 4 numbers");
+  c.model = CameraModel(res[0], res[1], Vec4(intr[0], intr[1], intr[2], intr[3]), dm,
+                        Vec4(dist[0], dist[1], dist[2], dist[3]));
+  return c;
+}
+
+ImuCalib read_imu_sensor_yaml(const fs::path& file) {
+  const YAML::Node y = load_yaml(file);
+  const std::string w = file.string();
+  ImuCalib c;
+  if (y["T_BS"]) c.T_B_S = read_T_BS(y, w);
+  c.rate_hz = yaml_get<double>(y, "rate_hz", w);
+  c.noise.gyro_noise_density = yaml_get<double>(y, "gyroscope_noise_density", w);
+  c.noise.gyro_random_walk = yaml_get<double>(y, "gyroscope_random_walk", w);
+  c.noise.accel_noise_density = yaml_get<double>(y, "accelerometer_noise_density", w);
+  c.noise.accel_random_walk = yaml_get<double>(y, "accelerometer_random_walk", w);
+  for (double v : {c.rate_hz, c.noise.gyro_noise_density, c.noise.gyro_random_walk,
+                   c.noise.accel_noise_density, c.noise.accel_random_walk})
+    if (!(v > 0.0) || !std::isfinite(v))
+      throw InputError(w + ": rate and noise parameters must be positive and finite");
+  return c;
+}
+
+void write_imu_csv(const fs::path& file, const std::vector<ImuSample>& imu) {
+  std::string s = std::string(kImuHeader) + "\n";
+  s.reserve(imu.size() * 120);
+  for (const auto& m : imu) {
+    s += std::to_string(m.t_ns);
+    for (int i = 0; i < 3; ++i) s += "," + fmt(m.omega_B[i]);
+    for (int i = 0; i < 3; ++i) s += "," + fmt(m.a_B[i]);
+    s += "\n";
+  }
+  write_text_file(file, s);
+}
+
+std::vector<ImuSample> read_imu_csv(const fs::path& file) {
+  std::vector<ImuSample> out;
+  for_each_csv_row(file, ',', [&](const auto& f, const std::string& where) {
+    if (f.size() != 7) throw InputError(where + ": expected 7 fields (t, w_xyz, a_xyz), got " +
+                                        std::to_string(f.size()));
+    ImuSample m;
+    m.t_ns = parse_int64(f[0], where);
+    check_increasing(out.empty() ? 0 : out.back().t_ns, m.t_ns, out.empty(), where);
+    for (int i = 0; i < 3; ++i) m.omega_B[i] = parse_double(f[1 + i], where);
+    for (int i = 0; i < 3; ++i) m.a_B[i] = parse_double(f[4 + i], where);
+    out.push_back(m);
+  });
+  return out;
+}
+
+void write_camera_csv(const fs::path& file, const CameraStream& cam) {
+  std::string s = std::string(kCamHeader) + "\n";
+  for (std::size_t i = 0; i < cam.t_ns.size(); ++i)
+    s += std::to_string(cam.t_ns[i]) + "," + cam.filenames[i] + "\n";
+  write_text_file(file, s);
+}
+
+void write_groundtruth_csv(const fs::path& file, const std::vector<GroundTruthState>& gt) {
+  std::string s = std::string(kGtHeader) + "\n";
+  s.reserve(gt.size() * 250);
+  for (const auto& g : gt) {
+    const Quat& q = g.T_W_B.q;
+    s += std::to_string(g.t_ns);
+    for (int i = 0; i < 3; ++i) s += "," + fmt(g.T_W_B.p[i]);
+    s += "," + fmt(q.w()) + "," + fmt(q.x()) + "," + fmt(q.y()) + "," + fmt(q.z());
+    for (int i = 0; i < 3; ++i) s += "," + fmt(g.v_W_B[i]);
+    for (int i = 0; i < 3; ++i) s += "," + fmt(g.bg[i]);
+    for (int i = 0; i < 3; ++i) s += "," + fmt(g.ba[i]);
+    s += "\n";
+  }
+  write_text_file(file, s);
+}
+
+std::vector<GroundTruthState> read_groundtruth_csv(const fs::path& file) {
+  std::vector<GroundTruthState> out;
+  for_each_csv_row(file, ',', [&](const auto& f, const std::string& where) {
+    if (f.size() != 17 && f.size() != 8)
+      throw InputError(where + ": expected 17 fields (t, p, q wxyz, v, bg, ba), got " +
+                       std::to_string(f.size()));
+    GroundTruthState g;
+    g.t_ns = parse_int64(f[0], where);
+    check_increasing(out.empty() ? 0 : out.back().t_ns, g.t_ns, out.empty(), where);
+    double v[16] = {};
+    for (std::size_t i = 1; i < f.size(); ++i) v[i - 1] = parse_double(f[i], where);
+    const Quat q(v[3], v[4], v[5], v[6]);
+    if (std::abs(q.norm() - 1.0) > 1e-2)
+      throw InputError(where + ": quaternion (w x y z) does not have unit norm");
+    g.T_W_B = Pose(q, Vec3(v[0], v[1], v[2]));
+    if (f.size() == 17) {
+      g.v_W_B = Vec3(v[7], v[8], v[9]);
+      g.bg = Vec3(v[10], v[11], v[12]);
+      g.ba = Vec3(v[13], v[14], v[15]);
+    }
+    out.push_back(g);
+  });
+  return out;
+}
+
+void write_euroc_metadata(const fs::path& dir, const Sequence& seq) {
+  const fs::path mav = dir / "mav0";
+  fs::create_directories(mav / "imu0");
+  fs::create_directories(mav / "state_groundtruth_estimate0");
+  const CameraStream* cams[2] = {&seq.cam0, &seq.cam1};
+  for (int c = 0; c < 2; ++c) {
+    const fs::path cd = mav / (c == 0 ? "cam0" : "cam1");
+    fs::create_directories(cd / "data");
+    write_camera_csv(cd / "data.csv", *cams[c]);
+    write_text_file(cd / "sensor.yaml", camera_sensor_yaml(cams[c]->calib));
+  }
+  write_imu_csv(mav / "imu0" / "data.csv", seq.imu);
+  write_text_file(mav / "imu0" / "sensor.yaml", imu_sensor_yaml(seq.imu_calib));
+  if (!seq.groundtruth.empty()) {
+    write_groundtruth_csv(mav / "state_groundtruth_estimate0" / "data.csv", seq.groundtruth);
+    write_text_file(mav / "state_groundtruth_estimate0" / "sensor.yaml",
+                    "# Additional sensor information\nsensor_type: visual-inertial\n"
+                    "comment: exact ground truth from the vifault simulator\n");
+  }
+  write_text_file(mav / "body.yaml", "# Body frame is the IMU frame\ncomment: vifault body\n");
+}
+
+Sequence read_euroc(const fs::path& dir_in) {
+  fs::path dir = dir_in;
+  if (dir.filename() == "mav0") dir = dir.parent_path();
+  if (!fs::is_directory(dir / "mav0"))
+    throw InputError(dir_in.string() + ": not a EuRoC ASL folder (no mav0/ inside)");
+  Sequence seq;
+  seq.root = dir;
+  const fs::path mav = dir / "mav0";
+  seq.cam0 = read_camera_stream(mav / "cam0");
+  seq.cam1 = read_camera_stream(mav / "cam1");
+  seq.imu_calib = read_imu_sensor_yaml(mav / "imu0" / "sensor.yaml");
+  seq.imu = read_imu_csv(mav / "imu0" / "data.csv");
+  if (seq.imu.empty()) throw InputError((mav / "imu0" / "data.csv").string() + ": no IMU samples");
+  const fs::path gt = mav / "state_groundtruth_estimate0" / "data.csv";
+  if (fs::exists(gt)) seq.groundtruth = read_groundtruth_csv(gt);
+  const fs::path meta = dir / "vifault.json";
+  if (fs::exists(meta)) {
+    const Json j = load_json_file(meta);
+    if (j.contains("has_images") && j["has_images"].is_boolean())
+      seq.has_images = j["has_images"].get<bool>();
+  }
+  return seq;
+}
+
+std::vector<StampedPose> read_tum(const fs::path& file) {
+  std::vector<StampedPose> out;
+  for_each_csv_row(file, ' ', [&](const auto& f, const std::string& where) {
+    if (f.size() != 8)
+      throw InputError(where + ": expected 8 fields (t tx ty tz qx qy qz qw), got " +
+                       std::to_string(f.size()));
+    double v[8];
+    for (int i = 1; i < 8; ++i) v[i] = parse_double(f[i], where, true);
+    StampedPose sp;
+    sp.t_ns = parse_seconds_to_ns(f[0], where);
+    check_increasing(out.empty() ? 0 : out.back().t_ns, sp.t_ns, out.empty(), where);
+    const Quat q(v[7], v[4], v[5], v[6]);  // TUM order x y z w
+    const bool finite = std::isfinite(q.norm()) && Vec3(v[1], v[2], v[3]).allFinite();
+    if (finite && std::abs(q.norm() - 1.0) > 1e-2)
+      throw InputError(where + ": quaternion (qx qy qz qw) does not have unit norm");
+    // Non-finite poses (a diverged estimate) are kept as they are, so metrics can flag them.
+    sp.T.q = finite ? q.normalized() : q;
+    sp.T.p = Vec3(v[1], v[2], v[3]);
+    out.push_back(sp);
+  });
+  return out;
+}
+
+void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
+  std::string s = "# timestamp tx ty tz qx qy qz qw\n";
+  char buf[256];
+  for (const auto& sp : poses) {
+    const Quat& q = sp.T.q;
+    std::snprintf(buf, sizeof buf, "%lld.%09lld %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
+                  static_cast<long long>(sp.t_ns / 1000000000),
+                  static_cast<long long>(sp.t_ns % 1000000000), sp.T.p.x(), sp.T.p.y(),
+                  sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
+    s += buf;
+  }
+  write_text_file(file, s);
+}
+
+std::vector<StampedPose> read_trajectory(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": cannot open for reading");
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto t = trim(line);
+    if (t.empty() || t.front() == '#') continue;
+    if (t.find(',') != std::string_view::npos) {
+      std::vector<StampedPose> out;
+      for (const auto& g : read_groundtruth_csv(file)) out.push_back({g.t_ns, g.T_W_B});
+      return out;
+    }
+    break;
+  }
+  return read_tum(file);
+}
+
+}  // namespace vifault

@@ -1,0 +1,75 @@
+#include <doctest/doctest.h>
+
+#include "vifault/core/camera.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/core/rng.hpp"
+
+using namespace vifault;
+
+namespace {
+std::vector<CameraModel> models() {
+  return {euroc_cam0().model, euroc_cam1().model,
+          CameraModel(752, 480, Vec4(460, 460, 376, 240), DistortionModel::kEquidistant,
+                      Vec4(-0.01, 0.02, -0.003, 0.001))};
+}
+}  // namespace
+
+TEST_CASE("project Jacobian matches central differences") {
+  Rng rng(4);
+  for (const auto& cam : models()) {
+    for (int i = 0; i < 100; ++i) {
+      const Vec3 p(rng.uniform(-1, 1), rng.uniform(-0.7, 0.7), rng.uniform(1, 5));
+      Vec2 uv;
+      Mat23 J;
+      REQUIRE(cam.project(p, uv, &J));
+      Mat23 Jn;
+      const double h = 1e-6;
+      for (int k = 0; k < 3; ++k) {
+        Vec3 d = Vec3::Zero();
+        d[k] = h;
+        Vec2 a, b;
+        cam.project(p + d, a);
+        cam.project(p - d, b);
+        Jn.col(k) = (a - b) / (2 * h);
+      }
+      CHECK((J - Jn).norm() < 1e-4 * (1.0 + J.norm()));
+    }
+  }
+}
+
+TEST_CASE("unproject inverts project over the whole image") {
+  for (const auto& cam : models()) {
+    for (double u = 0; u < 752; u += 37.5) {
+      for (double v = 0; v < 480; v += 31.0) {
+        Vec3 f;
+        REQUIRE(cam.bearing(Vec2(u, v), f));
+        Vec2 uv;
+        REQUIRE(cam.project(3.0 * f, uv));
+        CHECK((uv - Vec2(u, v)).norm() < 1e-6);
+      }
+    }
+  }
+}
+
+TEST_CASE("points behind the camera do not project") {
+  Vec2 uv;
+  CHECK_FALSE(euroc_cam0().model.project(Vec3(0, 0, -1), uv));
+  CHECK_FALSE(euroc_cam0().model.project(Vec3(0, 0, 0), uv));
+}
+
+TEST_CASE("distortion model names") {
+  CHECK(distortion_model_from_string("radial-tangential") == DistortionModel::kRadTan);
+  CHECK(distortion_model_from_string("equidistant") == DistortionModel::kEquidistant);
+  CHECK_THROWS_AS(distortion_model_from_string("fisheye62"), InputError);
+}
+
+// Note: ../shared/rig/README.md says the optical axes point along body x; EuRoC's T_BS puts
+// them along body z (camera z = third column of R_B_C), with image "down" along body -x.
+TEST_CASE("EuRoC rig: stereo baseline about 0.11 m, cameras look along body z") {
+  const Pose T_C0_C1 = euroc_cam0().T_B_C.inverse() * euroc_cam1().T_B_C;
+  CHECK(T_C0_C1.p.norm() == doctest::Approx(0.110).epsilon(0.01));
+  const Vec3 z_B = euroc_cam0().T_B_C.q * Vec3::UnitZ();
+  CHECK(z_B.z() > 0.99);
+  const Vec3 down_B = euroc_cam0().T_B_C.q * Vec3::UnitY();
+  CHECK(down_B.x() < -0.99);
+}
