@@ -1,0 +1,8 @@
+file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+set(_deps vifault::core)
+if(TARGET vifault::render)
+  list(APPEND _deps vifault::render)
+endif()
+if(_src)
+  vifault_library(sim SOURCES ${_src} PUBLIC_DEPS ${_deps})
+endif()
