@@ -1,0 +1,70 @@
+#pragma once
+// Fault campaigns: one file describes a whole study (the sequence, the fault families and their
+// runs, seeds for stochastic faults, metric settings). The runner simulates the sequence once
+// (cached by content hash), runs the fault-free baseline and every faulted run as separate
+// `vifault run` processes in parallel, scores each against truth (in the run) and against the
+// baseline, and writes results.csv / results.json. Runs are resumable and shardable.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vifault/core/config.hpp"
+
+namespace vifault::app {
+
+/// One run of a campaign: a fault plan applied to the campaign's sequence.
+struct CampaignRun {
+  std::string id;          ///< unique, filesystem-safe: "<family>/<label>[-s<seed>]"
+  std::string family;      ///< "baseline" for the fault-free run
+  std::string label;       ///< e.g. "start 5 s"
+  Json params;             ///< the parameters that vary within the family (for tables)
+  Json plan;               ///< the fault plan ({"seed": .., "faults": [...]}); empty faults for baseline
+  std::uint64_t seed = 0;  ///< repeat seed (stochastic faults), 0 when not repeated
+};
+
+struct CampaignSpec {
+  std::string name;
+  std::string description;
+  Json sequence;             ///< {"path": ...} or {"simulate": {...simulate config...}}
+  std::string frontend = "images";  ///< images | simulated
+  std::string init = "static";      ///< static | truth
+  Json vio;                  ///< optional VIO config passed as --vio
+  Json metrics;              ///< {"align": "se3", "rpe_delta": "1s", ...}
+  std::vector<std::uint64_t> seeds{1};  ///< repeats of stochastic runs
+  Json choices;              ///< documented choices the paper leaves open (copied to results)
+  Json paper;                ///< optional path or object with the paper's numbers
+  std::vector<CampaignRun> runs;  ///< baseline first, then every family run in file order
+};
+
+/// Parses and validates a campaign file (strict: unknown keys are errors naming the key).
+CampaignSpec load_campaign(const std::filesystem::path& file);
+
+struct CampaignOptions {
+  std::filesystem::path out;
+  std::filesystem::path vifault_exe;  ///< path of the vifault binary to spawn
+  std::filesystem::path cache_dir;    ///< where simulated sequences are cached
+  int jobs = 1;
+  int shard_index = 0;
+  int shard_count = 1;
+  bool force = false;
+  bool quiet = false;
+};
+
+/// Runs (or resumes) a campaign. Returns the number of runs that failed.
+int run_campaign(const CampaignSpec& spec, const std::filesystem::path& campaign_file,
+                 const CampaignOptions& opt);
+
+/// Scores every complete run against the baseline and writes results.csv / results.json.
+/// Throws InputError when runs are missing (names them).
+void collect_results(const CampaignSpec& spec, const std::filesystem::path& out,
+                     const std::filesystem::path& vifault_exe);
+
+/// Parses "i/N" (0 <= i < N).
+std::pair<int, int> parse_shard(const std::string& s);
+
+/// Folder name of a run inside DIR/runs/.
+std::string run_dir_name(const CampaignRun& r);
+
+}  // namespace vifault::app
