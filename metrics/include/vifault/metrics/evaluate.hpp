@@ -1,0 +1,96 @@
+#pragma once
+// One call that scores an estimated trajectory against a reference: association, alignment(s),
+// ATE, RPE, error growth, fault windows and divergence. Layout of to_json in docs/metrics.md.
+#include <string>
+#include <vector>
+
+#include "vifault/core/config.hpp"
+#include "vifault/core/sequence.hpp"
+#include "vifault/metrics/alignment.hpp"
+#include "vifault/metrics/association.hpp"
+#include "vifault/metrics/errors.hpp"
+#include "vifault/metrics/fault_windows.hpp"
+#include "vifault/metrics/stats.hpp"
+
+namespace vifault::metrics {
+
+/// Which matched poses the alignment is fitted on (all poses are scored).
+struct AlignFit {
+  std::string mode = "all";  ///< "all" | "first_n" | "window"
+  int first_n = 0;           ///< mode first_n: the first N finite matched poses
+  double t0_s = 0.0;         ///< mode window: [t0, t1] in seconds after the first reference stamp
+  double t1_s = 0.0;
+};
+
+struct EvalOptions {
+  double max_dt_s = 0.01;                 ///< association tolerance [s]
+  double offset_s = 0.0;                  ///< added to estimate stamps [s]
+  std::vector<std::string> align = {"se3"};  ///< methods; the first drives growth/fault windows
+  AlignFit align_fit;
+  std::vector<std::string> rpe_deltas = {"1f", "1s"};
+  bool rpe_all_pairs = false;
+  double growth_window_s = 2.0;           ///< sliding regression window [s]
+  double divergence_threshold_m = 10.0;   ///< translation error that counts as divergence [m]
+  FaultWindowOptions fault;               ///< its divergence threshold is set from the above
+  std::vector<FaultWindow> fault_windows;  ///< explicit windows (API; merged with a log's)
+
+  /// Lists every problem (empty when valid).
+  std::vector<std::string> problems() const;
+  /// Throws InputError with all problems, prefixed by `source`.
+  void validate(const std::string& source) const;
+};
+
+/// Strict parsing: unknown keys are errors. Keys as the member names; "align_fit" and "fault"
+/// are objects; "fault_windows" is a list of {"id", "type", "t0_ns", "t1_ns"}.
+EvalOptions parse_eval_options(const Json& j, const std::string& source);
+Json to_json(const EvalOptions& o);
+
+struct AteResult {
+  Alignment alignment;
+  PoseErrors errors;  ///< per matched pose (NaN for non-finite estimates)
+  Stats translation_m;
+  Stats rotation_deg;
+};
+
+struct RpeResult {
+  RpeDelta delta;
+  bool all_pairs = false;
+  std::size_t pairs = 0;
+  Stats translation_m;
+  Stats rotation_deg;
+};
+
+struct Divergence {
+  bool diverged = false;
+  std::size_t nonfinite_poses = 0;
+  double first_nonfinite_t_s = 0.0;  ///< NaN if none
+  double threshold_m = 10.0;
+  double max_translation_error_m = 0.0;
+  double first_exceed_t_s = 0.0;  ///< first time the error passed the threshold; NaN if never
+};
+
+struct Evaluation {
+  EvalOptions options;
+  Association association;
+  TimeNs t_ref0_ns = 0;           ///< first reference stamp: origin of every *_t_s value
+  std::vector<TimeNs> t_ns;       ///< reference stamp of each matched pair
+  std::vector<AteResult> ate;     ///< one per options.align, same order
+  std::vector<RpeResult> rpe;     ///< one per options.rpe_deltas, same order
+  Growth growth;                  ///< of ate[0] translation error
+  std::vector<FaultWindowResult> fault_windows;
+  Divergence divergence;
+};
+
+/// Scores `est` against `ref`. Throws InputError for invalid options, empty inputs, no matched
+/// pose, or too few poses to fit an alignment.
+Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<StampedPose>& ref,
+                    const EvalOptions& opts);
+
+/// Stable layout (docs/metrics.md): schema, options, association, ate.<method>, rpe.<delta>,
+/// growth, fault_windows[], divergence. NaN values are written as null.
+Json to_json(const Evaluation& ev);
+
+/// Per-pose error series: "t_ns,t_s,finite,<method>_translation_m,<method>_rotation_deg,...".
+std::string error_series_csv(const Evaluation& ev);
+
+}  // namespace vifault::metrics
