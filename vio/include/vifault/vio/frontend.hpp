@@ -1,0 +1,152 @@
+#pragma once
+// Stereo feature-tracking frontend: grid FAST (or Shi-Tomasi) detection, pyramidal KLT frame to
+// frame on the left camera, KLT stereo matching left -> right with an epipolar and cheirality
+// check against the calibrated rig, and RANSAC (fundamental matrix on undistorted normalized
+// points) on the frame-to-frame tracks. Output: core's FrameObservations (distorted pixels).
+// See docs/frontend.md for the behaviour on missing, black, frozen and noisy frames.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "vifault/core/camera.hpp"
+#include "vifault/core/config.hpp"
+#include "vifault/core/measurements.hpp"
+
+namespace vifault::vio {
+
+/// Frontend configuration. JSON keys equal the member names; unknown keys are errors.
+struct FrontendConfig {
+  // Detection.
+  std::string detector = "fast";  ///< "fast" or "gftt" (Shi-Tomasi)
+  int max_features = 200;         ///< target number of left features per frame
+  int grid_cols = 8;              ///< detection grid (new features only in cells below quota)
+  int grid_rows = 5;
+  int min_distance_px = 15;  ///< minimum spacing between features [px]
+  int border_px = 8;         ///< no detection closer than this to the image border [px]
+  int fast_threshold = 15;   ///< FAST intensity threshold [grey levels]
+  double gftt_quality = 0.01;  ///< Shi-Tomasi quality level (relative to the cell's best)
+  // KLT.
+  int pyramid_levels = 3;  ///< levels above the base image (0 = no pyramid)
+  int klt_window_px = 21;  ///< KLT window side [px]
+  int klt_max_iterations = 30;
+  double klt_epsilon_px = 0.01;        ///< KLT convergence threshold [px]
+  double klt_min_eigen = 1e-4;         ///< reject windows with a flatter gradient than this
+  double klt_fb_check_px = 0.0;        ///< forward-backward check threshold [px]; 0 = off
+  // Stereo.
+  bool stereo = true;                  ///< match left features into the right image
+  double stereo_epipolar_px = 2.0;     ///< epipolar distance threshold [px of cam1]
+  double stereo_min_depth_m = 0.1;     ///< reject matches that triangulate nearer than this
+  double stereo_fb_check_px = 1.0;     ///< right -> left back-match threshold [px]; 0 = off
+  double stereo_guess_depth_m = 2.0;   ///< depth assumed for a new feature's first stereo guess
+  // Outlier rejection.
+  bool ransac = true;                  ///< fundamental-matrix RANSAC on frame-to-frame tracks
+  double ransac_threshold_px = 1.0;    ///< RANSAC inlier threshold [px of cam0]
+  double ransac_confidence = 0.99;
+  // Photometric preprocessing and frame health.
+  std::string equalize = "none";  ///< "none", "hist" (global) or "clahe"
+  double clahe_clip_limit = 2.0;
+  int clahe_tiles = 8;
+  double black_max_mean = 8.0;     ///< a frame with mean intensity <= this is "black"
+  int saturated_level = 250;       ///< pixels >= this count as saturated [grey levels]
+  double frozen_max_abs_diff = 0;  ///< a frame this close (max |diff|) to the previous is frozen
+  bool black_as_missing = true;    ///< treat a black frame like a missing one
+  bool frozen_as_missing = true;   ///< treat a frozen (repeated) frame like a missing one
+
+  /// Every problem with the values (empty if valid); cross-field checks included.
+  std::vector<std::string> problems() const;
+  /// Throws InputError naming `source` and listing every problem.
+  void validate(const std::string& source = "frontend config") const;
+};
+
+/// Reads a FrontendConfig from `r` (keys as the members), calls r.finish() and validates.
+FrontendConfig read_frontend_config(JsonReader& r);
+FrontendConfig frontend_config_from_json(const Json& j, const std::string& source);
+Json to_json(const FrontendConfig& c);
+
+/// What the frontend saw at one stereo frame (for the health output).
+struct FrontendStats {
+  TimeNs t_ns = 0;
+  std::int64_t index = 0;
+  // Image health, per camera (0 left, 1 right). Mean and saturation are of the raw image.
+  bool missing[2] = {false, false};
+  bool black[2] = {false, false};
+  bool frozen[2] = {false, false};
+  double mean_intensity[2] = {0.0, 0.0};       ///< [grey levels]; 0 when missing
+  double saturated_fraction[2] = {0.0, 0.0};   ///< fraction of pixels >= saturated_level
+  bool used[2] = {false, false};               ///< the image was used for tracking
+  // Tracking.
+  int tracked = 0;            ///< left tracks continued from the reference frame
+  int lost = 0;               ///< left tracks lost by KLT (incl. forward-backward, border)
+  int ransac_rejected = 0;    ///< left tracks removed by RANSAC
+  int new_features = 0;       ///< tracks started at this frame
+  int features = 0;           ///< left features in the output
+  int stereo_matched = 0;     ///< of which also observed in the right image
+  int stereo_rejected = 0;    ///< stereo KLT results rejected by the epipolar/depth/FB checks
+};
+
+/// CSV helpers for the health output: header (no newline) and one row with the same columns.
+std::string frontend_stats_csv_header();
+std::string frontend_stats_csv_row(const FrontendStats& s);
+
+/// Rotation of camera C between two times from the body rotation: with R_Bk_Br (maps vectors
+/// of the body frame at the reference time r into the body frame at time k) and T_B_C,
+/// R_Ck_Cr = R_C_B * R_Bk_Br * R_B_C.
+Mat3 camera_rotation_from_body(const Mat3& R_Bk_Br, const Pose& T_B_C);
+
+/// The stereo tracker. Not thread-safe; one per image stream. Deterministic: the same frames
+/// give the same output whatever cv::setNumThreads says (every KLT point is independent and
+/// OpenCV's RANSAC uses a fixed seed); the tracker never changes OpenCV's global thread count.
+class StereoTracker {
+ public:
+  /// Throws InputError if `config` is invalid or the image sizes of the calibrations are not
+  /// positive.
+  StereoTracker(const FrontendConfig& config, const CameraCalib& cam0, const CameraCalib& cam1);
+
+  /// Tracks one stereo frame (CV_8UC1 images; an empty Mat means that camera's frame is
+  /// missing). `R_prior` = R_C0k_C0r, the left camera's rotation from the reference frame
+  /// (reference_t_ns()) to this frame, e.g. integrated from the gyro; it predicts the KLT
+  /// initial guesses. Throws InputError for a non-empty image of the wrong type or size.
+  FrameObservations track(const StereoFrame& frame, const std::optional<Mat3>& R_prior = {});
+
+  /// Stats of the last track() call.
+  const FrontendStats& stats() const { return stats_; }
+  /// Time of the reference frame (the last frame whose left image was used); the next
+  /// frame is tracked against it. Empty before the first usable left frame.
+  std::optional<TimeNs> reference_t_ns() const { return ref_t_ns_; }
+  const FrontendConfig& config() const { return cfg_; }
+  std::uint64_t next_id() const { return next_id_; }
+
+ private:
+  struct Track {
+    std::uint64_t id = 0;
+    cv::Point2f uv0;        ///< left pixel in the reference frame
+    bool has_uv1 = false;   ///< matched in the right image of the reference frame
+    cv::Point2f uv1;        ///< right pixel in the reference frame
+  };
+
+  void image_health(int cam, const cv::Mat& img);
+  void preprocess(const cv::Mat& in, cv::Mat& out) const;
+  void track_left(const std::vector<cv::Mat>& pyr, const std::optional<Mat3>& R_prior);
+  void reject_ransac(std::vector<Track>& prev, std::vector<Track>& cur);
+  void detect(const cv::Mat& img);
+  void match_stereo(const std::vector<cv::Mat>& pyr0, const std::vector<cv::Mat>& pyr1);
+
+  FrontendConfig cfg_;
+  CameraCalib cam_[2];
+  Mat3 R_C1_C0_ = Mat3::Identity();
+  Vec3 p_C1_C0_ = Vec3::Zero();
+  Mat3 E_C1_C0_ = Mat3::Zero();  ///< essential matrix: m1^T E m0 = 0 (homogeneous normalized)
+
+  std::vector<Track> tracks_;      ///< tracks at the reference frame, ascending id
+  std::vector<cv::Mat> ref_pyr_;   ///< left pyramid of the reference frame (with derivatives)
+  std::optional<TimeNs> ref_t_ns_;
+  cv::Mat last_raw_[2];            ///< last non-empty raw image per camera (frozen check)
+  std::uint64_t next_id_ = 1;
+  FrontendStats stats_;
+  cv::Mat mask_;                   ///< detection mask scratch
+};
+
+}  // namespace vifault::vio

@@ -1,0 +1,403 @@
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "vifault/core/error.hpp"
+#include "vifault/vio/frontend.hpp"
+
+namespace vifault::vio {
+
+namespace {
+
+Vec2 to_vec(const cv::Point2f& p) { return Vec2(p.x, p.y); }
+cv::Point2f to_pt(const Vec2& v) { return cv::Point2f(float(v.x()), float(v.y())); }
+
+bool inside(const cv::Point2f& p, int w, int h) {
+  return p.x >= 0.f && p.y >= 0.f && p.x <= float(w - 1) && p.y <= float(h - 1);
+}
+
+}  // namespace
+
+Mat3 camera_rotation_from_body(const Mat3& R_Bk_Br, const Pose& T_B_C) {
+  const Mat3 R_B_C = T_B_C.R();
+  return R_B_C.transpose() * R_Bk_Br * R_B_C;
+}
+
+StereoTracker::StereoTracker(const FrontendConfig& config, const CameraCalib& cam0,
+                             const CameraCalib& cam1)
+    : cfg_(config) {
+  cfg_.validate();
+  cam_[0] = cam0;
+  cam_[1] = cam1;
+  for (int c = 0; c < 2; ++c) {
+    if (cam_[c].model.width() <= 2 * cfg_.border_px + 2 ||
+        cam_[c].model.height() <= 2 * cfg_.border_px + 2)
+      throw InputError("frontend: cam" + std::to_string(c) + " image size " +
+                       std::to_string(cam_[c].model.width()) + "x" +
+                       std::to_string(cam_[c].model.height()) +
+                       " is too small for border_px " + std::to_string(cfg_.border_px));
+  }
+  const Pose T_C1_C0 = cam1.T_B_C.inverse() * cam0.T_B_C;
+  R_C1_C0_ = T_C1_C0.R();
+  p_C1_C0_ = T_C1_C0.p;
+  E_C1_C0_ = skew(p_C1_C0_) * R_C1_C0_;
+}
+
+void StereoTracker::image_health(int cam, const cv::Mat& img) {
+  if (img.empty()) {
+    stats_.missing[cam] = true;
+    return;
+  }
+  const CameraModel& m = cam_[cam].model;
+  if (img.type() != CV_8UC1 || img.cols != m.width() || img.rows != m.height())
+    throw InputError("frontend: cam" + std::to_string(cam) + " image at t_ns " +
+                     std::to_string(stats_.t_ns) + " is " + std::to_string(img.cols) + "x" +
+                     std::to_string(img.rows) + " type " + std::to_string(img.type()) +
+                     ", expected " + std::to_string(m.width()) + "x" + std::to_string(m.height()) +
+                     " 8-bit grey (CV_8UC1)");
+  std::uint64_t sum = 0, sat = 0;
+  const int level = cfg_.saturated_level;
+  for (int r = 0; r < img.rows; ++r) {
+    const std::uint8_t* row = img.ptr<std::uint8_t>(r);
+    std::uint64_t rs = 0, rsat = 0;
+    for (int c = 0; c < img.cols; ++c) {
+      rs += row[c];
+      rsat += row[c] >= level ? 1u : 0u;
+    }
+    sum += rs;
+    sat += rsat;
+  }
+  const double n = double(img.total());
+  stats_.mean_intensity[cam] = double(sum) / n;
+  stats_.saturated_fraction[cam] = double(sat) / n;
+  stats_.black[cam] = stats_.mean_intensity[cam] <= cfg_.black_max_mean;
+  const cv::Mat& last = last_raw_[cam];
+  if (!last.empty() && last.size() == img.size()) {
+    stats_.frozen[cam] = cv::norm(img, last, cv::NORM_INF) <= cfg_.frozen_max_abs_diff;
+  }
+  if (!stats_.frozen[cam]) img.copyTo(last_raw_[cam]);
+  stats_.used[cam] = !(stats_.black[cam] && cfg_.black_as_missing) &&
+                     !(stats_.frozen[cam] && cfg_.frozen_as_missing);
+}
+
+void StereoTracker::preprocess(const cv::Mat& in, cv::Mat& out) const {
+  if (cfg_.equalize == "hist") {
+    cv::equalizeHist(in, out);
+  } else if (cfg_.equalize == "clahe") {
+    auto clahe = cv::createCLAHE(cfg_.clahe_clip_limit, cv::Size(cfg_.clahe_tiles, cfg_.clahe_tiles));
+    clahe->apply(in, out);
+  } else {
+    out = in;
+  }
+}
+
+void StereoTracker::track_left(const std::vector<cv::Mat>& pyr,
+                               const std::optional<Mat3>& R_prior) {
+  const CameraModel& cam = cam_[0].model;
+  const int n = int(tracks_.size());
+  std::vector<cv::Point2f> p0(n), p1(n);
+  for (int i = 0; i < n; ++i) {
+    p0[i] = tracks_[i].uv0;
+    p1[i] = p0[i];
+    if (R_prior) {
+      Vec2 m;
+      Vec2 uv;
+      if (cam.unproject(to_vec(p0[i]), m)) {
+        const Vec3 f = *R_prior * Vec3(m.x(), m.y(), 1.0);
+        if (f.z() > 0.2 && cam.project(f, uv)) p1[i] = to_pt(uv);
+      }
+    }
+  }
+  const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                              cfg_.klt_max_iterations, cfg_.klt_epsilon_px);
+  std::vector<std::uint8_t> st;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(ref_pyr_, pyr, p0, p1, st, err, win, cfg_.pyramid_levels, crit,
+                           cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
+  std::vector<std::uint8_t> st_back(n, 1);
+  std::vector<cv::Point2f> back;
+  if (cfg_.klt_fb_check_px > 0.0) {
+    back = p0;
+    cv::calcOpticalFlowPyrLK(pyr, ref_pyr_, p1, back, st_back, err, win, cfg_.pyramid_levels,
+                             crit, cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
+  }
+  std::vector<Track> prev, cur;
+  prev.reserve(n);
+  cur.reserve(n);
+  for (int i = 0; i < n; ++i) {
+    bool ok = st[i] && inside(p1[i], cam.width(), cam.height());
+    if (ok && cfg_.klt_fb_check_px > 0.0)
+      ok = st_back[i] && cv::norm(back[i] - p0[i]) <= cfg_.klt_fb_check_px;
+    if (!ok) {
+      ++stats_.lost;
+      continue;
+    }
+    prev.push_back(tracks_[i]);
+    Track t = tracks_[i];
+    // Carry the previous disparity as the stereo guess.
+    t.uv1 = p1[i] + (t.uv1 - t.uv0);
+    t.uv0 = p1[i];
+    cur.push_back(t);
+  }
+  reject_ransac(prev, cur);
+  stats_.tracked = int(cur.size());
+  tracks_ = std::move(cur);
+}
+
+void StereoTracker::reject_ransac(std::vector<Track>& prev, std::vector<Track>& cur) {
+  const int n = int(cur.size());
+  if (!cfg_.ransac || n < 8) return;
+  // Undistort to normalized coordinates, scaled by fx0 so the threshold reads in pixels.
+  const CameraModel& cam = cam_[0].model;
+  const double f = cam.intrinsics()[0];
+  std::vector<cv::Point2f> a, b;
+  std::vector<int> idx;
+  a.reserve(n);
+  b.reserve(n);
+  idx.reserve(n);
+  std::vector<char> keep(n, 1);
+  for (int i = 0; i < n; ++i) {
+    Vec2 ma, mb;
+    if (!cam.unproject(to_vec(prev[i].uv0), ma) || !cam.unproject(to_vec(cur[i].uv0), mb)) {
+      keep[i] = 0;  // cannot undistort: not a usable observation
+      continue;
+    }
+    a.push_back(to_pt(ma * f));
+    b.push_back(to_pt(mb * f));
+    idx.push_back(i);
+  }
+  if (a.size() >= 8) {
+    std::vector<std::uint8_t> inl;
+    cv::Mat F;
+    try {
+      F = cv::findFundamentalMat(a, b, cv::FM_RANSAC, cfg_.ransac_threshold_px,
+                                 cfg_.ransac_confidence, inl);
+    } catch (const cv::Exception&) {
+      F.release();
+    }
+    if (!F.empty() && inl.size() == a.size()) {
+      for (std::size_t k = 0; k < idx.size(); ++k)
+        if (!inl[k]) keep[idx[k]] = 0;
+    }
+  }
+  std::vector<Track> out;
+  out.reserve(n);
+  for (int i = 0; i < n; ++i) {
+    if (keep[i])
+      out.push_back(cur[i]);
+    else
+      ++stats_.ransac_rejected;
+  }
+  cur = std::move(out);
+}
+
+void StereoTracker::detect(const cv::Mat& img) {
+  const int W = img.cols, H = img.rows;
+  const int need_total = cfg_.max_features - int(tracks_.size());
+  if (need_total <= 0) return;
+  const int cols = cfg_.grid_cols, rows = cfg_.grid_rows;
+  const int cw = (W + cols - 1) / cols, ch = (H + rows - 1) / rows;
+  const int quota = (cfg_.max_features + cols * rows - 1) / (cols * rows);
+  std::vector<int> count(cols * rows, 0);
+  mask_.create(H, W, CV_8UC1);
+  mask_.setTo(255);
+  const int r = cfg_.min_distance_px;
+  for (const Track& t : tracks_) {
+    const int cx = std::clamp(int(t.uv0.x) / cw, 0, cols - 1);
+    const int cy = std::clamp(int(t.uv0.y) / ch, 0, rows - 1);
+    ++count[cy * cols + cx];
+    cv::circle(mask_, cv::Point(cvRound(t.uv0.x), cvRound(t.uv0.y)), r, 0, cv::FILLED);
+  }
+  const int b = cfg_.border_px;
+  int added = 0;
+  std::vector<cv::KeyPoint> kps;
+  std::vector<cv::Point2f> corners;
+  for (int cy = 0; cy < rows && added < need_total; ++cy) {
+    for (int cx = 0; cx < cols && added < need_total; ++cx) {
+      const int want = std::min(quota - count[cy * cols + cx], need_total - added);
+      if (want <= 0) continue;
+      // The cell, clipped to the border, plus 3 px for FAST's circle.
+      const int x0 = std::max(cx * cw, b), y0 = std::max(cy * ch, b);
+      const int x1 = std::min((cx + 1) * cw, W - b), y1 = std::min((cy + 1) * ch, H - b);
+      if (x1 - x0 < 8 || y1 - y0 < 8) continue;
+      const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
+      struct Cand {
+        float response;
+        cv::Point2f pt;
+      };
+      std::vector<Cand> cands;
+      if (cfg_.detector == "fast") {
+        const cv::Rect roi = (cell + cv::Size(6, 6) - cv::Point(3, 3)) & cv::Rect(0, 0, W, H);
+        kps.clear();
+        cv::FAST(img(roi), kps, cfg_.fast_threshold, true);
+        for (const auto& k : kps) {
+          const cv::Point2f p = k.pt + cv::Point2f(float(roi.x), float(roi.y));
+          if (cell.contains(cv::Point(int(p.x), int(p.y)))) cands.push_back({k.response, p});
+        }
+      } else {
+        corners.clear();
+        cv::goodFeaturesToTrack(img(cell), corners, 4 * want, cfg_.gftt_quality,
+                                double(cfg_.min_distance_px), mask_(cell));
+        // goodFeaturesToTrack returns corners sorted by strength; keep that order.
+        for (std::size_t k = 0; k < corners.size(); ++k)
+          cands.push_back({float(corners.size() - k),
+                           corners[k] + cv::Point2f(float(cell.x), float(cell.y))});
+      }
+      // Strongest first; ties broken by position so the order never depends on the sort.
+      std::sort(cands.begin(), cands.end(), [](const Cand& p, const Cand& q) {
+        if (p.response != q.response) return p.response > q.response;
+        if (p.pt.y != q.pt.y) return p.pt.y < q.pt.y;
+        return p.pt.x < q.pt.x;
+      });
+      int got = 0;
+      for (const Cand& c : cands) {
+        if (got >= want) break;
+        const cv::Point ip(cvRound(c.pt.x), cvRound(c.pt.y));
+        if (ip.x < 0 || ip.y < 0 || ip.x >= W || ip.y >= H || !mask_.at<std::uint8_t>(ip))
+          continue;
+        cv::circle(mask_, ip, r, 0, cv::FILLED);
+        Track t;
+        t.id = next_id_++;
+        t.uv0 = c.pt;
+        t.uv1 = c.pt;
+        t.has_uv1 = false;
+        tracks_.push_back(t);
+        ++got;
+      }
+      added += got;
+    }
+  }
+  stats_.new_features = added;
+}
+
+void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
+                                 const std::vector<cv::Mat>& pyr1) {
+  const int n = int(tracks_.size());
+  if (n == 0) return;
+  const CameraModel& c0 = cam_[0].model;
+  const CameraModel& c1 = cam_[1].model;
+  std::vector<cv::Point2f> p0(n), p1(n);
+  std::vector<Vec2> m0(n);
+  std::vector<char> ok0(n, 1);
+  for (int i = 0; i < n; ++i) {
+    p0[i] = tracks_[i].uv0;
+    ok0[i] = c0.unproject(to_vec(p0[i]), m0[i]);
+    if (tracks_[i].has_uv1) {
+      p1[i] = tracks_[i].uv1;  // previous disparity carried by track_left()
+    } else {
+      // Guess: the point at stereo_guess_depth_m along the left ray, seen by cam1.
+      Vec2 uv = to_vec(p0[i]);
+      if (ok0[i]) {
+        const Vec3 p_C1 =
+            R_C1_C0_ * (cfg_.stereo_guess_depth_m * Vec3(m0[i].x(), m0[i].y(), 1.0)) + p_C1_C0_;
+        Vec2 g;
+        if (c1.project(p_C1, g) && c1.in_image(g)) uv = g;
+      }
+      p1[i] = to_pt(uv);
+    }
+  }
+  const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                              cfg_.klt_max_iterations, cfg_.klt_epsilon_px);
+  std::vector<std::uint8_t> st;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(pyr0, pyr1, p0, p1, st, err, win, cfg_.pyramid_levels, crit,
+                           cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
+  std::vector<std::uint8_t> st_back(n, 1);
+  std::vector<cv::Point2f> back;
+  if (cfg_.stereo_fb_check_px > 0.0) {
+    back = p0;
+    cv::calcOpticalFlowPyrLK(pyr1, pyr0, p1, back, st_back, err, win, cfg_.pyramid_levels, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
+  }
+  const double f1 = c1.intrinsics()[0];
+  const double epi_thr = cfg_.stereo_epipolar_px / f1;
+  const double baseline = p_C1_C0_.norm();
+  const double rho_max = 1.0 / cfg_.stereo_min_depth_m;
+  const double rho_min = baseline > 0.0 ? -epi_thr / baseline : 0.0;
+  for (int i = 0; i < n; ++i) {
+    Track& t = tracks_[i];
+    t.has_uv1 = false;
+    if (!st[i] || !ok0[i] || !inside(p1[i], c1.width(), c1.height())) continue;
+    bool ok = true;
+    if (cfg_.stereo_fb_check_px > 0.0)
+      ok = st_back[i] && cv::norm(back[i] - p0[i]) <= cfg_.stereo_fb_check_px;
+    Vec2 m1;
+    if (ok) ok = c1.unproject(to_vec(p1[i]), m1);
+    if (ok) {
+      const Vec3 x0(m0[i].x(), m0[i].y(), 1.0), x1(m1.x(), m1.y(), 1.0);
+      // Distance of x1 to the epipolar line E x0 (normalized units of cam1).
+      const Vec3 l = E_C1_C0_ * x0;
+      const double dl = std::hypot(l.x(), l.y());
+      ok = dl > 0.0 && std::abs(x1.dot(l)) / dl <= epi_thr;
+      if (ok && baseline > 0.0) {
+        // Inverse depth along x0 from x1 x (R x0 + rho t) = 0 (least squares).
+        const Vec3 a = x1.cross(R_C1_C0_ * x0), bt = x1.cross(p_C1_C0_);
+        const double bb = bt.squaredNorm();
+        const double rho = bb > 0.0 ? -bt.dot(a) / bb : 0.0;
+        ok = rho >= rho_min && rho <= rho_max;
+      }
+    }
+    if (!ok) {
+      ++stats_.stereo_rejected;
+      continue;
+    }
+    t.uv1 = p1[i];
+    t.has_uv1 = true;
+    ++stats_.stereo_matched;
+  }
+}
+
+FrameObservations StereoTracker::track(const StereoFrame& frame,
+                                       const std::optional<Mat3>& R_prior) {
+  stats_ = FrontendStats{};
+  stats_.t_ns = frame.t_ns;
+  stats_.index = frame.index;
+  image_health(0, frame.left);
+  image_health(1, frame.right);
+  FrameObservations out;
+  out.t_ns = frame.t_ns;
+  out.index = frame.index;
+  out.has_left = stats_.used[0];
+  out.has_right = stats_.used[1];
+  // An unusable left frame: no observations; the reference frame and its tracks are kept so
+  // the next usable frame is tracked against the last good one.
+  if (!stats_.used[0]) return out;
+
+  const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
+  cv::Mat img0;
+  preprocess(frame.left, img0);
+  std::vector<cv::Mat> pyr0;
+  cv::buildOpticalFlowPyramid(img0, pyr0, win, cfg_.pyramid_levels, true);
+  if (!ref_pyr_.empty() && !tracks_.empty()) track_left(pyr0, R_prior);
+  detect(img0);
+
+  if (cfg_.stereo && stats_.used[1]) {
+    cv::Mat img1;
+    preprocess(frame.right, img1);
+    std::vector<cv::Mat> pyr1;
+    cv::buildOpticalFlowPyramid(img1, pyr1, win, cfg_.pyramid_levels,
+                                cfg_.stereo_fb_check_px > 0.0);
+    match_stereo(pyr0, pyr1);
+  } else {
+    for (Track& t : tracks_) t.has_uv1 = false;
+  }
+  ref_pyr_ = std::move(pyr0);
+  ref_t_ns_ = frame.t_ns;
+
+  out.obs.reserve(2 * tracks_.size());
+  for (const Track& t : tracks_) {
+    out.obs.push_back({t.id, 0, Vec2(t.uv0.x, t.uv0.y)});
+    if (t.has_uv1) out.obs.push_back({t.id, 1, Vec2(t.uv1.x, t.uv1.y)});
+  }
+  stats_.features = int(tracks_.size());
+  return out;
+}
+
+}  // namespace vifault::vio
