@@ -105,6 +105,12 @@ void JsonReader::get(const std::string& key, unsigned long long& out) {
   }
 }
 
+void JsonReader::get(const std::string& key, unsigned long& out) {
+  unsigned long long x = out;
+  get(key, x);
+  out = static_cast<unsigned long>(x);
+}
+
 void JsonReader::get(const std::string& key, bool& out) {
   if (!has(key)) return;
   const Json& v = at(key);

@@ -29,6 +29,7 @@ class JsonReader {
   void get(const std::string& key, int& out);
   void get(const std::string& key, long long& out);
   void get(const std::string& key, unsigned long long& out);
+  void get(const std::string& key, unsigned long& out);  ///< std::uint64_t on LP64
   void get(const std::string& key, bool& out);
   void get(const std::string& key, std::string& out);
   void get(const std::string& key, std::vector<double>& out);
