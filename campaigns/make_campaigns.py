@@ -1,0 +1,132 @@
+#!/usr/bin/env python3
+"""Writes campaigns/paper_table1.json and campaigns/quick.json (run once; the JSON is committed).
+
+Every row of the paper's Table 1 (../shared/paper/results.json) becomes a family of runs here,
+with the choices the paper leaves open written into the file's "choices"."""
+import json
+import os
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def fault(id_, type_, start, duration, **kw):
+    f = {"id": id_, "type": type_, "start": start, "duration": duration}
+    f.update(kw)
+    return f
+
+
+def paper_families(imu_readings=("imu_noise", "imu_scale")):
+    fams = []
+    fams.append({"family": "timing_camera_drop", "paper_family": "timing_camera_drop",
+                 "runs": [{"label": f"start {s} s", "params": {"start_frame": f, "start_s": s},
+                           "faults": [fault("blackout", "camera_drop", {"frame": f}, {"frames": 50})]}
+                          for f, s in [(100, 5), (600, 30), (1000, 50)]]})
+    for reading in imu_readings:
+        fams.append({"family": f"timing_{reading}", "paper_family": "timing_imu_noise",
+                     "stochastic": reading == "imu_noise",
+                     "runs": [{"label": f"start {s} s", "params": {"start_sample": n, "start_s": s, "factor": 5},
+                               "faults": [fault("imu5x", reading, {"sample": n}, {"samples": 200}, factor=5)]}
+                              for n, s in [(1000, 5), (6000, 30), (10000, 50)]]})
+    fams.append({"family": "duration_camera_drop", "paper_family": "duration_camera_drop",
+                 "runs": [{"label": f"{n} frames", "params": {"frames": n, "duration_s": n / 20},
+                           "faults": [fault("blackout", "camera_drop", {"time_s": 25}, {"frames": n})]}
+                          for n in [5, 10, 20, 50, 100, 200]]})
+    fams.append({"family": "duration_imu_dropout", "paper_family": "duration_imu_dropout",
+                 "runs": [{"label": f"{n} samples", "params": {"samples": n, "duration_s": n / 200},
+                           "faults": [fault("dropout", "imu_dropout", {"time_s": 25}, {"samples": n})]}
+                          for n in [50, 100, 200, 400, 800]]})
+    fams.append({"family": "random_camera_drop", "paper_family": "random_camera_drop", "stochastic": True,
+                 "runs": [{"label": f"p {p:.2f}", "params": {"probability": p},
+                           "faults": [fault("random_drop", "camera_random_drop", {"frame": 0}, "end",
+                                            probability=p)]}
+                          for p in [0.1, 0.2, 0.3, 0.5]]})
+    for reading in imu_readings:
+        fams.append({"family": f"severity_{reading}", "paper_family": "severity_imu_noise",
+                     "stochastic": reading == "imu_noise",
+                     "runs": [{"label": f"factor {k}", "params": {"factor": k},
+                               "faults": [fault("imu_amp", reading, {"time_s": 25}, {"samples": 200}, factor=k)]}
+                              for k in [2, 5, 10]]})
+    fams.append({"family": "imu_bias_drift", "paper_family": "imu_bias_drift",
+                 "runs": [{"label": f"rate {r}", "params": {"rate_rad_s2": r},
+                           "faults": [fault("drift", "imu_bias_drift", {"sample": 0}, "end", gyro_rate=r)]}
+                          for r in [0.01, 0.05, 0.1]]})
+    fams.append({"family": "camera_noise", "paper_family": "camera_noise", "stochastic": True,
+                 "runs": [{"label": f"sigma {s}", "params": {"sigma_grey": s},
+                           "faults": [fault("pixel_noise", "camera_noise", {"frame": 0}, "end", sigma=s)]}
+                          for s in [10, 30, 50]]})
+    drop = fault("random_drop", "camera_random_drop", {"frame": 0}, "end", probability=0.1)
+    imu = fault("imu5x", "imu_noise", {"time_s": 25}, {"samples": 200}, factor=5)
+    fams.append({"family": "combined", "paper_family": "combined", "stochastic": True,
+                 "runs": [{"label": "camera_only", "params": {"case": "camera_only"}, "faults": [drop]},
+                          {"label": "imu_only", "params": {"case": "imu_only"}, "faults": [imu]},
+                          {"label": "both", "params": {"case": "both"}, "faults": [drop, imu]}]})
+    return fams
+
+
+CHOICES = {
+    "sequence": "The paper ran EuRoC V1_01 (first 60 s); this campaign simulates the default 60 s "
+                "xr_walk headset sequence in the industrial room (exact truth). "
+                "paper_table1_v101.json replays the V1_01 trajectory instead.",
+    "imu_noise_reading": "'IMU noise amplification' is run twice: imu_noise (extra white noise, total "
+                         "std = factor x nominal) and imu_scale (measurements multiplied by factor).",
+    "timing_imu_noise": "200 samples (1 s) at 5x, starting at samples 1000/6000/10000 (5/30/50 s).",
+    "severity_imu_noise_duration": "not stated in the paper; we use 200 samples (1 s) from t = 25 s, "
+                                   "the same window as the timing family.",
+    "camera_noise_window": "throughout the sequence (Table 1: 'throughout'), both cameras, "
+                           "independent noise per camera.",
+    "random_camera_drop": "throughout, both cameras drop together; repeated over the campaign seeds.",
+    "imu_bias_drift": "gyro bias ramp rate * (t - t_start) on all three gyro axes from sample 0.",
+    "combined": "10% random camera drop throughout plus 5x imu_noise for 200 samples from 25 s.",
+    "reference": "every run is scored against the exact ground truth and against the fault-free "
+                 "baseline run of the same pipeline (the paper's reference).",
+    "rpe_interval": "the paper does not state its RPE interval; we use 1 s.",
+    "stochastic_repeats": "stochastic families are repeated over 'seeds'; the report gives the "
+                          "median and the spread.",
+}
+
+
+def write(name, spec):
+    with open(os.path.join(HERE, name), "w") as f:
+        json.dump(spec, f, indent=2)
+        f.write("\n")
+
+
+base = {
+    "description": "The paper's Table 1 (Saha and Absur), every row, on the default simulated sequence.",
+    "sequence": {"simulate": {}},
+    "frontend": "images",
+    "init": "static",
+    "metrics": {"align": "se3", "rpe_delta": "1s"},
+    "seeds": [1, 2, 3],
+    "choices": CHOICES,
+}
+write("paper_table1.json", dict({"name": "paper_table1"}, **base, families=paper_families()))
+v101 = dict(base)
+v101["description"] = ("The paper's Table 1 on the EuRoC V1_01 trajectory replayed in the simulated "
+                       "room (needs ../shared/trajectories).")
+v101["sequence"] = {"simulate": {"trajectory": {"type": "file",
+                                                "file": "../../shared/trajectories/euroc_V1_01_easy_gt.csv"}}}
+write("paper_table1_v101.json", dict({"name": "paper_table1_v101"}, **v101, families=paper_families()))
+
+quick = {
+    "name": "quick",
+    "description": "A quick look: one run per fault kind on a 20 s sequence, simulated feature tracks.",
+    "sequence": {"simulate": {"duration_s": 20}},
+    "frontend": "simulated",
+    "init": "static",
+    "metrics": {"align": "se3", "rpe_delta": "1s"},
+    "seeds": [1],
+    "choices": {"note": "short sequence and simulated tracks so it finishes in seconds"},
+    "families": [
+        {"family": "camera_drop", "runs": [{"label": "50 frames at 8 s", "params": {"frames": 50},
+                                            "faults": [fault("blackout", "camera_drop", {"time_s": 8}, {"frames": 50})]}]},
+        {"family": "imu_dropout", "runs": [{"label": "200 samples at 8 s", "params": {"samples": 200},
+                                            "faults": [fault("dropout", "imu_dropout", {"time_s": 8}, {"samples": 200})]}]},
+        {"family": "imu_noise", "stochastic": True,
+         "runs": [{"label": "5x at 8 s", "params": {"factor": 5},
+                   "faults": [fault("imu5x", "imu_noise", {"time_s": 8}, {"samples": 200}, factor=5)]}]},
+        {"family": "imu_bias_drift", "runs": [{"label": "0.01", "params": {"rate_rad_s2": 0.01},
+                                               "faults": [fault("drift", "imu_bias_drift", {"sample": 0}, "end", gyro_rate=0.01)]}]},
+    ],
+}
+write("quick.json", quick)
