@@ -1,0 +1,145 @@
+#include "vifault/faults/inject.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
+#include "vifault/faults/injector.hpp"
+
+namespace fs = std::filesystem;
+
+namespace vifault::faults {
+
+namespace {
+
+void link_or_copy(const fs::path& src, const fs::path& dst) {
+  std::error_code ec;
+  fs::create_hard_link(src, dst, ec);
+  if (ec) {
+    std::error_code ec2;
+    fs::copy_file(src, dst, fs::copy_options::overwrite_existing, ec2);
+    if (ec2)
+      throw RuntimeFailure("cannot copy " + src.string() + " to " + dst.string() + ": " +
+                           ec2.message());
+  }
+}
+
+// Copies a folder tree, hard-linking files where the file system allows.
+void link_tree(const fs::path& src, const fs::path& dst) {
+  fs::create_directories(dst);
+  for (const auto& e : fs::recursive_directory_iterator(src)) {
+    const fs::path rel = fs::relative(e.path(), src);
+    if (e.is_directory()) {
+      fs::create_directories(dst / rel);
+    } else if (e.is_regular_file()) {
+      fs::create_directories((dst / rel).parent_path());
+      link_or_copy(e.path(), dst / rel);
+    }
+  }
+}
+
+void write_png(const fs::path& file, const cv::Mat& img) {
+  if (!cv::imwrite(file.string(), img, {cv::IMWRITE_PNG_COMPRESSION, 3}))
+    throw RuntimeFailure(file.string() + ": cannot write PNG");
+}
+
+}  // namespace
+
+InjectResult inject_sequence(const Sequence& seq, const FaultPlan& plan, const fs::path& out_dir,
+                             bool force, const std::string& plan_source) {
+  FaultInjector inj = FaultInjector::for_sequence(plan, seq, plan_source);
+  AtomicOutputDir out(out_dir, force);
+  const fs::path mav = out.path() / "mav0";
+  const bool images = seq.has_images && !seq.root.empty();
+
+  Sequence res = seq;
+  res.imu = inj.apply_imu(seq.imu);
+  CameraStream* cams[2] = {&res.cam0, &res.cam1};
+  for (auto* c : cams) {
+    c->t_ns.clear();
+    c->filenames.clear();
+  }
+  for (int c = 0; c < 2; ++c) fs::create_directories(mav / (c == 0 ? "cam0" : "cam1") / "data");
+
+  const std::size_t n = seq.cam0.t_ns.size();
+  const cv::Mat placeholder(1, 1, CV_8UC1, cv::Scalar(0));
+  for (std::size_t i = 0; i < n; ++i) {
+    StereoFrame f;
+    f.index = static_cast<std::int64_t>(i);
+    f.t_ns = seq.cam0.t_ns[i];
+    cv::Mat in[2];
+    for (int c = 0; c < 2; ++c) in[c] = images ? seq.load_image(c, i) : placeholder;
+    f.left = in[0];
+    f.right = in[1];
+    inj.apply_frame(f, images);
+    const cv::Mat* outm[2] = {&f.left, &f.right};
+    for (int c = 0; c < 2; ++c) {
+      if (outm[c]->empty()) continue;
+      const CameraStream& src = c == 0 ? seq.cam0 : seq.cam1;
+      const bool same_time = f.t_ns == seq.cam0.t_ns[i];
+      const std::string name = same_time ? src.filenames[i] : std::to_string(f.t_ns) + ".png";
+      cams[c]->t_ns.push_back(f.t_ns);
+      cams[c]->filenames.push_back(name);
+      if (!images) continue;
+      const fs::path dst = mav / (c == 0 ? "cam0" : "cam1") / "data" / name;
+      if (outm[c]->data == in[c].data) {
+        link_or_copy(seq.image_path(c, i), dst);
+      } else {
+        write_png(dst, *outm[c]);
+      }
+    }
+  }
+
+  // CSVs (and, for an in-memory sequence, the sensor files and ground truth).
+  Sequence meta = res;
+  if (!seq.root.empty()) meta.groundtruth.clear();
+  write_euroc_metadata(out.path(), meta);
+  if (!seq.root.empty()) {
+    const fs::path in_mav = seq.root / "mav0";
+    for (const char* f : {"cam0/sensor.yaml", "cam1/sensor.yaml", "imu0/sensor.yaml", "body.yaml"}) {
+      if (!fs::exists(in_mav / f)) continue;
+      fs::remove(mav / f);
+      fs::copy_file(in_mav / f, mav / f);
+    }
+    // Everything else in mav0/ (ground truth, depth, Leica, ...) unchanged.
+    for (const auto& e : fs::directory_iterator(in_mav)) {
+      const std::string name = e.path().filename().string();
+      if (!e.is_directory() || name == "cam0" || name == "cam1" || name == "imu0") continue;
+      fs::remove_all(mav / name);
+      link_tree(e.path(), mav / name);
+    }
+    if (seq.groundtruth.empty()) {
+      std::error_code ec;
+      if (fs::is_empty(mav / "state_groundtruth_estimate0", ec)) fs::remove(mav / "state_groundtruth_estimate0");
+    }
+  }
+
+  Json vj = Json::object();
+  if (!seq.root.empty() && fs::exists(seq.root / "vifault.json")) {
+    vj = load_json_file(seq.root / "vifault.json");
+    if (!vj.is_object()) vj = Json::object();
+  }
+  vj["has_images"] = seq.has_images;
+  vj["fault_injection"] = {{"source", seq.root.string()},
+                           {"plan", "fault_plan.json"},
+                           {"events", "fault_events.csv"},
+                           {"summary", "fault_summary.json"}};
+  write_text_file(out.path() / "vifault.json", vj.dump(2) + "\n");
+  write_text_file(out.path() / "fault_plan.json", to_json(plan).dump(2) + "\n");
+  write_text_file(out.path() / "fault_events.csv", inj.events_csv());
+  InjectResult r;
+  r.summary = inj.summary();
+  write_text_file(out.path() / "fault_summary.json", r.summary.dump(2) + "\n");
+  out.commit();
+  r.out_dir = out_dir;
+  return r;
+}
+
+InjectResult inject_files(const fs::path& seq_dir, const fs::path& plan_file,
+                          const fs::path& out_dir, bool force) {
+  const FaultPlan plan = load_fault_plan(plan_file);
+  const Sequence seq = read_euroc(seq_dir);
+  return inject_sequence(seq, plan, out_dir, force, plan_file.string());
+}
+
+}  // namespace vifault::faults
