@@ -1,6 +1,19 @@
 # Every test_*.cpp here goes into one doctest executable for the module.
 file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 if(_src)
-  vifault_test(render SOURCES ${_src} DEPS vifault::render vifault::app vifault_test_main)
+  # A tiny renderer run as a child process (determinism under different LP_NUM_THREADS).
+  add_executable(render_frame_tool render_frame_tool.cpp)
+  target_link_libraries(render_frame_tool PRIVATE vifault::render opencv::imgcodecs)
+  target_include_directories(render_frame_tool PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  vifault_setup_target(render_frame_tool)
+
+  vifault_test(render SOURCES ${_src} DEPS vifault::render opencv::imgproc opencv::imgcodecs
+               opencv::features2d vifault_test_main)
   target_include_directories(test_render PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(test_render PRIVATE
+    VIFAULT_RENDER_FRAME_TOOL="$<TARGET_FILE:render_frame_tool>")
+  add_dependencies(test_render render_frame_tool)
+  if(TARGET industrial_room_scene)
+    add_dependencies(test_render industrial_room_scene)
+  endif()
 endif()
