@@ -31,6 +31,7 @@ std::vector<std::string> RenderConfig::validate() const {
   if (msaa_samples != 0 && msaa_samples != 2 && msaa_samples != 4 && msaa_samples != 8) {
     p.push_back("msaa_samples must be 0, 2, 4 or 8");
   }
+  if (warp_samples != 1 && warp_samples != 2) p.push_back("warp_samples must be 1 or 2");
   if (!(exposure_s > 0.0 && exposure_s <= 0.1)) p.push_back("exposure_s must be in (0, 0.1]");
   if (!(gain > 0.0 && gain <= 64.0)) p.push_back("gain must be in (0, 64]");
   if (!(vignetting >= 0.0 && vignetting < 1.0)) p.push_back("vignetting must be in [0, 1)");
@@ -56,6 +57,7 @@ RenderConfig RenderConfig::from_json(const Json& j, const std::string& source) {
   r.get("scene", c.scene);
   r.get_in("pinhole_scale", c.pinhole_scale, 1.0, 4.0);
   r.get("msaa_samples", c.msaa_samples);
+  r.get("warp_samples", c.warp_samples);
   r.get("exposure_s", c.exposure_s);
   r.get("gain", c.gain);
   r.get("vignetting", c.vignetting);
@@ -82,6 +84,7 @@ Json RenderConfig::to_json() const {
   j["scene"] = scene;
   j["pinhole_scale"] = pinhole_scale;
   j["msaa_samples"] = msaa_samples;
+  j["warp_samples"] = warp_samples;
   j["exposure_s"] = exposure_s;
   j["gain"] = gain;
   j["vignetting"] = vignetting;

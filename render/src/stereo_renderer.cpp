@@ -256,30 +256,49 @@ struct StereoRenderer::Impl {
     P(3, 2) = 1;
     cam.proj = P.cast<float>();
 
-    cam.map_x.create(H, W, CV_32FC1);
-    cam.map_y.create(H, W, CV_32FC1);
-    cam.vignette.create(H, W, CV_32FC1);
     const double r_corner =
         std::max({Vec2(k[2], k[3]).norm(), Vec2(W - 1 - k[2], k[3]).norm(),
                   Vec2(k[2], H - 1 - k[3]).norm(), Vec2(W - 1 - k[2], H - 1 - k[3]).norm()});
+    cam.vignette.create(H, W, CV_32FC1);
     for (int v = 0; v < H; ++v) {
-      auto* mx = cam.map_x.ptr<float>(v);
-      auto* my = cam.map_y.ptr<float>(v);
       auto* vg = cam.vignette.ptr<float>(v);
       for (int u = 0; u < W; ++u) {
-        Vec2 m;
-        if (!model.unproject(Vec2(u, v), m)) {
-          throw InputError("render: camera '" + cam.calib.comment + "': pixel (" +
-                           std::to_string(u) + ", " + std::to_string(v) +
-                           ") cannot be unprojected");
-        }
-        mx[u] = static_cast<float>(p.fx * m.x() + p.cx);
-        my[u] = static_cast<float>(p.fy * m.y() + p.cy);
         const double r = Vec2(u - k[2], v - k[3]).norm() / r_corner;
         vg[u] = static_cast<float>(1.0 - cfg.vignetting * r * r);
       }
     }
-    cv::convertMaps(cam.map_x, cam.map_y, cam.map_fixed1, cam.map_fixed2, CV_16SC2, false);
+    // Warp maps: output pixel -> pinhole pixel through core's unproject (exact to the model).
+    // With s warp samples per axis, sub-pixel (i, j) of pixel (u, v) sits at
+    // u + (i + 0.5) / s - 0.5; the s x s samples are area-averaged afterwards.
+    auto build = [&](int s, cv::Mat& mx_out, cv::Mat& my_out) {
+      mx_out.create(H * s, W * s, CV_32FC1);
+      my_out.create(H * s, W * s, CV_32FC1);
+      for (int v2 = 0; v2 < H * s; ++v2) {
+        auto* mx = mx_out.ptr<float>(v2);
+        auto* my = my_out.ptr<float>(v2);
+        const double v = (v2 + 0.5) / s - 0.5;
+        for (int u2 = 0; u2 < W * s; ++u2) {
+          const double u = (u2 + 0.5) / s - 0.5;
+          Vec2 m;
+          if (!model.unproject(Vec2(u, v), m)) {
+            throw InputError("render: camera '" + cam.calib.comment + "': pixel (" +
+                             std::to_string(u) + ", " + std::to_string(v) +
+                             ") cannot be unprojected");
+          }
+          mx[u2] = static_cast<float>(p.fx * m.x() + p.cx);
+          my[u2] = static_cast<float>(p.fy * m.y() + p.cy);
+        }
+      }
+    };
+    build(1, cam.map_x, cam.map_y);  // depth: nearest neighbour at the pixel centres
+    cv::Mat sx, sy;
+    if (cfg.warp_samples > 1) {
+      build(cfg.warp_samples, sx, sy);
+    } else {
+      sx = cam.map_x;
+      sy = cam.map_y;
+    }
+    cv::convertMaps(sx, sy, cam.map_fixed1, cam.map_fixed2, CV_16SC2, false);
   }
 
   Program make_program(const char* vs, const char* fs, const std::vector<std::string>& uniforms) {
@@ -545,6 +564,10 @@ struct StereoRenderer::Impl {
       cv::Mat warped;
       cv::remap(pinhole, warped, cam.map_fixed1, cam.map_fixed2, cv::INTER_LINEAR,
                 cv::BORDER_CONSTANT, cv::Scalar(0));
+      if (cfg.warp_samples > 1) {
+        cv::Mat fine = warped;
+        cv::resize(fine, warped, cam.vignette.size(), 0, 0, cv::INTER_AREA);
+      }
       cv::Mat depth_mm;
       if (cfg.depth) {
         cv::Mat z;

@@ -27,6 +27,10 @@ struct RenderConfig {
   /// Pinhole render density at the image centre relative to the output camera (>= 1).
   double pinhole_scale = 1.5;
   int msaa_samples = 4;  ///< 0 (off), 2, 4 or 8 samples per pixel of the pinhole render
+  /// Warp samples per output pixel and axis (1 or 2): 2 averages 2x2 bilinear samples of the
+  /// pinhole image per pixel, which anti-aliases the periphery where the barrel distortion
+  /// compresses the pinhole image.
+  int warp_samples = 2;
   double exposure_s = 0.005;  ///< exposure time [s]; motion blur spans it
   double gain = 1.0;          ///< analogue gain [-]
   double vignetting = 0.3;    ///< brightness loss at the image corners [0..1)
