@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -76,18 +77,35 @@ int run_and_wait(const std::vector<std::string>& args, const fs::path& log) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-// Removes temporary folders left by an interrupted run (AtomicOutputDir's ".<name>.partial*").
-void remove_partials(const fs::path& dir) {
+// Removes temporary folders left by an interrupted run (AtomicOutputDir's ".<name>.partial*"),
+// only for the given run folder names (other shards may be writing theirs right now).
+void remove_partials(const fs::path& dir, const std::set<std::string>& names) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return;
   std::vector<fs::path> stale;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
-    if (n.size() > 1 && n[0] == '.' && n.find(".partial") != std::string::npos)
+    const auto pos = n.find(".partial");
+    if (n.size() > 1 && n[0] == '.' && pos != std::string::npos && names.count(n.substr(1, pos - 1)))
       stale.push_back(e.path());
   }
   for (const auto& p : stale) fs::remove_all(p, ec);
 }
+
+// An exclusive lock on a file for the lifetime of the object (flock; local file systems).
+struct FileLock {
+  int fd = -1;
+  explicit FileLock(const fs::path& p) {
+    fd = ::open(p.c_str(), O_RDWR | O_CREAT, 0644);
+    if (fd >= 0) ::flock(fd, LOCK_EX);
+  }
+  ~FileLock() {
+    if (fd >= 0) {
+      ::flock(fd, LOCK_UN);
+      ::close(fd);
+    }
+  }
+};
 
 const Json* pointer(const Json& j, const std::string& ptr) {
   try {
@@ -251,7 +269,10 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
     return dir;
   }
   fs::create_directories(opt.cache_dir);
-  remove_partials(opt.cache_dir);
+  // Several shards may start at once: the first simulates, the others wait and reuse.
+  FileLock lock(opt.cache_dir / ("sequence-" + std::string(hex) + ".lock"));
+  if (fs::is_directory(dir / "mav0")) return dir;
+  remove_partials(opt.cache_dir, {"sequence-" + std::string(hex)});
   const fs::path cfg_file = opt.cache_dir / ("sequence-" + std::string(hex) + ".json");
   write_text_file(cfg_file, cfg.dump(2) + "\n");
   if (!opt.quiet) std::fprintf(stderr, "campaign: simulating the sequence into %s\n", dir.c_str());
@@ -271,23 +292,25 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
   fs::create_directories(opt.out / "runs");
   fs::create_directories(opt.out / "plans");
   fs::create_directories(opt.out / "logs");
-  remove_partials(opt.out / "runs");
   write_text_file(opt.out / "campaign.json", read_text_file(campaign_file));
 
   const fs::path seq = prepare_sequence(spec, opt);
   write_text_file(opt.out / "sequence.txt", fs::absolute(seq).string() + "\n");
 
   std::vector<const CampaignRun*> todo;
+  std::set<std::string> mine;
   std::size_t skipped = 0;
   for (std::size_t i = 0; i < spec.runs.size(); ++i) {
     if (static_cast<int>(i % static_cast<std::size_t>(opt.shard_count)) != opt.shard_index) continue;
     const CampaignRun& r = spec.runs[i];
+    mine.insert(run_dir_name(r));
     if (fs::exists(opt.out / "runs" / run_dir_name(r) / "metrics.json")) {
       ++skipped;
       continue;
     }
     todo.push_back(&r);
   }
+  remove_partials(opt.out / "runs", mine);
   if (!opt.quiet)
     std::fprintf(stderr, "campaign %s: %zu runs to do, %zu already complete, %d jobs\n",
                  spec.name.c_str(), todo.size(), skipped, opt.jobs);
@@ -367,7 +390,7 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
     progress.update(done);
   }
   write_text_file(timing_file, timing.dump(2) + "\n");
-  remove_partials(opt.out / "runs");
+  remove_partials(opt.out / "runs", mine);
   if (g_stop_signal) {
     const int sig = g_stop_signal;
     g_stop_signal = 0;

@@ -1,0 +1,5 @@
+file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+vifault_test(app SOURCES ${_src} DEPS vifault::app vifault_test_main TIMEOUT 900)
+target_include_directories(test_app PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(test_app PRIVATE VIFAULT_EXE="$<TARGET_FILE:vifault>")
+add_dependencies(test_app vifault)
