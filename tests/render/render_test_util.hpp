@@ -7,6 +7,7 @@
 #include <string>
 
 #include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -73,6 +74,27 @@ inline Pose look_pose(const Vec3& p_W_B, double yaw, double pitch) {
   R_W_B.col(2) = fwd;               // body z = optical axis
   R_W_B.col(1) = fwd.cross(up);     // right-handed
   return Pose(R_W_B, p_W_B);
+}
+
+/// FAST corners (threshold 20, non-max suppression) and how many cells of a 4 x 4 grid hold
+/// at least one: the texture criterion for the default room.
+struct TextureStats {
+  int corners = 0;
+  int cells = 0;  ///< of 16
+};
+inline TextureStats fast_texture_stats(const cv::Mat& img) {
+  std::vector<cv::KeyPoint> kps;
+  cv::FAST(img, kps, 20, true);
+  bool occupied[16] = {};
+  for (const auto& k : kps) {
+    const int cx = std::min(3, static_cast<int>(k.pt.x * 4 / img.cols));
+    const int cy = std::min(3, static_cast<int>(k.pt.y * 4 / img.rows));
+    occupied[cy * 4 + cx] = true;
+  }
+  TextureStats s;
+  s.corners = static_cast<int>(kps.size());
+  for (bool o : occupied) s.cells += o ? 1 : 0;
+  return s;
 }
 
 /// Appends a flat quad (two triangles) with centre c, half-extent vectors a and b.
