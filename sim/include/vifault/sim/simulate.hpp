@@ -1,0 +1,92 @@
+#pragma once
+// Sequence simulation: config, in-memory simulation (IMU, camera times, ground truth) and the
+// EuRoC ASL writer with vifault.json and an optional image source (the renderer).
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "vifault/core/config.hpp"
+#include "vifault/core/sequence.hpp"
+#include "vifault/sim/generators.hpp"
+#include "vifault/sim/imu_synth.hpp"
+
+namespace vifault::sim {
+
+/// Version of the simulator's output (bump when the same config gives different bytes).
+inline constexpr const char* kSimGeneratorVersion = "vifault-sim 1";
+/// EuRoC-like start time of simulated sequences (V1_01_easy starts at 1403715273.26 s).
+inline constexpr TimeNs kDefaultStartTimeNs = 1403715273000000000LL;
+
+/// Which trajectory to follow. The trajectory has its own seed: changing the master seed
+/// changes only the sensor noise (and true biases), never the motion.
+struct TrajectoryConfig {
+  std::string type = "xr_walk";  ///< xr_walk | file | circle | static
+  std::string file;              ///< TUM file or EuRoC ground-truth CSV (type "file")
+  std::uint64_t seed = 7;        ///< trajectory seed (xr_walk), stream "trajectory.xr_walk"
+  XrWalkParams xr_walk;          ///< box, rest, speeds, look-around (duration/seed set from here)
+  CircleParams circle;
+  Vec3 static_position_m = Vec3(0.0, 0.0, 1.6);
+  double static_yaw_deg = 0.0;
+};
+
+struct SimulateConfig {
+  double duration_s = 60.0;                 ///< simulated time [s]
+  std::uint64_t seed = 42;                  ///< master seed of the sensor noise
+  TimeNs start_time_ns = kDefaultStartTimeNs;  ///< time of the first IMU sample [ns]
+  TrajectoryConfig trajectory;
+  ImuModel imu;
+  double camera_rate_hz = 20.0;  ///< must divide the IMU rate (camera times are IMU times)
+  Json render = Json::object();  ///< passed through to the renderer untouched
+
+  /// Strict parse: unknown keys, wrong types and bad values throw InputError naming `source`
+  /// and the key. Relative trajectory files are resolved against `base_dir` when given.
+  static SimulateConfig from_json(const Json& j, const std::string& source,
+                                  const std::filesystem::path& base_dir = {});
+  static SimulateConfig load(const std::filesystem::path& file);
+  /// The effective config (every key, defaults included); from_json(to_json()) round-trips.
+  Json to_json() const;
+  /// Throws InputError listing every problem (prefixed with `source`).
+  void validate(const std::string& source = "config") const;
+};
+
+/// The trajectory of a config (duration from cfg.duration_s). InputError for a missing or
+/// malformed trajectory file, or one shorter than duration_s.
+std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg);
+
+/// Number of IMU samples covering [0, duration_s] and the camera decimation (IMU samples per
+/// camera frame).
+std::size_t imu_sample_count(const SimulateConfig& cfg);
+std::size_t camera_decimation(const SimulateConfig& cfg);
+
+/// Simulates IMU, camera timestamps (EuRoC rig calibration) and ground truth in memory.
+/// has_images is false: images come from an ImageSource at write time.
+Sequence simulate_sequence(const SimulateConfig& cfg);
+Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj);
+
+/// Renders the stereo pair of camera frame `frame_index` at body pose T_W_B into left/right
+/// (CV_8UC1, the camera's resolution). Throwing aborts the write.
+using ImageCallback = std::function<void(std::size_t frame_index, TimeNs t_ns, const Pose& T_W_B,
+                                         cv::Mat& left, cv::Mat& right)>;
+
+struct WriteOptions {
+  ImageCallback images;  ///< empty: no images, vifault.json says "has_images": false
+  std::function<void(std::size_t done, std::size_t total)> progress;  ///< per camera frame
+  std::string app_version;  ///< written to vifault.json when non-empty
+};
+
+/// Writes `seq` as a EuRoC ASL folder into `dir` (which must exist; use AtomicOutputDir):
+/// mav0/... via write_euroc_metadata, PNGs into mav0/camN/data/<t_ns>.png when an image
+/// callback is given, and vifault.json (generator, version, seeds, effective config,
+/// has_images, FNV-1a 64 content hash over the CSV/YAML files in sorted path order).
+void write_sequence(const std::filesystem::path& dir, const Sequence& seq,
+                    const SimulateConfig& cfg, const WriteOptions& opt = {});
+
+/// FNV-1a 64 over "<relative path>\n<bytes>" of every .csv/.yaml file under dir, sorted by
+/// path; returned as 16 hex digits.
+std::string content_hash(const std::filesystem::path& dir);
+
+}  // namespace vifault::sim

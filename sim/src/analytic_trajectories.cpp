@@ -1,0 +1,70 @@
+// Analytic trajectories for tests: a circle with pitch oscillation, and a static pose.
+#include <cmath>
+#include <numbers>
+
+#include "motion_util.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/sim/generators.hpp"
+
+namespace vifault::sim {
+namespace {
+
+class Circle final : public Trajectory {
+ public:
+  explicit Circle(const CircleParams& p) : p_(p) {}
+  Kinematics at(TimeNs t_ns) const override {
+    const double t = ns_to_s(t_ns);
+    const double w = 2.0 * std::numbers::pi / p_.period_s;
+    const double th = w * t, r = p_.radius_m;
+    Kinematics k;
+    const Vec3 p = p_.center_m + r * Vec3(std::cos(th), std::sin(th), 0.0);
+    k.v_W = r * w * Vec3(-std::sin(th), std::cos(th), 0.0);
+    k.a_W = -r * w * w * Vec3(std::cos(th), std::sin(th), 0.0);
+    const detail::D2 yaw{th + 0.5 * std::numbers::pi, w, 0.0};  // along the tangent
+    const detail::D2 pitch = detail::sinusoid(p_.pitch_amplitude_deg * std::numbers::pi / 180.0,
+                                              2.0 * std::numbers::pi / p_.pitch_period_s, 0.0, t);
+    Mat3 R;
+    detail::head_orientation(yaw, pitch, detail::D2{}, R, k.omega_B, k.alpha_B);
+    k.T_W_B = Pose(R, p);
+    return k;
+  }
+  TimeNs t_begin_ns() const override { return 0; }
+  TimeNs t_end_ns() const override { return s_to_ns(p_.duration_s); }
+  std::string name() const override { return "circle"; }
+
+ private:
+  CircleParams p_;
+};
+
+class Static final : public Trajectory {
+ public:
+  Static(const Pose& T, double duration_s) : T_(T), duration_s_(duration_s) {}
+  Kinematics at(TimeNs) const override {
+    Kinematics k;
+    k.T_W_B = T_;
+    return k;
+  }
+  TimeNs t_begin_ns() const override { return 0; }
+  TimeNs t_end_ns() const override { return s_to_ns(duration_s_); }
+  std::string name() const override { return "static"; }
+
+ private:
+  Pose T_;
+  double duration_s_;
+};
+
+}  // namespace
+
+std::unique_ptr<Trajectory> make_circle(const CircleParams& p) {
+  if (!(p.radius_m > 0.0) || !(p.period_s > 0.0) || !(p.pitch_period_s > 0.0) ||
+      !(p.duration_s > 0.0))
+    throw InputError("circle: radius_m, period_s, pitch_period_s and duration_s must be > 0");
+  return std::make_unique<Circle>(p);
+}
+
+std::unique_ptr<Trajectory> make_static(const Pose& T_W_B, double duration_s) {
+  if (!(duration_s > 0.0)) throw InputError("static: duration_s must be > 0");
+  return std::make_unique<Static>(T_W_B, duration_s);
+}
+
+}  // namespace vifault::sim

@@ -1,0 +1,175 @@
+// In-memory sequence simulation and the EuRoC ASL writer.
+#include "vifault/sim/simulate.hpp"
+
+#include <algorithm>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
+#include "vifault/core/rng.hpp"
+
+namespace vifault::sim {
+namespace fs = std::filesystem;
+
+std::size_t imu_sample_count(const SimulateConfig& cfg) {
+  const TimeNs dt = imu_period_ns(cfg.imu.rate_hz);
+  return static_cast<std::size_t>(s_to_ns(cfg.duration_s) / dt) + 1;
+}
+
+std::size_t camera_decimation(const SimulateConfig& cfg) {
+  return static_cast<std::size_t>(std::llround(cfg.imu.rate_hz / cfg.camera_rate_hz));
+}
+
+std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
+  const TrajectoryConfig& tc = cfg.trajectory;
+  // Plan slightly past the last IMU sample so the end is always covered.
+  const double dur = cfg.duration_s + 1.0;
+  if (tc.type == "xr_walk") {
+    XrWalkParams p = tc.xr_walk;
+    p.duration_s = dur;
+    p.seed = tc.seed;
+    return make_xr_walk(p);
+  }
+  if (tc.type == "circle") {
+    CircleParams p = tc.circle;
+    p.duration_s = dur;
+    return make_circle(p);
+  }
+  if (tc.type == "static") {
+    const Mat3 R =
+        Eigen::AngleAxisd(tc.static_yaw_deg * std::numbers::pi / 180.0, Vec3::UnitZ()) *
+        R_level();
+    return make_static(Pose(R, tc.static_position_m), dur);
+  }
+  if (tc.type == "file") {
+    auto t = make_file_trajectory(tc.file);
+    const TimeNs need =
+        static_cast<TimeNs>(imu_sample_count(cfg) - 1) * imu_period_ns(cfg.imu.rate_hz);
+    const TimeNs have = t->t_end_ns() - t->t_begin_ns();
+    if (need > have)
+      throw InputError(tc.file + ": trajectory lasts " + std::to_string(ns_to_s(have)) +
+                       " s, shorter than key 'duration_s' = " + std::to_string(cfg.duration_s) +
+                       " s");
+    return t;
+  }
+  throw InputError("key 'trajectory.type': '" + tc.type +
+                   "' is not one of: circle, file, static, xr_walk");
+}
+
+Sequence simulate_sequence(const SimulateConfig& cfg) {
+  cfg.validate();
+  const auto traj = make_trajectory(cfg);
+  return simulate_sequence(cfg, *traj);
+}
+
+Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj) {
+  Sequence seq;
+  seq.has_images = false;
+  seq.cam0.calib = euroc_cam0();
+  seq.cam1.calib = euroc_cam1();
+  seq.cam0.calib.rate_hz = seq.cam1.calib.rate_hz = cfg.camera_rate_hz;
+  seq.imu_calib.rate_hz = cfg.imu.rate_hz;
+  seq.imu_calib.noise = cfg.imu.noise;
+  const std::size_t n = imu_sample_count(cfg);
+  ImuSynthesis s = synthesize_imu(traj, cfg.imu, cfg.seed, cfg.start_time_ns, n, true);
+  seq.imu = std::move(s.imu);
+  seq.groundtruth = std::move(s.groundtruth);
+  const std::size_t dec = camera_decimation(cfg);
+  for (std::size_t k = 0; k < n; k += dec) {
+    const TimeNs t = seq.imu[k].t_ns;
+    const std::string f = std::to_string(t) + ".png";
+    for (CameraStream* c : {&seq.cam0, &seq.cam1}) {
+      c->t_ns.push_back(t);
+      c->filenames.push_back(f);
+    }
+  }
+  return seq;
+}
+
+std::string content_hash(const fs::path& dir) {
+  std::vector<std::string> rel;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string ext = e.path().extension().string();
+    if (ext == ".csv" || ext == ".yaml") rel.push_back(fs::relative(e.path(), dir).generic_string());
+  }
+  std::sort(rel.begin(), rel.end());
+  std::string all;
+  for (const auto& r : rel) {
+    all += r;
+    all += '\n';
+    all += read_text_file(dir / r);
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, fnv1a64(all));
+  return buf;
+}
+
+namespace {
+
+/// Pose of the body at camera time t (the ground truth holds every IMU time).
+const Pose& pose_at(const Sequence& seq, TimeNs t, std::size_t& cursor) {
+  while (cursor + 1 < seq.groundtruth.size() && seq.groundtruth[cursor].t_ns < t) ++cursor;
+  if (seq.groundtruth.empty() || seq.groundtruth[cursor].t_ns != t)
+    throw RuntimeFailure("write_sequence: no ground-truth pose at camera time " +
+                         std::to_string(t));
+  return seq.groundtruth[cursor].T_W_B;
+}
+
+void check_image(const cv::Mat& m, const CameraCalib& c, std::size_t i, const char* which) {
+  if (m.type() != CV_8UC1 || m.cols != c.model.width() || m.rows != c.model.height())
+    throw RuntimeFailure(std::string("image source: ") + which + " image of frame " +
+                         std::to_string(i) + " is not " + std::to_string(c.model.width()) + "x" +
+                         std::to_string(c.model.height()) + " 8-bit grey");
+}
+
+}  // namespace
+
+void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConfig& cfg,
+                    const WriteOptions& opt) {
+  Sequence out = seq;
+  out.has_images = static_cast<bool>(opt.images);
+  write_euroc_metadata(dir, out);
+  const std::size_t nf = seq.cam0.t_ns.size();
+  if (opt.images) {
+    const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 3};
+    std::size_t cursor = 0;
+    for (std::size_t i = 0; i < nf; ++i) {
+      const TimeNs t = seq.cam0.t_ns[i];
+      cv::Mat left, right;
+      opt.images(i, t, pose_at(seq, t, cursor), left, right);
+      check_image(left, seq.cam0.calib, i, "left");
+      check_image(right, seq.cam1.calib, i, "right");
+      const fs::path f0 = dir / "mav0" / "cam0" / "data" / seq.cam0.filenames[i];
+      const fs::path f1 = dir / "mav0" / "cam1" / "data" / seq.cam1.filenames[i];
+      if (!cv::imwrite(f0.string(), left, png) || !cv::imwrite(f1.string(), right, png))
+        throw RuntimeFailure(f0.parent_path().string() + ": cannot write PNG of frame " +
+                             std::to_string(i));
+      if (opt.progress) opt.progress(i + 1, nf);
+    }
+  } else if (opt.progress) {
+    opt.progress(nf, nf);
+  }
+  Json meta;
+  meta["generator"] = "vifault simulate";
+  meta["generator_version"] = kSimGeneratorVersion;
+  if (!opt.app_version.empty()) meta["app_version"] = opt.app_version;
+  meta["seed"] = cfg.seed;
+  meta["trajectory_seed"] = cfg.trajectory.seed;
+  meta["trajectory"] = cfg.trajectory.type;
+  meta["has_images"] = out.has_images;
+  meta["imu_samples"] = seq.imu.size();
+  meta["camera_frames"] = nf;
+  meta["config"] = cfg.to_json();
+  meta["content_hash"] = {{"algorithm", "fnv1a64"},
+                          {"covers", "mav0/**/*.csv and *.yaml, sorted by path"},
+                          {"value", content_hash(dir)}};
+  write_text_file(dir / "vifault.json", meta.dump(2) + "\n");
+}
+
+}  // namespace vifault::sim

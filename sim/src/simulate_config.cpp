@@ -1,0 +1,243 @@
+// SimulateConfig: strict JSON parsing, effective config, validation.
+#include <cmath>
+#include <limits>
+
+#include "vifault/core/error.hpp"
+#include "vifault/sim/simulate.hpp"
+
+namespace vifault::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+void get_vec3(JsonReader& r, const std::string& key, Vec3& out) {
+  if (!r.has(key)) return;
+  std::vector<double> v;
+  r.get(key, v);
+  if (v.size() != 3) r.fail(key, "expected an array of 3 numbers, got " + std::to_string(v.size()));
+  for (double x : v)
+    if (!std::isfinite(x)) r.fail(key, "expected finite numbers");
+  out = Vec3(v[0], v[1], v[2]);
+}
+
+Json vec3_json(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+void read_triad(JsonReader r, TriadModel& t) {
+  get_vec3(r, "bias_init", t.bias_init);
+  r.get_in("turn_on_sigma", t.turn_on_sigma, 0.0, kInf);
+  get_vec3(r, "scale", t.scale);
+  if (r.has("misalignment")) {
+    std::vector<double> v;
+    r.get("misalignment", v);
+    if (v.size() != 6)
+      r.fail("misalignment", "expected 6 numbers (xy, xz, yx, yz, zx, zy), got " +
+                                 std::to_string(v.size()));
+    for (std::size_t i = 0; i < 6; ++i) {
+      if (!std::isfinite(v[i]) || std::abs(v[i]) > 0.1)
+        r.fail("misalignment", "expected finite numbers with |x| <= 0.1 rad");
+      t.misalignment[i] = v[i];
+    }
+  }
+  r.get_in("saturation", t.saturation, 0.0, kInf);
+  r.get_in("resolution", t.resolution, 0.0, kInf);
+  r.finish();
+}
+
+Json triad_json(const TriadModel& t) {
+  Json j;
+  j["bias_init"] = vec3_json(t.bias_init);
+  j["turn_on_sigma"] = t.turn_on_sigma;
+  j["scale"] = vec3_json(t.scale);
+  j["misalignment"] = Json::array();
+  for (double x : t.misalignment) j["misalignment"].push_back(x);
+  j["saturation"] = t.saturation;
+  j["resolution"] = t.resolution;
+  return j;
+}
+
+}  // namespace
+
+SimulateConfig SimulateConfig::from_json(const Json& j, const std::string& source,
+                                         const std::filesystem::path& base_dir) {
+  SimulateConfig c;
+  JsonReader r(j, source);
+  r.get_in("duration_s", c.duration_s, 1e-3, 7.0 * 86400.0);
+  {
+    unsigned long long s = c.seed;
+    r.get("seed", s);
+    c.seed = s;
+  }
+  {
+    long long t = c.start_time_ns;
+    r.get("start_time_ns", t);
+    if (t < 0) r.fail("start_time_ns", "expected a non-negative time in ns");
+    c.start_time_ns = t;
+  }
+  {
+    JsonReader t = r.child("trajectory");
+    TrajectoryConfig& tc = c.trajectory;
+    t.get_enum("type", tc.type, {"xr_walk", "file", "circle", "static"});
+    t.get("file", tc.file);
+    if (!tc.file.empty() && !base_dir.empty() && std::filesystem::path(tc.file).is_relative())
+      tc.file = (base_dir / tc.file).string();
+    unsigned long long s = tc.seed;
+    t.get("seed", s);
+    tc.seed = s;
+    XrWalkParams& w = tc.xr_walk;
+    get_vec3(t, "box_min_m", w.box_min_m);
+    get_vec3(t, "box_max_m", w.box_max_m);
+    {
+      JsonReader x = t.child("xr_walk");
+      x.get_in("margin_m", w.margin_m, 0.0, 10.0);
+      x.get_in("rest_s", w.rest_s, 2.0, 3600.0);
+      x.get_in("eye_height_min_m", w.eye_height_min_m, 0.0, 10.0);
+      x.get_in("eye_height_max_m", w.eye_height_max_m, 0.0, 10.0);
+      x.get_in("speed_min_m_s", w.speed_min_m_s, 0.05, 3.0);
+      x.get_in("speed_max_m_s", w.speed_max_m_s, 0.05, 3.0);
+      x.get_in("pause_min_s", w.pause_min_s, 0.0, 600.0);
+      x.get_in("pause_max_s", w.pause_max_s, 0.0, 600.0);
+      x.get_in("yaw_max_deg", w.yaw_max_deg, 0.0, 90.0);
+      x.get_in("pitch_max_deg", w.pitch_max_deg, 0.0, 60.0);
+      x.get_in("roll_max_deg", w.roll_max_deg, 0.0, 30.0);
+      x.get_in("bob_amplitude_m", w.bob_amplitude_m, 0.0, 0.2);
+      x.get_in("step_frequency_hz", w.step_frequency_hz, 0.1, 5.0);
+      x.get_in("sway_amplitude_m", w.sway_amplitude_m, 0.0, 0.2);
+      x.finish();
+    }
+    {
+      JsonReader x = t.child("circle");
+      get_vec3(x, "center_m", tc.circle.center_m);
+      x.get_in("radius_m", tc.circle.radius_m, 1e-3, 1e3);
+      x.get_in("period_s", tc.circle.period_s, 0.1, 1e5);
+      x.get_in("pitch_amplitude_deg", tc.circle.pitch_amplitude_deg, 0.0, 80.0);
+      x.get_in("pitch_period_s", tc.circle.pitch_period_s, 0.1, 1e5);
+      x.finish();
+    }
+    {
+      JsonReader x = t.child("static");
+      get_vec3(x, "position_m", tc.static_position_m);
+      x.get_in("yaw_deg", tc.static_yaw_deg, -360.0, 360.0);
+      x.finish();
+    }
+    t.finish();
+  }
+  {
+    JsonReader m = r.child("imu");
+    m.get_in("rate_hz", c.imu.rate_hz, 1.0, 10000.0);
+    {
+      JsonReader n = m.child("noise");
+      n.get_in("gyro_noise_density", c.imu.noise.gyro_noise_density, 0.0, 1.0);
+      n.get_in("gyro_random_walk", c.imu.noise.gyro_random_walk, 0.0, 1.0);
+      n.get_in("accel_noise_density", c.imu.noise.accel_noise_density, 0.0, 10.0);
+      n.get_in("accel_random_walk", c.imu.noise.accel_random_walk, 0.0, 10.0);
+      n.finish();
+    }
+    m.get("white_noise", c.imu.white_noise);
+    m.get("bias_walk", c.imu.bias_walk);
+    read_triad(m.child("gyro"), c.imu.gyro);
+    read_triad(m.child("accel"), c.imu.accel);
+    m.finish();
+  }
+  {
+    JsonReader cam = r.child("camera");
+    cam.get_in("rate_hz", c.camera_rate_hz, 0.1, 1000.0);
+    cam.finish();
+  }
+  if (const Json* rj = r.raw("render")) {
+    if (!rj->is_object()) r.fail("render", "expected an object, got " + rj->dump());
+    c.render = *rj;
+  }
+  r.finish();
+  c.validate(source);
+  return c;
+}
+
+SimulateConfig SimulateConfig::load(const std::filesystem::path& file) {
+  return from_json(load_json_file(file), file.string(), file.parent_path());
+}
+
+Json SimulateConfig::to_json() const {
+  Json j;
+  j["duration_s"] = duration_s;
+  j["seed"] = seed;
+  j["start_time_ns"] = start_time_ns;
+  const TrajectoryConfig& tc = trajectory;
+  const XrWalkParams& w = tc.xr_walk;
+  Json t;
+  t["type"] = tc.type;
+  t["file"] = tc.file;
+  t["seed"] = tc.seed;
+  t["box_min_m"] = vec3_json(w.box_min_m);
+  t["box_max_m"] = vec3_json(w.box_max_m);
+  t["xr_walk"] = {{"margin_m", w.margin_m},
+                  {"rest_s", w.rest_s},
+                  {"eye_height_min_m", w.eye_height_min_m},
+                  {"eye_height_max_m", w.eye_height_max_m},
+                  {"speed_min_m_s", w.speed_min_m_s},
+                  {"speed_max_m_s", w.speed_max_m_s},
+                  {"pause_min_s", w.pause_min_s},
+                  {"pause_max_s", w.pause_max_s},
+                  {"yaw_max_deg", w.yaw_max_deg},
+                  {"pitch_max_deg", w.pitch_max_deg},
+                  {"roll_max_deg", w.roll_max_deg},
+                  {"bob_amplitude_m", w.bob_amplitude_m},
+                  {"step_frequency_hz", w.step_frequency_hz},
+                  {"sway_amplitude_m", w.sway_amplitude_m}};
+  t["circle"] = {{"center_m", vec3_json(tc.circle.center_m)},
+                 {"radius_m", tc.circle.radius_m},
+                 {"period_s", tc.circle.period_s},
+                 {"pitch_amplitude_deg", tc.circle.pitch_amplitude_deg},
+                 {"pitch_period_s", tc.circle.pitch_period_s}};
+  t["static"] = {{"position_m", vec3_json(tc.static_position_m)}, {"yaw_deg", tc.static_yaw_deg}};
+  j["trajectory"] = t;
+  Json m;
+  m["rate_hz"] = imu.rate_hz;
+  m["noise"] = {{"gyro_noise_density", imu.noise.gyro_noise_density},
+                {"gyro_random_walk", imu.noise.gyro_random_walk},
+                {"accel_noise_density", imu.noise.accel_noise_density},
+                {"accel_random_walk", imu.noise.accel_random_walk}};
+  m["white_noise"] = imu.white_noise;
+  m["bias_walk"] = imu.bias_walk;
+  m["gyro"] = triad_json(imu.gyro);
+  m["accel"] = triad_json(imu.accel);
+  j["imu"] = m;
+  j["camera"] = {{"rate_hz", camera_rate_hz}};
+  j["render"] = render;
+  return j;
+}
+
+void SimulateConfig::validate(const std::string& source) const {
+  std::string problems;
+  auto add = [&](const std::string& s) { problems += "\n  " + s; };
+  const XrWalkParams& w = trajectory.xr_walk;
+  for (int i = 0; i < 3; ++i)
+    if (!(w.box_min_m[i] < w.box_max_m[i]))
+      add("key 'trajectory.box_min_m' must be below 'trajectory.box_max_m' on every axis");
+  if (w.eye_height_min_m > w.eye_height_max_m)
+    add("key 'trajectory.xr_walk.eye_height_min_m' exceeds 'eye_height_max_m'");
+  if (w.speed_min_m_s > w.speed_max_m_s)
+    add("key 'trajectory.xr_walk.speed_min_m_s' exceeds 'speed_max_m_s'");
+  if (w.pause_min_s > w.pause_max_s)
+    add("key 'trajectory.xr_walk.pause_min_s' exceeds 'pause_max_s'");
+  if (trajectory.type == "xr_walk" &&
+      (w.eye_height_min_m - w.bob_amplitude_m < w.box_min_m.z() ||
+       w.eye_height_max_m + w.bob_amplitude_m > w.box_max_m.z()))
+    add("keys 'trajectory.xr_walk.eye_height_*_m' (plus bob) must lie inside the box's z range");
+  if (trajectory.type == "file" && trajectory.file.empty())
+    add("key 'trajectory.file' must name a TUM or EuRoC ground-truth file for type 'file'");
+  if (!(imu.rate_hz > 0.0)) add("key 'imu.rate_hz' must be > 0");
+  if (!(camera_rate_hz > 0.0)) {
+    add("key 'camera.rate_hz' must be > 0");
+  } else if (imu.rate_hz > 0.0) {
+    const double ratio = imu.rate_hz / camera_rate_hz;
+    const TimeNs dt = imu_period_ns(imu.rate_hz);
+    const long long r = std::llround(ratio);
+    if (r < 1 || std::abs(ratio - static_cast<double>(r)) > 1e-9 ||
+        std::llabs(dt * r - static_cast<TimeNs>(std::llround(1e9 / camera_rate_hz))) > 0)
+      add("key 'camera.rate_hz' must divide 'imu.rate_hz' (camera times are IMU times)");
+  }
+  if (!(duration_s > 0.0)) add("key 'duration_s' must be > 0");
+  if (!problems.empty()) throw InputError(source + ": invalid simulate config:" + problems);
+}
+
+}  // namespace vifault::sim
