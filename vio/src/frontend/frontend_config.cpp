@@ -39,6 +39,7 @@ std::vector<std::string> FrontendConfig::problems() const {
   need(clahe_clip_limit > 0.0, "clahe_clip_limit must be > 0");
   need(clahe_tiles >= 1 && clahe_tiles <= 64, "clahe_tiles must be in 1 .. 64");
   need(black_max_mean >= 0.0 && black_max_mean < 255.0, "black_max_mean must be in [0, 255)");
+  need(blank_max_std >= 0.0 && blank_max_std < 128.0, "blank_max_std must be in [0, 128)");
   need(saturated_level >= 1 && saturated_level <= 255, "saturated_level must be in 1 .. 255");
   need(frozen_max_abs_diff >= 0.0 && frozen_max_abs_diff < 255.0,
        "frozen_max_abs_diff must be in [0, 255)");
@@ -83,7 +84,8 @@ FrontendConfig read_frontend_config(JsonReader& r) {
   r.get("black_max_mean", c.black_max_mean);
   r.get_in("saturated_level", c.saturated_level, 1, 255);
   r.get("frozen_max_abs_diff", c.frozen_max_abs_diff);
-  r.get("black_as_missing", c.black_as_missing);
+  r.get("blank_max_std", c.blank_max_std);
+  r.get("blank_as_missing", c.blank_as_missing);
   r.get("frozen_as_missing", c.frozen_as_missing);
   r.finish();
   const auto p = c.problems();
@@ -130,24 +132,27 @@ Json to_json(const FrontendConfig& c) {
   j["black_max_mean"] = c.black_max_mean;
   j["saturated_level"] = c.saturated_level;
   j["frozen_max_abs_diff"] = c.frozen_max_abs_diff;
-  j["black_as_missing"] = c.black_as_missing;
+  j["blank_max_std"] = c.blank_max_std;
+  j["blank_as_missing"] = c.blank_as_missing;
   j["frozen_as_missing"] = c.frozen_as_missing;
   return j;
 }
 
 std::string frontend_stats_csv_header() {
-  return "t_ns,index,missing0,missing1,black0,black1,frozen0,frozen1,mean0,mean1,saturated0,"
-         "saturated1,used0,used1,tracked,lost,ransac_rejected,new_features,features,"
+  return "t_ns,index,missing0,missing1,black0,black1,blank0,blank1,frozen0,frozen1,mean0,"
+         "mean1,std0,std1,saturated0,saturated1,used0,used1,tracked,lost,ransac_rejected,new_features,features,"
          "stereo_matched,stereo_rejected";
 }
 
 std::string frontend_stats_csv_row(const FrontendStats& s) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "%lld,%lld,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.6f,%.6f,%d,%d,%d,%d,%d,%d,%d,%d,%d",
+                "%lld,%lld,%d,%d,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.6f,%.6f,%d,%d,%d,%d,%d,%d,%d,%d,%d",
                 static_cast<long long>(s.t_ns), static_cast<long long>(s.index),
                 int(s.missing[0]), int(s.missing[1]), int(s.black[0]), int(s.black[1]),
+                int(s.blank[0]), int(s.blank[1]),
                 int(s.frozen[0]), int(s.frozen[1]), s.mean_intensity[0], s.mean_intensity[1],
+                s.std_intensity[0], s.std_intensity[1],
                 s.saturated_fraction[0], s.saturated_fraction[1], int(s.used[0]),
                 int(s.used[1]), s.tracked, s.lost, s.ransac_rejected, s.new_features, s.features,
                 s.stereo_matched, s.stereo_rejected);

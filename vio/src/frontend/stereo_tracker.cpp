@@ -60,28 +60,34 @@ void StereoTracker::image_health(int cam, const cv::Mat& img) {
                      std::to_string(img.rows) + " type " + std::to_string(img.type()) +
                      ", expected " + std::to_string(m.width()) + "x" + std::to_string(m.height()) +
                      " 8-bit grey (CV_8UC1)");
-  std::uint64_t sum = 0, sat = 0;
+  std::uint64_t sum = 0, sum2 = 0, sat = 0;
   const int level = cfg_.saturated_level;
   for (int r = 0; r < img.rows; ++r) {
     const std::uint8_t* row = img.ptr<std::uint8_t>(r);
-    std::uint64_t rs = 0, rsat = 0;
+    std::uint64_t rs = 0, rs2 = 0, rsat = 0;
     for (int c = 0; c < img.cols; ++c) {
-      rs += row[c];
-      rsat += row[c] >= level ? 1u : 0u;
+      const std::uint32_t v = row[c];
+      rs += v;
+      rs2 += v * v;
+      rsat += v >= std::uint32_t(level) ? 1u : 0u;
     }
     sum += rs;
+    sum2 += rs2;
     sat += rsat;
   }
   const double n = double(img.total());
-  stats_.mean_intensity[cam] = double(sum) / n;
+  const double mean = double(sum) / n;
+  stats_.mean_intensity[cam] = mean;
+  stats_.std_intensity[cam] = std::sqrt(std::max(0.0, double(sum2) / n - mean * mean));
   stats_.saturated_fraction[cam] = double(sat) / n;
-  stats_.black[cam] = stats_.mean_intensity[cam] <= cfg_.black_max_mean;
+  stats_.black[cam] = mean <= cfg_.black_max_mean;
+  stats_.blank[cam] = stats_.black[cam] || stats_.std_intensity[cam] <= cfg_.blank_max_std;
   const cv::Mat& last = last_raw_[cam];
   if (!last.empty() && last.size() == img.size()) {
     stats_.frozen[cam] = cv::norm(img, last, cv::NORM_INF) <= cfg_.frozen_max_abs_diff;
   }
   if (!stats_.frozen[cam]) img.copyTo(last_raw_[cam]);
-  stats_.used[cam] = !(stats_.black[cam] && cfg_.black_as_missing) &&
+  stats_.used[cam] = !(stats_.blank[cam] && cfg_.blank_as_missing) &&
                      !(stats_.frozen[cam] && cfg_.frozen_as_missing);
 }
 

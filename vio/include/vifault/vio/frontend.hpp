@@ -50,9 +50,10 @@ struct FrontendConfig {
   double clahe_clip_limit = 2.0;
   int clahe_tiles = 8;
   double black_max_mean = 8.0;     ///< a frame with mean intensity <= this is "black"
+  double blank_max_std = 2.0;      ///< a frame with intensity std <= this is "blank" (uniform)
   int saturated_level = 250;       ///< pixels >= this count as saturated [grey levels]
   double frozen_max_abs_diff = 0;  ///< a frame this close (max |diff|) to the previous is frozen
-  bool black_as_missing = true;    ///< treat a black frame like a missing one
+  bool blank_as_missing = true;    ///< treat a black or blank frame like a missing one
   bool frozen_as_missing = true;   ///< treat a frozen (repeated) frame like a missing one
 
   /// Every problem with the values (empty if valid); cross-field checks included.
@@ -73,8 +74,10 @@ struct FrontendStats {
   // Image health, per camera (0 left, 1 right). Mean and saturation are of the raw image.
   bool missing[2] = {false, false};
   bool black[2] = {false, false};
+  bool blank[2] = {false, false};              ///< uniform (black, white, grey): no texture
   bool frozen[2] = {false, false};
   double mean_intensity[2] = {0.0, 0.0};       ///< [grey levels]; 0 when missing
+  double std_intensity[2] = {0.0, 0.0};        ///< [grey levels]; 0 when missing
   double saturated_fraction[2] = {0.0, 0.0};   ///< fraction of pixels >= saturated_level
   bool used[2] = {false, false};               ///< the image was used for tracking
   // Tracking.
