@@ -1,0 +1,56 @@
+#pragma once
+// Configuration of the MSCKF backend: JSON struct with in-class defaults, strict parsing and
+// validation (every problem listed).
+#include <string>
+#include <vector>
+
+#include "vifault/core/config.hpp"
+
+namespace vifault::vio {
+
+struct MsckfConfig {
+  // Sliding window and measurement model.
+  int max_clones = 11;              ///< cloned poses kept in the window
+  double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
+  double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold
+  int min_track_clones = 2;         ///< a track needs observations in this many clones
+  int max_features_per_update = 60; ///< cap on features used per frame (most observations first)
+  double min_depth_m = 0.2;         ///< triangulated depth in the anchor camera [m]
+  double max_depth_m = 60.0;
+  double max_triangulation_cond = 1e4;   ///< largest condition number of the linear triangulation
+  double max_reprojection_px = 6.0;      ///< mean reprojection error after triangulation [px]
+  int triangulation_iterations = 8;
+  bool fej = true;  ///< first-estimate Jacobians (clones and IMU propagation)
+
+  // IMU handling and faults.
+  double imu_noise_scale = 1.0;     ///< multiplies the sensor.yaml noise densities
+  double imu_gap_max_s = 0.025;     ///< spacing above which the IMU is considered missing [s]
+  double fallback_accel_sigma = 2.0;  ///< constant-velocity fallback [m/s^2/sqrt(Hz)]
+  double fallback_gyro_sigma = 0.5;   ///< constant-velocity fallback [rad/s/sqrt(Hz)]
+  double max_imu_abs_gyro = 35.0;     ///< samples beyond are rejected [rad/s]
+  double max_imu_abs_accel = 160.0;   ///< samples beyond are rejected [m/s^2]
+
+  // Initialization.
+  double static_window_s = 1.0;       ///< rest-detection window [s]
+  double static_max_accel_std = 0.08; ///< accel std over the window below which at rest [m/s^2]
+  double static_max_gyro_std = 0.02;  ///< gyro std [rad/s]
+  double init_sigma_rollpitch = 0.01; ///< [rad]
+  double init_sigma_yaw = 1e-3;       ///< [rad]
+  double init_sigma_pos = 1e-3;       ///< [m]
+  double init_sigma_vel = 0.02;       ///< [m/s]
+  double init_sigma_bg = 2e-3;        ///< [rad/s]
+  double init_sigma_ba = 0.05;        ///< [m/s^2]
+
+  // Guards.
+  double max_position_sigma_m = 50.0;  ///< above this the filter reports divergence
+
+  /// All problems, empty if valid.
+  std::vector<std::string> validate() const;
+};
+
+/// Parses `j` strictly (unknown keys throw), then validates; throws InputError naming
+/// `source` and the key.
+MsckfConfig parse_msckf_config(const Json& j, const std::string& source);
+Json to_json(const MsckfConfig& c);
+
+}  // namespace vifault::vio

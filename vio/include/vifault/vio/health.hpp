@@ -1,0 +1,53 @@
+#pragma once
+// Per-frame health of the estimator, written as health.csv.
+#include <cstdint>
+#include <string>
+
+#include "vifault/core/time.hpp"
+
+namespace vifault::vio {
+
+enum class Mode {
+  kUninitialized,  ///< waiting for rest (static init)
+  kVisualInertial, ///< propagated and updated with features
+  kImuOnly,        ///< no usable frame: propagated on IMU alone
+  kImuFallback,    ///< IMU missing in the interval: constant-velocity fallback used
+  kRejected,       ///< frame rejected (out of order / non-finite); pose is the current state
+};
+std::string to_string(Mode m);
+
+/// Bit flags of what happened since the previous frame.
+enum HealthFlag : std::uint32_t {
+  kFlagImuNonFinite = 1u << 0,      ///< a non-finite or out-of-range IMU sample was rejected
+  kFlagImuOutOfOrder = 1u << 1,     ///< an IMU sample older than the last one was rejected
+  kFlagImuGap = 1u << 2,            ///< fallback used for an IMU gap
+  kFlagFrameOutOfOrder = 1u << 3,   ///< the frame time was not after the previous frame
+  kFlagObsNonFinite = 1u << 4,      ///< non-finite / invalid observations dropped
+  kFlagCovarianceFixed = 1u << 5,   ///< covariance needed clamping
+  kFlagUpdateReverted = 1u << 6,    ///< the update produced non-finite values and was undone
+  kFlagDiverged = 1u << 7,          ///< position sigma above the configured limit
+  kFlagNoImu = 1u << 8,             ///< no IMU sample at all before this frame
+};
+
+struct FrameHealth {
+  TimeNs t_ns = 0;
+  std::int64_t index = 0;
+  Mode mode = Mode::kUninitialized;
+  std::uint32_t flags = 0;
+  int n_obs = 0;             ///< observations received
+  int n_tracks = 0;          ///< tracks in the window database
+  int n_candidates = 0;      ///< tracks ready for an update
+  int n_used = 0;            ///< features used in the update
+  int n_gated = 0;           ///< rejected by the chi-square gate
+  int n_triangulation_failed = 0;
+  int n_rows = 0;            ///< measurement rows after null-space projection
+  double innovation_rms_px = 0.0;  ///< rms of the residuals of the used features [px]
+  double chi2_mean = 0.0;          ///< mean of chi2 / dof over the used features
+  double imu_gap_s = 0.0;          ///< largest IMU spacing in the propagation interval [s]
+  double pos_sigma_m = 0.0;        ///< sqrt of the trace of the position covariance [m]
+};
+
+std::string health_csv_header();
+std::string health_csv_row(const FrameHealth& h);
+
+}  // namespace vifault::vio

@@ -1,0 +1,64 @@
+#pragma once
+// Filter state: IMU state, sliding window of cloned body poses, joint covariance.
+//
+// Error state (left / world-frame perturbation): R_W_B = Exp(dtheta) * R_hat, p = p_hat + dp,
+// v = v_hat + dv, bg = bg_hat + dbg, ba = ba_hat + dba. Order in the covariance:
+// [dtheta(0..2) dp(3..5) dv(6..8) dbg(9..11) dba(12..14)], then per clone [dtheta dp].
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vifault/core/lie.hpp"
+#include "vifault/core/time.hpp"
+
+namespace vifault::vio {
+
+inline constexpr int kImuDim = 15;
+inline constexpr int kCloneDim = 6;
+using Mat15 = Eigen::Matrix<double, 15, 15>;
+using Vec15 = Eigen::Matrix<double, 15, 1>;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+/// Navigation state of the body (IMU) frame.
+struct ImuState {
+  TimeNs t_ns = 0;
+  Quat q_W_B = Quat::Identity();
+  Vec3 p_W_B = Vec3::Zero();  ///< [m]
+  Vec3 v_W_B = Vec3::Zero();  ///< [m/s]
+  Vec3 bg = Vec3::Zero();     ///< gyro bias [rad/s]
+  Vec3 ba = Vec3::Zero();     ///< accel bias [m/s^2]
+};
+
+/// A cloned body pose at a camera time. `*_fej` hold the first estimate (the propagated value
+/// when cloned) used for the measurement Jacobians.
+struct Clone {
+  TimeNs t_ns = 0;
+  Quat q_W_B = Quat::Identity();
+  Vec3 p_W_B = Vec3::Zero();
+  Quat q_fej = Quat::Identity();
+  Vec3 p_fej = Vec3::Zero();
+};
+
+struct FilterState {
+  ImuState imu;
+  /// First estimates of the IMU state at imu.t_ns (the propagated value before the update).
+  Quat q_fej = Quat::Identity();
+  Vec3 p_fej = Vec3::Zero();
+  Vec3 v_fej = Vec3::Zero();
+  std::vector<Clone> clones;  ///< oldest first
+  Eigen::MatrixXd P;          ///< (15 + 6 * clones) square
+
+  int dim() const { return kImuDim + kCloneDim * static_cast<int>(clones.size()); }
+  static int clone_offset(int i) { return kImuDim + kCloneDim * i; }
+};
+
+/// Applies an error-state correction dx (size dim()) to the nominal state.
+void apply_correction(FilterState& s, const Eigen::VectorXd& dx);
+
+/// Makes P symmetric and clamps tiny or negative diagonal entries to `min_var`; returns true
+/// if something had to be clamped.
+bool condition_covariance(Eigen::MatrixXd& P, double min_var = 1e-14);
+
+bool is_finite(const FilterState& s);
+
+}  // namespace vifault::vio

@@ -1,0 +1,65 @@
+#pragma once
+// MSCKF measurement update pieces: triangulation, feature Jacobians, left null-space
+// projection, chi-square gate, measurement compression.
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vifault/core/camera.hpp"
+#include "vifault/vio/state.hpp"
+
+namespace vifault::vio {
+
+/// One observation of a feature in the window: clone index, camera, distorted pixel and its
+/// undistorted normalized coordinates.
+struct WindowObservation {
+  int clone = 0;
+  int cam = 0;
+  Vec2 uv = Vec2::Zero();
+  Vec2 m = Vec2::Zero();
+};
+
+/// The fixed stereo rig.
+struct Rig {
+  CameraCalib cam[2];
+  Pose T_C_B[2];  ///< inverse extrinsics
+  explicit Rig(const CameraCalib& c0 = euroc_cam0(), const CameraCalib& c1 = euroc_cam1());
+};
+
+enum class TriangulationStatus { kOk, kTooFewViews, kIllConditioned, kBadDepth, kLargeError };
+
+/// Multi-view triangulation: linear initial guess from the bearings, then Gauss-Newton on the
+/// inverse depth (alpha, beta, rho) in the first observation's camera, on normalized
+/// coordinates. Clone poses are the current estimates.
+TriangulationStatus triangulate(const std::vector<Clone>& clones, const Rig& rig,
+                                const std::vector<WindowObservation>& obs, int iterations,
+                                double min_depth_m, double max_depth_m, double max_cond,
+                                Vec3& p_W);
+
+/// Residual r = uv - h(x, p_W) (size 2 n), the Jacobian w.r.t. the clones observed (compact:
+/// columns 6 k .. 6 k + 5 for clones[k] in `clone_ids`) and w.r.t. p_W. Uses the first
+/// estimates of the clones when `fej`. Returns false if the point is behind a camera.
+bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
+                      const std::vector<WindowObservation>& obs, const Vec3& p_W, bool fej,
+                      std::vector<int>& clone_ids, Eigen::MatrixXd& H_x, Eigen::MatrixXd& H_f,
+                      Eigen::VectorXd& r);
+
+/// Left null-space projection: with H_f = Q [R; 0], replaces (H_x, r) by the rows of Q^T
+/// [H_x r] orthogonal to the range of H_f (2 n - 3 rows). Noise stays isotropic.
+void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r);
+
+/// 95% quantile of the chi-square distribution with `dof` degrees of freedom: exact table up to
+/// 30, Wilson-Hilferty above (relative error < 0.1%).
+double chi2_95(int dof);
+
+/// Mahalanobis distance r^T (H P H^T + sigma^2 I)^-1 r with H compact over `clone_ids`.
+double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
+                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2);
+
+/// EKF update with a stack of measurements of isotropic noise sigma2 (H full width, dim()
+/// columns). Compresses by QR when there are more rows than columns. Returns dx.
+Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
+                           double sigma2);
+
+}  // namespace vifault::vio

@@ -1,0 +1,117 @@
+#include "vifault/vio/config.hpp"
+
+#include <sstream>
+
+#include "vifault/core/error.hpp"
+
+namespace vifault::vio {
+
+std::vector<std::string> MsckfConfig::validate() const {
+  std::vector<std::string> e;
+  auto pos = [&](double v, const char* k) {
+    if (!(v > 0.0)) e.push_back(std::string(k) + " must be > 0");
+  };
+  if (max_clones < 3 || max_clones > 40) e.push_back("max_clones must be in [3, 40]");
+  if (min_track_clones < 2 || min_track_clones > max_clones)
+    e.push_back("min_track_clones must be in [2, max_clones]");
+  if (max_features_per_update < 1) e.push_back("max_features_per_update must be >= 1");
+  if (triangulation_iterations < 1) e.push_back("triangulation_iterations must be >= 1");
+  pos(sigma_px, "sigma_px");
+  pos(chi2_multiplier, "chi2_multiplier");
+  pos(min_depth_m, "min_depth_m");
+  if (!(max_depth_m > min_depth_m)) e.push_back("max_depth_m must be > min_depth_m");
+  if (!(max_triangulation_cond > 1.0)) e.push_back("max_triangulation_cond must be > 1");
+  pos(max_reprojection_px, "max_reprojection_px");
+  pos(imu_noise_scale, "imu_noise_scale");
+  pos(imu_gap_max_s, "imu_gap_max_s");
+  pos(fallback_accel_sigma, "fallback_accel_sigma");
+  pos(fallback_gyro_sigma, "fallback_gyro_sigma");
+  pos(max_imu_abs_gyro, "max_imu_abs_gyro");
+  pos(max_imu_abs_accel, "max_imu_abs_accel");
+  pos(static_window_s, "static_window_s");
+  pos(static_max_accel_std, "static_max_accel_std");
+  pos(static_max_gyro_std, "static_max_gyro_std");
+  pos(init_sigma_rollpitch, "init_sigma_rollpitch");
+  pos(init_sigma_yaw, "init_sigma_yaw");
+  pos(init_sigma_pos, "init_sigma_pos");
+  pos(init_sigma_vel, "init_sigma_vel");
+  pos(init_sigma_bg, "init_sigma_bg");
+  pos(init_sigma_ba, "init_sigma_ba");
+  pos(max_position_sigma_m, "max_position_sigma_m");
+  return e;
+}
+
+MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
+  MsckfConfig c;
+  JsonReader r(j, source);
+  r.get_in("max_clones", c.max_clones, 3, 40);
+  r.get("sigma_px", c.sigma_px);
+  r.get("chi2_multiplier", c.chi2_multiplier);
+  r.get("min_track_clones", c.min_track_clones);
+  r.get("max_features_per_update", c.max_features_per_update);
+  r.get("min_depth_m", c.min_depth_m);
+  r.get("max_depth_m", c.max_depth_m);
+  r.get("max_triangulation_cond", c.max_triangulation_cond);
+  r.get("max_reprojection_px", c.max_reprojection_px);
+  r.get("triangulation_iterations", c.triangulation_iterations);
+  r.get("fej", c.fej);
+  r.get("imu_noise_scale", c.imu_noise_scale);
+  r.get("imu_gap_max_s", c.imu_gap_max_s);
+  r.get("fallback_accel_sigma", c.fallback_accel_sigma);
+  r.get("fallback_gyro_sigma", c.fallback_gyro_sigma);
+  r.get("max_imu_abs_gyro", c.max_imu_abs_gyro);
+  r.get("max_imu_abs_accel", c.max_imu_abs_accel);
+  r.get("static_window_s", c.static_window_s);
+  r.get("static_max_accel_std", c.static_max_accel_std);
+  r.get("static_max_gyro_std", c.static_max_gyro_std);
+  r.get("init_sigma_rollpitch", c.init_sigma_rollpitch);
+  r.get("init_sigma_yaw", c.init_sigma_yaw);
+  r.get("init_sigma_pos", c.init_sigma_pos);
+  r.get("init_sigma_vel", c.init_sigma_vel);
+  r.get("init_sigma_bg", c.init_sigma_bg);
+  r.get("init_sigma_ba", c.init_sigma_ba);
+  r.get("max_position_sigma_m", c.max_position_sigma_m);
+  r.finish();
+  const auto errs = c.validate();
+  if (!errs.empty()) {
+    std::ostringstream os;
+    os << source << ": invalid msckf config:";
+    for (const auto& s : errs) os << " " << s << ";";
+    throw InputError(os.str());
+  }
+  return c;
+}
+
+Json to_json(const MsckfConfig& c) {
+  Json j;
+  j["max_clones"] = c.max_clones;
+  j["sigma_px"] = c.sigma_px;
+  j["chi2_multiplier"] = c.chi2_multiplier;
+  j["min_track_clones"] = c.min_track_clones;
+  j["max_features_per_update"] = c.max_features_per_update;
+  j["min_depth_m"] = c.min_depth_m;
+  j["max_depth_m"] = c.max_depth_m;
+  j["max_triangulation_cond"] = c.max_triangulation_cond;
+  j["max_reprojection_px"] = c.max_reprojection_px;
+  j["triangulation_iterations"] = c.triangulation_iterations;
+  j["fej"] = c.fej;
+  j["imu_noise_scale"] = c.imu_noise_scale;
+  j["imu_gap_max_s"] = c.imu_gap_max_s;
+  j["fallback_accel_sigma"] = c.fallback_accel_sigma;
+  j["fallback_gyro_sigma"] = c.fallback_gyro_sigma;
+  j["max_imu_abs_gyro"] = c.max_imu_abs_gyro;
+  j["max_imu_abs_accel"] = c.max_imu_abs_accel;
+  j["static_window_s"] = c.static_window_s;
+  j["static_max_accel_std"] = c.static_max_accel_std;
+  j["static_max_gyro_std"] = c.static_max_gyro_std;
+  j["init_sigma_rollpitch"] = c.init_sigma_rollpitch;
+  j["init_sigma_yaw"] = c.init_sigma_yaw;
+  j["init_sigma_pos"] = c.init_sigma_pos;
+  j["init_sigma_vel"] = c.init_sigma_vel;
+  j["init_sigma_bg"] = c.init_sigma_bg;
+  j["init_sigma_ba"] = c.init_sigma_ba;
+  j["max_position_sigma_m"] = c.max_position_sigma_m;
+  return j;
+}
+
+}  // namespace vifault::vio

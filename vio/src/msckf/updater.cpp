@@ -1,0 +1,216 @@
+#include "vifault/vio/updater.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+
+namespace vifault::vio {
+
+Rig::Rig(const CameraCalib& c0, const CameraCalib& c1) {
+  cam[0] = c0;
+  cam[1] = c1;
+  T_C_B[0] = c0.T_B_C.inverse();
+  T_C_B[1] = c1.T_B_C.inverse();
+}
+
+TriangulationStatus triangulate(const std::vector<Clone>& clones, const Rig& rig,
+                                const std::vector<WindowObservation>& obs, int iterations,
+                                double min_depth_m, double max_depth_m, double max_cond,
+                                Vec3& p_W) {
+  if (obs.size() < 2) return TriangulationStatus::kTooFewViews;
+  // Camera poses T_C_W of every observation.
+  const std::size_t n = obs.size();
+  std::vector<Pose> T_C_W(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const Clone& c = clones[static_cast<std::size_t>(obs[j].clone)];
+    const Pose T_W_C = Pose(c.q_W_B, c.p_W_B) * rig.cam[obs[j].cam].T_B_C;
+    T_C_W[j] = T_W_C.inverse();
+  }
+  // Linear: minimize the squared distances to the bearing rays.
+  Mat3 A = Mat3::Zero();
+  Vec3 b = Vec3::Zero();
+  for (std::size_t j = 0; j < n; ++j) {
+    const Mat3 R_W_C = T_C_W[j].q.conjugate().toRotationMatrix();
+    const Vec3 c_W = -(R_W_C * T_C_W[j].p);
+    const Vec3 f = (R_W_C * Vec3(obs[j].m.x(), obs[j].m.y(), 1.0)).normalized();
+    const Mat3 Pj = Mat3::Identity() - f * f.transpose();
+    A += Pj;
+    b += Pj * c_W;
+  }
+  Eigen::SelfAdjointEigenSolver<Mat3> es(A, Eigen::EigenvaluesOnly);
+  const double lmin = es.eigenvalues()(0), lmax = es.eigenvalues()(2);
+  if (!(lmin > 0.0) || lmax / lmin > max_cond) return TriangulationStatus::kIllConditioned;
+  Vec3 p = A.ldlt().solve(b);
+  if (!p.allFinite()) return TriangulationStatus::kIllConditioned;
+
+  // Gauss-Newton on the inverse depth in the anchor camera (the first observation).
+  const Pose& T_A_W = T_C_W[0];
+  const Pose T_W_A = T_A_W.inverse();
+  Vec3 p_A = T_A_W * p;
+  if (!(p_A.z() > min_depth_m) || !(p_A.z() < max_depth_m)) return TriangulationStatus::kBadDepth;
+  Vec3 x(p_A.x() / p_A.z(), p_A.y() / p_A.z(), 1.0 / p_A.z());
+  std::vector<Mat3> R_j(n);
+  std::vector<Vec3> t_j(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const Pose T = T_C_W[j] * T_W_A;
+    R_j[j] = T.R();
+    t_j[j] = T.p;
+  }
+  auto cost_of = [&](const Vec3& xx) {
+    double c = 0.0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const Vec3 q = R_j[j] * Vec3(xx.x(), xx.y(), 1.0) + xx.z() * t_j[j];
+      if (!(q.z() > 0.0)) return 1e30;
+      c += (obs[j].m - q.head<2>() / q.z()).squaredNorm();
+    }
+    return c;
+  };
+  double cost = cost_of(x);
+  double lambda = 1e-6;
+  for (int it = 0; it < iterations; ++it) {
+    Mat3 H = Mat3::Zero();
+    Vec3 g = Vec3::Zero();
+    for (std::size_t j = 0; j < n; ++j) {
+      const Vec3 q = R_j[j] * Vec3(x.x(), x.y(), 1.0) + x.z() * t_j[j];
+      const double iz = 1.0 / q.z();
+      Mat23 Jh;
+      Jh << iz, 0.0, -q.x() * iz * iz, 0.0, iz, -q.y() * iz * iz;
+      Mat3 Jq;
+      Jq.col(0) = R_j[j].col(0);
+      Jq.col(1) = R_j[j].col(1);
+      Jq.col(2) = t_j[j];
+      const Mat23 J = Jh * Jq;
+      const Vec2 e = obs[j].m - q.head<2>() * iz;
+      H += J.transpose() * J;
+      g += J.transpose() * e;
+    }
+    Mat3 Hd = H;
+    Hd.diagonal() *= (1.0 + lambda);
+    const Vec3 dx = Hd.ldlt().solve(g);
+    if (!dx.allFinite()) break;
+    const Vec3 xn = x + dx;
+    const double cn = cost_of(xn);
+    if (cn < cost) {
+      x = xn;
+      const bool small = dx.norm() < 1e-10 * (1.0 + x.norm()) || cost - cn < 1e-14;
+      cost = cn;
+      lambda = std::max(1e-9, lambda * 0.1);
+      if (small) break;
+    } else {
+      lambda *= 10.0;
+      if (lambda > 1e6) break;
+    }
+  }
+  if (!(x.z() > 1.0 / max_depth_m) || !(x.z() < 1.0 / min_depth_m))
+    return TriangulationStatus::kBadDepth;
+  p_A = Vec3(x.x(), x.y(), 1.0) / x.z();
+  p_W = T_W_A * p_A;
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!((T_C_W[j] * p_W).z() > min_depth_m)) return TriangulationStatus::kBadDepth;
+  }
+  return p_W.allFinite() ? TriangulationStatus::kOk : TriangulationStatus::kIllConditioned;
+}
+
+bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
+                      const std::vector<WindowObservation>& obs, const Vec3& p_W, bool fej,
+                      std::vector<int>& clone_ids, Eigen::MatrixXd& H_x, Eigen::MatrixXd& H_f,
+                      Eigen::VectorXd& r) {
+  clone_ids.clear();
+  for (const auto& o : obs) clone_ids.push_back(o.clone);
+  std::sort(clone_ids.begin(), clone_ids.end());
+  clone_ids.erase(std::unique(clone_ids.begin(), clone_ids.end()), clone_ids.end());
+  const int m = 2 * static_cast<int>(obs.size());
+  H_x.setZero(m, kCloneDim * static_cast<int>(clone_ids.size()));
+  H_f.resize(m, 3);
+  r.resize(m);
+  for (std::size_t j = 0; j < obs.size(); ++j) {
+    const WindowObservation& o = obs[j];
+    const Clone& c = clones[static_cast<std::size_t>(o.clone)];
+    const Pose& T_C_B = rig.T_C_B[o.cam];
+    const Mat3 R_C_B = T_C_B.R();
+    // Residual at the current estimate.
+    const Vec3 p_C = T_C_B * (c.q_W_B.conjugate() * (p_W - c.p_W_B));
+    Vec2 uv;
+    if (!rig.cam[o.cam].model.project(p_C, uv)) return false;
+    // Jacobian at the first estimate.
+    const Quat& q = fej ? c.q_fej : c.q_W_B;
+    const Vec3& p = fej ? c.p_fej : c.p_W_B;
+    const Mat3 R_B_W = q.conjugate().toRotationMatrix();
+    const Vec3 p_Cl = T_C_B * (R_B_W * (p_W - p));
+    Vec2 uv_l;
+    Mat23 Jp;
+    if (!rig.cam[o.cam].model.project(p_Cl, uv_l, &Jp)) return false;
+    const Mat3 RCW = R_C_B * R_B_W;
+    const Eigen::Matrix<double, 2, 3> JR = Jp * RCW;
+    const int k = static_cast<int>(
+        std::lower_bound(clone_ids.begin(), clone_ids.end(), o.clone) - clone_ids.begin());
+    const int row = 2 * static_cast<int>(j);
+    H_x.block<2, 3>(row, kCloneDim * k) = JR * skew(p_W - p);
+    H_x.block<2, 3>(row, kCloneDim * k + 3) = -JR;
+    H_f.block<2, 3>(row, 0) = JR;
+    r.segment<2>(row) = o.uv - uv;
+  }
+  return r.allFinite() && H_x.allFinite();
+}
+
+void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r) {
+  const Eigen::Index m = H_f.rows();
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(H_f);
+  const auto Qt = qr.householderQ().adjoint();
+  H_x.applyOnTheLeft(Qt);
+  r.applyOnTheLeft(Qt);
+  H_x = H_x.bottomRows(m - 3).eval();
+  r = r.tail(m - 3).eval();
+}
+
+double chi2_95(int dof) {
+  static constexpr double kTable[31] = {
+      0.0,    3.841,  5.991,  7.815,  9.488,  11.070, 12.592, 14.067, 15.507, 16.919, 18.307,
+      19.675, 21.026, 22.362, 23.685, 24.996, 26.296, 27.587, 28.869, 30.144, 31.410, 32.671,
+      33.924, 35.172, 36.415, 37.652, 38.885, 40.113, 41.337, 42.557, 43.773};
+  if (dof <= 0) return 0.0;
+  if (dof <= 30) return kTable[dof];
+  const double k = dof, z = 1.6448536269514722;
+  const double a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
+double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
+                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2) {
+  const int k = static_cast<int>(clone_ids.size());
+  Eigen::MatrixXd Ps(kCloneDim * k, kCloneDim * k);
+  for (int a = 0; a < k; ++a)
+    for (int b = 0; b < k; ++b)
+      Ps.block<kCloneDim, kCloneDim>(kCloneDim * a, kCloneDim * b) =
+          P.block<kCloneDim, kCloneDim>(FilterState::clone_offset(clone_ids[a]),
+                                        FilterState::clone_offset(clone_ids[b]));
+  Eigen::MatrixXd S = H_x * Ps.selfadjointView<Eigen::Lower>() * H_x.transpose();
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return r.dot(llt.solve(r));
+}
+
+Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
+                           double sigma2) {
+  const Eigen::Index n = P.rows();
+  if (H.rows() > n) {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(H);
+    r.applyOnTheLeft(qr.householderQ().adjoint());
+    H = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
+    r = r.head(n).eval();
+  }
+  const Eigen::MatrixXd PHt = P * H.transpose();
+  Eigen::MatrixXd S = H * PHt;
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) return Eigen::VectorXd::Zero(n);
+  const Eigen::MatrixXd Kt = llt.solve(PHt.transpose());  // S^-1 H P
+  P.noalias() -= PHt * Kt;
+  return Kt.transpose() * r;
+}
+
+}  // namespace vifault::vio
