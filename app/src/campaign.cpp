@@ -467,10 +467,10 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
         put("rpe_rot_deg", number_at(m, rp + "/rotation_deg/mean")),
         put("ate_vs_baseline_m", number_at(b, a + "/translation_m/mean")),
         put("rpe_vs_baseline_m", number_at(b, rp + "/translation_m/mean")),
-        put("growth_mean_m_s", number_at(m, "/growth/mean_m_s")),
-        put("growth_peak_m_s", number_at(m, "/growth/peak_m_s")),
+        put("growth_mean_m_s", number_at(m, "/growth/rate_mean_m_per_s")),
+        put("growth_peak_m_s", number_at(m, "/growth/rate_peak_m_per_s")),
         put("final_error_m", number_at(m, "/growth/final_error_m")),
-        put("recovery_s", number_at(m, "/fault_windows/0/recovery_s")),
+        put("recovery_s", number_at(m, "/fault_windows/0/time_to_recover_s")),
     };
     const Json* div = pointer(m, "/divergence/diverged");
     const bool diverged = div && div->is_boolean() && div->get<bool>();
