@@ -113,7 +113,7 @@ std::string content_hash(const fs::path& dir) {
 namespace {
 
 /// Pose of the body at camera time t (the ground truth holds every IMU time).
-const Pose& pose_at(const Sequence& seq, TimeNs t, std::size_t& cursor) {
+const Pose& camera_pose(const Sequence& seq, TimeNs t, std::size_t& cursor) {
   while (cursor + 1 < seq.groundtruth.size() && seq.groundtruth[cursor].t_ns < t) ++cursor;
   if (seq.groundtruth.empty() || seq.groundtruth[cursor].t_ns != t)
     throw RuntimeFailure("write_sequence: no ground-truth pose at camera time " +
@@ -142,7 +142,7 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
     for (std::size_t i = 0; i < nf; ++i) {
       const TimeNs t = seq.cam0.t_ns[i];
       cv::Mat left, right;
-      opt.images(i, t, pose_at(seq, t, cursor), left, right);
+      opt.images(i, t, camera_pose(seq, t, cursor), left, right);
       check_image(left, seq.cam0.calib, i, "left");
       check_image(right, seq.cam1.calib, i, "right");
       const fs::path f0 = dir / "mav0" / "cam0" / "data" / seq.cam0.filenames[i];
