@@ -453,18 +453,18 @@ TEST_CASE("imu_dropout: no samples in the window") {
 TEST_CASE("imu_saturation: values clipped per axis, events only where clipped") {
   const Sequence s = make_sequence(100);
   auto inj = injector_for(R"({"faults": [{"id": "sat", "type": "imu_saturation", "gyro_limit": 0.25,
-    "accel_limit": 9.8, "start": {"sample": 0}, "duration": "end"}]})", s);
+    "accel_limit": 9.5, "start": {"sample": 0}, "duration": "end"}]})", s);
   const auto out = inj.apply_imu(s.imu);
   std::set<std::int64_t> clipped;
   for (std::size_t i = 0; i < out.size(); ++i) {
     for (int a = 0; a < 3; ++a) {
       CHECK(out[i].omega_B[a] == std::clamp(s.imu[i].omega_B[a], -0.25, 0.25));
-      CHECK(out[i].a_B[a] == std::clamp(s.imu[i].a_B[a], -9.8, 9.8));
+      CHECK(out[i].a_B[a] == std::clamp(s.imu[i].a_B[a], -9.5, 9.5));
     }
     if (out[i].omega_B != s.imu[i].omega_B || out[i].a_B != s.imu[i].a_B)
       clipped.insert(static_cast<std::int64_t>(i));
   }
-  CHECK(clipped.size() == 1000);  // a_z = 9.81 > 9.8 everywhere
+  CHECK(clipped.size() == 1000);  // a_z = 9.81 +- 0.028 > 9.5 everywhere
   CHECK(event_indices(inj, EventStream::kImu, "clipped") == clipped);
 }
 

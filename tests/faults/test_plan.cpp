@@ -110,7 +110,7 @@ TEST_CASE("plan: invalid plans name the fault id and the key") {
   check(R"({"faults": [{"id": "j", "type": "imu_jitter", "sigma_s": -2, )" + wi + "}]}", "j", "faults[0].sigma_s");
   check(R"({"faults": [{"id": "i", "type": "imu_noise", "factor": 5, )" + w + "}]}", "i",
         "faults[0].start.frame': a camera frame index given for an IMU fault");
-  check(R"({"faults": [{"id": "i", "type": "imu_dropout", "start": {"sample": 1}, "duration": {"frames": 3}}]}", "i",
+  check(R"({"faults": [{"id": "i", "type": "imu_dropout", "start": {"sample": 1}, "duration": {"frames": 3}}]})", "i",
         "faults[0].duration.frames': a camera frame count given for an IMU fault");
   check(R"({"faults": [{"id": "c", "type": "camera_drop", )" + wi + "}]}", "c",
         "faults[0].start.sample': an IMU sample index given for a camera fault");
@@ -119,10 +119,10 @@ TEST_CASE("plan: invalid plans name the fault id and the key") {
   check(R"({"faults": [{"id": "s", "type": "camera_drop", "streams": ["imu"], )" + w + "}]}", "s", "faults[0].streams");
   check(R"({"faults": [{"id": "s", "type": "imu_scale", "factor": 2, "streams": ["cam0"], )" + wi + "}]}", "s", "faults[0].streams");
   check(R"({"faults": [{"id": "d", "type": "camera_desync", )" + w + "}]}", "d", "exactly one camera");
-  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": 1}}]}", "t", "faults[0].duration': missing");
-  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": 1, "time_s": 2}, "duration": "end"}]}", "t", "faults[0].start");
-  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": -1}, "duration": "end"}]}", "t", "faults[0].start.frame");
-  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": 1}, "duration": "forever"}]}", "t", "faults[0].duration");
+  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": 1}}]})", "t", "faults[0].duration': missing");
+  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": 1, "time_s": 2}, "duration": "end"}]})", "t", "faults[0].start");
+  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": -1}, "duration": "end"}]})", "t", "faults[0].start.frame");
+  check(R"({"faults": [{"id": "t", "type": "camera_drop", "start": {"frame": 1}, "duration": "forever"}]})", "t", "faults[0].duration");
   check(R"({"faults": [{"id": "b", "type": "imu_bias_drift", )" + wi + "}]}", "b", "gyro_rate");
   check(R"({"faults": [{"id": "b", "type": "imu_bias_drift", "gyro_rate": [1, 2], )" + wi + "}]}", "b", "faults[0].gyro_rate");
   check(R"({"faults": [{"id": "o", "type": "camera_occlusion", "fraction": 0, )" + w + "}]}", "o", "faults[0].fraction");
