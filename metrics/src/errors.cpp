@@ -151,13 +151,14 @@ Growth error_growth(const std::vector<double>& t_in, const std::vector<double>& 
   g.final_error_m = e.back();
   g.final_t_s = t.back();
   const double half = 0.5 * window_s;
+  constexpr double eps = 1e-9;  // 1 ns, so that sample times on a grid give symmetric windows
   std::size_t lo = 0, hi = 0;  // window [lo, hi)
   double sum = 0.0;
   for (std::size_t k = 0; k < t.size(); ++k) {
-    if (t[k] - half < t.front() || t[k] + half > t.back()) continue;
-    while (lo < t.size() && t[lo] < t[k] - half) ++lo;
+    if (t[k] - half < t.front() - eps || t[k] + half > t.back() + eps) continue;
+    while (lo < t.size() && t[lo] < t[k] - half - eps) ++lo;
     hi = std::max(hi, lo);
-    while (hi < t.size() && t[hi] <= t[k] + half) ++hi;
+    while (hi < t.size() && t[hi] <= t[k] + half + eps) ++hi;
     const std::size_t m = hi - lo;
     if (m < 3) continue;
     double st = 0.0, se = 0.0, stt = 0.0, ste = 0.0;  // centred on t[k] for accuracy

@@ -1,0 +1,143 @@
+// vifault eval --est EST --ref REF [--align M ...] [--align-first N | --align-window t0:t1]
+//              [--rpe-delta 1f|0.5s|1m ...] [--all-pairs] [--max-dt S] [--offset S]
+//              [--faults EVENTS.csv] [--config OPTIONS.json] --out metrics.json
+//              [--series errors.csv] [--force]
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "vifault/app/command.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
+#include "vifault/core/sequence.hpp"
+#include "vifault/metrics/evaluate.hpp"
+
+namespace fs = std::filesystem;
+
+namespace vifault::app {
+
+namespace {
+
+struct EvalArgs {
+  std::string est, ref, out, series, faults, config, align_window;
+  std::vector<std::string> align, rpe_deltas;
+  int align_first = 0;
+  bool all_pairs = false, force = false;
+  double max_dt_s = std::nan(""), offset_s = std::nan(""), growth_window_s = std::nan("");
+  double divergence_threshold_m = std::nan("");
+};
+
+void refuse_existing(const std::string& path, bool force, const char* flag) {
+  if (!path.empty() && fs::exists(path) && !force)
+    throw InputError(std::string(flag) + " " + path + ": exists; use --force to overwrite");
+}
+
+metrics::EvalOptions build_options(const EvalArgs& a) {
+  metrics::EvalOptions o;
+  if (!a.config.empty()) o = metrics::parse_eval_options(load_json_file(a.config), a.config);
+  if (!std::isnan(a.max_dt_s)) o.max_dt_s = a.max_dt_s;
+  if (!std::isnan(a.offset_s)) o.offset_s = a.offset_s;
+  if (!std::isnan(a.growth_window_s)) o.growth_window_s = a.growth_window_s;
+  if (!std::isnan(a.divergence_threshold_m)) o.divergence_threshold_m = a.divergence_threshold_m;
+  if (!a.align.empty()) o.align = a.align;
+  if (!a.rpe_deltas.empty()) o.rpe_deltas = a.rpe_deltas;
+  if (a.all_pairs) o.rpe_all_pairs = true;
+  if (a.align_first > 0) {
+    o.align_fit.mode = "first_n";
+    o.align_fit.first_n = a.align_first;
+  }
+  if (!a.align_window.empty()) {
+    const auto colon = a.align_window.find(':');
+    if (colon == std::string::npos)
+      throw InputError("--align-window '" + a.align_window + "': expected t0:t1 in seconds");
+    o.align_fit.mode = "window";
+    o.align_fit.t0_s = parse_double(a.align_window.substr(0, colon), "--align-window t0");
+    o.align_fit.t1_s = parse_double(a.align_window.substr(colon + 1), "--align-window t1");
+  }
+  if (!a.faults.empty())
+    for (const auto& w : metrics::read_fault_windows(a.faults)) o.fault_windows.push_back(w);
+  o.validate("vifault eval");
+  return o;
+}
+
+void print_table(const metrics::Evaluation& ev) {
+  const auto& as = ev.association;
+  std::printf("association: %zu of %zu estimate poses matched (%zu non-finite), coverage %.1f %%\n",
+              as.matched, as.est_count, as.nonfinite, 100.0 * as.coverage);
+  std::printf("%-12s %10s %10s %10s %10s %12s %12s\n", "metric", "rmse [m]", "mean [m]",
+              "median [m]", "max [m]", "rmse [deg]", "mean [deg]");
+  for (const auto& a : ev.ate) {
+    const std::string name = "ATE " + metrics::to_string(a.alignment.method);
+    std::printf("%-12s %10.4f %10.4f %10.4f %10.4f %12.4f %12.4f", name.c_str(),
+                a.translation_m.rmse, a.translation_m.mean, a.translation_m.median,
+                a.translation_m.max, a.rotation_deg.rmse, a.rotation_deg.mean);
+    if (a.alignment.method == metrics::AlignMethod::sim3)
+      std::printf("  scale %.6f", a.alignment.scale);
+    std::printf("\n");
+  }
+  for (const auto& r : ev.rpe) {
+    const std::string name = "RPE " + r.delta.label;
+    std::printf("%-12s %10.4f %10.4f %10.4f %10.4f %12.4f %12.4f  (%zu pairs)\n", name.c_str(),
+                r.translation_m.rmse, r.translation_m.mean, r.translation_m.median,
+                r.translation_m.max, r.rotation_deg.rmse, r.rotation_deg.mean, r.pairs);
+  }
+  std::printf("growth: mean %.4g m/s, peak %.4g m/s at %.2f s, final error %.4f m\n",
+              ev.growth.rate_mean_m_per_s, ev.growth.rate_peak_m_per_s, ev.growth.rate_peak_t_s,
+              ev.growth.final_error_m);
+  for (const auto& f : ev.fault_windows) {
+    std::printf("fault %s [%.2f, %.2f] s: before %.4f during %.4f after %.4f peak %.4f m, ",
+                f.window.id.c_str(), ns_to_s(f.window.t0_ns - ev.t_ref0_ns),
+                ns_to_s(f.window.t1_ns - ev.t_ref0_ns), f.pre_mean_m, f.during_mean_m,
+                f.after_mean_m, f.peak_m);
+    if (f.recovered) std::printf("recovered after %.2f s\n", f.time_to_recover_s);
+    else std::printf("not recovered\n");
+  }
+  const auto& d = ev.divergence;
+  std::printf("divergence: %s (%zu non-finite poses, max error %.4f m, threshold %.3g m)\n",
+              d.diverged ? "YES" : "no", d.nonfinite_poses, d.max_translation_error_m,
+              d.threshold_m);
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("eval", "Score an estimated trajectory against a reference (ATE, RPE, fault windows)");
+  auto a = std::make_shared<EvalArgs>();
+  cmd->add_option("--est", a->est, "Estimated trajectory (TUM, or EuRoC ground-truth CSV)")->required();
+  cmd->add_option("--ref", a->ref, "Reference trajectory (TUM, or EuRoC ground-truth CSV)")->required();
+  cmd->add_option("--align", a->align, "Alignment(s): none|se3|sim3|posyaw (repeatable; the first drives growth and fault windows; default se3)");
+  auto* first = cmd->add_option("--align-first", a->align_first, "Fit the alignment on the first N matched poses only");
+  auto* win = cmd->add_option("--align-window", a->align_window, "Fit the alignment on poses in t0:t1 [s after the first reference stamp]");
+  first->excludes(win);
+  cmd->add_option("--rpe-delta", a->rpe_deltas, "RPE step(s): <n>f frames, <x>s seconds, <x>m metres (repeatable; default 1f 1s)");
+  cmd->add_flag("--all-pairs", a->all_pairs, "RPE over all (overlapping) pairs instead of consecutive ones");
+  cmd->add_option("--max-dt", a->max_dt_s, "Association tolerance [s] (default 0.01)");
+  cmd->add_option("--offset", a->offset_s, "Time offset added to estimate stamps [s] (default 0)");
+  cmd->add_option("--growth-window", a->growth_window_s, "Error growth regression window [s] (default 2)");
+  cmd->add_option("--divergence-threshold", a->divergence_threshold_m, "Error that counts as divergence [m] (default 10)");
+  cmd->add_option("--faults", a->faults, "Fault event log CSV (columns t_ns, fault_id by header)");
+  cmd->add_option("--config", a->config, "Evaluation options JSON (flags given here override it)");
+  cmd->add_option("--out", a->out, "Metrics JSON to write")->required();
+  cmd->add_option("--series", a->series, "Per-pose error series CSV to write");
+  cmd->add_flag("--force", a->force, "Overwrite existing outputs");
+  cmd->callback([a, &action] {
+    action = [a] {
+      refuse_existing(a->out, a->force, "--out");
+      refuse_existing(a->series, a->force, "--series");
+      const metrics::EvalOptions opts = build_options(*a);
+      const auto est = read_trajectory(a->est);
+      const auto ref = read_trajectory(a->ref);
+      if (est.empty()) throw InputError(a->est + ": no poses");
+      if (ref.empty()) throw InputError(a->ref + ": no poses");
+      const metrics::Evaluation ev = metrics::evaluate(est, ref, opts);
+      Json j = metrics::to_json(ev);
+      j["inputs"] = {{"est", a->est}, {"ref", a->ref}, {"faults", a->faults}};
+      write_text_file(a->out, j.dump(2) + "\n");
+      if (!a->series.empty()) write_text_file(a->series, metrics::error_series_csv(ev));
+      print_table(ev);
+      return 0;
+    };
+  });
+}
+
+}  // namespace vifault::app
