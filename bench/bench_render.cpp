@@ -1,0 +1,115 @@
+// bench_render [--frames N] [--texture] [--backend osmesa|egl] [--msaa N] [--pinhole-scale S]: renders the default 60 s
+// xr_walk sequence (1200 stereo frames at 20 Hz) in the default industrial room and reports
+// ms per stereo frame for render (GL + read-back), warp, noise and PNG encoding, the total
+// and the real-time factor. --texture also checks the texture criterion on every frame
+// (>= 150 FAST corners at threshold 20 over >= 10 of 16 grid cells, both cameras).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "../tests/render/render_test_util.hpp"
+#include "vifault/render/stereo_renderer.hpp"
+#include "vifault/sim/simulate.hpp"
+
+using namespace vifault;
+
+int main(int argc, char** argv) {
+  int frames = -1;
+  bool texture = false;
+  std::string backend = "osmesa";
+  int msaa = render::RenderConfig{}.msaa_samples;
+  double pinhole_scale = render::RenderConfig{}.pinhole_scale;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--frames" && i + 1 < argc) {
+      frames = std::atoi(argv[++i]);
+    } else if (a == "--texture") {
+      texture = true;
+    } else if (a == "--backend" && i + 1 < argc) {
+      backend = argv[++i];
+    } else if (a == "--msaa" && i + 1 < argc) {
+      msaa = std::atoi(argv[++i]);
+    } else if (a == "--pinhole-scale" && i + 1 < argc) {
+      pinhole_scale = std::atof(argv[++i]);
+    } else {
+      std::fprintf(stderr, "usage: bench_render [--frames N] [--texture] [--backend osmesa|egl] [--msaa N] "
+                   "[--pinhole-scale S]\n");
+      return 2;
+    }
+  }
+  try {
+    sim::SimulateConfig sim_cfg;  // default: 60 s xr_walk at 20 Hz
+    const auto traj = sim::make_trajectory(sim_cfg);
+    const auto n_total = static_cast<int>(sim_cfg.duration_s * sim_cfg.camera_rate_hz);
+    if (frames < 0 || frames > n_total) frames = n_total;
+    render::RenderConfig cfg;
+    cfg.backend = backend;
+    cfg.msaa_samples = msaa;
+    cfg.pinhole_scale = pinhole_scale;
+    const auto t_setup = std::chrono::steady_clock::now();
+    render::StereoRenderer r(cfg, euroc_cam0(), euroc_cam1());
+    const double setup_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_setup)
+            .count();
+    std::printf("%s\nscene %s: %zu triangles, %zu textures; setup %.0f ms\n",
+                r.gl_description().c_str(), r.scene().source.c_str(),
+                r.scene().triangle_count(), r.scene().textures.size(), setup_ms);
+    const double period_ns = 1e9 / sim_cfg.camera_rate_hz;
+    double sum_render = 0, sum_warp = 0, sum_noise = 0, sum_png = 0, sum_total = 0;
+    std::vector<double> totals;
+    int tex_fail = 0, min_corners = 1 << 30, min_cells = 16;
+    std::vector<uchar> buf;
+    for (int i = 0; i < frames; ++i) {
+      const TimeNs t_ns = traj->t_begin_ns() + static_cast<TimeNs>(i * period_ns);
+      const Pose T_W_B = traj->at(t_ns).T_W_B;
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto img = r.render(T_W_B, t_ns, static_cast<std::uint64_t>(i));
+      const auto t1 = std::chrono::steady_clock::now();
+      cv::imencode(".png", img.left, buf);
+      cv::imencode(".png", img.right, buf);
+      const auto t2 = std::chrono::steady_clock::now();
+      const auto& tm = r.last_timings();
+      const double png = std::chrono::duration<double, std::milli>(t2 - t1).count();
+      const double total = std::chrono::duration<double, std::milli>(t2 - t0).count();
+      sum_render += tm.render_ms;
+      sum_warp += tm.warp_ms;
+      sum_noise += tm.noise_ms;
+      sum_png += png;
+      sum_total += total;
+      totals.push_back(total);
+      if (texture) {
+        for (const cv::Mat* im : {&img.left, &img.right}) {
+          const auto s = test::fast_texture_stats(*im);
+          min_corners = std::min(min_corners, s.corners);
+          min_cells = std::min(min_cells, s.cells);
+          if (s.corners < 150 || s.cells < 10) ++tex_fail;
+        }
+      }
+    }
+    std::sort(totals.begin(), totals.end());
+    const double n = frames;
+    const double mean_total = sum_total / n;
+    std::printf("frames %d: ms per stereo frame: render %.2f, warp %.2f, noise %.2f, png %.2f, "
+                "total %.2f (median %.2f, p95 %.2f)\n",
+                frames, sum_render / n, sum_warp / n, sum_noise / n, sum_png / n, mean_total,
+                totals[totals.size() / 2], totals[totals.size() * 95 / 100]);
+    std::printf("real-time factor %.2f (camera period %.1f ms)\n", period_ns * 1e-6 / mean_total,
+                period_ns * 1e-6);
+    if (texture) {
+      std::printf("texture: %d of %d images fail (fewest corners %d, fewest cells %d of 16)\n",
+                  tex_fail, 2 * frames, min_corners, min_cells);
+      return tex_fail == 0 ? 0 : 1;
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_render: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
