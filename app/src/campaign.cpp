@@ -169,6 +169,16 @@ CampaignSpec load_campaign(const fs::path& file) {
     spec.sequence = *s;
     if (s->contains("path") && !fs::path(path).is_absolute())
       spec.sequence["path"] = (file.parent_path() / path).lexically_normal().string();
+    // A trajectory file in a simulate config is relative to the campaign file.
+    if (s->contains("simulate") && (*s)["simulate"].is_object() &&
+        (*s)["simulate"].contains("trajectory") && (*s)["simulate"]["trajectory"].is_object() &&
+        (*s)["simulate"]["trajectory"].contains("file") &&
+        (*s)["simulate"]["trajectory"]["file"].is_string()) {
+      const fs::path tf = (*s)["simulate"]["trajectory"]["file"].get<std::string>();
+      if (!tf.empty() && !tf.is_absolute())
+        spec.sequence["simulate"]["trajectory"]["file"] =
+            fs::absolute(file.parent_path() / tf).lexically_normal().string();
+    }
   } else {
     spec.sequence = Json{{"simulate", Json::object()}};
   }
