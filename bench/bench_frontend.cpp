@@ -2,11 +2,14 @@
 // synthetic textured room corner rendered through core's camera model. OpenCV runs
 // single-threaded (cv::setNumThreads(0)), as the run command does by default.
 //   build-*/bench/bench_frontend [--benchmark_filter=...]
-// Counters: median_ms / p90_ms / p99_ms per track() call, features, stereo matches.
+// Counters per track() call: wall median_ms / p99_ms, thread CPU time cpu_median_ms /
+// cpu_p99_ms (robust to a loaded machine), mean features and stereo matches.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <vector>
+
+#include <time.h>
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
@@ -19,6 +22,12 @@
 using namespace vifault;
 
 namespace {
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 cv::Mat make_texture(int S, std::uint64_t seed) {
   Rng rng(seed);
@@ -88,7 +97,7 @@ void run(benchmark::State& state, const vio::FrontendConfig& cfg) {
   cv::setNumThreads(0);
   const auto& fr = frames();
   vio::StereoTracker tr(cfg, euroc_cam0(), euroc_cam1());
-  std::vector<double> ms;
+  std::vector<double> ms, cpu;
   double feats = 0, stereo = 0;
   // Ping-pong through the sequence so the motion stays smooth.
   const int n = int(fr.size());
@@ -100,9 +109,11 @@ void run(benchmark::State& state, const vio::FrontendConfig& cfg) {
     StereoFrame f = fr[i];
     f.t_ns = 50'000'000LL * k;
     f.index = k;
+    const double c0 = thread_cpu_ms();
     const auto t0 = std::chrono::steady_clock::now();
     auto o = tr.track(f);
     const auto t1 = std::chrono::steady_clock::now();
+    cpu.push_back(thread_cpu_ms() - c0);
     benchmark::DoNotOptimize(o);
     ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     feats += tr.stats().features;
@@ -110,10 +121,14 @@ void run(benchmark::State& state, const vio::FrontendConfig& cfg) {
     ++k;
   }
   std::sort(ms.begin(), ms.end());
-  auto q = [&](double a) { return ms[std::min(ms.size() - 1, std::size_t(a * ms.size()))]; };
-  state.counters["median_ms"] = q(0.5);
-  state.counters["p90_ms"] = q(0.9);
-  state.counters["p99_ms"] = q(0.99);
+  std::sort(cpu.begin(), cpu.end());
+  auto q = [](const std::vector<double>& v, double a) {
+    return v[std::min(v.size() - 1, std::size_t(a * double(v.size())))];
+  };
+  state.counters["median_ms"] = q(ms, 0.5);
+  state.counters["p99_ms"] = q(ms, 0.99);
+  state.counters["cpu_median_ms"] = q(cpu, 0.5);
+  state.counters["cpu_p99_ms"] = q(cpu, 0.99);
   state.counters["features"] = feats / double(k);
   state.counters["stereo"] = stereo / double(k);
 }
@@ -124,9 +139,19 @@ void BM_FrontendFbCheck(benchmark::State& state) {
   c.klt_fb_check_px = 0.5;
   run(state, c);
 }
-void BM_FrontendNoStereoFb(benchmark::State& state) {
+void BM_FrontendStereoFb(benchmark::State& state) {
   vio::FrontendConfig c;
-  c.stereo_fb_check_px = 0.0;
+  c.stereo_fb_check_px = 1.0;
+  run(state, c);
+}
+void BM_FrontendWin21(benchmark::State& state) {
+  vio::FrontendConfig c;
+  c.klt_window_px = 21;
+  run(state, c);
+}
+void BM_FrontendNoStereo(benchmark::State& state) {
+  vio::FrontendConfig c;
+  c.stereo = false;
   run(state, c);
 }
 void BM_FrontendGftt(benchmark::State& state) {
@@ -144,7 +169,9 @@ void BM_FrontendClahe(benchmark::State& state) {
 
 BENCHMARK(BM_FrontendDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FrontendFbCheck)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendNoStereoFb)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendStereoFb)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendWin21)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendNoStereo)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendGftt)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendClahe)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK_MAIN();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -309,12 +310,14 @@ TEST_CASE("frontend: ids are unique, monotonic and stable along tracks") {
 TEST_CASE("frontend: RANSAC removes a planted independently moving patch") {
   const Rig rig;
   const Sequence& seq = sequence();
-  // Frame 1 with a 140x140 region moved by an extra (7, 5) px: its tracks are outliers to the
-  // rigid motion of the scene.
+  // Frame 1 with a 140x140 region moved by an extra (-3, 7) px: its tracks are outliers to the
+  // rigid motion of the scene. The shift is nearly perpendicular to the region's epipolar
+  // lines (the epipole of the motion lies to the right of the image, near row 430): an error
+  // along its epipolar line no two-view test can see.
   StereoFrame f1 = seq.frames[1];
   f1.left = seq.frames[1].left.clone();
   const cv::Rect region(420, 160, 140, 140);
-  seq.frames[1].left(region - cv::Point(7, 5)).copyTo(f1.left(region));
+  seq.frames[1].left(region - cv::Point(-3, 7)).copyTo(f1.left(region));
   auto run = [&](bool ransac, int* planted, int* planted_kept, int* bad_kept) {
     vio::FrontendConfig c;
     c.ransac = ransac;
@@ -328,7 +331,7 @@ TEST_CASE("frontend: RANSAC removes a planted independently moving patch") {
                                 seq.T_W_C0[1], uv0);
       if (!t) continue;
       const cv::Rect inner(region.x + 12, region.y + 12, region.width - 24, region.height - 24);
-      const bool in_patch = inner.contains(cv::Point(int(t->x() + 7), int(t->y() + 5)));
+      const bool in_patch = inner.contains(cv::Point(int(t->x() - 3), int(t->y() + 7)));
       if (in_patch) ++*planted;
       if (!o1.count(id)) continue;
       const double e = (o1.at(id) - *t).norm();
@@ -380,7 +383,8 @@ TEST_CASE("frontend: a gyro rotation prior tracks a fast head turn") {
       err.push_back(e);
       good += e < 1.0;
     }
-    MESSAGE((prior ? "with" : "without") << " prior: " << good << " of " << checkable
+ const std::string what = prior ? "with" : "without";
+    MESSAGE(what << " prior: " << good << " of " << checkable
                                          << " good, median " << median(err) << " px");
     if (prior) CHECK(median(err) <= 0.3);
     return std::pair<int, int>(good, checkable);

@@ -98,7 +98,7 @@ void StereoTracker::preprocess(const cv::Mat& in, cv::Mat& out) const {
     auto clahe = cv::createCLAHE(cfg_.clahe_clip_limit, cv::Size(cfg_.clahe_tiles, cfg_.clahe_tiles));
     clahe->apply(in, out);
   } else {
-    out = in;
+    out = in;  // shallow: the pyramid copies it
   }
 }
 
@@ -378,23 +378,28 @@ FrameObservations StereoTracker::track(const StereoFrame& frame,
 
   const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
   cv::Mat img0;
-  preprocess(frame.left, img0);
-  std::vector<cv::Mat> pyr0;
-  cv::buildOpticalFlowPyramid(img0, pyr0, win, cfg_.pyramid_levels, true);
-  if (!ref_pyr_.empty() && !tracks_.empty()) track_left(pyr0, R_prior);
+  preprocess(frame.left, eq_[0]);
+  img0 = eq_[0];
+  // No reuse of the input buffer: the pyramid outlives the call as the next reference.
+  cv::buildOpticalFlowPyramid(img0, cur_pyr_, win, cfg_.pyramid_levels, true,
+                              cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
+  if (!ref_pyr_.empty() && !tracks_.empty()) track_left(cur_pyr_, R_prior);
   detect(img0);
 
   if (cfg_.stereo && stats_.used[1]) {
-    cv::Mat img1;
-    preprocess(frame.right, img1);
-    std::vector<cv::Mat> pyr1;
-    cv::buildOpticalFlowPyramid(img1, pyr1, win, cfg_.pyramid_levels,
-                                cfg_.stereo_fb_check_px > 0.0);
-    match_stereo(pyr0, pyr1);
+    preprocess(frame.right, eq_[1]);
+    cv::buildOpticalFlowPyramid(eq_[1], right_pyr_, win, cfg_.pyramid_levels,
+                                cfg_.stereo_fb_check_px > 0.0, cv::BORDER_REFLECT_101,
+                                cv::BORDER_CONSTANT, false);
+    match_stereo(cur_pyr_, right_pyr_);
   } else {
     for (Track& t : tracks_) t.has_uv1 = false;
   }
-  ref_pyr_ = std::move(pyr0);
+  std::swap(ref_pyr_, cur_pyr_);  // this frame becomes the reference; old buffers are reused
+  if (cfg_.equalize == "none") {
+    eq_[0].release();  // they alias the caller's images; never write into those
+    eq_[1].release();
+  }
   ref_t_ns_ = frame.t_ns;
 
   out.obs.reserve(2 * tracks_.size());

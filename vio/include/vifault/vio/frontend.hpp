@@ -30,7 +30,7 @@ struct FrontendConfig {
   double gftt_quality = 0.01;  ///< Shi-Tomasi quality level (relative to the cell's best)
   // KLT.
   int pyramid_levels = 3;  ///< levels above the base image (0 = no pyramid)
-  int klt_window_px = 21;  ///< KLT window side [px]
+  int klt_window_px = 15;  ///< KLT window side [px]
   int klt_max_iterations = 30;
   double klt_epsilon_px = 0.01;        ///< KLT convergence threshold [px]
   double klt_min_eigen = 1e-4;         ///< reject windows with a flatter gradient than this
@@ -39,7 +39,7 @@ struct FrontendConfig {
   bool stereo = true;                  ///< match left features into the right image
   double stereo_epipolar_px = 2.0;     ///< epipolar distance threshold [px of cam1]
   double stereo_min_depth_m = 0.1;     ///< reject matches that triangulate nearer than this
-  double stereo_fb_check_px = 1.0;     ///< right -> left back-match threshold [px]; 0 = off
+  double stereo_fb_check_px = 0.0;     ///< right -> left back-match threshold [px]; 0 = off
   double stereo_guess_depth_m = 2.0;   ///< depth assumed for a new feature's first stereo guess
   // Outlier rejection.
   bool ransac = true;                  ///< fundamental-matrix RANSAC on frame-to-frame tracks
@@ -145,6 +145,9 @@ class StereoTracker {
 
   std::vector<Track> tracks_;      ///< tracks at the reference frame, ascending id
   std::vector<cv::Mat> ref_pyr_;   ///< left pyramid of the reference frame (with derivatives)
+  std::vector<cv::Mat> cur_pyr_;   ///< scratch: left pyramid of this frame (buffers reused)
+  std::vector<cv::Mat> right_pyr_; ///< scratch: right pyramid of this frame
+  cv::Mat eq_[2];                  ///< scratch: equalized images
   std::optional<TimeNs> ref_t_ns_;
   cv::Mat last_raw_[2];            ///< last non-empty raw image per camera (frozen check)
   std::uint64_t next_id_ = 1;
