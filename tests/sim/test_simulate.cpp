@@ -79,6 +79,12 @@ TEST_CASE("config: to_json round-trips, defaults fill missing keys") {
   CHECK(e.to_json().dump() == SimulateConfig().to_json().dump());
 }
 
+TEST_CASE("configs/simulate_default.json is the built-in default") {
+  const fs::path f = fs::path(VIFAULT_SOURCE_DIR) / "configs" / "simulate_default.json";
+  REQUIRE(fs::exists(f));
+  CHECK(SimulateConfig::load(f).to_json().dump() == SimulateConfig().to_json().dump());
+}
+
 TEST_CASE("config errors name the key") {
   CHECK(error_of(Json{{"durration_s", 3}}).find("'durration_s': unknown key") !=
         std::string::npos);

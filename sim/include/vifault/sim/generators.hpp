@@ -33,7 +33,7 @@ struct XrWalkParams {
   double yaw_max_deg = 60.0;               ///< look-around yaw relative to the heading [deg]
   double pitch_max_deg = 25.0;             ///< look-around pitch [deg]
   double roll_max_deg = 5.0;               ///< head roll [deg]
-  double bob_amplitude_m = 0.025;          ///< vertical head bob while walking [m]
+  double bob_amplitude_m = 0.02;           ///< vertical head bob while walking [m]
   double step_frequency_hz = 1.8;          ///< step frequency (vertical bob) [Hz]
   double sway_amplitude_m = 0.015;         ///< lateral sway at half the step frequency [m]
   std::uint64_t seed = 7;                  ///< trajectory seed (its own stream)
