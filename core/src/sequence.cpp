@@ -1,6 +1,7 @@
 #include "vifault/core/sequence.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -29,14 +30,11 @@ const char* kGtHeader =
     "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
     "b_a_RS_S_z [m s^-2]";
 
-// Shortest representation that round-trips a double exactly.
+// Shortest representation that round-trips a double exactly (std::to_chars, C++17).
 std::string fmt(double v) {
   char buf[32];
-  for (int prec = 6; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  return buf;
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 // Calls fn(fields, where) for every non-comment, non-empty line of a CSV file.
