@@ -202,6 +202,11 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
   std::vector<Vec3> p_est, p_ref;
   std::vector<TimeNs> t_fin;
   std::vector<std::size_t> fin_to_all;
+  for (auto* v : {&P, &Q}) v->reserve(as.pairs.size());
+  for (auto* v : {&p_est, &p_ref}) v->reserve(as.pairs.size());
+  t_fin.reserve(as.pairs.size());
+  fin_to_all.reserve(as.pairs.size());
+  ev.t_ns.reserve(as.pairs.size());
   for (std::size_t k = 0; k < as.pairs.size(); ++k) {
     const MatchedPair& mp = as.pairs[k];
     ev.t_ns.push_back(ref[mp.ref_index].t_ns);
