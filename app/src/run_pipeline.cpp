@@ -94,8 +94,12 @@ Nees compute_nees(const std::vector<vio::FrameResult>& results,
 
 std::vector<StampedPose> estimate_poses(const std::vector<vio::FrameResult>& results) {
   std::vector<StampedPose> p;
-  for (const auto& r : results)
-    if (r.initialized) p.push_back({r.t_ns, Pose(r.state.q_W_B, r.state.p_W_B)});
+  for (const auto& r : results) {
+    // Rejected frames (stale timestamps) and uninitialized frames carry no new pose.
+    if (!r.initialized || r.health.mode == vio::Mode::kRejected) continue;
+    if (!p.empty() && r.t_ns <= p.back().t_ns) continue;
+    p.push_back({r.t_ns, Pose(r.state.q_W_B, r.state.p_W_B)});
+  }
   return p;
 }
 

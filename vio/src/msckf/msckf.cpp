@@ -221,7 +221,7 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
     }
     const double r2 = u.r.squaredNorm();
     if (std::sqrt(r2 / static_cast<double>(obs.size())) > cfg_.max_reprojection_px) {
-      ++h.n_triangulation_failed;
+      ++h.n_reprojection_failed;
       continue;
     }
     nullspace_project(H_f, u.H_x, u.r);
@@ -340,8 +340,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
     update(candidates, h);
     for (auto id : candidates) tracks_.erase(id);
     if (marg) marginalize_oldest();
-    if (h.mode == Mode::kImuOnly && h.n_used > 0) h.mode = Mode::kVisualInertial;
-    if (h.mode == Mode::kImuOnly && h.n_used == 0) h.mode = Mode::kVisualInertial;
+    if (h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   }
   guard(h, before);
   FrameResult res = make_result(h);

@@ -157,11 +157,29 @@ bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
 }
 
 void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r) {
-  const Eigen::Index m = H_f.rows();
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(H_f);
-  const auto Qt = qr.householderQ().adjoint();
-  H_x.applyOnTheLeft(Qt);
-  r.applyOnTheLeft(Qt);
+  // Givens rotations zero H_f below its diagonal, bottom up; the same rotations applied to
+  // [H_x r]. Rows 3.. of the result are orthogonal to the range of H_f.
+  const Eigen::Index m = H_f.rows(), nx = H_x.cols();
+  for (Eigen::Index j = 0; j < H_f.cols(); ++j) {
+    for (Eigen::Index i = m - 1; i > j; --i) {
+      const double a = H_f(i - 1, j), b = H_f(i, j);
+      if (b == 0.0) continue;
+      const double h = std::hypot(a, b), c = a / h, s = b / h;
+      for (Eigen::Index k = j; k < H_f.cols(); ++k) {
+        const double u = H_f(i - 1, k), v = H_f(i, k);
+        H_f(i - 1, k) = c * u + s * v;
+        H_f(i, k) = -s * u + c * v;
+      }
+      for (Eigen::Index k = 0; k < nx; ++k) {
+        const double u = H_x(i - 1, k), v = H_x(i, k);
+        H_x(i - 1, k) = c * u + s * v;
+        H_x(i, k) = -s * u + c * v;
+      }
+      const double u = r(i - 1), v = r(i);
+      r(i - 1) = c * u + s * v;
+      r(i) = -s * u + c * v;
+    }
+  }
   H_x = H_x.bottomRows(m - 3).eval();
   r = r.tail(m - 3).eval();
 }
@@ -199,9 +217,9 @@ Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorX
   const Eigen::Index n = P.rows();
   if (H.rows() > n) {
     Eigen::HouseholderQR<Eigen::MatrixXd> qr(H);
-    r.applyOnTheLeft(qr.householderQ().adjoint());
+    const Eigen::VectorXd qtr = qr.householderQ().transpose() * r;
     H = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
-    r = r.head(n).eval();
+    r = qtr.head(n);
   }
   const Eigen::MatrixXd PHt = P * H.transpose();
   Eigen::MatrixXd S = H * PHt;

@@ -17,7 +17,7 @@ struct MsckfConfig {
   int max_features_per_update = 60; ///< cap on features used per frame (most observations first)
   double min_depth_m = 0.2;         ///< triangulated depth in the anchor camera [m]
   double max_depth_m = 60.0;
-  double max_triangulation_cond = 1e4;   ///< largest condition number of the linear triangulation
+  double max_triangulation_cond = 1e5;   ///< largest condition number of the linear triangulation
   double max_reprojection_px = 6.0;      ///< mean reprojection error after triangulation [px]
   int triangulation_iterations = 8;
   bool fej = true;  ///< first-estimate Jacobians (clones and IMU propagation)

@@ -39,7 +39,8 @@ struct FrameHealth {
   int n_candidates = 0;      ///< tracks ready for an update
   int n_used = 0;            ///< features used in the update
   int n_gated = 0;           ///< rejected by the chi-square gate
-  int n_triangulation_failed = 0;
+  int n_triangulation_failed = 0;  ///< triangulation refused (parallax, depth)
+  int n_reprojection_failed = 0;   ///< triangulated but mean reprojection error too large
   int n_rows = 0;            ///< measurement rows after null-space projection
   double innovation_rms_px = 0.0;  ///< rms of the residuals of the used features [px]
   double chi2_mean = 0.0;          ///< mean of chi2 / dof over the used features

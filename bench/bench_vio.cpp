@@ -1,0 +1,84 @@
+// MSCKF filter time per stereo frame (propagation + clone + update + marginalization) with 11
+// clones, on simulated stereo tracks (100 or 200 per frame) along a 30 s xr_walk.
+//   build-*/bench/bench_vio
+// Counters: per-frame wall median_ms / p90_ms / p99_ms / max_ms and thread CPU cpu_median_ms,
+// mean features used per update.
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
+#include <time.h>
+
+#include <benchmark/benchmark.h>
+
+#include "vifault/sim/feature_sim.hpp"
+#include "vifault/sim/simulate.hpp"
+#include "vifault/vio/msckf.hpp"
+
+using namespace vifault;
+
+namespace {
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+void BM_MsckfFrame(benchmark::State& state) {
+  sim::SimulateConfig sc;
+  sc.duration_s = 30.0;
+  sc.trajectory.xr_walk.duration_s = 30.0;
+  const Sequence seq = sim::simulate_sequence(sc);
+  sim::FeatureSimConfig fc;
+  fc.target_tracks = static_cast<int>(state.range(0));
+  const auto tracks =
+      sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib, fc, 1);
+  std::vector<double> wall, cpu;
+  double used = 0;
+  int updates = 0;
+  for (auto _ : state) {
+    vio::Msckf f(vio::MsckfConfig(), seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
+    const auto& g = seq.groundtruth.front();
+    vio::ImuState x0;
+    x0.t_ns = seq.cam0.t_ns.front();
+    Pose T;
+    sim::pose_at(seq.groundtruth, x0.t_ns, T);
+    x0.q_W_B = T.q;
+    x0.p_W_B = T.p;
+    x0.bg = g.bg;
+    x0.ba = g.ba;
+    f.initialize(x0);
+    std::size_t k = 0;
+    for (const auto& fr : tracks.frames) {
+      for (; k < seq.imu.size() && seq.imu[k].t_ns <= fr.t_ns; ++k) f.add_imu(seq.imu[k]);
+      const double c0 = thread_cpu_ms();
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto r = f.process_frame(fr);
+      const double w =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      if (static_cast<int>(f.state().clones.size()) >= 11) {  // full window only
+        wall.push_back(w);
+        cpu.push_back(thread_cpu_ms() - c0);
+        used += r.health.n_used;
+        ++updates;
+      }
+    }
+  }
+  state.counters["median_ms"] = quantile(wall, 0.5);
+  state.counters["p90_ms"] = quantile(wall, 0.9);
+  state.counters["p99_ms"] = quantile(wall, 0.99);
+  state.counters["max_ms"] = quantile(wall, 1.0);
+  state.counters["cpu_median_ms"] = quantile(cpu, 0.5);
+  state.counters["features_used"] = used / std::max(1, updates);
+}
+
+}  // namespace
+
+BENCHMARK(BM_MsckfFrame)->Arg(100)->Arg(200)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_MAIN();

@@ -1,0 +1,209 @@
+// Measurement model: Jacobians vs numeric, triangulation, null-space projection, chi-square
+// table and gate (rejects planted outliers, keeps inliers at the nominal rate).
+#include <doctest/doctest.h>
+
+#include <Eigen/Eigenvalues>
+
+#include "vifault/core/rng.hpp"
+#include "vifault/vio/updater.hpp"
+
+using namespace vifault;
+using namespace vifault::vio;
+
+namespace {
+
+Vec3 rand3(Rng& r, double s) { return s * Vec3(r.gaussian(), r.gaussian(), r.gaussian()); }
+
+/// Clones moving sideways and forward, all looking at a point about 4 m ahead (body +x is up,
+/// cameras look along body +z in the EuRoC rig).
+std::vector<Clone> make_clones(int n, Rng& rng) {
+  const Mat3 R0 = (Mat3() << 0, 0, 1, 0, -1, 0, 1, 0, 0).finished();
+  std::vector<Clone> c(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    auto& k = c[static_cast<std::size_t>(i)];
+    k.t_ns = i;
+    k.q_W_B = Quat(R0 * so3_exp(rand3(rng, 0.05)));
+    k.p_W_B = Vec3(0.05 * i, 0.08 * i, 1.6) + rand3(rng, 0.01);
+    k.q_fej = k.q_W_B;
+    k.p_fej = k.p_W_B;
+  }
+  return c;
+}
+
+std::vector<WindowObservation> observe(const std::vector<Clone>& c, const Rig& rig,
+                                       const Vec3& p_W, double sigma, Rng& rng) {
+  std::vector<WindowObservation> obs;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    for (int cam = 0; cam < 2; ++cam) {
+      const Vec3 p_C = rig.T_C_B[cam] * (c[i].q_W_B.conjugate() * (p_W - c[i].p_W_B));
+      WindowObservation o;
+      o.clone = static_cast<int>(i);
+      o.cam = cam;
+      REQUIRE(rig.cam[cam].model.project(p_C, o.uv));
+      o.uv += Vec2(rng.gaussian(), rng.gaussian()) * sigma;
+      REQUIRE(rig.cam[cam].model.unproject(o.uv, o.m));
+      obs.push_back(o);
+    }
+  }
+  return obs;
+}
+
+}  // namespace
+
+TEST_CASE("feature Jacobians match central differences") {
+  Rng rng(5);
+  const Rig rig;
+  auto clones = make_clones(4, rng);
+  const Vec3 p_W(5.0, 0.5, 1.9);
+  const auto obs = observe(clones, rig, p_W, 0.0, rng);
+  std::vector<int> ids;
+  Eigen::MatrixXd Hx, Hf;
+  Eigen::VectorXd r0;
+  REQUIRE(feature_jacobian(clones, rig, obs, p_W, false, ids, Hx, Hf, r0));
+  REQUIRE(ids.size() == 4);
+  const double eps = 1e-6;
+  // d r / d x = -H.
+  for (int k = 0; k < 4; ++k) {
+    for (int j = 0; j < 6; ++j) {
+      auto plus = clones, minus = clones;
+      Vec3 d = Vec3::Zero();
+      d[j % 3] = eps;
+      if (j < 3) {
+        plus[k].q_W_B = quat_exp(d) * plus[k].q_W_B;
+        minus[k].q_W_B = quat_exp(-d) * minus[k].q_W_B;
+      } else {
+        plus[k].p_W_B += d;
+        minus[k].p_W_B -= d;
+      }
+      plus[k].q_fej = plus[k].q_W_B;
+      plus[k].p_fej = plus[k].p_W_B;
+      minus[k].q_fej = minus[k].q_W_B;
+      minus[k].p_fej = minus[k].p_W_B;
+      std::vector<int> i2;
+      Eigen::MatrixXd a, b;
+      Eigen::VectorXd rp, rm;
+      REQUIRE(feature_jacobian(plus, rig, obs, p_W, false, i2, a, b, rp));
+      REQUIRE(feature_jacobian(minus, rig, obs, p_W, false, i2, a, b, rm));
+      const Eigen::VectorXd num = -(rp - rm) / (2 * eps);
+      CHECK((num - Hx.col(6 * k + j)).cwiseAbs().maxCoeff() < 1e-4);  // pixels per rad / m
+    }
+  }
+  for (int j = 0; j < 3; ++j) {
+    Vec3 d = Vec3::Zero();
+    d[j] = eps;
+    std::vector<int> i2;
+    Eigen::MatrixXd a, b;
+    Eigen::VectorXd rp, rm;
+    REQUIRE(feature_jacobian(clones, rig, obs, p_W + d, false, i2, a, b, rp));
+    REQUIRE(feature_jacobian(clones, rig, obs, p_W - d, false, i2, a, b, rm));
+    CHECK((-(rp - rm) / (2 * eps) - Hf.col(j)).cwiseAbs().maxCoeff() < 1e-4);
+  }
+}
+
+TEST_CASE("triangulation recovers the landmark") {
+  Rng rng(7);
+  const Rig rig;
+  const auto clones = make_clones(6, rng);
+  const Vec3 p_W(6.0, -0.8, 2.4);
+  Vec3 est;
+  auto obs = observe(clones, rig, p_W, 0.0, rng);
+  REQUIRE(triangulate(clones, rig, obs, 10, 0.2, 60, 1e4, est) == TriangulationStatus::kOk);
+  CHECK((est - p_W).norm() < 1e-8);
+  // With 1 px noise at 6 m and ~0.5 m baseline the error is centimetres.
+  obs = observe(clones, rig, p_W, 1.0, rng);
+  REQUIRE(triangulate(clones, rig, obs, 10, 0.2, 60, 1e4, est) == TriangulationStatus::kOk);
+  CHECK((est - p_W).norm() < 0.3);
+  // Too few views or a single ray: refused, never a crash.
+  std::vector<WindowObservation> one(obs.begin(), obs.begin() + 1);
+  CHECK(triangulate(clones, rig, one, 10, 0.2, 60, 1e4, est) == TriangulationStatus::kTooFewViews);
+  std::vector<WindowObservation> same{obs[0], obs[0]};
+  CHECK(triangulate(clones, rig, same, 10, 0.2, 60, 1e4, est) != TriangulationStatus::kOk);
+}
+
+TEST_CASE("null-space projection removes the landmark dependence exactly") {
+  Rng rng(9);
+  const Rig rig;
+  const auto clones = make_clones(5, rng);
+  const Vec3 p_W(4.0, 1.0, 1.2);
+  const auto obs = observe(clones, rig, p_W, 0.0, rng);
+  std::vector<int> ids;
+  Eigen::MatrixXd Hx, Hf;
+  Eigen::VectorXd r;
+  REQUIRE(feature_jacobian(clones, rig, obs, p_W, false, ids, Hx, Hf, r));
+  const Eigen::Index m = Hf.rows();
+  // Project H_f itself as if it were H_x: the result must vanish.
+  Eigen::MatrixXd Hf1 = Hf, Hf2 = Hf;
+  Eigen::VectorXd dummy = Eigen::VectorXd::Zero(m);
+  nullspace_project(Hf1, Hf2, dummy);
+  CHECK(Hf2.rows() == m - 3);
+  CHECK(Hf2.cwiseAbs().maxCoeff() < 1e-9 * Hf.cwiseAbs().maxCoeff());
+  // The projection is an isometry on the complement: projected identity has orthonormal rows.
+  Eigen::MatrixXd Hf3 = Hf;
+  Eigen::MatrixXd I = Eigen::MatrixXd::Identity(m, m);
+  dummy = Eigen::VectorXd::Zero(m);
+  nullspace_project(Hf3, I, dummy);
+  CHECK((I * I.transpose() - Eigen::MatrixXd::Identity(m - 3, m - 3)).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK((I * Hf).cwiseAbs().maxCoeff() < 1e-9 * Hf.cwiseAbs().maxCoeff());
+}
+
+TEST_CASE("chi-square 95% quantiles") {
+  CHECK(chi2_95(1) == doctest::Approx(3.841).epsilon(1e-3));
+  CHECK(chi2_95(10) == doctest::Approx(18.307).epsilon(1e-3));
+  CHECK(chi2_95(30) == doctest::Approx(43.773).epsilon(1e-3));
+  // Wilson-Hilferty beyond the table (exact values from R's qchisq).
+  CHECK(chi2_95(31) == doctest::Approx(44.985).epsilon(1e-3));
+  CHECK(chi2_95(41) == doctest::Approx(56.942).epsilon(1e-3));
+  CHECK(chi2_95(100) == doctest::Approx(124.342).epsilon(1e-3));
+}
+
+TEST_CASE("chi-square gate keeps ~95% of inliers and rejects planted outliers") {
+  Rng rng(13);
+  const Rig rig;
+  const int nc = 8;
+  const double sig_th = 2e-3, sig_p = 0.01, sigma_px = 1.0;
+  const int n_feat = 400;
+  int in_rejected = 0, out_rejected = 0, tested_in = 0, tested_out = 0;
+  for (int f = 0; f < n_feat; ++f) {
+    const auto truth = make_clones(nc, rng);
+    // Estimates: truth perturbed with the covariance the filter will be told.
+    auto est = truth;
+    for (auto& c : est) {
+      c.q_W_B = quat_exp(rand3(rng, sig_th)) * c.q_W_B;
+      c.p_W_B += rand3(rng, sig_p);
+      c.q_fej = c.q_W_B;
+      c.p_fej = c.p_W_B;
+    }
+    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(kImuDim + 6 * nc, kImuDim + 6 * nc);
+    P.diagonal().head(kImuDim).setConstant(1.0);
+    for (int i = 0; i < nc; ++i) {
+      const int o = FilterState::clone_offset(i);
+      P.diagonal().segment<3>(o).setConstant(sig_th * sig_th);
+      P.diagonal().segment<3>(o + 3).setConstant(sig_p * sig_p);
+    }
+    const Vec3 p_W(4.0 + rng.uniform(0, 4), rng.uniform(-1.5, 1.5), rng.uniform(0.5, 2.5));
+    const bool outlier = f % 2 == 1;
+    auto obs = observe(truth, rig, p_W, sigma_px, rng);
+    if (outlier) {  // a mismatch in one frame: 12 px off
+      obs[6].uv += Vec2(12.0, -5.0);
+      REQUIRE(rig.cam[obs[6].cam].model.unproject(obs[6].uv, obs[6].m));
+    }
+    Vec3 p_est;
+    if (triangulate(est, rig, obs, 10, 0.2, 60, 1e4, p_est) != TriangulationStatus::kOk) continue;
+    std::vector<int> ids;
+    Eigen::MatrixXd Hx, Hf;
+    Eigen::VectorXd r;
+    REQUIRE(feature_jacobian(est, rig, obs, p_est, true, ids, Hx, Hf, r));
+    nullspace_project(Hf, Hx, r);
+    const double chi2 = mahalanobis(P, ids, Hx, r, sigma_px * sigma_px);
+    const bool rej = chi2 > chi2_95(static_cast<int>(r.size()));
+    (outlier ? tested_out : tested_in)++;
+    (outlier ? out_rejected : in_rejected) += rej;
+  }
+  REQUIRE(tested_in > 150);
+  REQUIRE(tested_out > 150);
+  const double fa = static_cast<double>(in_rejected) / tested_in;
+  // Binomial(200, 0.05): std 1.5%; allow for linearization effects.
+  CHECK(fa > 0.01);
+  CHECK(fa < 0.10);
+  CHECK(static_cast<double>(out_rejected) / tested_out > 0.95);
+}
