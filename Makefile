@@ -34,8 +34,10 @@ DEMO_OUT ?= out/demo
 demo: build
 	./scripts/demo.sh $(BUILD) $(DEMO_OUT)
 
+# Stage timings (table + JSON with machine, compiler, build type, commit) and the scaling figure.
 bench: build
-	./$(BUILD)/bench/vifault_bench --out $(BUILD)/bench.json
+	./$(BUILD)/bench/bench_pipeline --out $(BUILD)/bench.json
+	/usr/bin/python3 scripts/bench_figure.py $(BUILD)/bench.json $(BUILD)/bench_scaling.png
 
 clean:
 	rm -rf $(BUILD) $(BUILD_ASAN)

@@ -6,6 +6,7 @@ foreach(src ${_benches})
   get_filename_component(n ${src} NAME_WE)
   add_executable(${n} ${src})
   target_link_libraries(${n} PRIVATE vifault::app benchmark::benchmark)
-  target_compile_definitions(${n} PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(${n} PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                        VIFAULT_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
   vifault_setup_target(${n})
 endforeach()
