@@ -2,6 +2,10 @@
 // The renderer engineer replaces the body of simulate_image_source() with a callback that renders
 // the stereo pair of each camera frame; write_sequence() then writes the PNGs and marks the
 // sequence "has_images": true. Declared in app/cmd_simulate.cpp.
+#include <memory>
+
+#include "vifault/core/rng.hpp"
+#include "vifault/render/stereo_renderer.hpp"
 #include "vifault/sim/simulate.hpp"
 
 namespace vifault::app {
@@ -9,13 +13,21 @@ namespace vifault::app {
 sim::ImageCallback simulate_image_source(const sim::SimulateConfig& cfg, const Sequence& seq,
                                          bool want_images);
 
-sim::ImageCallback simulate_image_source(const sim::SimulateConfig& /*cfg*/,
-                                         const Sequence& /*seq*/, bool want_images) {
+sim::ImageCallback simulate_image_source(const sim::SimulateConfig& cfg, const Sequence& seq,
+                                         bool want_images) {
   if (!want_images) return {};
-  // TODO(render): build the renderer from cfg.render and seq.cam0/cam1 calibrations and return
-  // [renderer](std::size_t i, TimeNs t_ns, const Pose& T_W_B, cv::Mat& left, cv::Mat& right)
-  // { ... }  (left/right CV_8UC1 at the cameras' resolution). No images for now.
-  return {};
+  const auto rcfg = render::RenderConfig::from_json(cfg.render, "simulate config: key 'render'");
+  auto renderer = std::make_shared<render::StereoRenderer>(rcfg, seq.cam0.calib, seq.cam1.calib);
+  const std::uint64_t seed = cfg.seed;
+  return [renderer, seed](std::size_t i, TimeNs t_ns, const Pose& T_W_B, cv::Mat& left,
+                          cv::Mat& right) {
+    // Per-frame noise seed from the master seed and the frame index.
+    std::uint64_t s = Rng::stream(seed, "render.frames").next_u64() ^
+                      (0x9E3779B97F4A7C15ULL * (static_cast<std::uint64_t>(i) + 1));
+    auto img = renderer->render(T_W_B, t_ns, splitmix64(s));
+    left = std::move(img.left);
+    right = std::move(img.right);
+  };
 }
 
 }  // namespace vifault::app
