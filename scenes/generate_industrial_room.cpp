@@ -3,6 +3,7 @@
 // so the output is the same bytes on every run. The hall (12 x 14 x 5 m, world z up) holds
 // the EuRoC Vicon Room 1 flight volume (x -2.5..2.5, y -2.8..3.7, z 0.5..2.3 m) with clearance;
 // furniture stands outside x in [-3, 3] x y in [-3.4, 4.3].
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -321,24 +322,36 @@ cv::Mat column_tex(Rng& r, int size) {
 class ObjWriter {
  public:
   /// Quad with centre c, half-extents a (texture right) and b (texture up); normal a x b.
-  /// UVs span |2a| / tile by |2b| / tile, or 0..1 when tile <= 0.
+  /// UVs span |2a| / tile by |2b| / tile, or 0..1 when tile <= 0. Large quads are split into
+  /// cells of at most kCellM so that the renderer's per-vertex lighting stays smooth.
   void quad(const std::string& mat, const Vec3& c, const Vec3& a, const Vec3& b, double tile) {
+    constexpr double kCellM = 0.5;
     const Vec3 n = a.cross(b).normalized();
     const double us = tile > 0 ? 2 * a.norm() / tile : 1.0;
     const double vs = tile > 0 ? 2 * b.norm() / tile : 1.0;
-    const Vec3 p[4] = {c - a - b, c + a - b, c + a + b, c - a + b};
-    const double uv[4][2] = {{0, 0}, {us, 0}, {us, vs}, {0, vs}};
-    std::ostringstream f;
-    f << "f";
-    for (int i = 0; i < 4; ++i) {
-      v_ << "v " << p[i].x() << " " << p[i].y() << " " << p[i].z() << "\n";
-      v_ << "vt " << uv[i][0] << " " << uv[i][1] << "\n";
-      ++nv_;
-      f << " " << nv_ << "/" << nv_ << "/" << (nn_ + 1);
-    }
+    const int na = std::max(1, static_cast<int>(std::ceil(2 * a.norm() / kCellM)));
+    const int nb = std::max(1, static_cast<int>(std::ceil(2 * b.norm() / kCellM)));
     v_ << "vn " << n.x() << " " << n.y() << " " << n.z() << "\n";
     ++nn_;
-    faces_ << "usemtl " << mat << "\n" << f.str() << "\n";
+    const long first = nv_ + 1;
+    for (int j = 0; j <= nb; ++j) {
+      for (int i = 0; i <= na; ++i) {
+        const double fa = static_cast<double>(i) / na, fb = static_cast<double>(j) / nb;
+        const Vec3 p = c - a - b + 2 * fa * a + 2 * fb * b;
+        v_ << "v " << p.x() << " " << p.y() << " " << p.z() << "\n";
+        v_ << "vt " << fa * us << " " << fb * vs << "\n";
+        ++nv_;
+      }
+    }
+    faces_ << "usemtl " << mat << "\n";
+    for (int j = 0; j < nb; ++j) {
+      for (int i = 0; i < na; ++i) {
+        const long v00 = first + j * (na + 1) + i, v10 = v00 + 1, v01 = v00 + (na + 1), v11 = v01 + 1;
+        faces_ << "f";
+        for (long v : {v00, v10, v11, v01}) faces_ << " " << v << "/" << v << "/" << nn_;
+        faces_ << "\n";
+      }
+    }
   }
   /// Axis-aligned box lo..hi; `front` (if set) textures the face whose outward normal is
   /// front_dir (+-x or +-y) with 0..1 UVs; the rest tiles `mat` at `tile` metres.

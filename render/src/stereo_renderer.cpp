@@ -22,64 +22,63 @@ double ms_since(Clock::time_point t0) {
 
 constexpr int kMaxLights = 16;
 
+// Lambertian grey shading: value = (albedo * texture * (ambient + sum of point lights) +
+// emissive) * scale; surfaces are two-sided (the normal is turned towards the eye). The
+// irradiance is computed per vertex (Gouraud) and interpolated: llvmpipe is fragment-bound, and
+// the light loop per fragment made a stereo frame cost ~10x more (docs/render.md). The scene's
+// geometry is subdivided finely enough that the interpolated falloff stays smooth.
 const char* kVertexShader = R"(#version 330 core
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_nrm;
 layout(location = 2) in vec2 a_uv;
 uniform mat4 u_view_proj;
 uniform mat4 u_view;
-out vec3 v_pos;
-out vec3 v_nrm;
-out vec2 v_uv;
-out float v_z;
-void main() {
-  v_pos = a_pos;
-  v_nrm = a_nrm;
-  v_uv = a_uv;
-  v_z = (u_view * vec4(a_pos, 1.0)).z;
-  gl_Position = u_view_proj * vec4(a_pos, 1.0);
-}
-)";
-
-// Lambertian grey shading: value = (albedo * texture * (ambient + sum of point lights) +
-// emissive) * scale; surfaces are two-sided (the normal is turned towards the eye).
-const char* kShadeFragment = R"(#version 330 core
-in vec3 v_pos;
-in vec3 v_nrm;
-in vec2 v_uv;
-in float v_z;
-uniform sampler2D u_tex;
-uniform int u_has_tex;
-uniform float u_albedo;
-uniform float u_emissive;
-uniform float u_ambient;
-uniform float u_scale;
 uniform vec4 u_eye;
+uniform float u_ambient;
 uniform int u_n_lights;
 uniform vec4 u_lights[16];       // xyz position [m], w intensity
 uniform vec4 u_light_range[16];  // x range [m]
-layout(location = 0) out float o_value;
+out vec2 v_uv;
+out float v_z;
+out float v_e;
 void main() {
-  vec3 n = normalize(v_nrm);
-  if (dot(n, u_eye.xyz - v_pos) < 0.0) n = -n;
+  v_uv = a_uv;
+  v_z = (u_view * vec4(a_pos, 1.0)).z;
+  vec3 n = normalize(a_nrm);
+  if (dot(n, u_eye.xyz - a_pos) < 0.0) n = -n;
   float e = u_ambient;
   for (int i = 0; i < u_n_lights; ++i) {
-    vec3 d = u_lights[i].xyz - v_pos;
+    vec3 d = u_lights[i].xyz - a_pos;
     float dist = length(d);
     float r = dist / u_light_range[i].x;
     e += u_lights[i].w * max(dot(n, d) / dist, 0.0) / (1.0 + r * r);
   }
+  v_e = e;
+  gl_Position = u_view_proj * vec4(a_pos, 1.0);
+}
+)";
+
+const char* kShadeFragment = R"(#version 330 core
+in vec2 v_uv;
+in float v_z;
+in float v_e;
+uniform sampler2D u_tex;
+uniform int u_has_tex;
+uniform float u_albedo;
+uniform float u_emissive;
+uniform float u_scale;
+layout(location = 0) out float o_value;
+void main() {
   float a = u_albedo;
   if (u_has_tex != 0) a *= texture(u_tex, v_uv).r;
-  o_value = (a * e + u_emissive) * u_scale;
+  o_value = (a * v_e + u_emissive) * u_scale;
 }
 )";
 
 const char* kDepthFragment = R"(#version 330 core
-in vec3 v_pos;
-in vec3 v_nrm;
 in vec2 v_uv;
 in float v_z;
+in float v_e;
 layout(location = 0) out float o_z;
 void main() { o_z = v_z; }
 )";
@@ -346,7 +345,7 @@ struct StereoRenderer::Impl {
       gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_R8, img.cols, img.rows, 0, GL_RED, GL_UNSIGNED_BYTE,
                       img.data);
       gl.glGenerateMipmap(GL_TEXTURE_2D);
-      gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+      gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
       gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
       gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
       gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);

@@ -25,8 +25,8 @@ struct RenderConfig {
   /// default industrial room built with the project.
   std::string scene;
   /// Pinhole render density at the image centre relative to the output camera (>= 1).
-  double pinhole_scale = 1.5;
-  int msaa_samples = 4;  ///< 0 (off), 2, 4 or 8 samples per pixel of the pinhole render
+  double pinhole_scale = 1.0;
+  int msaa_samples = 0;  ///< 0 (off, default: speed, see docs/render.md), 2, 4 or 8 samples per pixel of the pinhole render
   /// Warp samples per output pixel and axis (1 or 2): 2 averages 2x2 bilinear samples of the
   /// pinhole image per pixel, which anti-aliases the periphery where the barrel distortion
   /// compresses the pinhole image.
