@@ -12,6 +12,7 @@ endif()
 option(VIFAULT_SANITIZE "Build our targets with ASan + UBSan" OFF)
 option(VIFAULT_WERROR "Treat warnings as errors on our targets" ON)
 option(VIFAULT_BUILD_BENCH "Build benchmarks" ON)
+set(VIFAULT_TEST_ARGS "" CACHE STRING "Extra doctest arguments for every test suite")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(VifaultTargets)

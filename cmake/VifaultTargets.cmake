@@ -32,7 +32,10 @@ function(vifault_test name)
     VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VIFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   vifault_setup_target(test_${name})
-  add_test(NAME ${name} COMMAND test_${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # VIFAULT_TEST_ARGS (a cache variable) passes doctest options to every suite, e.g. the
+  # sanitizer build skips the long cases with --test-case-exclude=slow:*.
+  add_test(NAME ${name} COMMAND test_${name} ${VIFAULT_TEST_ARGS}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 600)
   endif()
