@@ -1,5 +1,6 @@
 // vifault simulate [--config FILE] [--trajectory xr_walk|FILE] [--duration S] [--seed N]
 //                  [--no-images] [--force] --out DIR
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -27,21 +28,22 @@ void add_simulate_command(CLI::App& app, Action& action) {
     std::string config, trajectory, out;
     double duration_s = -1.0;
     unsigned long long seed = 0;
-    bool seed_set = false, no_images = false, force = false;
+    bool seed_set = false, duration_set = false, no_images = false, force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--config", a->config, "Simulate config (JSON); default: built in (60 s, EuRoC rig)");
   cmd->add_option("--trajectory", a->trajectory,
                   "xr_walk, circle, static, or a TUM / EuRoC ground-truth file to replay");
-  cmd->add_option("--duration", a->duration_s, "Duration [s] (overrides the config)");
+  auto* duration_opt = cmd->add_option("--duration", a->duration_s, "Duration [s] (overrides the config)");
   auto* seed_opt = cmd->add_option("--seed", a->seed, "Master seed of the sensor noise (overrides the config)");
   cmd->add_flag("--no-images", a->no_images, "Write no images (IMU, timestamps and ground truth only)");
   cmd->add_flag("--force", a->force, "Replace an existing output folder");
   cmd->add_option("--out", a->out, "Output folder (EuRoC ASL: DIR/mav0/..., DIR/vifault.json)")
       ->required();
 
-  cmd->callback([a, seed_opt, &action] {
+  cmd->callback([a, seed_opt, duration_opt, &action] {
     a->seed_set = seed_opt->count() > 0;
+    a->duration_set = duration_opt->count() > 0;  // (-1 used to mean "not given")
     action = [a] {
       Json j = Json::object();
       std::string source = "built-in default config";
@@ -65,8 +67,10 @@ void add_simulate_command(CLI::App& app, Action& action) {
           j["trajectory"]["file"] = fs::absolute(a->trajectory).string();
         }
       }
-      if (a->duration_s != -1.0) {
-        if (!(a->duration_s > 0.0)) throw InputError("--duration: expected a positive number of seconds");
+      if (a->duration_set) {
+        if (!(a->duration_s > 0.0) || !std::isfinite(a->duration_s))
+          throw InputError("--duration " + std::to_string(a->duration_s) +
+                           ": expected a positive number of seconds");
         j["duration_s"] = a->duration_s;
       }
       if (a->seed_set) j["seed"] = a->seed;

@@ -32,7 +32,8 @@ Json parse_json_text(const std::string& text, const std::string& source) {
 
 Json load_json_file(const std::filesystem::path& file) {
   const std::string text = read_text_file(file);
-  if (trim(text).empty()) throw InputError(file.string() + ": file is empty, expected JSON");
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw InputError(file.string() + ": file is empty, expected JSON");
   return parse_json_text(text, file.string());
 }
 

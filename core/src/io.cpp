@@ -79,8 +79,10 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where) 
   const std::string_view ip = f.substr(0, dot);
   const std::string_view fp = dot == std::string_view::npos ? std::string_view() : f.substr(dot + 1);
   if (fp.find_first_of("eE") != std::string_view::npos || ip.find_first_of("eE") != std::string_view::npos) {
-    // Scientific notation: fall back to double precision.
-    return static_cast<long long>(std::llround(parse_double(f, where) * 1e9));
+    // Scientific notation: fall back to double precision (within the int64 ns range).
+    const double t_s = parse_double(f, where);
+    if (!(std::abs(t_s) < 9.2e9)) throw bad();
+    return static_cast<long long>(std::llround(t_s * 1e9));
   }
   const bool neg = !ip.empty() && ip.front() == '-';
   const std::string_view digits = neg ? ip.substr(1) : ip;
@@ -99,6 +101,9 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where) 
     ++n;
   }
   for (; n < 9; ++n) ns *= 10;
+  // int64 nanoseconds hold up to 9223372036.854775807 s.
+  constexpr long long kMaxSec = 9223372035;
+  if (sec > kMaxSec) throw bad();
   const long long t = sec * 1000000000LL + ns;
   return neg ? -t : t;
 }

@@ -87,12 +87,33 @@ T yaml_get(const YAML::Node& root, const std::string& key, const std::string& wh
 
 YAML::Node load_yaml(const fs::path& file) {
   if (!fs::exists(file)) throw InputError(file.string() + ": file not found");
+  YAML::Node y;
   try {
-    return YAML::LoadFile(file.string());
+    y = YAML::LoadFile(file.string());
   } catch (const YAML::Exception& e) {
     throw InputError(file.string() + ":" + std::to_string(e.mark.line + 1) +
                      ": invalid YAML: " + e.msg);
   }
+  if (!y.IsMap()) throw InputError(file.string() + ": expected a YAML mapping of sensor keys");
+  return y;
+}
+
+// Runs a sensor.yaml reader; a yaml-cpp conversion error (a key of the wrong type that the
+// reader did not check itself) becomes an InputError naming the file and line.
+template <typename Fn>
+auto guard_yaml(const fs::path& file, Fn&& fn) {
+  try {
+    return fn();
+  } catch (const YAML::Exception& e) {
+    throw InputError(file.string() + ":" + std::to_string(e.mark.line + 1) +
+                     ": wrong type of value: " + e.msg);
+  }
+}
+
+Vec4 finite4(const std::vector<double>& v, const std::string& where, const char* key) {
+  const Vec4 x(v[0], v[1], v[2], v[3]);
+  if (!x.allFinite()) throw InputError(where + ": key '" + key + "' must hold finite numbers");
+  return x;
 }
 
 std::string matrix_row_major(const Pose& T) {
@@ -188,12 +209,14 @@ std::string imu_sensor_yaml(const ImuCalib& c) {
 
 CameraCalib read_camera_sensor_yaml(const fs::path& file) {
   const YAML::Node y = load_yaml(file);
+  return guard_yaml(file, [&] {
   const std::string w = file.string();
   CameraCalib c;
   c.comment = y["comment"] ? y["comment"].as<std::string>() : "";
   c.T_B_C = read_T_BS(y, w);
   c.rate_hz = yaml_get<double>(y, "rate_hz", w);
-  if (!(c.rate_hz > 0.0)) throw InputError(w + ": key 'rate_hz' must be positive");
+  if (!(c.rate_hz > 0.0) || !std::isfinite(c.rate_hz))
+    throw InputError(w + ": key 'rate_hz' must be positive and finite");
   const auto res = yaml_get<std::vector<int>>(y, "resolution", w);
   if (res.size() != 2 || res[0] <= 0 || res[1] <= 0)
     throw InputError(w + ": key 'resolution' must be [width, height] with positive values");
@@ -209,13 +232,17 @@ CameraCalib read_camera_sensor_yaml(const fs::path& file) {
   }
   const auto dist = yaml_get<std::vector<double>>(y, "distortion_coefficients", w);
   if (dist.size() != 4) throw InputError(w + ": key 'distortion_coefficients' must hold 4 numbers");
-  c.model = CameraModel(res[0], res[1], Vec4(intr[0], intr[1], intr[2], intr[3]), dm,
-                        Vec4(dist[0], dist[1], dist[2], dist[3]));
+  const Vec4 k = finite4(intr, w, "intrinsics");
+  if (!(k[0] > 0.0 && k[1] > 0.0))
+    throw InputError(w + ": key 'intrinsics': focal lengths fu, fv must be positive");
+  c.model = CameraModel(res[0], res[1], k, dm, finite4(dist, w, "distortion_coefficients"));
   return c;
+  });
 }
 
 ImuCalib read_imu_sensor_yaml(const fs::path& file) {
   const YAML::Node y = load_yaml(file);
+  return guard_yaml(file, [&] {
   const std::string w = file.string();
   ImuCalib c;
   if (y["T_BS"]) c.T_B_S = read_T_BS(y, w);
@@ -229,6 +256,7 @@ ImuCalib read_imu_sensor_yaml(const fs::path& file) {
     if (!(v > 0.0) || !std::isfinite(v))
       throw InputError(w + ": rate and noise parameters must be positive and finite");
   return c;
+  });
 }
 
 void write_imu_csv(const fs::path& file, const std::vector<ImuSample>& imu) {
@@ -338,6 +366,9 @@ Sequence read_euroc(const fs::path& dir_in) {
   const fs::path mav = dir / "mav0";
   seq.cam0 = read_camera_stream(mav / "cam0");
   seq.cam1 = read_camera_stream(mav / "cam1");
+  for (const char* cam : {"cam0", "cam1"})
+    if ((cam[3] == '0' ? seq.cam0 : seq.cam1).t_ns.empty())
+      throw InputError((mav / cam / "data.csv").string() + ": no camera frames");
   seq.imu_calib = read_imu_sensor_yaml(mav / "imu0" / "sensor.yaml");
   seq.imu = read_imu_csv(mav / "imu0" / "data.csv");
   if (seq.imu.empty()) throw InputError((mav / "imu0" / "data.csv").string() + ": no IMU samples");
@@ -346,8 +377,12 @@ Sequence read_euroc(const fs::path& dir_in) {
   const fs::path meta = dir / "vifault.json";
   if (fs::exists(meta)) {
     const Json j = load_json_file(meta);
-    if (j.contains("has_images") && j["has_images"].is_boolean())
+    if (!j.is_object()) throw InputError(meta.string() + ": top level: expected a JSON object");
+    if (j.contains("has_images")) {
+      if (!j["has_images"].is_boolean())
+        throw InputError(meta.string() + ": key 'has_images': expected true or false");
       seq.has_images = j["has_images"].get<bool>();
+    }
   }
   return seq;
 }

@@ -1,6 +1,7 @@
 #include "vifault/faults/plan.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -558,7 +559,9 @@ std::vector<ResolvedWindow> resolve_windows(const FaultPlan& plan,
       };
       const TimeNs t_last = t.back();
       if (f.start.kind == FaultStart::Kind::kTime) {
-        w.t_start_ns = t0 + s_to_ns(f.start.time_s);
+        // A start beyond the int64 ns range is outside any sequence (checked before converting).
+        const bool huge = !(f.start.time_s < 1e9);
+        w.t_start_ns = huge ? t_last + 1 : t0 + s_to_ns(f.start.time_s);
         w.first = lower(w.t_start_ns);
         if (w.first >= n)
           throw InputError(where + "start.time_s': " + std::to_string(f.start.time_s) +
@@ -573,16 +576,22 @@ std::vector<ResolvedWindow> resolve_windows(const FaultPlan& plan,
       }
       switch (f.duration.kind) {
         case FaultDuration::Kind::kFrames:
-        case FaultDuration::Kind::kSamples:
-          w.last = w.first + f.duration.count;
+        case FaultDuration::Kind::kSamples: {
+          // A count near 2^63 would overflow first + count: it ends after any sequence.
+          const bool overflow = f.duration.count > std::numeric_limits<std::int64_t>::max() - w.first;
+          w.last = overflow ? n + 1 : w.first + f.duration.count;
           if (w.last > n)
             throw InputError(where + "duration." + unit + "s': the window ends at " + unit + " " +
-                             std::to_string(w.last - 1) + ", after the last " + unit + " (" +
+                             (overflow ? std::to_string(w.first) + " + " + std::to_string(f.duration.count - 1)
+                                       : std::to_string(w.last - 1)) +
+                             ", after the last " + unit + " (" +
                              std::to_string(n - 1) + "); use \"end\" or a shorter duration");
           w.t_end_ns = w.last < n ? t[static_cast<std::size_t>(w.last)] : t_last + 1;
           break;
+        }
         case FaultDuration::Kind::kTime:
-          w.t_end_ns = w.t_start_ns + s_to_ns(f.duration.time_s);
+          w.t_end_ns = f.duration.time_s < 1e9 ? w.t_start_ns + s_to_ns(f.duration.time_s)
+                                                : t_last + 2;  // beyond any sequence
           if (w.t_end_ns - 1 > t_last)
             throw InputError(where + "duration.time_s': the window ends at " +
                              std::to_string(ns_to_s(w.t_end_ns - t0)) + " s, after the last " +

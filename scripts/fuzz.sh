@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer harnesses of tests/fuzz/ with clang (separate build folder build-fuzz,
+# libraries instrumented with -fsanitize=fuzzer-no-link,address,undefined) and runs each for
+# FUZZ_SECONDS (default 60) on a copy of its seed corpus. Fails on any crash, leak, timeout or
+# sanitizer report; prints the executions of every harness.
+#   FUZZ_SECONDS=60 scripts/fuzz.sh            # all harnesses
+#   scripts/fuzz.sh fault_plan tum             # some
+# Env: FUZZ_SECONDS, FUZZ_BUILD (default build-fuzz), FUZZ_JOBS (build jobs, default 2),
+#      FUZZ_MAX_LEN (default 4096), FUZZ_KEEP=1 keeps the work folder (crash inputs are copied
+#      to $FUZZ_BUILD/findings/ in any case).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="${FUZZ_BUILD:-$root/build-fuzz}"
+seconds="${FUZZ_SECONDS:-60}"
+jobs="${FUZZ_JOBS:-2}"
+max_len="${FUZZ_MAX_LEN:-4096}"
+all=(imu_csv groundtruth_csv tum camera_yaml imu_yaml simulate_config fault_plan campaign
+     eval_options fault_log)
+if [ $# -gt 0 ]; then harnesses=("$@"); else harnesses=("${all[@]}"); fi
+
+command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }
+flags="-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g"
+t0=$(date +%s)
+CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DVIFAULT_WERROR=OFF -DVIFAULT_BUILD_BENCH=OFF \
+  -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" >"$build.configure.log" 2>&1 ||
+  { cat "$build.configure.log" >&2; exit 1; }
+targets=()
+for h in "${harnesses[@]}"; do targets+=("fuzz_$h"); done
+cmake --build "$build" -j"$jobs" --target "${targets[@]}" >"$build/fuzz_build.log" 2>&1 ||
+  { tail -50 "$build/fuzz_build.log" >&2; echo "fuzz.sh: build failed" >&2; exit 1; }
+t1=$(date +%s)
+echo "fuzz.sh: built ${#harnesses[@]} harnesses in $((t1 - t0)) s; ${seconds} s each"
+
+work="$(mktemp -d "${TMPDIR:-/tmp}/vifault_fuzz.XXXXXX")"
+[ "${FUZZ_KEEP:-0}" = 1 ] || trap 'rm -rf "$work"' EXIT
+mkdir -p "$build/findings"
+status=0
+printf '%-18s %12s %10s %8s  %s\n' harness executions exec/s corpus result
+for h in "${harnesses[@]}"; do
+  exe="$build/tests/fuzz/fuzz_$h"
+  corpus="$work/$h"
+  mkdir -p "$corpus" "$work/$h.art"
+  cp "$root/tests/fuzz/corpus/$h/"* "$corpus/"
+  log="$work/$h.log"
+  rc=0
+  # -timeout: an input taking over 10 s counts as a hang; -rss_limit_mb guards against
+  # runaway allocation; ASan's detect_leaks stays on (leaks are findings).
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "$exe" "$corpus" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$work/$h.art/" >"$log" 2>&1 || rc=$?
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo 0)
+  rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo 0)
+  ncorp=$(ls "$corpus" | wc -l)
+  result=ok
+  if [ "$rc" -ne 0 ] || grep -qE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|SUMMARY: UndefinedBehaviorSanitizer' "$log"; then
+    result="FAILED (rc $rc)"
+    status=1
+    cp "$log" "$build/findings/$h.log"
+    cp "$work/$h.art/"* "$build/findings/" 2>/dev/null || true
+  fi
+  printf '%-18s %12s %10s %8s  %s\n' "$h" "$execs" "$rate" "$ncorp" "$result"
+  if [ "$result" != ok ]; then
+    grep -E 'ERROR:|runtime error:|SUMMARY:|terminate called|what\(\)' "$log" | head -5 | sed 's/^/    /'
+    echo "    log and crash inputs: $build/findings/"
+  fi
+done
+echo "fuzz.sh: total $(( $(date +%s) - t0 )) s"
+exit $status

@@ -1,0 +1,33 @@
+# libFuzzer harnesses for every parser of external input (see docs/inputs.md). Built only with
+# clang; scripts/fuzz.sh configures a separate build folder (build-fuzz) whose libraries are
+# instrumented with -fsanitize=fuzzer-no-link,address,undefined and runs each harness.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES Clang)
+  return()
+endif()
+
+set(_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer
+                -fno-sanitize-recover=undefined)
+add_custom_target(fuzz_all)
+
+function(vifault_fuzzer name)
+  cmake_parse_arguments(A "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(fuzz_${name} fuzz_${name}.cpp ${A_SOURCES})
+  target_link_libraries(fuzz_${name} PRIVATE ${A_DEPS})
+  target_compile_options(fuzz_${name} PRIVATE ${_fuzz_flags} -g)
+  target_link_options(fuzz_${name} PRIVATE ${_fuzz_flags})
+  add_dependencies(fuzz_all fuzz_${name})
+endfunction()
+
+foreach(h imu_csv groundtruth_csv tum camera_yaml imu_yaml)
+  vifault_fuzzer(${h} DEPS vifault::core)
+endforeach()
+vifault_fuzzer(fault_plan DEPS vifault::faults)
+vifault_fuzzer(eval_options DEPS vifault::metrics)
+vifault_fuzzer(fault_log DEPS vifault::metrics)
+vifault_fuzzer(simulate_config DEPS vifault::sim)
+# The campaign parser alone (app/src/campaign.cpp needs only core, CLI11 and the version
+# header), so the harness does not pull in the renderer and the VIO.
+vifault_fuzzer(campaign SOURCES ${PROJECT_SOURCE_DIR}/app/src/campaign.cpp
+               DEPS vifault::core CLI11::CLI11 Threads::Threads)
+target_include_directories(fuzz_campaign PRIVATE ${PROJECT_SOURCE_DIR}/app/include
+                                                 ${PROJECT_BINARY_DIR}/app/gen)

@@ -1,0 +1,3 @@
+T_BS: [a, b]
+rate_hz: [1]
+comment: {x: 1}

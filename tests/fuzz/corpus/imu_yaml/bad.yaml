@@ -1,0 +1,2 @@
+rate_hz: .nan
+- x
