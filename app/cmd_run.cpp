@@ -1,6 +1,9 @@
-// vifault run: the VIO on a sequence (feature tracks simulated from its ground truth).
+// vifault run: the VIO on a sequence (features tracked in its images, or simulated from its
+// ground truth), optionally with a fault plan injected on the way.
 #include <memory>
 #include <string>
+
+#include <opencv2/core/utility.hpp>
 
 #include "vifault/app/command.hpp"
 #include "vifault/app/run_pipeline.hpp"
@@ -9,29 +12,39 @@ namespace vifault::app {
 
 void add_run_command(CLI::App& app, Action& action) {
   struct Args {
-    std::string in, out, vio, frontend = "simulated", init = "truth";
+    std::string in, out, vio, faults, frontend = "auto", init = "truth";
     std::uint64_t seed = 1;
-    bool eval = false, force = false;
+    bool eval = false, force = false, no_gyro_prior = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* c = app.add_subcommand("run", "Run the MSCKF VIO on a sequence");
   c->add_option("--in", a->in, "EuRoC ASL sequence folder")->required();
   c->add_option("--out", a->out, "output folder")->required();
-  c->add_option("--frontend", a->frontend, "feature source: simulated (tracks from ground truth)")
-      ->check(CLI::IsMember({"simulated"}));
+  c->add_option("--faults", a->faults, "fault plan JSON injected into the sensor streams");
+  c->add_option("--frontend", a->frontend,
+                "feature source: images (KLT tracker), simulated (tracks from ground truth) or "
+                "auto (images when the sequence has them; default)")
+      ->check(CLI::IsMember({"auto", "images", "simulated"}));
   c->add_option("--init", a->init, "initialization: static (rest detection) or truth")
       ->check(CLI::IsMember({"static", "truth"}));
-  c->add_option("--vio", a->vio, "JSON config {\"msckf\": {...}, \"feature_sim\": {...}}");
+  c->add_option("--vio", a->vio,
+                "JSON config {\"frontend\": {...}, \"msckf\": {...}, \"feature_sim\": {...}}");
   c->add_option("--seed", a->seed, "seed of the simulated feature tracks");
+  c->add_flag("--no-gyro-prior", a->no_gyro_prior,
+              "images: do not predict the KLT tracks with the gyro-integrated rotation");
   c->add_flag("--eval", a->eval, "score against the ground truth, write metrics.json");
   c->add_flag("--force", a->force, "replace an existing output folder");
   c->callback([a, &action] {
     action = [a] {
+      // One core: timings are per core and the outputs do not depend on OpenCV's threads.
+      cv::setNumThreads(0);
       RunOptions o;
       o.frontend = a->frontend;
       o.init = a->init == "static" ? InitMode::kStatic : InitMode::kTruth;
       o.seed = a->seed;
       o.eval = a->eval;
+      o.gyro_prior = !a->no_gyro_prior;
+      o.faults = a->faults;
       return run_command(a->in, a->out, a->vio, o, a->force);
     };
   });

@@ -1,7 +1,6 @@
 #include "vifault/app/run_pipeline.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -14,6 +13,8 @@ namespace vifault::app {
 RunConfig parse_run_config(const Json& j, const std::string& source) {
   RunConfig c;
   JsonReader r(j, source);
+  if (const Json* fe = r.raw("frontend"))
+    c.frontend = vio::frontend_config_from_json(*fe, source + " frontend");
   if (const Json* m = r.raw("msckf")) c.msckf = vio::parse_msckf_config(*m, source + " msckf");
   if (const Json* f = r.raw("feature_sim"))
     c.feature_sim = sim::parse_feature_sim_config(*f, source + " feature_sim");
@@ -23,6 +24,14 @@ RunConfig parse_run_config(const Json& j, const std::string& source) {
 
 RunConfig load_run_config(const std::filesystem::path& file) {
   return parse_run_config(load_json_file(file), file.string());
+}
+
+Json to_json(const RunConfig& c) {
+  Json j;
+  j["frontend"] = vio::to_json(c.frontend);
+  j["msckf"] = vio::to_json(c.msckf);
+  j["feature_sim"] = sim::to_json(c.feature_sim);
+  return j;
 }
 
 namespace {
@@ -37,26 +46,31 @@ const GroundTruthState* gt_at(const std::vector<GroundTruthState>& gt, TimeNs t)
 
 }  // namespace
 
+void initialize_from_truth(vio::Msckf& filter, const Sequence& seq, TimeNs t0) {
+  if (seq.groundtruth.empty())
+    throw InputError("--init truth needs a sequence with ground truth and camera frames");
+  const GroundTruthState* g = gt_at(seq.groundtruth, t0);
+  Pose T;
+  if (!sim::pose_at(seq.groundtruth, t0, T))
+    throw InputError("--init truth: the ground truth does not cover the first frame time");
+  vio::ImuState x;
+  x.t_ns = t0;
+  x.q_W_B = T.q;
+  x.p_W_B = T.p;
+  x.v_W_B = g->v_W_B;
+  x.bg = g->bg;
+  x.ba = g->ba;
+  filter.initialize(x);
+}
+
 FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& frames,
                      const vio::MsckfConfig& cfg, InitMode init) {
   FilterRun run;
   vio::Msckf filter(cfg, seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
   if (init == InitMode::kTruth) {
-    if (seq.groundtruth.empty() || frames.empty())
+    if (frames.empty())
       throw InputError("--init truth needs a sequence with ground truth and camera frames");
-    const TimeNs t0 = frames.front().t_ns;
-    const GroundTruthState* g = gt_at(seq.groundtruth, t0);
-    Pose T;
-    if (!sim::pose_at(seq.groundtruth, t0, T))
-      throw InputError("--init truth: the ground truth does not cover the first frame time");
-    vio::ImuState x;
-    x.t_ns = t0;
-    x.q_W_B = T.q;
-    x.p_W_B = T.p;
-    x.v_W_B = g->v_W_B;
-    x.bg = g->bg;
-    x.ba = g->ba;
-    filter.initialize(x);
+    initialize_from_truth(filter, seq, frames.front().t_ns);
   }
   run.results.reserve(frames.size());
   std::size_t k = 0;
@@ -136,89 +150,6 @@ std::string health_csv(const std::vector<vio::FrameResult>& results) {
   std::string s = vio::health_csv_header();
   for (const auto& r : results) s += vio::health_csv_row(r.health);
   return s;
-}
-
-namespace {
-
-Json timing_stats(std::vector<double> v) {
-  Json j;
-  if (v.empty()) return j;
-  std::sort(v.begin(), v.end());
-  auto q = [&](double p) {
-    const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
-    return v[i];
-  };
-  double sum = 0;
-  for (double x : v) sum += x;
-  j["count"] = v.size();
-  j["mean_ms"] = sum / static_cast<double>(v.size());
-  j["median_ms"] = q(0.5);
-  j["p90_ms"] = q(0.9);
-  j["p99_ms"] = q(0.99);
-  j["max_ms"] = v.back();
-  return j;
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
-
-int run_command(const std::filesystem::path& in, const std::filesystem::path& out,
-                const std::filesystem::path& vio_config, const RunOptions& opt, bool force) {
-  using clock = std::chrono::steady_clock;
-  const RunConfig cfg = vio_config.empty() ? RunConfig() : load_run_config(vio_config);
-  if (opt.frontend != "simulated")
-    throw InputError("--frontend '" + opt.frontend + "' is not available, expected 'simulated'");
-  AtomicOutputDir dir(out, force);
-  auto t = clock::now();
-  const Sequence seq = read_euroc(in);
-  const double t_read = ms_since(t);
-  if (seq.groundtruth.empty())
-    throw InputError(in.string() + ": --frontend simulated needs the sequence's ground truth");
-  t = clock::now();
-  const sim::FeatureSimOutput tracks = sim::simulate_features(
-      seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib, cfg.feature_sim, opt.seed);
-  const double t_sim = ms_since(t);
-  t = clock::now();
-  const FilterRun run = run_filter(seq, tracks.frames, cfg.msckf, opt.init);
-  const double t_filter = ms_since(t);
-
-  write_tum(dir.path() / "estimate.tum", estimate_poses(run.results));
-  write_text_file(dir.path() / "estimate.csv", estimate_csv(run.results));
-  write_text_file(dir.path() / "health.csv", health_csv(run.results));
-  Json eff;
-  eff["input"] = in.string();
-  eff["frontend"] = opt.frontend;
-  eff["init"] = opt.init == InitMode::kTruth ? "truth" : "static";
-  eff["seed"] = opt.seed;
-  eff["msckf"] = vio::to_json(cfg.msckf);
-  eff["feature_sim"] = sim::to_json(cfg.feature_sim);
-  write_text_file(dir.path() / "config.json", eff.dump(2) + "\n");
-
-  std::vector<double> total;
-  for (const auto& r : run.results) total.push_back(r.update_ms);
-  Json tj;
-  tj["read_sequence_ms"] = t_read;
-  tj["feature_sim_ms"] = t_sim;
-  tj["filter_ms"] = t_filter;
-  tj["total"] = timing_stats(total);
-  write_text_file(dir.path() / "timing.json", tj.dump(2) + "\n");
-
-  if (opt.eval) {
-    std::vector<StampedPose> ref;
-    for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
-    metrics::EvalOptions eo;
-    const metrics::Evaluation ev = metrics::evaluate(estimate_poses(run.results), ref, eo);
-    Json mj = metrics::to_json(ev);
-    const Nees n = compute_nees(run.results, seq.groundtruth);
-    mj["nees"] = {{"position_mean", n.position}, {"orientation_mean", n.orientation},
-                  {"frames", n.n}};
-    write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
-  }
-  dir.commit();
-  return 0;
 }
 
 }  // namespace vifault::app

@@ -1,40 +1,57 @@
 #pragma once
-// The `vifault run` pipeline as a library call: feature tracks (simulated from the ground
-// truth, or later from images) -> MSCKF -> estimate, health, timing, optional evaluation.
+// The `vifault run` pipeline as a library call: sequence (+ optional fault plan) -> feature
+// tracks (tracked in the images, or simulated from the ground truth) -> MSCKF -> estimate,
+// health, timing, optional evaluation. See docs/vio.md, "Outputs of vifault run".
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <opencv2/core/mat.hpp>
 
 #include "vifault/core/config.hpp"
 #include "vifault/core/measurements.hpp"
 #include "vifault/core/sequence.hpp"
+#include "vifault/faults/plan.hpp"
 #include "vifault/sim/feature_sim.hpp"
+#include "vifault/vio/frontend.hpp"
 #include "vifault/vio/msckf.hpp"
 
 namespace vifault::app {
 
-/// The --vio config file: {"msckf": {...}, "feature_sim": {...}} (both optional, strict).
+/// The --vio config file: {"frontend": {...}, "msckf": {...}, "feature_sim": {...}} (each
+/// optional, keys as vio::FrontendConfig, vio::MsckfConfig, sim::FeatureSimConfig; strict).
 struct RunConfig {
+  vio::FrontendConfig frontend;
   vio::MsckfConfig msckf;
   sim::FeatureSimConfig feature_sim;
 };
 RunConfig parse_run_config(const Json& j, const std::string& source);
 RunConfig load_run_config(const std::filesystem::path& file);
+Json to_json(const RunConfig& c);
 
 enum class InitMode { kStatic, kTruth };
 
 struct RunOptions {
-  std::string frontend = "simulated";
+  /// "images", "simulated", or "auto" (= "images" when the sequence has images).
+  std::string frontend = "auto";
   InitMode init = InitMode::kTruth;
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;        ///< seed of the simulated feature tracks
   bool eval = false;
+  bool gyro_prior = true;        ///< images: predict KLT with the gyro-integrated rotation
+  std::filesystem::path faults;  ///< fault plan JSON (empty: none)
 };
 
 struct FilterRun {
   std::vector<vio::FrameResult> results;  ///< one per frame, in order
   double propagate_total_ms = 0.0;
 };
+
+/// Starts the filter from the ground truth at t_ns (InputError if the sequence has none or it
+/// does not cover t_ns).
+void initialize_from_truth(vio::Msckf& filter, const Sequence& seq, TimeNs t_ns);
 
 /// Runs the filter over the sequence's IMU and the given frames (one per nominal camera time).
 /// With InitMode::kTruth the initial state is taken from the ground truth at the first frame
@@ -55,6 +72,45 @@ Nees compute_nees(const std::vector<vio::FrameResult>& results,
 std::vector<StampedPose> estimate_poses(const std::vector<vio::FrameResult>& results);
 std::string estimate_csv(const std::vector<vio::FrameResult>& results);
 std::string health_csv(const std::vector<vio::FrameResult>& results);
+
+/// Camera `cam`'s image of nominal frame i (CV_8UC1). Default: Sequence::load_image.
+using ImageLoader = std::function<cv::Mat(int cam, std::size_t i)>;
+
+/// Wall time of each stage, one entry per nominal camera frame [ms].
+struct StageTimes {
+  std::vector<double> image_load, faults, frontend, backend;
+};
+
+/// Everything a run produced, in memory (run_command writes it to files).
+struct RunOutput {
+  std::string frontend;                          ///< resolved: "images" or "simulated"
+  std::vector<vio::FrameResult> results;         ///< one per nominal camera frame, in order
+  std::vector<vio::FrontendStats> frontend_stats;  ///< images only, one per frame
+  bool has_faults = false;
+  faults::FaultPlan plan;        ///< the parsed plan (when has_faults)
+  std::string fault_events_csv;  ///< FaultInjector::events_csv()
+  Json fault_summary;            ///< FaultInjector::summary()
+  StageTimes times;
+  double feature_sim_ms = 0.0;   ///< simulated frontend: the whole track simulation
+};
+
+/// "images" or "simulated" for a requested frontend and sequence; InputError for an unknown
+/// name, or "images" on a sequence without images.
+std::string resolve_frontend(const std::string& requested, const Sequence& seq);
+
+/// Runs the whole pipeline in memory. `plan` may be null (no faults). The IMU stream goes
+/// through the injector once, every nominal frame in order through apply_frame (images are
+/// loaded lazily, one frame at a time, by `load` or Sequence::load_image). Throws InputError for
+/// bad input (config, plan windows, missing image file) and nothing else for faulted data.
+RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptions& opt,
+                       const faults::FaultPlan* plan, const ImageLoader& load = {},
+                       const std::string& plan_source = "fault plan");
+
+/// health.csv: the filter's health per frame, then (images) the frontend's stats columns.
+std::string run_health_csv(const RunOutput& run);
+/// timing.json: per stage and `total` (frontend + backend per stereo frame) count, mean,
+/// median, p90, p99, max [ms].
+Json run_timing_json(const RunOutput& run);
 
 /// The whole command: reads SEQ, runs, writes DIR atomically. Returns the exit status.
 int run_command(const std::filesystem::path& in, const std::filesystem::path& out,

@@ -1,0 +1,278 @@
+// `vifault run`: the per-frame loop (images or simulated tracks, faults, filter) and the
+// command's outputs.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
+#include "vifault/core/lie.hpp"
+#include "vifault/faults/injector.hpp"
+#include "vifault/metrics/evaluate.hpp"
+#include "vifault/metrics/fault_windows.hpp"
+
+namespace vifault::app {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// R_Bk_Br from the gyro samples over [t0, t1] (piecewise constant rate minus the bias
+/// estimate). Empty when the samples do not cover the interval or leave a gap > 50 ms.
+std::optional<Mat3> gyro_rotation(const std::vector<ImuSample>& imu, TimeNs t0, TimeNs t1,
+                                  const Vec3& bg) {
+  constexpr TimeNs kMaxGap = 50'000'000;
+  if (t1 <= t0 || imu.empty() || imu.front().t_ns > t0) return std::nullopt;
+  auto it = std::upper_bound(imu.begin(), imu.end(), t0,
+                             [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
+  --it;  // the last sample at or before t0
+  Mat3 R_Br_B = Mat3::Identity();
+  TimeNs covered = t0;
+  for (; it != imu.end() && it->t_ns < t1; ++it) {
+    const TimeNs a = std::max(it->t_ns, t0);
+    const TimeNs b = std::next(it) == imu.end() ? t1 : std::min(std::next(it)->t_ns, t1);
+    if (b - a > kMaxGap || a - covered > kMaxGap) return std::nullopt;
+    if (!it->omega_B.allFinite()) return std::nullopt;
+    R_Br_B = R_Br_B * so3_exp((it->omega_B - bg) * (static_cast<double>(b - a) * 1e-9));
+    covered = b;
+  }
+  if (t1 - covered > kMaxGap) return std::nullopt;
+  return Mat3(R_Br_B.transpose());
+}
+
+/// Removes camera `cam`'s observations (a dropped image in the simulated frontend).
+void drop_camera(FrameObservations& f, int cam) {
+  f.obs.erase(std::remove_if(f.obs.begin(), f.obs.end(),
+                             [cam](const FeatureObservation& o) { return o.cam == cam; }),
+              f.obs.end());
+  (cam == 0 ? f.has_left : f.has_right) = false;
+}
+
+Json timing_stats(std::vector<double> v) {
+  Json j = Json::object();
+  j["count"] = v.size();
+  if (v.empty()) return j;
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) {
+    const auto i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
+    return v[i];
+  };
+  double sum = 0;
+  for (double x : v) sum += x;
+  j["mean_ms"] = sum / static_cast<double>(v.size());
+  j["median_ms"] = q(0.5);
+  j["p90_ms"] = q(0.9);
+  j["p99_ms"] = q(0.99);
+  j["max_ms"] = v.back();
+  return j;
+}
+
+}  // namespace
+
+std::string resolve_frontend(const std::string& requested, const Sequence& seq) {
+  if (requested == "auto") return seq.has_images ? "images" : "simulated";
+  if (requested == "images") {
+    if (!seq.has_images)
+      throw InputError(seq.root.string() +
+                       ": --frontend images: the sequence has no images (vifault.json says "
+                       "has_images false); use --frontend simulated");
+    return requested;
+  }
+  if (requested == "simulated") return requested;
+  throw InputError("--frontend '" + requested + "': expected images, simulated or auto");
+}
+
+RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptions& opt,
+                       const faults::FaultPlan* plan, const ImageLoader& load,
+                       const std::string& plan_source) {
+  RunOutput out;
+  out.frontend = resolve_frontend(opt.frontend, seq);
+  const bool images = out.frontend == "images";
+  const std::size_t n = seq.cam0.t_ns.size();
+  if (seq.cam1.t_ns != seq.cam0.t_ns)
+    throw InputError(seq.root.string() + ": cam0 and cam1 time stamps differ (stereo expected)");
+  if (!images && seq.groundtruth.empty())
+    throw InputError(seq.root.string() + ": --frontend simulated needs the sequence's ground truth");
+
+  std::optional<faults::FaultInjector> inj;
+  if (plan) {
+    out.has_faults = true;
+    out.plan = *plan;
+    inj.emplace(faults::FaultInjector::for_sequence(*plan, seq, plan_source));
+  }
+  const std::vector<ImuSample> imu = inj ? inj->apply_imu(seq.imu) : seq.imu;
+
+  sim::FeatureSimOutput tracks;
+  if (!images) {
+    const auto t = Clock::now();
+    tracks = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
+                                    seq.cam1.calib, cfg.feature_sim, opt.seed);
+    out.feature_sim_ms = ms_since(t);
+    if (tracks.frames.size() != n)
+      throw RuntimeFailure("feature simulator returned " + std::to_string(tracks.frames.size()) +
+                           " frames for " + std::to_string(n) + " camera times");
+  }
+  std::optional<vio::StereoTracker> tracker;
+  if (images) tracker.emplace(cfg.frontend, seq.cam0.calib, seq.cam1.calib);
+
+  vio::Msckf filter(cfg.msckf, seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
+  if (opt.init == InitMode::kTruth && n > 0) initialize_from_truth(filter, seq, seq.cam0.t_ns[0]);
+
+  const cv::Mat placeholder(1, 1, CV_8UC1, cv::Scalar(0));
+  out.results.reserve(n);
+  for (auto* v : {&out.times.image_load, &out.times.faults, &out.times.frontend,
+                  &out.times.backend})
+    v->reserve(n);
+  std::size_t k = 0;  // next IMU sample to feed
+  for (std::size_t i = 0; i < n; ++i) {
+    StereoFrame f;
+    f.index = static_cast<std::int64_t>(i);
+    f.t_ns = seq.cam0.t_ns[i];
+    auto t = Clock::now();
+    if (images) {
+      f.left = load ? load(0, i) : seq.load_image(0, i);
+      f.right = load ? load(1, i) : seq.load_image(1, i);
+    } else {
+      f.left = placeholder;
+      f.right = placeholder;
+    }
+    out.times.image_load.push_back(ms_since(t));
+
+    t = Clock::now();
+    if (inj) inj->apply_frame(f, images);
+    out.times.faults.push_back(ms_since(t));
+
+    t = Clock::now();
+    FrameObservations obs;
+    if (images) {
+      std::optional<Mat3> R_prior;
+      if (opt.gyro_prior && tracker->reference_t_ns() && filter.initialized()) {
+        if (auto R_Bk_Br = gyro_rotation(imu, *tracker->reference_t_ns(), f.t_ns,
+                                         filter.state().imu.bg))
+          R_prior = vio::camera_rotation_from_body(*R_Bk_Br, seq.cam0.calib.T_B_C);
+      }
+      obs = tracker->track(f, R_prior);
+      out.frontend_stats.push_back(tracker->stats());
+    } else {
+      obs = tracks.frames[i];
+      if (f.left.empty()) drop_camera(obs, 0);
+      if (f.right.empty()) drop_camera(obs, 1);
+    }
+    obs.t_ns = f.t_ns;
+    obs.index = f.index;
+    out.times.frontend.push_back(ms_since(t));
+
+    t = Clock::now();
+    for (; k < imu.size() && imu[k].t_ns <= obs.t_ns; ++k) filter.add_imu(imu[k]);
+    out.results.push_back(filter.process_frame(obs));
+    out.times.backend.push_back(ms_since(t));
+  }
+  if (inj) {
+    out.fault_events_csv = inj->events_csv();
+    out.fault_summary = inj->summary();
+  }
+  return out;
+}
+
+std::string run_health_csv(const RunOutput& run) {
+  std::string h = vio::health_csv_header();
+  const bool fe = !run.frontend_stats.empty();
+  // The frontend columns follow the filter's, without their own t_ns and index.
+  auto tail = [](const std::string& s) {
+    const auto c1 = s.find(',');
+    const auto c2 = c1 == std::string::npos ? c1 : s.find(',', c1 + 1);
+    return c2 == std::string::npos ? std::string() : s.substr(c2);
+  };
+  auto chomp = [](std::string s) {
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+    return s;
+  };
+  std::string out = fe ? chomp(h) + tail(vio::frontend_stats_csv_header()) + "\n" : h;
+  for (std::size_t i = 0; i < run.results.size(); ++i) {
+    const std::string row = vio::health_csv_row(run.results[i].health);
+    out += fe ? chomp(row) + tail(vio::frontend_stats_csv_row(run.frontend_stats[i])) + "\n" : row;
+  }
+  return out;
+}
+
+Json run_timing_json(const RunOutput& run) {
+  Json j;
+  j["frontend"] = run.frontend;
+  j["frames"] = run.results.size();
+  if (run.frontend == "simulated") j["feature_sim_ms"] = run.feature_sim_ms;
+  j["image_load"] = timing_stats(run.times.image_load);
+  j["faults"] = timing_stats(run.times.faults);
+  j["frontend_track"] = timing_stats(run.times.frontend);
+  j["backend"] = timing_stats(run.times.backend);
+  std::vector<double> total(run.times.frontend.size());
+  for (std::size_t i = 0; i < total.size(); ++i)
+    total[i] = run.times.frontend[i] + run.times.backend[i];
+  j["total"] = timing_stats(std::move(total));
+  j["note"] = "total = frontend_track + backend per stereo frame; wall time, not deterministic";
+  return j;
+}
+
+int run_command(const std::filesystem::path& in, const std::filesystem::path& out,
+                const std::filesystem::path& vio_config, const RunOptions& opt, bool force) {
+  const RunConfig cfg = vio_config.empty() ? RunConfig() : load_run_config(vio_config);
+  std::optional<faults::FaultPlan> plan;
+  if (!opt.faults.empty()) plan = faults::load_fault_plan(opt.faults);
+  AtomicOutputDir dir(out, force);
+  auto t = Clock::now();
+  const Sequence seq = read_euroc(in);
+  const double t_read = ms_since(t);
+  t = Clock::now();
+  const RunOutput run =
+      run_sequence(seq, cfg, opt, plan ? &*plan : nullptr, {}, opt.faults.string());
+  const double t_run = ms_since(t);
+
+  const std::vector<StampedPose> poses = estimate_poses(run.results);
+  write_tum(dir.path() / "estimate.tum", poses);
+  write_text_file(dir.path() / "estimate.csv", estimate_csv(run.results));
+  write_text_file(dir.path() / "health.csv", run_health_csv(run));
+  Json eff;
+  eff["input"] = in.string();
+  eff["frontend"] = run.frontend;
+  eff["frontend_requested"] = opt.frontend;
+  eff["init"] = opt.init == InitMode::kTruth ? "truth" : "static";
+  eff["seed"] = opt.seed;
+  eff["gyro_prior"] = opt.gyro_prior;
+  eff["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());
+  eff["vio"] = to_json(cfg);
+  write_text_file(dir.path() / "config.json", eff.dump(2) + "\n");
+  if (run.has_faults) {
+    write_text_file(dir.path() / "fault_events.csv", run.fault_events_csv);
+    write_text_file(dir.path() / "fault_summary.json", run.fault_summary.dump(2) + "\n");
+    write_text_file(dir.path() / "fault_plan.json", faults::to_json(run.plan).dump(2) + "\n");
+  }
+  Json tj = run_timing_json(run);
+  tj["read_sequence_ms"] = t_read;
+  tj["run_ms"] = t_run;
+  write_text_file(dir.path() / "timing.json", tj.dump(2) + "\n");
+
+  if (opt.eval) {
+    std::vector<StampedPose> ref;
+    ref.reserve(seq.groundtruth.size());
+    for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
+    metrics::EvalOptions eo;
+    if (run.has_faults && !run.fault_events_csv.empty())
+      eo.fault_windows = metrics::parse_fault_windows(run.fault_events_csv, "fault_events.csv");
+    const metrics::Evaluation ev = metrics::evaluate(poses, ref, eo);
+    Json mj = metrics::to_json(ev);
+    const Nees ne = compute_nees(run.results, seq.groundtruth);
+    mj["nees"] = {{"position_mean", ne.position}, {"orientation_mean", ne.orientation},
+                  {"frames", ne.n}};
+    write_text_file(dir.path() / "errors.csv", metrics::error_series_csv(ev));
+    write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
+  }
+  dir.commit();
+  return 0;
+}
+
+}  // namespace vifault::app
