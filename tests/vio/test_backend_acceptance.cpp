@@ -1,8 +1,13 @@
 // Acceptance figures of issue 6 (60 s xr_walk, EuRoC IMU noise, 1 px tracks, 10 seeds, start
 // from truth). Long: runs only with VIFAULT_ACCEPTANCE=1 and prints one line per seed.
+// Faster iteration variant: VIFAULT_ACCEPTANCE_SEEDS=3 VIFAULT_ACCEPTANCE_DURATION_S=30
+// (the limits are only asserted on the full 60 s run). Experiments without rebuilding:
+// VIFAULT_ACCEPTANCE_MSCKF='{"max_clones": 15}', VIFAULT_ACCEPTANCE_FEATURES='{...}' (JSON
+// objects parsed strictly like the config files).
 #include <doctest/doctest.h>
 
 #include <cstdlib>
+#include <string>
 
 #include "test_backend_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
@@ -11,32 +16,81 @@
 
 using namespace vifault;
 
+namespace {
+
+double env_or(const char* name, double def) {
+  const char* v = std::getenv(name);
+  return v ? std::strtod(v, nullptr) : def;
+}
+
+template <class Config, class Parse>
+Config env_config(const char* name, Parse parse) {
+  const char* v = std::getenv(name);
+  if (!v) return Config();
+  return parse(parse_json_text(v, name), name);
+}
+
+}  // namespace
+
 TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
   const char* env = std::getenv("VIFAULT_ACCEPTANCE");
   if (!env || std::string(env) != "1") {
     MESSAGE("skipped: set VIFAULT_ACCEPTANCE=1");
     return;
   }
-  const Sequence seq = sim::simulate_sequence(sim::SimulateConfig());  // the default 60 s xr_walk
+  const int n_seeds = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_SEEDS", 10));
+  const double duration_s = env_or("VIFAULT_ACCEPTANCE_DURATION_S", 60.0);
+  const bool full = duration_s == 60.0;
+  sim::SimulateConfig sc;  // the default 60 s xr_walk
+  if (!full) {
+    sc.duration_s = duration_s;
+    sc.trajectory.xr_walk.duration_s = duration_s;
+  }
+  const Sequence seq = sim::simulate_sequence(sc);
   std::vector<StampedPose> ref;
   for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
-  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-    const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                               seq.cam1.calib, sim::FeatureSimConfig(), seed)
-                            .frames;
-    const auto run = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kTruth);
+  const auto mc = env_config<vio::MsckfConfig>("VIFAULT_ACCEPTANCE_MSCKF", vio::parse_msckf_config);
+  const auto fc =
+      env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES", sim::parse_feature_sim_config);
+  double sum_ate = 0.0;
+  for (int seed = 1; seed <= n_seeds; ++seed) {
+    const auto frames =
+        sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib,
+                               fc, static_cast<std::uint64_t>(seed))
+            .frames;
+    const auto run = app::run_filter(seq, frames, mc, app::InitMode::kTruth);
     const auto ev = metrics::evaluate(app::estimate_poses(run.results), ref, metrics::EvalOptions());
     const auto nees = app::compute_nees(run.results, seq.groundtruth);
     double rpe1s = 0;
     for (const auto& r : ev.rpe)
       if (r.delta.label == "1s") rpe1s = r.translation_m.rmse;
     std::vector<double> t;
-    for (const auto& r : run.results) t.push_back(r.update_ms);
+    double used = 0, cand = 0, tri = 0, gated = 0, reproj = 0;
+    for (const auto& r : run.results) {
+      t.push_back(r.update_ms);
+      used += r.health.n_used;
+      cand += r.health.n_candidates;
+      tri += r.health.n_triangulation_failed;
+      gated += r.health.n_gated;
+      reproj += r.health.n_reprojection_failed;
+    }
+    const double nf = static_cast<double>(run.results.size());
     std::sort(t.begin(), t.end());
+    sum_ate += ev.ate[0].translation_m.rmse;
     MESSAGE("seed " << seed << " ATE_se3_mm " << ev.ate[0].translation_m.rmse * 1e3 << " RPE1s_mm "
                     << rpe1s * 1e3 << " NEES_pos " << nees.position << " NEES_ori "
-                    << nees.orientation << " median_ms " << t[t.size() / 2]);
-    CHECK(ev.ate[0].translation_m.rmse < 0.01);
+                    << nees.orientation << " median_ms " << t[t.size() / 2] << " per frame: cand "
+                    << cand / nf << " used " << used / nf << " tri_fail " << tri / nf << " reproj "
+                    << reproj / nf << " gated " << gated / nf);
+    if (full) {
+      CHECK(ev.ate[0].translation_m.rmse < 0.01);
+      CHECK(rpe1s < 0.005);
+      CHECK(nees.position > 1.5);
+      CHECK(nees.position < 6.0);
+      CHECK(nees.orientation > 1.5);
+      CHECK(nees.orientation < 6.0);
+    }
     CHECK(!ev.divergence.diverged);
   }
+  MESSAGE("mean ATE_se3_mm " << sum_ate / n_seeds * 1e3);
 }
