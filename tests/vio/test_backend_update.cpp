@@ -207,3 +207,31 @@ TEST_CASE("chi-square gate keeps ~95% of inliers and rejects planted outliers") 
   CHECK(fa < 0.10);
   CHECK(static_cast<double>(out_rejected) / tested_out > 0.95);
 }
+
+TEST_CASE("information-form update equals the stacked QR update") {
+  // Random SPD covariance over 15 + 6 * 5 states, measurements on the clone columns only
+  // (more rows than states, so ekf_update compresses by QR).
+  Rng rng(7);
+  const int n = kImuDim + 6 * 5, nc = n - kImuDim, m = 120;
+  Eigen::MatrixXd A(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) A(i, j) = 0.1 * rng.gaussian();
+  const Eigen::MatrixXd P0 = A * A.transpose() + 1e-3 * Eigen::MatrixXd::Identity(n, n);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, n);
+  Eigen::VectorXd r(m);
+  for (int i = 0; i < m; ++i) {
+    for (int j = kImuDim; j < n; ++j) H(i, j) = 50.0 * rng.gaussian();
+    r(i) = rng.gaussian();
+  }
+  const double sigma2 = 0.7;
+  Eigen::MatrixXd P_qr = P0, P_inf = P0;
+  const Eigen::VectorXd dx_qr = ekf_update(P_qr, H, r, sigma2);
+  const Eigen::MatrixXd Hc = H.rightCols(nc);
+  const Eigen::MatrixXd J = Hc.transpose() * Hc / sigma2;
+  const Eigen::VectorXd b = Hc.transpose() * r / sigma2;
+  const Eigen::VectorXd dx_inf = ekf_update_information(P_inf, J, b);
+  // Both are exact algebra; agreement to ~1e-9 relative of the prior scale.
+  CHECK((dx_inf - dx_qr).cwiseAbs().maxCoeff() < 1e-9 * (1.0 + dx_qr.cwiseAbs().maxCoeff()));
+  CHECK((P_inf - P_qr).cwiseAbs().maxCoeff() < 1e-9 * P0.cwiseAbs().maxCoeff());
+  CHECK((P_inf - P_inf.transpose()).cwiseAbs().maxCoeff() == 0.0);
+}

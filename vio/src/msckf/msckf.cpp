@@ -242,18 +242,27 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
   if (used.empty()) return;
   h.innovation_rms_px = std::sqrt(sum_r2 / n_r);
   h.chi2_mean = sum_chi / static_cast<double>(used.size());
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(rows, s_.dim());
-  Eigen::VectorXd r(rows);
-  int row = 0;
+  // Information form over the clone columns: J = sum H^T H / sigma2, b = sum H^T r / sigma2.
+  const Eigen::Index nc = s_.dim() - kImuDim;
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nc, nc);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(nc);
+  Eigen::MatrixXd Jf;
   for (const Used& u : used) {
-    const int m = static_cast<int>(u.r.size());
-    for (std::size_t k = 0; k < u.clone_ids.size(); ++k)
-      H.block(row, FilterState::clone_offset(u.clone_ids[k]), m, kCloneDim) =
-          u.H_x.middleCols(kCloneDim * static_cast<Eigen::Index>(k), kCloneDim);
-    r.segment(row, m) = u.r;
-    row += m;
+    Jf.noalias() = u.H_x.transpose() * u.H_x;
+    const Eigen::VectorXd bf = u.H_x.transpose() * u.r;
+    const std::size_t k = u.clone_ids.size();
+    for (std::size_t a = 0; a < k; ++a) {
+      const Eigen::Index oa = kCloneDim * static_cast<Eigen::Index>(u.clone_ids[a]);
+      b.segment<kCloneDim>(oa) += bf.segment<kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a));
+      for (std::size_t c = 0; c < k; ++c)
+        J.block<kCloneDim, kCloneDim>(oa, kCloneDim * static_cast<Eigen::Index>(u.clone_ids[c])) +=
+            Jf.block<kCloneDim, kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a),
+                                           kCloneDim * static_cast<Eigen::Index>(c));
+    }
   }
-  const Eigen::VectorXd dx = ekf_update(s_.P, std::move(H), std::move(r), sigma2);
+  J /= sigma2;
+  b /= sigma2;
+  const Eigen::VectorXd dx = ekf_update_information(s_.P, J, b);
   apply_correction(s_, dx);
 }
 

@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <Eigen/QR>
 
 namespace vifault::vio {
@@ -229,6 +230,24 @@ Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorX
   const Eigen::MatrixXd Kt = llt.solve(PHt.transpose());  // S^-1 H P
   P.noalias() -= PHt * Kt;
   return Kt.transpose() * r;
+}
+
+Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd& J,
+                                       const Eigen::VectorXd& b) {
+  const Eigen::Index n = P.rows(), nc = J.rows(), o = n - nc;
+  // X = (I + J P_cc)^-1 [J P_c: | b]; I + J P_cc has eigenvalues >= 1 (J, P_cc PSD).
+  Eigen::MatrixXd R(nc, n + 1);
+  R.leftCols(n).noalias() = J * P.bottomRows(nc);
+  R.col(n) = b;
+  Eigen::MatrixXd M = R.block(0, o, nc, nc);
+  M.diagonal().array() += 1.0;
+  const Eigen::MatrixXd X = Eigen::PartialPivLU<Eigen::MatrixXd>(M).solve(R);
+  if (!X.allFinite()) return Eigen::VectorXd::Zero(n);
+  const Eigen::MatrixXd P_c = P.rightCols(nc);
+  Eigen::VectorXd dx = P_c * X.col(n);
+  P.noalias() -= P_c * X.leftCols(n);
+  P = (0.5 * (P + P.transpose())).eval();
+  return dx;
 }
 
 }  // namespace vifault::vio

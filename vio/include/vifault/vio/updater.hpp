@@ -62,4 +62,11 @@ double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
 Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
                            double sigma2);
 
+/// The same EKF update in information form, for measurements that depend on the last
+/// J.rows() states only (the clones): J = H_c^T H_c / sigma2 and b = H_c^T r / sigma2 summed
+/// over the measurements. dx = P_:c (I + J P_cc)^-1 b and P -= P_:c (I + J P_cc)^-1 J P_c:
+/// (push-through identity; no stacked H, no QR). Returns dx (zeros if the solve fails).
+Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd& J,
+                                       const Eigen::VectorXd& b);
+
 }  // namespace vifault::vio
