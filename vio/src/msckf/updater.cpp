@@ -206,7 +206,10 @@ double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
       Ps.block<kCloneDim, kCloneDim>(kCloneDim * a, kCloneDim * b) =
           P.block<kCloneDim, kCloneDim>(FilterState::clone_offset(clone_ids[a]),
                                         FilterState::clone_offset(clone_ids[b]));
-  Eigen::MatrixXd S = H_x * Ps.selfadjointView<Eigen::Lower>() * H_x.transpose();
+  // P is stored full and symmetric: two general products are faster than a selfadjoint one.
+  const Eigen::MatrixXd T = H_x * Ps;
+  Eigen::MatrixXd S(H_x.rows(), H_x.rows());
+  S.noalias() = T * H_x.transpose();
   S.diagonal().array() += sigma2;
   Eigen::LLT<Eigen::MatrixXd> llt(S);
   if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
