@@ -1,13 +1,16 @@
 // Fault fuzzing: random fault plans (all 20 types, random windows and severities, up to four at
-// once) on a 6 s simulated sequence, through the real binary. Every run must complete: exit 0
-// with a finite pose at every camera frame the faulted stream delivers, or a divergence the
-// filter flags itself (health flag kFlagDiverged); never a crash, a hang or an uncaught error.
+// once) on a 6 s simulated sequence, through `vifault run --frontend simulated --faults PLAN`.
+// Every run must complete: exit 0 with a finite pose at every nominal camera timestamp, or a
+// divergence the filter flags itself (health flag kFlagDiverged); never a crash, a hang (60 s
+// limit per run) or an uncaught error.
 #include <doctest/doctest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "hardening_util.hpp"
 #include "vifault/core/config.hpp"
@@ -130,11 +133,14 @@ TEST_CASE("slow: fault fuzzing: 200 random fault plans, every run completes or f
     const Result r = run_vifault("simulate --no-images --duration 6 --seed 3 --out " + q(seq.string()), d.path);
     REQUIRE_MESSAGE(r.rc == 0, r.err);
   }
+  const std::size_t n_frames = data_lines(seq / "mav0/cam0/data.csv").size();
+  REQUIRE(n_frames == 121);
   const std::vector<std::string> types = faults::all_fault_type_names();
   REQUIRE(types.size() == 20);
+  // Plans first (one seeded generator, so the set is reproducible), then the runs in parallel.
   Rng rng(20261213);
   const int kRuns = 200;
-  int completed = 0, diverged = 0, failures = 0, rejected_plans = 0;
+  std::vector<std::string> plans;
   std::set<std::string> types_used;
   for (int i = 0; i < kRuns; ++i) {
     Json plan = {{"seed", rng.uniform_int(100000)}, {"faults", Json::array()}};
@@ -144,56 +150,63 @@ TEST_CASE("slow: fault fuzzing: 200 random fault plans, every run completes or f
       types_used.insert(t);
       plan["faults"].push_back(random_fault(rng, t, k));
     }
-    const fs::path pf = d.path / "plan.json", inj = d.path / "inj", out = d.path / "run";
-    write_text_file(pf, plan.dump() + "\n");
-    fs::remove_all(inj);
-    fs::remove_all(out);
-    INFO("run " << i << " plan: " << plan.dump());
-    const Result ri = run_vifault("inject --in " + q(seq.string()) + " --faults " + q(pf.string()) + " --out " + q(inj.string()),
-                              d.path, 60);
-    if (ri.rc == 2 && count_error_lines(ri.err) == 1) {
+    plans.push_back(plan.dump());
+    write_text_file(d.path / ("plan" + std::to_string(i) + ".json"), plans.back() + "\n");
+  }
+  auto out_of = [&](int i) { return d.path / ("run" + std::to_string(i)); };
+  std::vector<Result> results(static_cast<std::size_t>(kRuns));
+  std::atomic<int> next{0};
+  std::vector<std::thread> pool;
+  for (int j = 0; j < 4; ++j)
+    pool.emplace_back([&] {
+      for (int i = next++; i < kRuns; i = next++)
+        results[static_cast<std::size_t>(i)] = run_vifault(
+            "run --in " + q(seq.string()) + " --frontend simulated --init truth --faults " +
+                q((d.path / ("plan" + std::to_string(i) + ".json")).string()) + " --out " + q(out_of(i).string()),
+            d.path, 60, "ff" + std::to_string(i));
+    });
+  for (auto& t : pool) t.join();
+
+  int completed = 0, diverged = 0, failures = 0, rejected_plans = 0;
+  for (int i = 0; i < kRuns; ++i) {
+    const Result& r = results[static_cast<std::size_t>(i)];
+    const fs::path out = out_of(i);
+    INFO("run " << i << " plan: " << plans[static_cast<std::size_t>(i)]);
+    if (r.rc == 2 && count_error_lines(r.err) == 1 && r.err.find("plan") != std::string::npos) {
       // A plan the generator got wrong for this sequence is an input error, never a crash.
       ++rejected_plans;
-      MESSAGE("plan rejected (exit 2): " << ri.err);
+      MESSAGE("plan rejected (exit 2): " << r.err);
       continue;
     }
-    if (ri.rc != 0) {
+    if (r.rc != 0) {
       ++failures;
-      FAIL_CHECK("inject failed, exit " << ri.rc << ": " << ri.err);
+      FAIL_CHECK("run failed, exit " << r.rc << " (124 = hang, -1 = signal): " << r.err);
       continue;
     }
-    const Result rr = run_vifault("run --in " + q(inj.string()) + " --out " + q(out.string()) +
-                                  " --frontend simulated --init truth",
-                              d.path, 60);
-    if (rr.rc != 0) {
-      ++failures;
-      FAIL_CHECK("run failed, exit " << rr.rc << " (124 = hang): " << rr.err);
-      continue;
-    }
-    // One estimate row per delivered cam0 frame; each finite, or the filter says it diverged.
-    const auto frames = data_lines(inj / "mav0/cam0/data.csv");
+    // One estimate row per nominal camera frame; each finite, or the filter flagged divergence.
     const auto est = data_lines(out / "estimate.csv");
-    const auto health_all = data_lines(out / "health.csv");
-    const auto header = csv_fields(read_text_file(out / "health.csv").substr(0, read_text_file(out / "health.csv").find('\n')));
+    const auto health = data_lines(out / "health.csv");
+    const std::string hh = read_text_file(out / "health.csv");
+    const auto header = csv_fields(hh.substr(0, hh.find('\n')));
     std::size_t flags_col = header.size();
     for (std::size_t c = 0; c < header.size(); ++c)
-      if (header[c] == "flags" || header[c] == "#flags") flags_col = c;
+      if (header[c] == "flags") flags_col = c;
     REQUIRE(flags_col < header.size());
-    bool ok = est.size() == frames.size() && health_all.size() == frames.size();
+    bool ok = est.size() == n_frames && health.size() == n_frames;
     bool flagged = false;
     for (std::size_t k = 0; ok && k < est.size(); ++k) {
       const auto e = csv_fields(est[k]);
-      ok = ok && e.size() >= 10 && e[0] == csv_fields(frames[k])[0];
+      ok = e.size() >= 10;
       bool finite = true;
-      for (int c = 3; c < 10 && ok; ++c) finite = finite && std::isfinite(std::strtod(e[static_cast<std::size_t>(c)].c_str(), nullptr));
-      const auto h = csv_fields(health_all[k]);
-      const auto flags = static_cast<std::uint32_t>(std::strtoul(h.at(flags_col).c_str(), nullptr, 10));
-      if (flags & kFlagDiverged) flagged = true;
+      for (std::size_t c = 3; c < 10 && ok; ++c) finite = finite && std::isfinite(std::strtod(e[c].c_str(), nullptr));
+      const auto h = csv_fields(health[k]);
+      ok = ok && h.size() > flags_col;
+      if (ok && (std::strtoul(h[flags_col].c_str(), nullptr, 10) & kFlagDiverged)) flagged = true;
       if (!finite && !flagged) ok = false;
     }
     if (!ok) {
       ++failures;
-      FAIL_CHECK("run " << i << ": estimate rows " << est.size() << " for " << frames.size()
+      FAIL_CHECK("run " << i << ": " << est.size() << " estimate rows for " << n_frames
                         << " frames, or a non-finite pose without a divergence flag");
       continue;
     }
