@@ -130,3 +130,11 @@ quick = {
     ],
 }
 write("quick.json", quick)
+
+tracks = dict(base)
+tracks["description"] = ("The paper's Table 1 on the default sequence with feature tracks simulated from "
+                         "the ground truth (no images, 1 px noise): the backend under every fault in a few "
+                         "minutes. Pixel faults (camera_noise) cannot act on simulated tracks and are logged "
+                         "as no-ops here; use paper_table1.json (the image frontend) for them.")
+tracks["frontend"] = "simulated"
+write("paper_table1_tracks.json", dict({"name": "paper_table1_tracks"}, **tracks, families=paper_families()))

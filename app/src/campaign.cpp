@@ -269,7 +269,9 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
     return p;
   }
   const Json cfg = spec.sequence["simulate"];
-  const std::string text = cfg.dump();
+  // Simulated feature tracks need no images: skip rendering (part of the cache key).
+  const bool images = spec.frontend != "simulated";
+  const std::string text = cfg.dump() + (images ? "" : "|no-images");
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx",
                 static_cast<unsigned long long>(fnv1a64(text + "|" + kVersion)));
@@ -287,9 +289,10 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
   write_text_file(cfg_file, cfg.dump(2) + "\n");
   if (!opt.quiet) std::fprintf(stderr, "campaign: simulating the sequence into %s\n", dir.c_str());
   const fs::path log = opt.cache_dir / ("sequence-" + std::string(hex) + ".log");
-  const int rc = run_and_wait({opt.vifault_exe.string(), "simulate", "--config", cfg_file.string(),
-                               "--out", dir.string()},
-                              log);
+  std::vector<std::string> args = {opt.vifault_exe.string(), "simulate", "--config",
+                                   cfg_file.string(), "--out", dir.string()};
+  if (!images) args.push_back("--no-images");
+  const int rc = run_and_wait(args, log);
   if (rc != 0)
     throw RuntimeFailure("simulating the campaign's sequence failed (exit " + std::to_string(rc) +
                          "), see " + log.string());
