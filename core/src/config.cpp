@@ -27,6 +27,12 @@ Json parse_json_text(const std::string& text, const std::string& source) {
     if (p != std::string::npos) what = what.substr(p);
     throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
                      ": invalid JSON: " + what);
+  } catch (const Json::exception& e) {
+    // nlohmann throws out_of_range (406) for a number that does not fit a double (1e400).
+    std::string what = e.what();
+    const auto p = what.find("] ");
+    if (p != std::string::npos) what = what.substr(p + 2);
+    throw InputError(source + ": invalid JSON: " + what + " (numbers must fit a double)");
   }
 }
 

@@ -265,6 +265,7 @@ TEST_CASE("hardening: vifault simulate config, trajectory file and flags") {
            {"'trajectory.type'", "xr_walk"});
   sim_case("trajectory not an object", R"({"duration_s": 2, "trajectory": 5})", {"'trajectory'", "object"});
   sim_case("syntax error", "{\"duration_s\": 2,,}", {":1:", "invalid JSON"});
+  sim_case("number overflowing a double", R"({"duration_s": -1e999})", {"invalid JSON", "1e999"});
   sim_case("empty", "  \n", {"empty"});
   b.expect_failure("--config missing", "simulate --config " + q((d.path / "no.json").string()) + " --out @OUT@",
                  {"no.json", "cannot open"});
@@ -331,6 +332,8 @@ TEST_CASE("hardening: fault plans (vifault inject)") {
             {"start.frame", "IMU fault"});
   plan_case("duplicate id", R"({"seed": 1, "faults": [{"id": "a", "type": "camera_drop", "start": {"frame": 1}, "duration": "end"},
       {"id": "a", "type": "camera_drop", "start": {"frame": 2}, "duration": "end"}]})", {"duplicate"});
+  plan_case("number overflowing a double", one(R"("type": "imu_noise", "factor": 1e400, "start": {"time_s": 1}, "duration": "end")"),
+            {"invalid JSON", "1e400"});
   plan_case("top level array", "[]", {"top level", "expected a JSON object"});
   plan_case("syntax error", "{\"seed\": 1,\n \"faults\": [}\n", {":2:", "invalid JSON"});
   plan_case("empty", "", {"empty"});
@@ -383,6 +386,7 @@ TEST_CASE("hardening: vifault eval inputs (TUM, EuRoC ground truth, options, fau
   cfg_case("options out of range", R"({"max_dt_s": -1})", {"max_dt_s", ">= 0"});
   cfg_case("options bad RPE delta", R"({"rpe_deltas": ["1x"]})", {"rpe_deltas", "1x"});
   cfg_case("options bad align", R"({"align": ["affine"]})", {"affine"});
+  cfg_case("options number overflowing a double", R"({"max_dt_s": 1e400})", {"invalid JSON", "1e400"});
   int n_log = 0;
   auto log_case = [&](const std::string& what, const std::string& text, std::vector<std::string> expect) {
     const fs::path log = d.path / ("events" + std::to_string(n_log++) + ".csv");
