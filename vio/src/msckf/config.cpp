@@ -1,5 +1,6 @@
 #include "vifault/vio/config.hpp"
 
+#include <cmath>
 #include <sstream>
 
 #include "vifault/core/error.hpp"
@@ -29,6 +30,8 @@ std::vector<std::string> MsckfConfig::validate() const {
   pos(max_imu_abs_gyro, "max_imu_abs_gyro");
   pos(max_imu_abs_accel, "max_imu_abs_accel");
   pos(static_window_s, "static_window_s");
+  if (!(static_init_timeout_s >= 0.0 && std::isfinite(static_init_timeout_s)))
+    e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
   pos(static_max_accel_std, "static_max_accel_std");
   pos(static_max_gyro_std, "static_max_gyro_std");
   pos(init_sigma_rollpitch, "init_sigma_rollpitch");
@@ -62,6 +65,7 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("max_imu_abs_gyro", c.max_imu_abs_gyro);
   r.get("max_imu_abs_accel", c.max_imu_abs_accel);
   r.get("static_window_s", c.static_window_s);
+  r.get("static_init_timeout_s", c.static_init_timeout_s);
   r.get("static_max_accel_std", c.static_max_accel_std);
   r.get("static_max_gyro_std", c.static_max_gyro_std);
   r.get("init_sigma_rollpitch", c.init_sigma_rollpitch);
@@ -102,6 +106,7 @@ Json to_json(const MsckfConfig& c) {
   j["max_imu_abs_gyro"] = c.max_imu_abs_gyro;
   j["max_imu_abs_accel"] = c.max_imu_abs_accel;
   j["static_window_s"] = c.static_window_s;
+  j["static_init_timeout_s"] = c.static_init_timeout_s;
   j["static_max_accel_std"] = c.static_max_accel_std;
   j["static_max_gyro_std"] = c.static_max_gyro_std;
   j["init_sigma_rollpitch"] = c.init_sigma_rollpitch;

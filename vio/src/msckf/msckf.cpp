@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "vifault/vio/init.hpp"
 #include "vifault/vio/propagator.hpp"
@@ -302,10 +303,22 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
     h.mode = Mode::kRejected;
     return make_result(h);
   }
+  if (!have_frame_) first_frame_t_ns_ = f.t_ns;
   have_frame_ = true;
   last_frame_t_ns_ = f.t_ns;
   if (!initialized_) {
     if (auto x = static_initialize(imu_, f.t_ns, cfg_, imu_calib_.rate_hz)) initialize(*x);
+    if (!initialized_ && cfg_.static_init_timeout_s > 0.0 &&
+        f.t_ns - first_frame_t_ns_ >= s_to_ns(cfg_.static_init_timeout_s)) {
+      // No rest period (e.g. a gyro fault from the start): a real device must start anyway.
+      MsckfConfig relaxed = cfg_;
+      relaxed.static_max_accel_std = std::numeric_limits<double>::infinity();
+      relaxed.static_max_gyro_std = std::numeric_limits<double>::infinity();
+      if (auto x = static_initialize(imu_, f.t_ns, relaxed, imu_calib_.rate_hz)) {
+        initialize(*x);
+        h.flags |= kFlagForcedInit;
+      }
+    }
     if (!initialized_) {
       h.mode = Mode::kUninitialized;
       return make_result(h);

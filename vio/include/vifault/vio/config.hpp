@@ -32,6 +32,9 @@ struct MsckfConfig {
 
   // Initialization.
   double static_window_s = 1.0;       ///< rest-detection window [s]
+  /// No rest detected this long after the first frame: initialize anyway (gravity from the mean
+  /// specific force, gyro bias from the mean rate, flagged kFlagForcedInit); 0 waits forever.
+  double static_init_timeout_s = 5.0;
   double static_max_accel_std = 0.08; ///< accel std over the window below which at rest [m/s^2]
   double static_max_gyro_std = 0.02;  ///< gyro std [rad/s]
   double init_sigma_rollpitch = 0.01; ///< [rad]

@@ -27,6 +27,7 @@ enum HealthFlag : std::uint32_t {
   kFlagUpdateReverted = 1u << 6,    ///< the update produced non-finite values and was undone
   kFlagDiverged = 1u << 7,          ///< position sigma above the configured limit
   kFlagNoImu = 1u << 8,             ///< no IMU sample at all before this frame
+  kFlagForcedInit = 1u << 9,        ///< no rest found within static_init_timeout_s: initialized anyway
 };
 
 struct FrameHealth {

@@ -74,6 +74,7 @@ class Msckf {
   std::map<std::uint64_t, std::vector<TrackObs>> tracks_;
   TimeNs last_frame_t_ns_ = 0;
   bool have_frame_ = false;
+  TimeNs first_frame_t_ns_ = 0;  ///< time of the first accepted frame (forced-init timeout)
   std::uint32_t pending_flags_ = 0;
 };
 
