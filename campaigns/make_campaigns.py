@@ -138,3 +138,21 @@ tracks["description"] = ("The paper's Table 1 on the default sequence with featu
                          "as no-ops here; use paper_table1.json (the image frontend) for them.")
 tracks["frontend"] = "simulated"
 write("paper_table1_tracks.json", dict({"name": "paper_table1_tracks"}, **tracks, families=paper_families()))
+
+video = {
+    "name": "demo_video",
+    "description": "A 20 s rendered sequence with a 2.5 s camera blackout, for the teaching video (vifault demo).",
+    "sequence": {"simulate": {"duration_s": 20}},
+    "frontend": "images",
+    "init": "static",
+    "metrics": {"align": "se3", "rpe_delta": "1s"},
+    "seeds": [1],
+    "choices": {"note": "short rendered sequence so the video's campaign takes a few minutes"},
+    "families": [
+        {"family": "camera_drop", "runs": [{"label": "50 frames at 8 s", "params": {"frames": 50},
+                                            "faults": [fault("blackout", "camera_drop", {"time_s": 8}, {"frames": 50})]}]},
+        {"family": "camera_noise", "runs": [{"label": "sigma 30 at 12 s", "params": {"sigma_grey": 30},
+                                             "faults": [fault("pixel_noise", "camera_noise", {"time_s": 12}, {"time_s": 4}, sigma=30)]}]},
+    ],
+}
+write("demo_video.json", video)
