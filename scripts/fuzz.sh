@@ -47,7 +47,7 @@ for h in "${harnesses[@]}"; do
   # -timeout: an input taking over 10 s counts as a hang; -rss_limit_mb guards against
   # runaway allocation; ASan's detect_leaks stays on (leaks are findings).
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    "$exe" "$corpus" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 \
+    "$exe" "$corpus" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$work/$h.art/" >"$log" 2>&1 || rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo 0)
   rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo 0)

@@ -10,6 +10,7 @@ PKGS=(
   libopencv-video-dev libopencv-calib3d-dev
   libassimp-dev libosmesa6-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
   python3 python3-matplotlib python3-numpy ffmpeg parallel
+  clang libclang-rt-dev
 )
 
 missing=()
