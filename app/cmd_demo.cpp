@@ -23,18 +23,6 @@ namespace vifault::app {
 
 namespace {
 
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-std::string safe_name(const std::string& s) {
-  std::string out;
-  for (char c : s) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
-  return out;
-}
-
 // Estimate poses aligned (SE(3), Umeyama on the matched positions) to the ground truth.
 std::vector<StampedPose> aligned_to(const std::vector<StampedPose>& est,
                                     const std::vector<StampedPose>& ref) {
@@ -79,7 +67,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' ')) seq_dir.pop_back();
       const Sequence seq = read_euroc(seq_dir);
       if (!seq.has_images) throw InputError(seq_dir + ": the sequence has no images to show");
-      const std::string name = safe_name(a->run);
+      const std::string name = safe_file_name(a->run);
       const fs::path run_dir = camp / "runs" / name;
       if (!fs::exists(run_dir / "estimate.tum"))
         throw InputError(run_dir.string() + ": no such complete run (see results.csv for run ids)");

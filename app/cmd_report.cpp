@@ -13,14 +13,6 @@ namespace fs = std::filesystem;
 
 namespace vifault::app {
 
-namespace {
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-}  // namespace
-
 /// The python interpreter that has matplotlib: $VIFAULT_PYTHON, else Debian's /usr/bin/python3.
 std::string report_python() {
   if (const char* p = std::getenv("VIFAULT_PYTHON")) return p;

@@ -36,15 +36,6 @@ namespace {
 volatile sig_atomic_t g_stop_signal = 0;
 void on_signal(int sig) { g_stop_signal = sig; }
 
-std::string safe_name(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
-    out += ok ? c : '_';
-  }
-  return out;
-}
-
 double now_s() {
   using namespace std::chrono;
   return duration<double>(steady_clock::now().time_since_epoch()).count();
@@ -139,7 +130,7 @@ std::string csv_field(const std::string& s) {
 
 }  // namespace
 
-std::string run_dir_name(const CampaignRun& r) { return safe_name(r.id); }
+std::string run_dir_name(const CampaignRun& r) { return safe_file_name(r.id); }
 
 std::pair<int, int> parse_shard(const std::string& s) {
   const auto slash = s.find('/');

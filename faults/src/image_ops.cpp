@@ -9,36 +9,6 @@
 
 namespace vifault::faults::detail {
 
-namespace {
-
-// Inverse of the standard normal CDF (Acklam's rational approximation, relative error below
-// 1.2e-9 on (0, 1)); used only to build the noise table below.
-double inverse_normal_cdf(double p) {
-  static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,
-                                 -2.759285104469687e+02, 1.383577518672690e+02,
-                                 -3.066479806614716e+01, 2.506628277459239e+00};
-  static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02,
-                                 -1.556989798598866e+02, 6.680131188771972e+01,
-                                 -1.328068155288572e+01};
-  static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01,
-                                 -2.400758277161838e+00, -2.549732539343734e+00,
-                                 4.374664141464968e+00, 2.938163982698783e+00};
-  static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01,
-                                 2.445134137142996e+00, 3.754408661907416e+00};
-  const double lo = 0.02425;
-  if (p < lo) {
-    const double q = std::sqrt(-2.0 * std::log(p));
-    return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
-           ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1.0);
-  }
-  if (p > 1.0 - lo) return -inverse_normal_cdf(1.0 - p);
-  const double q = p - 0.5, r = q * q;
-  return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
-         (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0);
-}
-
-}  // namespace
-
 // Per-pixel Gaussian noise. Since the input is an integer, round(v + sigma n) = v + round(sigma n),
 // so the rounded offsets are tabulated: n takes the 4096 equiprobable quantile midpoints of
 // N(0, 1) (std 0.99984, tails to 3.67 sigma), drawn with 12 random bits per pixel. This is
@@ -48,7 +18,7 @@ cv::Mat add_gaussian_noise(const cv::Mat& in, double sigma, Rng& rng) {
   constexpr int kBits = 12, kLevels = 1 << kBits;
   std::array<int, kLevels> off{};
   for (int k = 0; k < kLevels; ++k) {
-    const double n = inverse_normal_cdf((k + 0.5) / kLevels);
+    const double n = normal_quantile((k + 0.5) / kLevels);
     off[k] = static_cast<int>(std::clamp(std::nearbyint(sigma * n), -512.0, 512.0));
   }
   cv::Mat out(in.size(), CV_8UC1);

@@ -10,9 +10,6 @@
 
 namespace vifault::render::detail {
 
-/// Inverse of the standard normal CDF (Acklam's rational approximation, |rel. error| < 1.2e-9).
-double normal_quantile(double p);
-
 class NoiseModel {
  public:
   NoiseModel() = default;

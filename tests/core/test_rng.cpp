@@ -57,3 +57,11 @@ TEST_CASE("uniform and uniform_int ranges") {
   }
   for (int h : hist) CHECK(std::abs(h - 10000) < 500);  // ~5 sigma
 }
+
+TEST_CASE("normal_quantile matches reference quantiles of N(0, 1)") {
+  CHECK(normal_quantile(0.5) == doctest::Approx(0.0).epsilon(1e-12));
+  CHECK(normal_quantile(0.975) == doctest::Approx(1.959963984540054).epsilon(1e-8));
+  CHECK(normal_quantile(0.025) == doctest::Approx(-1.959963984540054).epsilon(1e-8));
+  CHECK(normal_quantile(0.001) == doctest::Approx(-3.090232306167813).epsilon(1e-8));  // tail
+  CHECK(normal_quantile(0.9999) == doctest::Approx(3.719016485455709).epsilon(1e-8));
+}

@@ -13,6 +13,11 @@ namespace vifault::app {
 /// The work of the selected subcommand; returns the process exit status.
 using Action = std::function<int()>;
 
+/// Quotes a string for /bin/sh ('...' with embedded quotes escaped).
+std::string shell_quote(const std::string& s);
+/// A file name from any text: characters other than [A-Za-z0-9._-] become '_'.
+std::string safe_file_name(const std::string& s);
+
 /// Prints a progress line ("\r<label> 42% eta 12 s") to stderr when stderr is a terminal or
 /// VIFAULT_PROGRESS=1; otherwise prints at most one line per 10%.
 class Progress {

@@ -12,6 +12,9 @@ namespace vifault {
 std::uint64_t splitmix64(std::uint64_t& state);
 /// FNV-1a 64-bit hash of a name (stable across platforms).
 std::uint64_t fnv1a64(std::string_view s);
+/// Inverse of the standard normal CDF on (0, 1) (Acklam 2003, relative error below 1.2e-9);
+/// used to tabulate Gaussian noise (one table lookup per pixel instead of a draw).
+double normal_quantile(double p);
 
 class Rng {
  public:
