@@ -1,7 +1,7 @@
 # Front door. `make demo` runs the main job on the built-in default; `make test` runs the tests.
 # Each installs missing Debian packages (scripts/install_deps.sh) and builds what is missing.
 BUILD      ?= build
-BUILD_ASAN ?= build-asan
+BUILD_SAN  ?= build-san
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
@@ -23,13 +23,10 @@ build: deps configure
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
-# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (Debug build).
+# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (clang, -O1, folder
+# build-san, shared with scripts/fuzz.sh; the long "slow:" accuracy cases are skipped).
 test-asan: deps
-	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DVIFAULT_SANITIZE=ON -DVIFAULT_BUILD_BENCH=OFF \
-	  '-DVIFAULT_TEST_ARGS=--test-case-exclude=slow:*'
-	cmake --build $(BUILD_ASAN) -j $(JOBS)
-	ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp UBSAN_OPTIONS=print_stacktrace=1 \
-	  ctest --test-dir $(BUILD_ASAN) --output-on-failure -j $(JOBS)
+	SAN_BUILD=$(CURDIR)/$(BUILD_SAN) SAN_JOBS=$(JOBS) ./scripts/sanitize.sh test
 
 DEMO_OUT ?= out/demo
 demo: build
@@ -41,4 +38,4 @@ bench: build
 	/usr/bin/python3 scripts/bench_figure.py $(BUILD)/bench.json $(BUILD)/bench_scaling.png
 
 clean:
-	rm -rf $(BUILD) $(BUILD_ASAN)
+	rm -rf $(BUILD) $(BUILD_SAN)

@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer harnesses of tests/fuzz/ with clang (separate build folder build-fuzz,
-# libraries instrumented with -fsanitize=fuzzer-no-link,address,undefined) and runs each for
+# Builds the libFuzzer harnesses of tests/fuzz/ in the sanitizer build (scripts/sanitize.sh:
+# clang, libraries instrumented with -fsanitize=fuzzer-no-link,address,undefined) and runs each for
 # FUZZ_SECONDS (default 60) on a copy of its seed corpus. Fails on any crash, leak, timeout or
 # sanitizer report; prints the executions of every harness.
 #   FUZZ_SECONDS=60 scripts/fuzz.sh            # all harnesses
 #   scripts/fuzz.sh fault_plan tum             # some
-# Env: FUZZ_SECONDS, FUZZ_BUILD (default build-fuzz), FUZZ_JOBS (build jobs, default 2),
+# Env: FUZZ_SECONDS, FUZZ_BUILD (default build-san, shared with sanitize.sh), FUZZ_JOBS (build jobs, default 2),
 #      FUZZ_MAX_LEN (default 4096), FUZZ_KEEP=1 keeps the work folder (crash inputs are copied
 #      to $FUZZ_BUILD/findings/ in any case).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build="${FUZZ_BUILD:-$root/build-fuzz}"
+build="${FUZZ_BUILD:-$root/build-san}"
 seconds="${FUZZ_SECONDS:-60}"
 jobs="${FUZZ_JOBS:-2}"
 max_len="${FUZZ_MAX_LEN:-4096}"
@@ -19,12 +19,8 @@ all=(imu_csv groundtruth_csv tum camera_yaml imu_yaml simulate_config fault_plan
 if [ $# -gt 0 ]; then harnesses=("$@"); else harnesses=("${all[@]}"); fi
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }
-flags="-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g"
 t0=$(date +%s)
-CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DVIFAULT_WERROR=OFF -DVIFAULT_BUILD_BENCH=OFF \
-  -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" >"$build.configure.log" 2>&1 ||
-  { cat "$build.configure.log" >&2; exit 1; }
+SAN_BUILD="$build" "$root/scripts/sanitize.sh" configure
 targets=()
 for h in "${harnesses[@]}"; do targets+=("fuzz_$h"); done
 cmake --build "$build" -j"$jobs" --target "${targets[@]}" >"$build/fuzz_build.log" 2>&1 ||

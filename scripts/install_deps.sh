@@ -11,6 +11,7 @@ PKGS=(
   libassimp-dev libosmesa6-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
   python3 python3-matplotlib python3-numpy ffmpeg parallel
   clang libclang-rt-dev
+  chromium-headless-shell
 )
 
 missing=()

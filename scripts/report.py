@@ -443,6 +443,13 @@ def write_html(out, res, runs, fams, figures, findings, paper_by_family):
     h.append("<h2>Figures</h2>")
     for title, png, cap in figures:
         h.append(f"<figure><figcaption><b>{html.escape(title)}</b>. {html.escape(cap)}</figcaption>{img_tag(png)}</figure>")
+    # A browser-side check that every embedded figure decodes (read by the headless-Chromium
+    # test in tests/app/test_campaign.cpp; harmless for a reader).
+    h.append("<p id='image-check' style='color:#888;font-size:11px'>figures: not checked (JavaScript off)</p>"
+             "<script>window.addEventListener('load',function(){var im=document.images,n=0;"
+             "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)n++;}"
+             "document.getElementById('image-check').textContent='figures loaded: '+n+' of '+im.length;});"
+             "</script>")
     h.append("</body></html>")
     with open(os.path.join(out, "index.html"), "w") as f:
         f.write("\n".join(h))

@@ -162,3 +162,54 @@ TEST_CASE("slow: campaign runs, resumes after a kill, and shards through GNU par
   REQUIRE(sh(cmd) == 0);
   CHECK(read_text_file(s / "results.csv") == results_a);
 }
+
+namespace {
+// The headless browser the report test uses: chromium-headless-shell (Debian) or chromium.
+std::string find_chromium() {
+  for (const char* c : {"chromium-headless-shell", "chromium", "chromium-browser"})
+    if (sh(std::string("command -v ") + c + " >/dev/null 2>&1") == 0) return c;
+  return {};
+}
+}  // namespace
+
+TEST_CASE("slow: the report page renders in headless Chromium and every figure loads") {
+  const std::string browser = find_chromium();
+  if (browser.empty()) {
+    MESSAGE("skipped: no headless Chromium (scripts/install_deps.sh installs chromium-headless-shell)");
+    return;
+  }
+  test::TempDir d("report");
+  const fs::path camp = d.path / "small.json";
+  write_text_file(camp, small_campaign(d.path / "cache"));
+  const std::string env = "VIFAULT_CACHE=" + (d.path / "cache").string() + " ";
+  const fs::path out = d.path / "c";
+  REQUIRE(sh(env + exe() + " campaign " + camp.string() + " --out " + out.string() +
+             " --jobs 2 >/dev/null 2>&1") == 0);
+  REQUIRE(sh(exe() + " report " + out.string() + " >" + (d.path / "report.log").string() + " 2>&1") == 0);
+  const fs::path page = out / "report" / "index.html";
+  REQUIRE(fs::exists(page));
+  const std::string html = read_text_file(page);
+  std::size_t n_img = 0;
+  for (std::size_t p = html.find("<img "); p != std::string::npos; p = html.find("<img ", p + 1)) ++n_img;
+  REQUIRE(n_img >= 4);  // trajectories, error over time, ATE and RPE bars at least
+  // Every figure is also written as PNG and PDF.
+  std::size_t n_png = 0, n_pdf = 0;
+  for (const auto& e : fs::directory_iterator(out / "report")) {
+    n_png += e.path().extension() == ".png";
+    n_pdf += e.path().extension() == ".pdf";
+  }
+  CHECK(n_png == n_img);
+  CHECK(n_pdf == n_img);
+
+  // The browser runs the page's own check after the load event and writes the count into the DOM.
+  const fs::path dom = d.path / "dom.html";
+  const std::string cmd = browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=20000 "
+                          "--user-data-dir=" + (d.path / "profile").string() + " --dump-dom file://" +
+                          page.string() + " >" + dom.string() + " 2>" + (d.path / "chromium.log").string();
+  REQUIRE_MESSAGE(sh(cmd) == 0, read_text_file(d.path / "chromium.log"));
+  const std::string rendered = read_text_file(dom);
+  const std::string expect = "figures loaded: " + std::to_string(n_img) + " of " + std::to_string(n_img);
+  CHECK_MESSAGE(rendered.find(expect) != std::string::npos,
+                "expected \"" << expect << "\" in the rendered page; got: "
+                              << rendered.substr(std::min(rendered.size(), rendered.find("image-check")), 120));
+}
