@@ -1,5 +1,5 @@
 // vifault simulate [--config FILE] [--trajectory xr_walk|FILE] [--duration S] [--seed N]
-//                  [--no-images] [--force] --out DIR
+//                  [--no-images] [--depth] [--force] --out DIR
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -28,7 +28,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
     std::string config, trajectory, out;
     double duration_s = -1.0;
     unsigned long long seed = 0;
-    bool seed_set = false, duration_set = false, no_images = false, force = false;
+    bool seed_set = false, duration_set = false, no_images = false, depth = false, force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--config", a->config, "Simulate config (JSON); default: built in (60 s, EuRoC rig)");
@@ -37,6 +37,8 @@ void add_simulate_command(CLI::App& app, Action& action) {
   auto* duration_opt = cmd->add_option("--duration", a->duration_s, "Duration [s] (overrides the config)");
   auto* seed_opt = cmd->add_option("--seed", a->seed, "Master seed of the sensor noise (overrides the config)");
   cmd->add_flag("--no-images", a->no_images, "Write no images (IMU, timestamps and ground truth only)");
+  cmd->add_flag("--depth", a->depth,
+                "Also write 16-bit depth PNGs [mm] into mav0/depth0/ and mav0/depth1/ (render.depth)");
   cmd->add_flag("--force", a->force, "Replace an existing output folder");
   cmd->add_option("--out", a->out, "Output folder (EuRoC ASL: DIR/mav0/..., DIR/vifault.json)")
       ->required();
@@ -74,6 +76,12 @@ void add_simulate_command(CLI::App& app, Action& action) {
         j["duration_s"] = a->duration_s;
       }
       if (a->seed_set) j["seed"] = a->seed;
+      if (a->depth) {
+        if (a->no_images) throw InputError("--depth: needs images (drop --no-images)");
+        if (!j.contains("render")) j["render"] = Json::object();
+        if (!j["render"].is_object()) throw InputError(source + ": key 'render': expected an object");
+        j["render"]["depth"] = true;
+      }
       const sim::SimulateConfig cfg = sim::SimulateConfig::from_json(j, source, base);
 
       // Everything that can fail on the input fails here, before the output folder exists.

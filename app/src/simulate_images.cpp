@@ -1,7 +1,7 @@
 // RENDERER HOOK: `vifault simulate` asks here for the stereo images of a sequence.
-// The renderer engineer replaces the body of simulate_image_source() with a callback that renders
-// the stereo pair of each camera frame; write_sequence() then writes the PNGs and marks the
-// sequence "has_images": true. Declared in app/cmd_simulate.cpp.
+// The callback renders the stereo pair (and the depth maps with render.depth) of each camera
+// frame; write_sequence() writes the PNGs and marks the sequence "has_images": true. Declared in
+// app/cmd_simulate.cpp.
 #include <memory>
 
 #include "vifault/core/rng.hpp"
@@ -19,14 +19,15 @@ sim::ImageCallback simulate_image_source(const sim::SimulateConfig& cfg, const S
   const auto rcfg = render::RenderConfig::from_json(cfg.render, "simulate config: key 'render'");
   auto renderer = std::make_shared<render::StereoRenderer>(rcfg, seq.cam0.calib, seq.cam1.calib);
   const std::uint64_t seed = cfg.seed;
-  return [renderer, seed](std::size_t i, TimeNs t_ns, const Pose& T_W_B, cv::Mat& left,
-                          cv::Mat& right) {
+  return [renderer, seed](std::size_t i, TimeNs t_ns, const Pose& T_W_B, sim::StereoFrame& out) {
     // Per-frame noise seed from the master seed and the frame index.
     std::uint64_t s = Rng::stream(seed, "render.frames").next_u64() ^
                       (0x9E3779B97F4A7C15ULL * (static_cast<std::uint64_t>(i) + 1));
     auto img = renderer->render(T_W_B, t_ns, splitmix64(s));
-    left = std::move(img.left);
-    right = std::move(img.right);
+    out.left = std::move(img.left);
+    out.right = std::move(img.right);
+    out.depth0 = std::move(img.depth0);  // empty unless render.depth
+    out.depth1 = std::move(img.depth1);
   };
 }
 

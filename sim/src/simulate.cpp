@@ -4,8 +4,13 @@
 #include <algorithm>
 #include <cinttypes>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <exception>
+#include <mutex>
 #include <numbers>
+#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -128,6 +133,79 @@ void check_image(const cv::Mat& m, const CameraCalib& c, std::size_t i, const ch
                          std::to_string(c.model.height()) + " 8-bit grey");
 }
 
+void check_depth(const cv::Mat& m, const CameraCalib& c, std::size_t i, const char* which) {
+  if (m.type() != CV_16UC1 || m.cols != c.model.width() || m.rows != c.model.height())
+    throw RuntimeFailure(std::string("image source: ") + which + " depth map of frame " +
+                         std::to_string(i) + " is not " + std::to_string(c.model.width()) + "x" +
+                         std::to_string(c.model.height()) + " 16-bit");
+}
+
+/// PNG encoding and file writes on one worker thread, so that the next frame renders while the
+/// last one is written. A bounded queue (two frames) keeps memory flat; the first write error
+/// stops the worker and is rethrown on the caller's thread.
+class FrameWriter {
+ public:
+  using WriteFn = std::function<void(std::size_t, const StereoFrame&)>;
+  explicit FrameWriter(WriteFn write) : write_(std::move(write)), worker_([this] { loop(); }) {}
+  FrameWriter(const FrameWriter&) = delete;
+  FrameWriter& operator=(const FrameWriter&) = delete;
+  ~FrameWriter() { stop(); }
+
+  void push(std::size_t i, StereoFrame f) {
+    std::unique_lock lock(m_);
+    room_.wait(lock, [this] { return queue_.size() < kCapacity || error_; });
+    if (error_) std::rethrow_exception(error_);
+    queue_.emplace_back(i, std::move(f));
+    ready_.notify_one();
+  }
+  /// Writes what is queued, stops the worker, rethrows its error if any.
+  void finish() {
+    stop();
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  static constexpr std::size_t kCapacity = 2;
+  void stop() {
+    {
+      std::lock_guard lock(m_);
+      closed_ = true;
+    }
+    ready_.notify_all();
+    if (worker_.joinable()) worker_.join();
+  }
+  void loop() {
+    for (;;) {
+      std::pair<std::size_t, StereoFrame> job;
+      {
+        std::unique_lock lock(m_);
+        ready_.wait(lock, [this] { return !queue_.empty() || closed_; });
+        if (queue_.empty()) return;
+        job = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      room_.notify_one();
+      try {
+        write_(job.first, job.second);
+      } catch (...) {
+        std::lock_guard lock(m_);
+        error_ = std::current_exception();
+        queue_.clear();
+        room_.notify_all();
+        return;
+      }
+    }
+  }
+
+  WriteFn write_;
+  std::mutex m_;
+  std::condition_variable ready_, room_;
+  std::deque<std::pair<std::size_t, StereoFrame>> queue_;
+  bool closed_ = false;
+  std::exception_ptr error_;
+  std::thread worker_;  // last: starts after the members above exist
+};
+
 }  // namespace
 
 void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConfig& cfg,
@@ -136,21 +214,50 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
   out.has_images = static_cast<bool>(opt.images);
   write_euroc_metadata(dir, out);
   const std::size_t nf = seq.cam0.t_ns.size();
+  bool with_depth = false;
   if (opt.images) {
     const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 3};
+    const fs::path d0 = dir / "mav0" / "depth0" / "data";
+    const fs::path d1 = dir / "mav0" / "depth1" / "data";
+    FrameWriter writer([&](std::size_t i, const StereoFrame& f) {
+      const fs::path f0 = dir / "mav0" / "cam0" / "data" / seq.cam0.filenames[i];
+      const fs::path f1 = dir / "mav0" / "cam1" / "data" / seq.cam1.filenames[i];
+      if (!cv::imwrite(f0.string(), f.left, png) || !cv::imwrite(f1.string(), f.right, png))
+        throw RuntimeFailure(f0.parent_path().string() + ": cannot write PNG of frame " +
+                             std::to_string(i));
+      if (!f.depth0.empty()) {
+        if (!cv::imwrite((d0 / seq.cam0.filenames[i]).string(), f.depth0, png) ||
+            !cv::imwrite((d1 / seq.cam1.filenames[i]).string(), f.depth1, png))
+          throw RuntimeFailure(d0.string() + ": cannot write depth PNG of frame " + std::to_string(i));
+      }
+      if (opt.progress) opt.progress(i + 1, nf);
+    });
     std::size_t cursor = 0;
     for (std::size_t i = 0; i < nf; ++i) {
       const TimeNs t = seq.cam0.t_ns[i];
-      cv::Mat left, right;
-      opt.images(i, t, camera_pose(seq, t, cursor), left, right);
-      check_image(left, seq.cam0.calib, i, "left");
-      check_image(right, seq.cam1.calib, i, "right");
-      const fs::path f0 = dir / "mav0" / "cam0" / "data" / seq.cam0.filenames[i];
-      const fs::path f1 = dir / "mav0" / "cam1" / "data" / seq.cam1.filenames[i];
-      if (!cv::imwrite(f0.string(), left, png) || !cv::imwrite(f1.string(), right, png))
-        throw RuntimeFailure(f0.parent_path().string() + ": cannot write PNG of frame " +
-                             std::to_string(i));
-      if (opt.progress) opt.progress(i + 1, nf);
+      StereoFrame f;
+      opt.images(i, t, camera_pose(seq, t, cursor), f);
+      check_image(f.left, seq.cam0.calib, i, "left");
+      check_image(f.right, seq.cam1.calib, i, "right");
+      const bool depth = !f.depth0.empty() || !f.depth1.empty();
+      if (i == 0 && depth) {
+        with_depth = true;
+        fs::create_directories(d0);
+        fs::create_directories(d1);
+      }
+      if (depth != with_depth)
+        throw RuntimeFailure("image source: frame " + std::to_string(i) +
+                             (depth ? " has depth maps, frame 0 had none" : " lacks the depth maps frame 0 had"));
+      if (depth) {
+        check_depth(f.depth0, seq.cam0.calib, i, "left");
+        check_depth(f.depth1, seq.cam1.calib, i, "right");
+      }
+      writer.push(i, std::move(f));
+    }
+    writer.finish();
+    if (with_depth) {
+      write_camera_csv(dir / "mav0" / "depth0" / "data.csv", seq.cam0);
+      write_camera_csv(dir / "mav0" / "depth1" / "data.csv", seq.cam1);
     }
   } else if (opt.progress) {
     opt.progress(nf, nf);
@@ -163,6 +270,7 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
   meta["trajectory_seed"] = cfg.trajectory.seed;
   meta["trajectory"] = cfg.trajectory.type;
   meta["has_images"] = out.has_images;
+  meta["has_depth"] = with_depth;
   meta["imu_samples"] = seq.imu.size();
   meta["camera_frames"] = nf;
   meta["config"] = cfg.to_json();

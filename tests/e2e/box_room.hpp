@@ -148,10 +148,10 @@ inline sim::ImageCallback box_room_images(const Sequence& seq, std::uint64_t see
   auto rays0 = std::make_shared<RayTable>(seq.cam0.calib.model);
   auto rays1 = std::make_shared<RayTable>(seq.cam1.calib.model);
   const Pose T_B_C0 = seq.cam0.calib.T_B_C, T_B_C1 = seq.cam1.calib.T_B_C;
-  return [=](std::size_t i, TimeNs, const Pose& T_W_B, cv::Mat& left, cv::Mat& right) {
+  return [=](std::size_t i, TimeNs, const Pose& T_W_B, sim::StereoFrame& f) {
     Rng rng = Rng::stream(seed ^ (0x9E3779B97F4A7C15ULL * (i + 1)), "e2e.pixel_noise");
-    left = render_box(*room, *rays0, T_W_B * T_B_C0, noise_sigma, rng);
-    right = render_box(*room, *rays1, T_W_B * T_B_C1, noise_sigma, rng);
+    f.left = render_box(*room, *rays0, T_W_B * T_B_C0, noise_sigma, rng);
+    f.right = render_box(*room, *rays1, T_W_B * T_B_C1, noise_sigma, rng);
   };
 }
 

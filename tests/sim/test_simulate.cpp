@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "test_util.hpp"
 #include "vifault/core/error.hpp"
@@ -237,12 +238,12 @@ TEST_CASE("image callback: PNGs at every camera time, has_images true") {
   const Sequence s = simulate_sequence(c);
   std::vector<std::size_t> seen;
   WriteOptions wo;
-  wo.images = [&](std::size_t i, TimeNs t, const Pose& T_W_B, cv::Mat& l, cv::Mat& r) {
+  wo.images = [&](std::size_t i, TimeNs t, const Pose& T_W_B, StereoFrame& f) {
     CHECK(t == s.cam0.t_ns[i]);
     CHECK((T_W_B.p - s.groundtruth[10 * i].T_W_B.p).norm() == 0.0);
     seen.push_back(i);
-    l = cv::Mat(480, 752, CV_8UC1, cv::Scalar(static_cast<double>(i)));
-    r = cv::Mat(480, 752, CV_8UC1, cv::Scalar(200.0));
+    f.left = cv::Mat(480, 752, CV_8UC1, cv::Scalar(static_cast<double>(i)));
+    f.right = cv::Mat(480, 752, CV_8UC1, cv::Scalar(200.0));
   };
   write_sequence(d.path, s, c, wo);
   REQUIRE(seen.size() == s.cam0.t_ns.size());
@@ -252,12 +253,67 @@ TEST_CASE("image callback: PNGs at every camera time, has_images true") {
   CHECK(im.at<unsigned char>(100, 100) == 3);
   CHECK(r.load_image(1, 3).at<unsigned char>(0, 0) == 200);
   // A wrong-sized image is refused.
-  wo.images = [](std::size_t, TimeNs, const Pose&, cv::Mat& l, cv::Mat& r2) {
-    l = cv::Mat(10, 10, CV_8UC1);
-    r2 = l;
+  wo.images = [](std::size_t, TimeNs, const Pose&, StereoFrame& f) {
+    f.left = cv::Mat(10, 10, CV_8UC1);
+    f.right = f.left;
   };
   TempDir d2("simimg2");
   CHECK_THROWS_AS(write_sequence(d2.path, s, c, wo), RuntimeFailure);
+}
+
+TEST_CASE("image callback with depth maps: 16-bit PNGs and data.csv in mav0/depthN, has_depth") {
+  TempDir d("simdepth");
+  const SimulateConfig c = short_config(0.5);
+  const Sequence s = simulate_sequence(c);
+  WriteOptions wo;
+  std::size_t progress_calls = 0;
+  wo.progress = [&](std::size_t done, std::size_t total) {
+    CHECK(done == progress_calls + 1);  // in order, from the writer thread
+    CHECK(total == s.cam0.t_ns.size());
+    ++progress_calls;
+  };
+  wo.images = [](std::size_t i, TimeNs, const Pose&, StereoFrame& f) {
+    f.left = cv::Mat(480, 752, CV_8UC1, cv::Scalar(10.0));
+    f.right = f.left.clone();
+    f.depth0 = cv::Mat(480, 752, CV_16UC1, cv::Scalar(static_cast<double>(1000 + i)));
+    f.depth1 = cv::Mat(480, 752, CV_16UC1, cv::Scalar(40000.0));
+  };
+  write_sequence(d.path, s, c, wo);
+  CHECK(progress_calls == s.cam0.t_ns.size());
+  CHECK(load_json_file(d.path / "vifault.json")["has_depth"] == true);
+  const std::string csv = read_text_file(d.path / "mav0/depth0/data.csv");
+  CHECK(csv == read_text_file(d.path / "mav0/cam0/data.csv"));
+  CHECK(read_text_file(d.path / "mav0/depth1/data.csv") == read_text_file(d.path / "mav0/cam1/data.csv"));
+  const cv::Mat d3 = cv::imread((d.path / "mav0/depth0/data" / s.cam0.filenames[3]).string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(d3.type() == CV_16UC1);
+  CHECK(d3.at<std::uint16_t>(240, 376) == 1003);
+  const cv::Mat e3 = cv::imread((d.path / "mav0/depth1/data" / s.cam1.filenames[3]).string(), cv::IMREAD_UNCHANGED);
+  CHECK(e3.at<std::uint16_t>(0, 0) == 40000);
+
+  // Depth on some frames only, or of the wrong type, is refused.
+  wo.progress = {};
+  wo.images = [](std::size_t i, TimeNs, const Pose&, StereoFrame& f) {
+    f.left = cv::Mat(480, 752, CV_8UC1, cv::Scalar(10.0));
+    f.right = f.left;
+    if (i == 0) f.depth0 = f.depth1 = cv::Mat(480, 752, CV_16UC1, cv::Scalar(5.0));
+  };
+  TempDir d2("simdepth2");
+  CHECK_THROWS_AS(write_sequence(d2.path, s, c, wo), RuntimeFailure);
+  wo.images = [](std::size_t, TimeNs, const Pose&, StereoFrame& f) {
+    f.left = cv::Mat(480, 752, CV_8UC1, cv::Scalar(10.0));
+    f.right = f.left;
+    f.depth0 = f.depth1 = cv::Mat(480, 752, CV_32FC1, cv::Scalar(1.0));
+  };
+  TempDir d3d("simdepth3");
+  CHECK_THROWS_AS(write_sequence(d3d.path, s, c, wo), RuntimeFailure);
+  // A failing image source stops the writer and propagates.
+  wo.images = [](std::size_t i, TimeNs, const Pose&, StereoFrame& f) {
+    if (i == 4) throw RuntimeFailure("render failed at frame 4");
+    f.left = cv::Mat(480, 752, CV_8UC1, cv::Scalar(10.0));
+    f.right = f.left;
+  };
+  TempDir d4("simdepth4");
+  CHECK_THROWS_WITH_AS(write_sequence(d4.path, s, c, wo), "render failed at frame 4", RuntimeFailure);
 }
 
 #ifdef VIFAULT_BIN
@@ -301,6 +357,29 @@ TEST_CASE("vifault simulate: writes a sequence, refuses an existing one, exits 2
   CHECK(load_json_file(out / "vifault.json")["seed"] == 5);
   CHECK(run_cli("simulate --duration 1 --force --out '" + out.string() + "'") == 0);
   CHECK(read_euroc(out).imu.size() == 201);
+
+  // --depth renders depth maps beside the images (OSMesa): 16-bit millimetres, the room is
+  // closed so every pixel sees a surface between 0.1 m and 30 m.
+  const fs::path outd = d.path / "seqd";
+  CHECK(run_cli("simulate --duration 0.2 --depth --out '" + outd.string() + "'", &log) == 0);
+  {
+    INFO(log);
+    REQUIRE(fs::exists(outd / "mav0/depth0/data.csv"));
+    const Sequence sd = read_euroc(outd);
+    REQUIRE(sd.has_images);
+    const cv::Mat z = cv::imread((outd / "mav0/depth1/data" / sd.cam1.filenames[2]).string(),
+                                 cv::IMREAD_UNCHANGED);
+    REQUIRE(z.type() == CV_16UC1);
+    double zmin = 0, zmax = 0;
+    cv::minMaxLoc(z, &zmin, &zmax);
+    CHECK(zmin >= 100);
+    CHECK(zmax <= 30000);
+    CHECK(load_json_file(outd / "vifault.json")["has_depth"] == true);
+    fs::remove_all(outd);
+  }
+  CHECK(run_cli("simulate --duration 0.2 --depth --no-images --out '" + outd.string() + "'", &log) == 2);
+  CHECK(log.find("--depth") != std::string::npos);
+  CHECK_FALSE(fs::exists(outd));
 
   // Bad inputs: exit 2, a message naming the key or file, nothing written.
   write_text_file(d.path / "bad_key.json", "{\"imu\": {\"rate\": 100}}");

@@ -67,10 +67,18 @@ std::size_t camera_decimation(const SimulateConfig& cfg);
 Sequence simulate_sequence(const SimulateConfig& cfg);
 Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj);
 
-/// Renders the stereo pair of camera frame `frame_index` at body pose T_W_B into left/right
-/// (CV_8UC1, the camera's resolution). Throwing aborts the write.
-using ImageCallback = std::function<void(std::size_t frame_index, TimeNs t_ns, const Pose& T_W_B,
-                                         cv::Mat& left, cv::Mat& right)>;
+/// One stereo frame from an image source: images CV_8UC1 at the cameras' resolution; depth
+/// maps optional (empty, or CV_16UC1 millimetres along the optical axis, 0 = no surface; both or
+/// neither, on every frame or none).
+struct StereoFrame {
+  cv::Mat left, right;
+  cv::Mat depth0, depth1;
+};
+
+/// Renders the stereo pair of camera frame `frame_index` at body pose T_W_B. Throwing aborts
+/// the write.
+using ImageCallback =
+    std::function<void(std::size_t frame_index, TimeNs t_ns, const Pose& T_W_B, StereoFrame& out)>;
 
 struct WriteOptions {
   ImageCallback images;  ///< empty: no images, vifault.json says "has_images": false
@@ -80,7 +88,8 @@ struct WriteOptions {
 
 /// Writes `seq` as a EuRoC ASL folder into `dir` (which must exist; use AtomicOutputDir):
 /// mav0/... via write_euroc_metadata, PNGs into mav0/camN/data/<t_ns>.png when an image
-/// callback is given, and vifault.json (generator, version, seeds, effective config,
+/// callback is given (16-bit depth PNGs into mav0/depthN/data/ with a data.csv when it gives
+/// depth maps; encoding runs on a writer thread while the next frame renders), and vifault.json (generator, version, seeds, effective config,
 /// has_images, FNV-1a 64 content hash over the CSV/YAML files in sorted path order).
 void write_sequence(const std::filesystem::path& dir, const Sequence& seq,
                     const SimulateConfig& cfg, const WriteOptions& opt = {});
