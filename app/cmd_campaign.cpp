@@ -60,7 +60,7 @@ void add_campaign_command(CLI::App& app, Action& action) {
   merge->add_option("--out", a->merge_out, "Merged campaign folder")->required();
   merge->add_option("shards", a->shards, "Shard output folders")->required();
 
-  cmd->callback([cmd, merge, a, &action] {
+  cmd->callback([merge, a, &action] {
     if (merge->parsed()) {
       action = [a] {
         const fs::path out = a->merge_out;

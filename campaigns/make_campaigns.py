@@ -156,3 +156,58 @@ video = {
     ],
 }
 write("demo_video.json", video)
+
+# Every fault type of plans/<type>.json on the default rendered sequence, at the example plan's
+# severity (the paper's Table 1 values where the paper has the fault) and at twice it (issue 7's
+# acceptance: every run completes with a finite pose at every nominal camera time).
+DOUBLE = {"factor", "probability", "sigma", "sigma_s", "offset_s", "length_px", "radius_px",
+          "fraction", "lag_frames", "gyro_rate", "accel_rate", "gyro_offset", "accel_offset",
+          "gyro_magnitude", "accel_magnitude", "offset"}
+HALVE = {"gyro_limit", "accel_limit"}            # a lower saturation limit is the harsher one
+DURATION_ONLY = {"camera_drop", "camera_freeze", "imu_dropout", "imu_freeze"}  # severity = length
+
+
+def twice(f):
+    g = dict(f)
+    for k, v in f.items():
+        if k in DOUBLE:
+            g[k] = [2 * x for x in v] if isinstance(v, list) else 2 * v
+            if k == "probability":
+                g[k] = min(1.0, g[k])
+            if k == "fraction":
+                g[k] = min(0.9, g[k])
+        elif k in HALVE:
+            g[k] = v / 2
+        elif k == "gain":
+            g[k] = 1 + 2 * (v - 1)
+    if f["type"] in DURATION_ONLY and isinstance(f["duration"], dict):
+        g["duration"] = {u: 2 * n for u, n in f["duration"].items()}
+    return g
+
+
+PLANS = os.path.join(HERE, "..", "plans")
+fams = []
+for name in sorted(os.listdir(PLANS)):
+    if not name.endswith(".json") or name.startswith("example"):
+        continue
+    with open(os.path.join(PLANS, name)) as fh:
+        plan = json.load(fh)
+    t = name[:-5]
+    fams.append({"family": t, "runs": [
+        {"label": "x1", "params": {"severity": 1}, "faults": plan["faults"]},
+        {"label": "x2", "params": {"severity": 2}, "faults": [twice(f) for f in plan["faults"]]}]})
+write("all_faults.json", {
+    "name": "all_faults",
+    "description": "Every fault type (plans/<type>.json) at its example severity and at twice it, on "
+                   "the default rendered 60 s sequence through the image frontend, started from truth.",
+    "sequence": {"simulate": {}},
+    "frontend": "images",
+    "init": "truth",
+    "metrics": {"align": "se3", "rpe_delta": "1s"},
+    "seeds": [1],
+    "choices": {"x1": "the example plan's severity, the paper's Table 1 value where the paper has the fault",
+                "x2": "magnitudes doubled (probabilities capped at 1, occluded fraction at 0.9), saturation "
+                      "limits halved, exposure gain 1 + 2 (gain - 1); for drop / freeze / dropout faults, "
+                      "whose severity is their length, the window doubled"},
+    "families": fams,
+})

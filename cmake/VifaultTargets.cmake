@@ -1,8 +1,11 @@
 # Per-target settings for our own code: warnings (as errors) and sanitizers. No global flags.
 function(vifault_setup_target tgt)
-  target_compile_options(${tgt} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
-                                        -Wno-deprecated-enum-enum-conversion
-                                        -Wno-restrict)  # GCC 12 false positives (PR105329)
+  target_compile_options(${tgt} PRIVATE -Wall -Wextra -Wpedantic
+                                        -Wno-deprecated-enum-enum-conversion)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${tgt} PRIVATE -Wshadow=local
+                                          -Wno-restrict)  # GCC 12 false positives (PR105329)
+  endif()
   if(VIFAULT_WERROR)
     target_compile_options(${tgt} PRIVATE -Werror)
   endif()

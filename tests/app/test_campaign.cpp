@@ -99,6 +99,16 @@ TEST_CASE("the shipped campaigns parse and hold every family of the paper's Tabl
   CHECK(types.count("imu_scale"));
   CHECK(spec.runs.front().family == "baseline");
   CHECK_NOTHROW(app::load_campaign(src / "campaigns/quick.json"));
+  for (const char* f : {"paper_table1_tracks.json", "demo_video.json"})
+    CHECK_NOTHROW(app::load_campaign(src / "campaigns" / f));
+
+  // all_faults.json: every fault type at x1 and x2, plans validated as the runner does.
+  const auto all = app::load_campaign(src / "campaigns/all_faults.json");
+  std::set<std::string> all_types;
+  for (const auto& r : all.runs)
+    for (const auto& f : r.plan["faults"]) all_types.insert(f["type"].get<std::string>());
+  CHECK(all_types.size() == 20);
+  CHECK(all.runs.size() == 1 + 2 * 20);
 }
 
 TEST_CASE("slow: campaign runs, resumes after a kill, and shards through GNU parallel give identical results") {
