@@ -217,7 +217,9 @@ TEST_CASE("inject CLI: exit 0 on success, exit 2 with a clear message for bad pl
       {R"({"faults": [{"id": "i", "type": "imu_noise", "factor": 5, "start": {"frame": 1}, "duration": "end"}]})", "fault 'i': key 'faults[0].start.frame'"},
       {R"({"faults": [)", "invalid JSON"},
   };
-  for (const auto& [json, msg] : bad) {
+  for (const auto& item : bad) {
+    const std::string& json = item.first;  // (not a structured binding: CAPTURE captures it)
+    const auto& msg = item.second;
     CAPTURE(json);
     write_text_file(tmp.path / "bad.json", json);
     CHECK(run_cli("inject" + io + "_bad --faults " + (tmp.path / "bad.json").string(), log) == 2);

@@ -397,7 +397,9 @@ TEST_CASE("vifault simulate: writes a sequence, refuses an existing one, exits 2
       {"--trajectory '" + (d.path / "trunc.csv").string() + "'", "trunc.csv"},
       {"--duration -4", "--duration"},
   };
-  for (const auto& [args, what] : bad) {
+  for (const auto& item : bad) {
+    const std::string& args = item.first;  // (not a structured binding: INFO captures it)
+    const std::string& what = item.second;
     const fs::path o = d.path / "bad_out";
     const int rc = run_cli("simulate " + args + " --out '" + o.string() + "'", &log);
     INFO(args << " -> " << log);
