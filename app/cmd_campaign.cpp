@@ -45,7 +45,7 @@ void add_campaign_command(CLI::App& app, Action& action) {
   struct Args {
     std::string file, out, shard = "0/1", cache;
     int jobs = 0;
-    bool force = false;
+    bool force = false, no_frame_store = false;
     std::string merge_out;
     std::vector<std::string> shards;
   };
@@ -56,6 +56,9 @@ void add_campaign_command(CLI::App& app, Action& action) {
   cmd->add_option("--shard", a->shard, "Run only shard i of N (i/N, 0-based), for clusters");
   cmd->add_option("--cache", a->cache, "Cache for simulated sequences (default $VIFAULT_CACHE or ~/.cache/vifault)");
   cmd->add_flag("--force", a->force, "Start over: delete earlier results in --out");
+  cmd->add_flag("--no-frame-store", a->no_frame_store,
+                "Image frontend: let every run decode the PNGs itself (default: decode them once "
+                "into a frame store beside the cached sequence)");
   auto* merge = cmd->add_subcommand("merge", "Combine shard outputs into one campaign folder and score it");
   merge->add_option("--out", a->merge_out, "Merged campaign folder")->required();
   merge->add_option("shards", a->shards, "Shard output folders")->required();
@@ -107,6 +110,7 @@ void add_campaign_command(CLI::App& app, Action& action) {
       opt.jobs = a->jobs > 0 ? a->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
       std::tie(opt.shard_index, opt.shard_count) = parse_shard(a->shard);
       opt.force = a->force;
+      opt.frame_store = !a->no_frame_store;
       if (fs::exists(opt.out / "campaign.json") && !a->force &&
           read_text_file(opt.out / "campaign.json") != read_text_file(a->file))
         throw InputError(opt.out.string() +

@@ -12,7 +12,7 @@ namespace vifault::app {
 
 void add_run_command(CLI::App& app, Action& action) {
   struct Args {
-    std::string in, out, vio, faults, frontend = "auto", init = "truth";
+    std::string in, out, vio, faults, frontend = "auto", init = "truth", frame_store;
     std::uint64_t seed = 1;
     bool eval = false, force = false, no_gyro_prior = false;
   };
@@ -32,6 +32,9 @@ void add_run_command(CLI::App& app, Action& action) {
   c->add_option("--seed", a->seed, "seed of the simulated feature tracks");
   c->add_flag("--no-gyro-prior", a->no_gyro_prior,
               "images: do not predict the KLT tracks with the gyro-integrated rotation");
+  c->add_option("--frame-store", a->frame_store,
+                "decoded images of --in (written by `vifault campaign`) instead of its PNGs; "
+                "the same pixels, read without decoding");
   c->add_flag("--eval", a->eval, "score against the ground truth, write metrics.json");
   c->add_flag("--force", a->force, "replace an existing output folder");
   c->callback([a, &action] {
@@ -45,6 +48,7 @@ void add_run_command(CLI::App& app, Action& action) {
       o.eval = a->eval;
       o.gyro_prior = !a->no_gyro_prior;
       o.faults = a->faults;
+      o.frame_store = a->frame_store;
       return run_command(a->in, a->out, a->vio, o, a->force);
     };
   });

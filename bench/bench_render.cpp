@@ -2,7 +2,8 @@
 // xr_walk sequence (1200 stereo frames at 20 Hz) in the default industrial room and reports
 // ms per stereo frame for render (GL + read-back), warp, noise and PNG encoding, the total
 // and the real-time factor. --texture also checks the texture criterion on every frame
-// (>= 150 FAST corners at threshold 20 over >= 10 of 16 grid cells, both cameras).
+// (>= 150 FAST corners at threshold 20 over >= 10 of 16 grid cells, both cameras, and no
+// empty background: fewer than 20 pixels at <= 2 DN).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -64,7 +65,7 @@ int main(int argc, char** argv) {
     const double period_ns = 1e9 / sim_cfg.camera_rate_hz;
     double sum_render = 0, sum_warp = 0, sum_noise = 0, sum_png = 0, sum_total = 0;
     std::vector<double> totals;
-    int tex_fail = 0, min_corners = 1 << 30, min_cells = 16;
+    int tex_fail = 0, min_corners = 1 << 30, min_cells = 16, max_dark = 0;
     std::vector<uchar> buf;
     for (int i = 0; i < frames; ++i) {
       const TimeNs t_ns = traj->t_begin_ns() + static_cast<TimeNs>(i * period_ns);
@@ -89,7 +90,11 @@ int main(int argc, char** argv) {
           const auto s = test::fast_texture_stats(*im);
           min_corners = std::min(min_corners, s.corners);
           min_cells = std::min(min_cells, s.cells);
-          if (s.corners < 150 || s.cells < 10) ++tex_fail;
+          // Empty background renders 0 DN before noise (sigma ~1 DN): as tests/render, fewer
+          // than 20 pixels at <= 2 DN.
+          const int dark = cv::countNonZero(*im <= 2);
+          max_dark = std::max(max_dark, dark);
+          if (s.corners < 150 || s.cells < 10 || dark >= 20) ++tex_fail;
         }
       }
     }
@@ -103,8 +108,9 @@ int main(int argc, char** argv) {
     std::printf("real-time factor %.2f (camera period %.1f ms)\n", period_ns * 1e-6 / mean_total,
                 period_ns * 1e-6);
     if (texture) {
-      std::printf("texture: %d of %d images fail (fewest corners %d, fewest cells %d of 16)\n",
-                  tex_fail, 2 * frames, min_corners, min_cells);
+      std::printf("texture: %d of %d images fail (fewest corners %d, fewest cells %d of 16, "
+                  "most pixels <= 2 DN %d)\n",
+                  tex_fail, 2 * frames, min_corners, min_cells, max_dark);
       return tex_fail == 0 ? 0 : 1;
     }
   } catch (const std::exception& e) {

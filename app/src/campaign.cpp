@@ -20,6 +20,7 @@
 #include "vifault/app/command.hpp"
 #include "vifault/app/version.hpp"
 #include "vifault/core/error.hpp"
+#include "vifault/core/frame_store.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/rng.hpp"
 
@@ -262,7 +263,10 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
   const Json cfg = spec.sequence["simulate"];
   // Simulated feature tracks need no images: skip rendering (part of the cache key).
   const bool images = spec.frontend != "simulated";
-  const std::string text = cfg.dump() + (images ? "" : "|no-images");
+  // kSequenceCacheVersion changes whenever the defaults that shape a simulated sequence change
+  // (trajectory, IMU, renderer), so that an older cached sequence is not reused for a new one.
+  constexpr const char* kSequenceCacheVersion = "2";  // 2: MSAA 4 by default
+  const std::string text = cfg.dump() + (images ? "" : "|no-images") + "|cache " + kSequenceCacheVersion;
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx",
                 static_cast<unsigned long long>(fnv1a64(text + "|" + kVersion)));
@@ -290,6 +294,29 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
   return dir;
 }
 
+// The decoded images every run of an image campaign reads (built once; shards wait on a lock).
+fs::path prepare_frame_store(const fs::path& seq_dir, const CampaignOptions& opt) {
+  const bool cached = fs::absolute(seq_dir).parent_path() == fs::absolute(opt.cache_dir);
+  const fs::path file = cached ? fs::path(seq_dir.string() + ".frames") : opt.out / "frames.store";
+  const Sequence seq = read_euroc(seq_dir);
+  if (!seq.has_images) return {};
+  auto valid = [&] {
+    if (!fs::exists(file)) return false;
+    try {
+      FrameStore check(seq, file);
+      return true;
+    } catch (const InputError&) {
+      return false;
+    }
+  };
+  if (valid()) return file;
+  FileLock lock(file.string() + ".lock");
+  if (valid()) return file;
+  if (!opt.quiet) std::fprintf(stderr, "campaign: decoding the images once into %s\n", file.c_str());
+  FrameStore::build(seq, file);
+  return file;
+}
+
 }  // namespace
 
 int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const CampaignOptions& opt) {
@@ -300,6 +327,8 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
 
   const fs::path seq = prepare_sequence(spec, opt);
   write_text_file(opt.out / "sequence.txt", fs::absolute(seq).string() + "\n");
+  const fs::path frames =
+      opt.frame_store && spec.frontend == "images" ? prepare_frame_store(seq, opt) : fs::path();
 
   std::vector<const CampaignRun*> todo;
   std::set<std::string> mine;
@@ -354,6 +383,10 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
                                        "--frontend", spec.frontend,
                                        "--init", spec.init,
                                        "--eval", "--force"};
+      if (!frames.empty()) {
+        args.push_back("--frame-store");
+        args.push_back(frames.string());
+      }
       if (!r.plan["faults"].empty()) {
         args.push_back("--faults");
         args.push_back(plan.string());

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <optional>
 
 #include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/frame_store.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/lie.hpp"
@@ -226,10 +228,16 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   AtomicOutputDir dir(out, force);
   auto t = Clock::now();
   const Sequence seq = read_euroc(in);
+  std::unique_ptr<FrameStore> store;
+  ImageLoader load;
+  if (!opt.frame_store.empty()) {
+    store = std::make_unique<FrameStore>(seq, opt.frame_store);
+    load = [&store](int cam, std::size_t i) { return store->image(cam, i); };
+  }
   const double t_read = ms_since(t);
   t = Clock::now();
   const RunOutput run =
-      run_sequence(seq, cfg, opt, plan ? &*plan : nullptr, {}, opt.faults.string());
+      run_sequence(seq, cfg, opt, plan ? &*plan : nullptr, load, opt.faults.string());
   const double t_run = ms_since(t);
 
   const std::vector<StampedPose> poses = estimate_poses(run.results);

@@ -492,8 +492,10 @@ struct StereoRenderer::Impl {
     gl.glBindVertexArray(0);
   }
 
-  /// Shaded pinhole image (CV_8UC1) of one camera at T_W_C.
-  cv::Mat render_pinhole(const CameraRig& cam, const Pose& T_W_C) const {
+  /// Draws the shaded pinhole image of one camera at T_W_C into its resolve framebuffer
+  /// (read it with read_pinhole). Drawing both cameras before reading either lets llvmpipe's
+  /// raster threads work on the first while the second is set up.
+  void draw_pinhole(const CameraRig& cam, const Pose& T_W_C) const {
     const auto& gl = ctx->gl();
     const Fbo& target = cfg.msaa_samples > 0 ? cam.msaa : cam.resolve;
     gl.glBindFramebuffer(GL_FRAMEBUFFER, target.fbo);
@@ -509,11 +511,21 @@ struct StereoRenderer::Impl {
       gl.glBlitFramebuffer(0, 0, cam.pin.width, cam.pin.height, 0, 0, cam.pin.width,
                            cam.pin.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
     }
+  }
+
+  cv::Mat read_pinhole(const CameraRig& cam) const {
+    const auto& gl = ctx->gl();
     gl.glBindFramebuffer(GL_READ_FRAMEBUFFER, cam.resolve.fbo);
     cv::Mat img(cam.pin.height, cam.pin.width, CV_8UC1);
     gl.glReadPixels(0, 0, cam.pin.width, cam.pin.height, GL_RED, GL_UNSIGNED_BYTE, img.data);
     check_gl("rendering");
     return img;
+  }
+
+  /// Shaded pinhole image (CV_8UC1) of one camera at T_W_C.
+  cv::Mat render_pinhole(const CameraRig& cam, const Pose& T_W_C) const {
+    draw_pinhole(cam, T_W_C);
+    return read_pinhole(cam);
   }
 
   /// Camera z [m] per pinhole pixel (CV_32FC1), 0 where nothing was hit.
@@ -537,12 +549,18 @@ struct StereoRenderer::Impl {
     ctx->make_current();
     timings = RenderTimings{};
     StereoImages out;
+    // Without motion blur both cameras are drawn first, then read back.
+    if (subframes <= 1) {
+      const auto t0 = Clock::now();
+      for (const auto& cam : cams) draw_pinhole(cam, pose_at(t_ns) * cam.calib.T_B_C);
+      timings.render_ms += ms_since(t0);
+    }
     for (int c = 0; c < 2; ++c) {
       CameraRig& cam = cams[static_cast<std::size_t>(c)];
       auto t0 = Clock::now();
       cv::Mat pinhole;
       if (subframes <= 1) {
-        pinhole = render_pinhole(cam, pose_at(t_ns) * cam.calib.T_B_C);
+        pinhole = read_pinhole(cam);
       } else {
         // Sub-frames at the centres of n equal slices of the exposure [t - T/2, t + T/2].
         cv::Mat sum(cam.pin.height, cam.pin.width, CV_32SC1, cv::Scalar(0));

@@ -18,6 +18,7 @@
 #include "e2e/box_room.hpp"
 #include "test_util.hpp"
 #include "vifault/core/config.hpp"
+#include "vifault/core/frame_store.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/faults/plan.hpp"
 
@@ -225,4 +226,49 @@ TEST_CASE("vifault run: refuses an existing output without --force, bad frontend
                         bad.string(),
                     &err) == 2);
   CHECK(err.find("max_featurs") != std::string::npos);
+}
+
+TEST_CASE("frame store: the same pixels as the PNGs, byte-identical run outputs, bad stores refused") {
+  test::TempDir dir("e2e_store");
+  sim::SimulateConfig cfg;
+  cfg.duration_s = 2.0;
+  const fs::path seq = dir.path / "seq";
+  e2e::write_box_room_sequence(seq, cfg);
+  const Sequence s = read_euroc(seq);
+  const fs::path store = dir.path / "frames.store";
+  FrameStore::build(s, store);
+  {
+    const FrameStore fsr(s, store);
+    for (std::size_t i : {std::size_t{0}, s.cam0.t_ns.size() / 2, s.cam0.t_ns.size() - 1})
+      for (int c = 0; c < 2; ++c) CHECK(cv::norm(fsr.image(c, i), s.load_image(c, i), cv::NORM_INF) == 0.0);
+  }
+  const fs::path a = dir.path / "png", b = dir.path / "store";
+  REQUIRE(vifault_exe("run --in " + seq.string() + " --out " + a.string() + " --init truth --eval") == 0);
+  REQUIRE(vifault_exe("run --in " + seq.string() + " --out " + b.string() + " --init truth --eval --frame-store " +
+                      store.string()) == 0);
+  for (const char* f : {"estimate.csv", "health.csv", "metrics.json"}) {
+    CAPTURE(f);
+    CHECK(slurp(a / f) == slurp(b / f));
+  }
+  // A store of another sequence, a truncated one, and garbage: exit 2 naming the store.
+  cfg.duration_s = 1.0;
+  const fs::path other = dir.path / "other";
+  e2e::write_box_room_sequence(other, cfg);
+  const fs::path o = dir.path / "bad_run";
+  std::string err;
+  CHECK(vifault_exe("run --in " + other.string() + " --out " + o.string() + " --frame-store " + store.string(), &err) == 2);
+  CHECK(err.find("another sequence") != std::string::npos);
+  CHECK_FALSE(fs::exists(o));
+  const fs::path cut = dir.path / "cut.store";
+  {
+    const std::string bytes = slurp(store);
+    std::ofstream(cut, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size() - 100));
+  }
+  CHECK(vifault_exe("run --in " + seq.string() + " --out " + o.string() + " --frame-store " + cut.string(), &err) == 2);
+  CHECK(err.find("truncated") != std::string::npos);
+  const fs::path junk = dir.path / "junk.store";
+  write_text_file(junk, std::string(5000, 'x'));
+  CHECK(vifault_exe("run --in " + seq.string() + " --out " + o.string() + " --frame-store " + junk.string(), &err) == 2);
+  CHECK(err.find("bad magic") != std::string::npos);
+  CHECK_FALSE(fs::exists(o));
 }

@@ -36,8 +36,18 @@ Vec2 centroid(const cv::Mat& img, const Vec2& uv0, int r) {
 
 }  // namespace
 
-TEST_CASE("marker centroids match the camera model's projection within 0.3 px in both cameras") {
-  const CameraCalib cams[2] = {euroc_cam0(), euroc_cam1()};
+namespace {
+/// The EuRoC rig with its lenses described by an equidistant (Kannala-Brandt) model instead:
+/// same resolution and focal lengths, a mild fisheye distortion.
+CameraCalib equidistant(CameraCalib c, double k1, double k2) {
+  c.model = CameraModel(c.model.width(), c.model.height(), c.model.intrinsics(),
+                        DistortionModel::kEquidistant, Vec4(k1, k2, 0.0, 0.0));
+  return c;
+}
+
+void check_markers(bool equi) {
+  const CameraCalib cams[2] = {equi ? equidistant(euroc_cam0(), -0.02, 0.004) : euroc_cam0(),
+                               equi ? equidistant(euroc_cam1(), -0.015, 0.003) : euroc_cam1()};
   const Pose T_W_B = test::look_pose(Vec3(0.2, -0.1, 1.4), 0.4, -0.05);
   render::Scene scene = test::marker_scene();
   // Markers at 2 m depth behind chosen pixels of each camera, including the corners.
@@ -91,8 +101,15 @@ TEST_CASE("marker centroids match the camera model's projection within 0.3 px in
       ++checked;
     }
   }
-  MESSAGE("checked " << checked << " markers, worst centroid error " << worst << " px");
+  MESSAGE(std::string(equi ? "equidistant" : "radial-tangential") << ": checked " << checked
+                                                       << " markers, worst centroid error " << worst << " px");
   CHECK(checked >= 20);
+}
+}  // namespace
+
+TEST_CASE("marker centroids match the camera model's projection within 0.3 px in both cameras") {
+  SUBCASE("radial-tangential (EuRoC)") { check_markers(false); }
+  SUBCASE("equidistant") { check_markers(true); }
 }
 
 TEST_CASE("depth maps agree with the scene geometry within 1 mm at 2 m") {

@@ -50,6 +50,9 @@ struct CampaignOptions {
   int shard_count = 1;
   bool force = false;
   bool quiet = false;
+  /// Image frontend: decode the sequence's PNGs once into a frame store (core/frame_store.hpp)
+  /// that every run reads instead (next to a cached sequence, else OUT/frames.store).
+  bool frame_store = true;
 };
 
 /// Runs (or resumes) a campaign. Returns the number of runs that failed.

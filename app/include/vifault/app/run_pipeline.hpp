@@ -42,6 +42,8 @@ struct RunOptions {
   bool eval = false;
   bool gyro_prior = true;        ///< images: predict KLT with the gyro-integrated rotation
   std::filesystem::path faults;  ///< fault plan JSON (empty: none)
+  /// Decoded images of the sequence (core/frame_store.hpp) instead of its PNGs (empty: PNGs).
+  std::filesystem::path frame_store;
 };
 
 struct FilterRun {

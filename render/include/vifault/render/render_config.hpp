@@ -26,7 +26,10 @@ struct RenderConfig {
   std::string scene;
   /// Pinhole render density at the image centre relative to the output camera (>= 1).
   double pinhole_scale = 1.0;
-  int msaa_samples = 0;  ///< 0 (off, default: speed, see docs/render.md), 2, 4 or 8 samples per pixel of the pinhole render
+  /// Samples per pixel of the pinhole render: 4 (default; edge anti-aliasing equivalent to 2x2
+  /// supersampling, what keeps marker centroids within 0.15 px), 0 (off: about 1.6x faster,
+  /// centroids off by up to 0.34 px), 2 or 8 where the GL supports them.
+  int msaa_samples = 4;
   /// Warp samples per output pixel and axis (1 or 2): 2 averages 2x2 bilinear samples of the
   /// pinhole image per pixel, which anti-aliases the periphery where the barrel distortion
   /// compresses the pinhole image.

@@ -1,0 +1,137 @@
+#include "vifault/core/frame_store.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "vifault/core/config.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/core/rng.hpp"
+
+namespace fs = std::filesystem;
+
+namespace vifault {
+namespace {
+
+constexpr const char* kMagic = "vifault-frames 1\n";
+constexpr std::size_t kAlign = 4096;
+
+Json header_of(const Sequence& seq) {
+  Json j;
+  j["frames"] = seq.cam0.t_ns.size();
+  j["width"] = {seq.cam0.calib.model.width(), seq.cam1.calib.model.width()};
+  j["height"] = {seq.cam0.calib.model.height(), seq.cam1.calib.model.height()};
+  j["key"] = FrameStore::key(seq);
+  return j;
+}
+
+}  // namespace
+
+std::string FrameStore::key(const Sequence& seq) {
+  std::string s;
+  for (int c = 0; c < 2; ++c) {
+    const std::size_t n = (c == 0 ? seq.cam0 : seq.cam1).filenames.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const fs::path p = seq.image_path(c, i);
+      std::error_code ec;
+      const auto bytes = fs::file_size(p, ec);
+      s += p.filename().string() + " " + (ec ? std::string("-") : std::to_string(bytes)) + "\n";
+    }
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a64(s)));
+  return hex;
+}
+
+void FrameStore::build(const Sequence& seq, const fs::path& file) {
+  if (seq.cam0.t_ns.size() != seq.cam1.t_ns.size())
+    throw InputError(seq.root.string() + ": cam0 and cam1 have different frame counts");
+  std::string head = kMagic + header_of(seq).dump() + "\n";
+  head.resize((head.size() + kAlign - 1) / kAlign * kAlign, '\0');
+  const fs::path tmp = file.string() + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw RuntimeFailure(tmp.string() + ": cannot write");
+    out.write(head.data(), static_cast<std::streamsize>(head.size()));
+    for (int c = 0; c < 2; ++c) {
+      for (std::size_t i = 0; i < seq.cam0.t_ns.size(); ++i) {
+        const cv::Mat img = seq.load_image(c, i);  // continuous, CV_8UC1, checked size
+        out.write(reinterpret_cast<const char*>(img.data),
+                  static_cast<std::streamsize>(img.total()));
+      }
+    }
+    out.close();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw RuntimeFailure(tmp.string() + ": write failed (disk full?)");
+    }
+  }
+  fs::rename(tmp, file);
+}
+
+FrameStore::FrameStore(const Sequence& seq, const fs::path& file) {
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(file.string() + ": cannot open frame store");
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || st.st_size < static_cast<off_t>(kAlign)) {
+    ::close(fd);
+    throw InputError(file.string() + ": not a vifault frame store (too short)");
+  }
+  size_ = static_cast<std::size_t>(st.st_size);
+  void* m = ::mmap(nullptr, size_, PROT_READ, MAP_SHARED, fd, 0);
+  ::close(fd);
+  if (m == MAP_FAILED) throw InputError(file.string() + ": cannot map frame store");
+  data_ = static_cast<const std::uint8_t*>(m);
+  auto fail = [&](const std::string& why) {
+    ::munmap(const_cast<std::uint8_t*>(data_), size_);
+    data_ = nullptr;
+    throw InputError(file.string() + ": " + why);
+  };
+  const std::size_t nm = std::strlen(kMagic);
+  if (std::memcmp(data_, kMagic, nm) != 0) fail("not a vifault frame store (bad magic line)");
+  const auto* nl = static_cast<const std::uint8_t*>(std::memchr(data_ + nm, '\n', kAlign - nm));
+  if (!nl) fail("frame store header is not terminated");
+  Json j;
+  try {
+    j = Json::parse(std::string(reinterpret_cast<const char*>(data_ + nm), static_cast<std::size_t>(nl - (data_ + nm))));
+  } catch (const std::exception&) {
+    fail("frame store header is not JSON");
+  }
+  if (j != header_of(seq))
+    fail("frame store belongs to another sequence or an older version of its images "
+         "(rebuild it); header " + j.dump());
+  offset_ = (static_cast<std::size_t>(nl - data_) + 1 + kAlign - 1) / kAlign * kAlign;
+  frames_ = seq.cam0.t_ns.size();
+  for (int c = 0; c < 2; ++c) {
+    w_[c] = (c == 0 ? seq.cam0 : seq.cam1).calib.model.width();
+    h_[c] = (c == 0 ? seq.cam0 : seq.cam1).calib.model.height();
+  }
+  const std::size_t need = offset_ + frames_ * (static_cast<std::size_t>(w_[0]) * h_[0] +
+                                                static_cast<std::size_t>(w_[1]) * h_[1]);
+  if (size_ != need)
+    fail("frame store is " + std::to_string(size_) + " bytes, expected " + std::to_string(need) +
+         " (truncated?)");
+}
+
+FrameStore::~FrameStore() {
+  if (data_) ::munmap(const_cast<std::uint8_t*>(data_), size_);
+}
+
+cv::Mat FrameStore::image(int cam, std::size_t i) const {
+  if ((cam != 0 && cam != 1) || i >= frames_)
+    throw RuntimeFailure("frame store: no image " + std::to_string(i) + " of camera " + std::to_string(cam));
+  const std::size_t n0 = static_cast<std::size_t>(w_[0]) * h_[0];
+  const std::size_t n = static_cast<std::size_t>(w_[cam]) * h_[cam];
+  const std::size_t off = offset_ + (cam == 0 ? i * n0 : frames_ * n0 + i * n);
+  const cv::Mat view(h_[cam], w_[cam], CV_8UC1, const_cast<std::uint8_t*>(data_ + off));
+  return view.clone();
+}
+
+}  // namespace vifault
