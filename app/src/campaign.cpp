@@ -454,6 +454,22 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   const fs::path base_est = runs / "baseline" / "estimate.tum";
   const std::string align = spec.metrics.value("align", "se3");
   const std::string rpe = spec.metrics.value("rpe_delta", "1s");
+  // A run's poses are compared with the baseline's at the same camera frame. Time faults
+  // (camera_time_offset, camera_jitter) move a frame's stamp, so the association tolerance is
+  // half the baseline's frame spacing, not eval's default 10 ms (which the 20 ms offset of
+  // camera_time_offset x2 exceeded: no pose matched).
+  std::string max_dt = "0.01";
+  {
+    const auto b = read_tum(base_est);
+    std::vector<TimeNs> d;
+    for (std::size_t i = 1; i < b.size(); ++i) d.push_back(b[i].t_ns - b[i - 1].t_ns);
+    if (!d.empty()) {
+      std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.6f", std::max(0.01, 0.5 * ns_to_s(d[d.size() / 2])));
+      max_dt = buf;
+    }
+  }
 
   Json timing = Json::object();
   for (const auto& e : fs::directory_iterator(out / "logs")) {
@@ -478,7 +494,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
       const int rc = run_and_wait({vifault_exe.string(), "eval", "--est",
                                    (runs / name / "estimate.tum").string(), "--ref",
                                    base_est.string(), "--align", align, "--rpe-delta", rpe,
-                                   "--out", vs.string(), "--force"},
+                                   "--max-dt", max_dt, "--out", vs.string(), "--force"},
                                   tmp_log);
       if (rc != 0)
         throw RuntimeFailure("scoring " + r.id + " against the baseline failed, see " + tmp_log.string());
