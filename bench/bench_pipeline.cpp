@@ -201,8 +201,8 @@ int main(int argc, char** argv) {
     r_noise.push_back(renderer.last_timings().noise_ms);
     const double e0 = cpu_ms();
     std::vector<uchar> b0, b1;
-    cv::imencode(".png", im.left, b0, {cv::IMWRITE_PNG_COMPRESSION, 1});  // as simulate
-    cv::imencode(".png", im.right, b1, {cv::IMWRITE_PNG_COMPRESSION, 1});
+    cv::imencode(".png", im.left, b0, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});  // as simulate
+    cv::imencode(".png", im.right, b1, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
     e_c.push_back(cpu_ms() - e0);
     const double d0 = cpu_ms();
     cv::Mat l = cv::imdecode(b0, cv::IMREAD_UNCHANGED), r = cv::imdecode(b1, cv::IMREAD_UNCHANGED);

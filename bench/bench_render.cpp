@@ -73,8 +73,8 @@ int main(int argc, char** argv) {
       const auto t0 = std::chrono::steady_clock::now();
       const auto img = r.render(T_W_B, t_ns, static_cast<std::uint64_t>(i));
       const auto t1 = std::chrono::steady_clock::now();
-      cv::imencode(".png", img.left, buf, {cv::IMWRITE_PNG_COMPRESSION, 1});  // as simulate
-      cv::imencode(".png", img.right, buf, {cv::IMWRITE_PNG_COMPRESSION, 1});
+      cv::imencode(".png", img.left, buf, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});  // as simulate
+      cv::imencode(".png", img.right, buf, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
       const auto t2 = std::chrono::steady_clock::now();
       const auto& tm = r.last_timings();
       const double png = std::chrono::duration<double, std::milli>(t2 - t1).count();

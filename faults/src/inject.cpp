@@ -39,7 +39,7 @@ void link_tree(const fs::path& src, const fs::path& dst) {
 }
 
 void write_png(const fs::path& file, const cv::Mat& img) {
-  if (!cv::imwrite(file.string(), img, {cv::IMWRITE_PNG_COMPRESSION, 1}))
+  if (!cv::imwrite(file.string(), img, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE}))
     throw RuntimeFailure(file.string() + ": cannot write PNG");
 }
 

@@ -216,8 +216,9 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
   const std::size_t nf = seq.cam0.t_ns.size();
   bool with_depth = false;
   if (opt.images) {
-    // zlib level 1: a third faster than 3 on noisy sensor images for 1.5 % larger files.
-    const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
+    // zlib's run-length strategy: on noisy sensor images 3x faster than level 3 and smaller than
+    // level 1 with the default strategy (3.6 ms and 233 kB per image against 11.4 ms / 240 kB).
+    const std::vector<int> png = {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE};
     const fs::path d0 = dir / "mav0" / "depth0" / "data";
     const fs::path d1 = dir / "mav0" / "depth1" / "data";
     FrameWriter writer([&](std::size_t i, const StereoFrame& f) {
