@@ -6,7 +6,7 @@
 #     teaching video of it.
 # The same study through rendered images and the image frontend is
 #   scripts/demo.sh BUILD OUT campaigns/paper_table1.json
-# (slower here: rendering is about 0.15 s per stereo frame on a 2-core machine).
+# (about 8 minutes for the campaign on a 2-core machine, rendering included).
 # Usage: scripts/demo.sh BUILD_DIR OUT_DIR [CAMPAIGN]
 set -euo pipefail
 build=${1:-build}
