@@ -127,11 +127,17 @@ TEST_CASE("faults: IMU gap, no frames, NaN sample, out-of-order inputs never bre
   for (const auto& x : s.imu)
     if (x.t_ns < at(4.0) || x.t_ns > at(4.5)) imu.push_back(x);
   // NaN sample and an Inf at 6 s, out-of-order sample at 7 s.
-  for (std::size_t i = 0; i < imu.size(); ++i) {
+  // (The swap happens once: continuing the loop would carry the sample to the end and past it.)
+  bool swapped = false;
+  for (std::size_t i = 0; i + 1 < imu.size(); ++i) {
     if (imu[i].t_ns == at(6.0)) imu[i].a_B.x() = std::numeric_limits<double>::quiet_NaN();
     if (imu[i].t_ns == at(6.5)) imu[i].omega_B.y() = std::numeric_limits<double>::infinity();
-    if (imu[i].t_ns == at(7.0)) std::swap(imu[i], imu[i + 1]);
+    if (!swapped && imu[i].t_ns == at(7.0)) {
+      std::swap(imu[i], imu[i + 1]);
+      swapped = true;
+    }
   }
+  REQUIRE(swapped);
   s.imu = imu;
   // No camera frames from 8 to 9.5 s; a frame with a stale timestamp at 10 s; NaN pixel at 11 s.
   for (auto& f : fx.frames) {

@@ -176,7 +176,7 @@ TEST_CASE("chi-square gate keeps ~95% of inliers and rejects planted outliers") 
     Eigen::MatrixXd P = Eigen::MatrixXd::Zero(kImuDim + 6 * nc, kImuDim + 6 * nc);
     P.diagonal().head(kImuDim).setConstant(1.0);
     for (int i = 0; i < nc; ++i) {
-      const int o = FilterState::clone_offset(i);
+      const int o = FilterState::clone_offset(i, 0);
       P.diagonal().segment<3>(o).setConstant(sig_th * sig_th);
       P.diagonal().segment<3>(o + 3).setConstant(sig_p * sig_p);
     }

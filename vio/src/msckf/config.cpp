@@ -16,6 +16,9 @@ std::vector<std::string> MsckfConfig::validate() const {
   if (min_track_clones < 2 || min_track_clones > max_clones)
     e.push_back("min_track_clones must be in [2, max_clones]");
   if (max_features_per_update < 1) e.push_back("max_features_per_update must be >= 1");
+  if (max_slam_landmarks < 0 || max_slam_landmarks > 200)
+    e.push_back("max_slam_landmarks must be in [0, 200]");
+  if (slam_max_gate_failures < 1) e.push_back("slam_max_gate_failures must be >= 1");
   if (triangulation_iterations < 1) e.push_back("triangulation_iterations must be >= 1");
   pos(sigma_px, "sigma_px");
   pos(chi2_multiplier, "chi2_multiplier");
@@ -58,6 +61,8 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("max_reprojection_px", c.max_reprojection_px);
   r.get("triangulation_iterations", c.triangulation_iterations);
   r.get("fej", c.fej);
+  r.get("max_slam_landmarks", c.max_slam_landmarks);
+  r.get("slam_max_gate_failures", c.slam_max_gate_failures);
   r.get("imu_noise_scale", c.imu_noise_scale);
   r.get("imu_gap_max_s", c.imu_gap_max_s);
   r.get("fallback_accel_sigma", c.fallback_accel_sigma);
@@ -99,6 +104,8 @@ Json to_json(const MsckfConfig& c) {
   j["max_reprojection_px"] = c.max_reprojection_px;
   j["triangulation_iterations"] = c.triangulation_iterations;
   j["fej"] = c.fej;
+  j["max_slam_landmarks"] = c.max_slam_landmarks;
+  j["slam_max_gate_failures"] = c.slam_max_gate_failures;
   j["imu_noise_scale"] = c.imu_noise_scale;
   j["imu_gap_max_s"] = c.imu_gap_max_s;
   j["fallback_accel_sigma"] = c.fallback_accel_sigma;

@@ -166,7 +166,7 @@ void Msckf::augment_clone() {
 
 void Msckf::marginalize_oldest() {
   const TimeNs t_old = s_.clones.front().t_ns;
-  remove_block(s_.P, kImuDim, kCloneDim);
+  remove_block(s_.P, s_.clone_offset(0), kCloneDim);
   s_.clones.erase(s_.clones.begin());
   for (auto it = tracks_.begin(); it != tracks_.end();) {
     auto& v = it->second;
@@ -176,7 +176,154 @@ void Msckf::marginalize_oldest() {
   }
 }
 
-void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
+void Msckf::slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealth& h) {
+  const int L = s_.n_landmarks();
+  if (L == 0 || s_.clones.empty()) return;
+  const Clone& c = s_.clones.back();
+  const int co = s_.clone_offset(static_cast<int>(s_.clones.size()) - 1);
+  const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
+  struct Meas {
+    int j;
+    int rows;
+    Eigen::Matrix<double, 4, 9> H;  ///< columns: clone [dtheta dp], landmark dp_f
+    Eigen::Vector4d r;
+  };
+  std::vector<Meas> meas;
+  for (int j = 0; j < L; ++j) {
+    Landmark& l = s_.landmarks[static_cast<std::size_t>(j)];
+    const auto& oj = obs[static_cast<std::size_t>(j)];
+    if (oj.empty() || oj.size() > 2) continue;
+    Meas mj;
+    mj.j = j;
+    mj.rows = 2 * static_cast<int>(oj.size());
+    mj.H.setZero();
+    mj.r.setZero();
+    bool ok = true;
+    for (std::size_t k = 0; k < oj.size() && ok; ++k) {
+      const Pose& T_C_B = rig_.T_C_B[oj[k].cam];
+      const auto& model = rig_.cam[oj[k].cam].model;
+      Vec2 uv;
+      ok = model.project(T_C_B * (c.q_W_B.conjugate() * (l.p_W - c.p_W_B)), uv);
+      // Jacobian at the first estimates of the clone and the landmark.
+      const Quat& q = cfg_.fej ? c.q_fej : c.q_W_B;
+      const Vec3& p = cfg_.fej ? c.p_fej : c.p_W_B;
+      const Vec3& pf = cfg_.fej ? l.p_fej : l.p_W;
+      const Mat3 R_B_W = q.conjugate().toRotationMatrix();
+      Vec2 uv_l;
+      Mat23 Jp;
+      ok = ok && model.project(T_C_B * (R_B_W * (pf - p)), uv_l, &Jp);
+      if (!ok) break;
+      const Eigen::Matrix<double, 2, 3> JR = Jp * (T_C_B.R() * R_B_W);
+      const int row = 2 * static_cast<int>(k);
+      mj.H.block<2, 3>(row, 0) = JR * skew(pf - p);
+      mj.H.block<2, 3>(row, 3) = -JR;
+      mj.H.block<2, 3>(row, 6) = JR;
+      mj.r.segment<2>(row) = oj[k].uv - uv;
+    }
+    if (!ok || !mj.H.allFinite() || !mj.r.allFinite()) {
+      ++l.gate_failures;
+      continue;
+    }
+    // Gate on the 9 states involved.
+    const int lo = FilterState::landmark_offset(j);
+    Eigen::Matrix<double, 9, 9> Ps;
+    Ps.topLeftCorner<6, 6>() = s_.P.block<6, 6>(co, co);
+    Ps.topRightCorner<6, 3>() = s_.P.block<6, 3>(co, lo);
+    Ps.bottomLeftCorner<3, 6>() = s_.P.block<3, 6>(lo, co);
+    Ps.bottomRightCorner<3, 3>() = s_.P.block<3, 3>(lo, lo);
+    const auto Hm = mj.H.topRows(mj.rows);
+    Eigen::MatrixXd S = Hm * Ps * Hm.transpose();
+    S.diagonal().array() += sigma2;
+    const Eigen::LLT<Eigen::MatrixXd> llt(S);
+    const Eigen::VectorXd rm = mj.r.head(mj.rows);
+    const double chi2 =
+        llt.info() == Eigen::Success ? rm.dot(llt.solve(rm)) : std::numeric_limits<double>::infinity();
+    if (!(chi2 <= cfg_.chi2_multiplier * chi2_95(mj.rows))) {
+      ++l.gate_failures;
+      ++h.n_slam_gated;
+      continue;
+    }
+    l.gate_failures = 0;
+    meas.push_back(mj);
+  }
+  h.n_slam_used = static_cast<int>(meas.size());
+  if (!meas.empty()) {
+    // Information form over [used landmarks..., newest clone].
+    const int M = static_cast<int>(meas.size()), nc = 3 * M + kCloneDim;
+    std::vector<int> cols;
+    cols.reserve(static_cast<std::size_t>(nc));
+    for (const Meas& m : meas)
+      for (int k = 0; k < 3; ++k) cols.push_back(FilterState::landmark_offset(m.j) + k);
+    for (int k = 0; k < kCloneDim; ++k) cols.push_back(co + k);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nc, nc);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(nc);
+    for (int a = 0; a < M; ++a) {
+      const Meas& m = meas[static_cast<std::size_t>(a)];
+      const auto Hc = m.H.topLeftCorner(m.rows, 6);
+      const auto Hf = m.H.block(0, 6, m.rows, 3);
+      const auto r = m.r.head(m.rows);
+      J.block<3, 3>(3 * a, 3 * a) += Hf.transpose() * Hf;
+      J.block<3, 6>(3 * a, 3 * M) += Hf.transpose() * Hc;
+      J.block<6, 3>(3 * M, 3 * a) += Hc.transpose() * Hf;
+      J.block<6, 6>(3 * M, 3 * M) += Hc.transpose() * Hc;
+      b.segment<3>(3 * a) += Hf.transpose() * r;
+      b.tail<6>() += Hc.transpose() * r;
+    }
+    J /= sigma2;
+    b /= sigma2;
+    if (ekf_update_information(s_.P, cols, J, b, ws_)) apply_correction(s_, ws_.dx);
+  }
+  for (int j = L - 1; j >= 0; --j)
+    if (s_.landmarks[static_cast<std::size_t>(j)].gate_failures >= cfg_.slam_max_gate_failures)
+      remove_landmark(j);
+}
+
+void Msckf::add_landmark(const PendingLandmark& pl) {
+  // Delayed initialization: the three range rows of the feature's window measurements,
+  // r1 = H1 dx_c + R df + n1 (n1 ~ N(0, sigma2 I)), give df = R^-1 (r1 - H1 dx_c - n1): the new
+  // landmark's covariance and its correlation with the state follow from P exactly.
+  const Eigen::Index n = s_.P.rows();
+  const int k = static_cast<int>(pl.clone_ids.size());
+  const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
+  const Eigen::Matrix3d Rinv =
+      pl.top.R.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
+  const Eigen::MatrixXd A = Rinv * pl.top.H_x;  // 3 x 6k
+  Eigen::MatrixXd P_rows(kCloneDim * k, n);
+  for (int a = 0; a < k; ++a)
+    P_rows.middleRows<kCloneDim>(kCloneDim * a) =
+        s_.P.middleRows<kCloneDim>(s_.clone_offset(pl.clone_ids[static_cast<std::size_t>(a)]));
+  Eigen::MatrixXd P_cc(kCloneDim * k, kCloneDim * k);
+  for (int a = 0; a < k; ++a)
+    P_cc.middleCols<kCloneDim>(kCloneDim * a) =
+        P_rows.middleCols<kCloneDim>(s_.clone_offset(pl.clone_ids[static_cast<std::size_t>(a)]));
+  const Eigen::MatrixXd P_fx = -A * P_rows;  // 3 x n
+  Eigen::Matrix3d P_ff = A * P_cc * A.transpose() + sigma2 * Rinv * Rinv.transpose();
+  P_ff = (0.5 * (P_ff + P_ff.transpose())).eval();
+  if (!P_fx.allFinite() || !P_ff.allFinite()) return;
+  const Eigen::Index o = FilterState::landmark_offset(s_.n_landmarks()), t = n - o;
+  Eigen::MatrixXd Q(n + 3, n + 3);
+  Q.topLeftCorner(o, o) = s_.P.topLeftCorner(o, o);
+  Q.topRightCorner(o, t) = s_.P.topRightCorner(o, t);
+  Q.bottomLeftCorner(t, o) = s_.P.bottomLeftCorner(t, o);
+  Q.bottomRightCorner(t, t) = s_.P.bottomRightCorner(t, t);
+  Q.block(o, 0, 3, o) = P_fx.leftCols(o);
+  Q.block(o, o + 3, 3, t) = P_fx.rightCols(t);
+  Q.block(0, o, o, 3) = P_fx.leftCols(o).transpose();
+  Q.block(o + 3, o, t, 3) = P_fx.rightCols(t).transpose();
+  Q.block<3, 3>(o, o) = P_ff;
+  s_.P.swap(Q);
+  Landmark l;
+  l.id = pl.id;
+  l.p_W = l.p_fej = pl.p_W;
+  s_.landmarks.push_back(l);
+}
+
+void Msckf::remove_landmark(int j) {
+  remove_block(s_.P, FilterState::landmark_offset(j), kLandmarkDim);
+  s_.landmarks.erase(s_.landmarks.begin() + j);
+}
+
+void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, FrameHealth& h) {
   struct Used {
     std::vector<int> clone_ids;
     Eigen::MatrixXd H_x;
@@ -190,7 +337,11 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
     order.resize(static_cast<std::size_t>(cfg_.max_features_per_update));
 
   const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
+  const int L = s_.n_landmarks();
+  const std::size_t free_slots =
+      static_cast<std::size_t>(std::max(0, cfg_.max_slam_landmarks - L));
   std::vector<Used> used;
+  std::vector<PendingLandmark> pending;
   std::vector<WindowObservation> obs;
   Eigen::MatrixXd H_f;
   int rows = 0;
@@ -198,7 +349,8 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
   int n_r = 0;
   for (const auto& [neg, id] : order) {
     obs.clear();
-    for (const TrackObs& o : tracks_[id]) {
+    const auto& track = tracks_[id];
+    for (const TrackObs& o : track) {
       const auto it = std::lower_bound(s_.clones.begin(), s_.clones.end(), o.t_ns,
                                        [](const Clone& c, TimeNs t) { return c.t_ns < t; });
       if (it == s_.clones.end() || it->t_ns != o.t_ns) continue;
@@ -225,13 +377,18 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
       ++h.n_reprojection_failed;
       continue;
     }
-    nullspace_project(H_f, u.H_x, u.r);
-    const int dof = static_cast<int>(u.r.size());
-    const double chi2 = mahalanobis(s_.P, u.clone_ids, u.H_x, u.r, sigma2);
+    const int dof = static_cast<int>(u.r.size()) - 3;
+    const double chi2 = feature_chi2(s_.P, obs, u.clone_ids, u.H_x, H_f, u.r, sigma2, L);
     if (!(chi2 <= cfg_.chi2_multiplier * chi2_95(dof))) {
       ++h.n_gated;
       continue;
     }
+    // Still tracked over the whole window: a SLAM landmark if there is room.
+    const bool to_slam = pending.size() < free_slots && track.back().t_ns == t_now &&
+                         n_clones == static_cast<int>(s_.clones.size());
+    RangeRows top;
+    nullspace_project(H_f, u.H_x, u.r, to_slam ? &top : nullptr);
+    if (to_slam) pending.push_back({id, p_W, u.clone_ids, std::move(top)});
     sum_r2 += r2;
     n_r += 2 * static_cast<int>(obs.size());
     sum_chi += chi2 / dof;
@@ -244,7 +401,8 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
   h.innovation_rms_px = std::sqrt(sum_r2 / n_r);
   h.chi2_mean = sum_chi / static_cast<double>(used.size());
   // Information form over the clone columns: J = sum H^T H / sigma2, b = sum H^T r / sigma2.
-  const Eigen::Index nc = s_.dim() - kImuDim;
+  const int n_cl = static_cast<int>(s_.clones.size());
+  const Eigen::Index nc = kCloneDim * n_cl;
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nc, nc);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(nc);
   Eigen::MatrixXd Jf;
@@ -263,8 +421,23 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, FrameHealth& h) {
   }
   J /= sigma2;
   b /= sigma2;
-  const Eigen::VectorXd dx = ekf_update_information(s_.P, J, b);
-  apply_correction(s_, dx);
+  std::vector<int> cols(static_cast<std::size_t>(nc));
+  for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s_.clone_offset(0) + k;
+  if (!ekf_update_information(s_.P, cols, J, b, ws_)) return;
+  apply_correction(s_, ws_.dx);
+  // New landmarks from the posterior: p_f = p_tri + R^-1 (r1 - H1 dx_c).
+  for (PendingLandmark& pl : pending) {
+    Eigen::VectorXd dx_c(kCloneDim * static_cast<Eigen::Index>(pl.clone_ids.size()));
+    for (std::size_t a = 0; a < pl.clone_ids.size(); ++a)
+      dx_c.segment<kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a)) =
+          ws_.dx.segment<kCloneDim>(s_.clone_offset(pl.clone_ids[a]));
+    pl.p_W += pl.top.R.triangularView<Eigen::Upper>().solve(pl.top.r - pl.top.H_x * dx_c);
+  }
+  for (const PendingLandmark& pl : pending) {
+    if (!pl.p_W.allFinite()) continue;
+    add_landmark(pl);
+    ++h.n_slam_new;
+  }
 }
 
 void Msckf::guard(FrameHealth& h, const FilterState& before) {
@@ -324,7 +497,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
       return make_result(h);
     }
   }
-  const FilterState before = s_;
+  before_ = s_;
   propagate_to(f.t_ns, h);
   h.mode = (h.flags & kFlagImuGap) ? Mode::kImuFallback : Mode::kImuOnly;
 
@@ -342,11 +515,25 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
   }
   if (!valid.empty()) {
     augment_clone();
+    std::vector<std::vector<SlamObs>> slam_obs(s_.landmarks.size());
     for (const auto& [id, o] : valid) {
+      const int li = s_.landmark_index(id);
+      if (li >= 0) {
+        auto& v = slam_obs[static_cast<std::size_t>(li)];
+        if (v.empty() || v.back().cam < o.cam) v.push_back({o.cam, o.uv});
+        continue;
+      }
       auto& v = tracks_[id];
       if (!v.empty() && v.back().t_ns == o.t_ns && v.back().cam >= o.cam) continue;  // duplicate
       v.push_back(o);
     }
+    // Landmarks not seen in this frame leave the state (marginalized).
+    for (int j = s_.n_landmarks() - 1; j >= 0; --j) {
+      if (!slam_obs[static_cast<std::size_t>(j)].empty()) continue;
+      remove_landmark(j);
+      slam_obs.erase(slam_obs.begin() + j);
+    }
+    slam_update(slam_obs, h);
     const bool marg = static_cast<int>(s_.clones.size()) > cfg_.max_clones;
     const TimeNs t_old = s_.clones.front().t_ns;
     std::vector<std::uint64_t> candidates, lost;
@@ -359,12 +546,13 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
       }
     }
     h.n_candidates = static_cast<int>(candidates.size());
-    update(candidates, h);
+    update(candidates, f.t_ns, h);
     for (auto id : candidates) tracks_.erase(id);
     if (marg) marginalize_oldest();
     if (h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   }
-  guard(h, before);
+  guard(h, before_);
+  h.n_slam = s_.n_landmarks();
   FrameResult res = make_result(h);
   res.update_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();

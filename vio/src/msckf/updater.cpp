@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -157,7 +158,8 @@ bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
   return r.allFinite() && H_x.allFinite();
 }
 
-void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r) {
+void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r,
+                       RangeRows* top) {
   // Givens rotations zero H_f below its diagonal, bottom up; the same rotations applied to
   // [H_x r]. Rows 3.. of the result are orthogonal to the range of H_f.
   const Eigen::Index m = H_f.rows(), nx = H_x.cols();
@@ -181,6 +183,11 @@ void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::Vector
       r(i) = -s * u + c * v;
     }
   }
+  if (top) {
+    top->H_x = H_x.topRows(3);
+    top->R = H_f.topRows<3>().triangularView<Eigen::Upper>();
+    top->r = r.head<3>();
+  }
   H_x = H_x.bottomRows(m - 3).eval();
   r = r.tail(m - 3).eval();
 }
@@ -198,14 +205,15 @@ double chi2_95(int dof) {
 }
 
 double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
-                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2) {
+                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2,
+                   int n_landmarks) {
   const int k = static_cast<int>(clone_ids.size());
   Eigen::MatrixXd Ps(kCloneDim * k, kCloneDim * k);
   for (int a = 0; a < k; ++a)
     for (int b = 0; b < k; ++b)
       Ps.block<kCloneDim, kCloneDim>(kCloneDim * a, kCloneDim * b) =
-          P.block<kCloneDim, kCloneDim>(FilterState::clone_offset(clone_ids[a]),
-                                        FilterState::clone_offset(clone_ids[b]));
+          P.block<kCloneDim, kCloneDim>(FilterState::clone_offset(clone_ids[a], n_landmarks),
+                                        FilterState::clone_offset(clone_ids[b], n_landmarks));
   // P is stored full and symmetric: two general products are faster than a selfadjoint one.
   const Eigen::MatrixXd T = H_x * Ps;
   Eigen::MatrixXd S(H_x.rows(), H_x.rows());
@@ -214,6 +222,52 @@ double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
   Eigen::LLT<Eigen::MatrixXd> llt(S);
   if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
   return r.dot(llt.solve(r));
+}
+
+double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservation>& obs,
+                    const std::vector<int>& clone_ids, const Eigen::MatrixXd& H_x,
+                    const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r, double sigma2,
+                    int n_landmarks) {
+  const int n = static_cast<int>(obs.size()), m = 2 * n, k = static_cast<int>(clone_ids.size());
+  if (n < 2 || H_x.rows() != m || H_f.rows() != m || r.size() != m)
+    return std::numeric_limits<double>::infinity();
+  std::vector<int> kj(static_cast<std::size_t>(n)), off(static_cast<std::size_t>(k));
+  for (int j = 0; j < n; ++j)
+    kj[static_cast<std::size_t>(j)] = static_cast<int>(
+        std::lower_bound(clone_ids.begin(), clone_ids.end(), obs[static_cast<std::size_t>(j)].clone) -
+        clone_ids.begin());
+  for (int a = 0; a < k; ++a)
+    off[static_cast<std::size_t>(a)] = FilterState::clone_offset(clone_ids[static_cast<std::size_t>(a)], n_landmarks);
+  // T = H_x P_cc (rows of observation j only touch its clone's 6 columns of H_x).
+  Eigen::MatrixXd T(m, kCloneDim * k);
+  for (int j = 0; j < n; ++j) {
+    const int cj = kj[static_cast<std::size_t>(j)];
+    const Eigen::Matrix<double, 2, 6> Hj = H_x.block<2, 6>(2 * j, kCloneDim * cj);
+    for (int a = 0; a < k; ++a)
+      T.block<2, 6>(2 * j, kCloneDim * a).noalias() =
+          Hj * P.block<6, 6>(off[static_cast<std::size_t>(cj)], off[static_cast<std::size_t>(a)]);
+  }
+  // S = T H_x^T + sigma2 I, lower triangle (LLT reads only that).
+  Eigen::MatrixXd S(m, m);
+  for (int j = 0; j < n; ++j)
+    for (int l = 0; l <= j; ++l) {
+      const int cl = kj[static_cast<std::size_t>(l)];
+      S.block<2, 2>(2 * j, 2 * l).noalias() =
+          T.block<2, 6>(2 * j, kCloneDim * cl) * H_x.block<2, 6>(2 * l, kCloneDim * cl).transpose();
+    }
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> llt(S);
+  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd B(m, 4);
+  B.leftCols<3>() = H_f;
+  B.col(3) = r;
+  const Eigen::MatrixXd Y = llt.solve(B);  // S^-1 [H_f r]
+  const Eigen::Matrix3d G = H_f.transpose() * Y.leftCols<3>();
+  const Eigen::Vector3d u = H_f.transpose() * Y.col(3);
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(G);
+  if (ldlt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  const double chi2 = r.dot(Y.col(3)) - u.dot(ldlt.solve(u));
+  return std::isfinite(chi2) ? std::max(chi2, 0.0) : std::numeric_limits<double>::infinity();
 }
 
 Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
@@ -237,20 +291,38 @@ Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorX
 
 Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd& J,
                                        const Eigen::VectorXd& b) {
-  const Eigen::Index n = P.rows(), nc = J.rows(), o = n - nc;
+  const int n = static_cast<int>(P.rows()), nc = static_cast<int>(J.rows());
+  std::vector<int> cols(static_cast<std::size_t>(nc));
+  for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = n - nc + k;
+  UpdateWorkspace ws;
+  ekf_update_information(P, cols, J, b, ws);
+  return ws.dx;
+}
+
+bool ekf_update_information(Eigen::MatrixXd& P, const std::vector<int>& cols,
+                            const Eigen::MatrixXd& J, const Eigen::VectorXd& b,
+                            UpdateWorkspace& ws) {
   // X = (I + J P_cc)^-1 [J P_c: | b]; I + J P_cc has eigenvalues >= 1 (J, P_cc PSD).
-  Eigen::MatrixXd R(nc, n + 1);
-  R.leftCols(n).noalias() = J * P.bottomRows(nc);
-  R.col(n) = b;
-  Eigen::MatrixXd M = R.block(0, o, nc, nc);
-  M.diagonal().array() += 1.0;
-  const Eigen::MatrixXd X = Eigen::PartialPivLU<Eigen::MatrixXd>(M).solve(R);
-  if (!X.allFinite()) return Eigen::VectorXd::Zero(n);
-  const Eigen::MatrixXd P_c = P.rightCols(nc);
-  Eigen::VectorXd dx = P_c * X.col(n);
-  P.noalias() -= P_c * X.leftCols(n);
-  P = (0.5 * (P + P.transpose())).eval();
-  return dx;
+  const Eigen::Index n = P.rows(), c = static_cast<Eigen::Index>(cols.size());
+  ws.dx.setZero(n);
+  if (c == 0 || J.rows() != c || J.cols() != c || b.size() != c) return false;
+  ws.P_c.resize(n, c);
+  for (Eigen::Index k = 0; k < c; ++k) ws.P_c.col(k) = P.col(cols[static_cast<std::size_t>(k)]);
+  ws.R.resize(c, n + 1);
+  ws.R.leftCols(n).noalias() = J * ws.P_c.transpose();
+  ws.R.col(n) = b;
+  ws.M.resize(c, c);
+  for (Eigen::Index k = 0; k < c; ++k) ws.M.col(k) = ws.R.col(cols[static_cast<std::size_t>(k)]);
+  ws.M.diagonal().array() += 1.0;
+  ws.lu.compute(ws.M);
+  ws.X = ws.lu.solve(ws.R);
+  if (!ws.X.allFinite()) return false;
+  ws.dx.noalias() = ws.P_c * ws.X.col(n);
+  // P -= P_:c X (symmetric: P_:c (I + J P_cc)^-1 J P_c:), lower triangle, then mirrored.
+  P.triangularView<Eigen::Lower>() -= ws.P_c * ws.X.leftCols(n);
+  for (Eigen::Index j = 1; j < n; ++j)
+    for (Eigen::Index i = 0; i < j; ++i) P(i, j) = P(j, i);
+  return true;
 }
 
 }  // namespace vifault::vio

@@ -20,7 +20,14 @@ struct MsckfConfig {
   double max_triangulation_cond = 1e5;   ///< largest condition number of the linear triangulation
   double max_reprojection_px = 6.0;      ///< mean reprojection error after triangulation [px]
   int triangulation_iterations = 8;
-  bool fej = true;  ///< first-estimate Jacobians (clones and IMU propagation)
+  bool fej = true;  ///< first-estimate Jacobians (clones, landmarks and IMU propagation)
+
+  // SLAM landmarks: a track still seen when it has spanned the whole window enters the state
+  // (delayed initialization from its window observations) and is updated every frame it is
+  // seen; it leaves when not seen in a frame or after failing the gate this many frames in a
+  // row.
+  int max_slam_landmarks = 20;      ///< 0 disables (pure MSCKF)
+  int slam_max_gate_failures = 2;
 
   // IMU handling and faults.
   double imu_noise_scale = 1.0;     ///< multiplies the sensor.yaml noise densities

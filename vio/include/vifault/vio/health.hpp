@@ -43,6 +43,10 @@ struct FrameHealth {
   int n_triangulation_failed = 0;  ///< triangulation refused (parallax, depth)
   int n_reprojection_failed = 0;   ///< triangulated but mean reprojection error too large
   int n_rows = 0;            ///< measurement rows after null-space projection
+  int n_slam = 0;            ///< SLAM landmarks in the state after the frame
+  int n_slam_used = 0;       ///< SLAM landmarks updated with this frame
+  int n_slam_new = 0;        ///< SLAM landmarks initialized with this frame
+  int n_slam_gated = 0;      ///< SLAM landmark measurements rejected by the gate
   double innovation_rms_px = 0.0;  ///< rms of the residuals of the used features [px]
   double chi2_mean = 0.0;          ///< mean of chi2 / dof over the used features
   double imu_gap_s = 0.0;          ///< largest IMU spacing in the propagation interval [s]

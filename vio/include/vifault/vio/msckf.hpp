@@ -41,8 +41,9 @@ class Msckf {
   /// (returns false, flagged in the next frame's health).
   bool add_imu(const ImuSample& s);
 
-  /// Propagates to the frame time, augments a clone, updates with the tracks that ended or
-  /// reached the end of the window, marginalizes the oldest clone.
+  /// Propagates to the frame time, augments a clone, updates the SLAM landmarks seen in the
+  /// frame, updates with the tracks that ended or reached the end of the window (moving some
+  /// of the latter into the state as landmarks), marginalizes the oldest clone.
   FrameResult process_frame(const FrameObservations& f);
 
   bool initialized() const { return initialized_; }
@@ -56,9 +57,22 @@ class Msckf {
     Vec2 uv;
     Vec2 m;
   };
+  struct SlamObs {
+    int cam;
+    Vec2 uv;
+  };
+  struct PendingLandmark {
+    std::uint64_t id;
+    Vec3 p_W;
+    std::vector<int> clone_ids;
+    RangeRows top;
+  };
   void propagate_to(TimeNs t_ns, FrameHealth& h);
   void augment_clone();
-  void update(const std::vector<std::uint64_t>& ids, FrameHealth& h);
+  void slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealth& h);
+  void update(const std::vector<std::uint64_t>& ids, TimeNs t_now, FrameHealth& h);
+  void add_landmark(const PendingLandmark& pl);
+  void remove_landmark(int j);
   void marginalize_oldest();
   void prune_imu();
   void guard(FrameHealth& h, const FilterState& before);
@@ -69,6 +83,8 @@ class Msckf {
   ImuCalib imu_calib_;
   ImuNoise noise_;
   FilterState s_;
+  FilterState before_;   ///< state before the frame's updates (reverted to on failure)
+  UpdateWorkspace ws_;
   bool initialized_ = false;
   std::deque<ImuSample> imu_;
   std::map<std::uint64_t, std::vector<TrackObs>> tracks_;

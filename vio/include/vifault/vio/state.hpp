@@ -1,9 +1,13 @@
 #pragma once
-// Filter state: IMU state, sliding window of cloned body poses, joint covariance.
+// Filter state: IMU state, SLAM landmarks, sliding window of cloned body poses, joint
+// covariance.
 //
 // Error state (left / world-frame perturbation): R_W_B = Exp(dtheta) * R_hat, p = p_hat + dp,
-// v = v_hat + dv, bg = bg_hat + dbg, ba = ba_hat + dba. Order in the covariance:
-// [dtheta(0..2) dp(3..5) dv(6..8) dbg(9..11) dba(12..14)], then per clone [dtheta dp].
+// v = v_hat + dv, bg = bg_hat + dbg, ba = ba_hat + dba, landmark p_W = p_hat + dp_f. Order in
+// the covariance: [dtheta(0..2) dp(3..5) dv(6..8) dbg(9..11) dba(12..14)], then per landmark
+// [dp_f], then per clone [dtheta dp]. The clones come last so that a measurement of the
+// window alone touches a trailing block.
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -15,6 +19,7 @@ namespace vifault::vio {
 
 inline constexpr int kImuDim = 15;
 inline constexpr int kCloneDim = 6;
+inline constexpr int kLandmarkDim = 3;
 using Mat15 = Eigen::Matrix<double, 15, 15>;
 using Vec15 = Eigen::Matrix<double, 15, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
@@ -39,21 +44,44 @@ struct Clone {
   Vec3 p_fej = Vec3::Zero();
 };
 
+/// A long-lived feature kept in the state (SLAM landmark), in world coordinates. `p_fej` is the
+/// value at initialization, used for the measurement Jacobians.
+struct Landmark {
+  std::uint64_t id = 0;
+  Vec3 p_W = Vec3::Zero();  ///< [m]
+  Vec3 p_fej = Vec3::Zero();
+  int gate_failures = 0;    ///< consecutive frames its measurement failed the gate
+};
+
 struct FilterState {
   ImuState imu;
   /// First estimates of the IMU state at imu.t_ns (the propagated value before the update).
   Quat q_fej = Quat::Identity();
   Vec3 p_fej = Vec3::Zero();
   Vec3 v_fej = Vec3::Zero();
+  std::vector<Landmark> landmarks;
   std::vector<Clone> clones;  ///< oldest first
-  Eigen::MatrixXd P;          ///< (15 + 6 * clones) square
+  Eigen::MatrixXd P;          ///< (15 + 3 * landmarks + 6 * clones) square
 
-  int dim() const { return kImuDim + kCloneDim * static_cast<int>(clones.size()); }
-  static int clone_offset(int i) { return kImuDim + kCloneDim * i; }
+  int n_landmarks() const { return static_cast<int>(landmarks.size()); }
+  int dim() const {
+    return kImuDim + kLandmarkDim * n_landmarks() + kCloneDim * static_cast<int>(clones.size());
+  }
+  static int landmark_offset(int j) { return kImuDim + kLandmarkDim * j; }
+  /// Offset of clone i when `n_landmarks` landmarks precede the window.
+  static int clone_offset(int i, int n_landmarks) {
+    return kImuDim + kLandmarkDim * n_landmarks + kCloneDim * i;
+  }
+  int clone_offset(int i) const { return clone_offset(i, n_landmarks()); }
+  /// Index of the landmark with this id, -1 if none.
+  int landmark_index(std::uint64_t id) const;
 };
 
 /// Applies an error-state correction dx (size dim()) to the nominal state.
 void apply_correction(FilterState& s, const Eigen::VectorXd& dx);
+
+/// Replaces P by (P + P^T) / 2 in place.
+void symmetrize(Eigen::MatrixXd& P);
 
 /// Makes P symmetric and clamps tiny or negative diagonal entries to `min_var`; returns true
 /// if something had to be clamped.

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include "vifault/core/camera.hpp"
 #include "vifault/vio/state.hpp"
@@ -46,16 +47,36 @@ bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
                       Eigen::VectorXd& r);
 
 /// Left null-space projection: with H_f = Q [R; 0], replaces (H_x, r) by the rows of Q^T
-/// [H_x r] orthogonal to the range of H_f (2 n - 3 rows). Noise stays isotropic.
-void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r);
+/// [H_x r] orthogonal to the range of H_f (2 n - 3 rows). Noise stays isotropic. When `top`
+/// is given it receives the first three rows, the ones that depend on the feature:
+/// Q_1^T r = top_H_x dx + R df + noise (used to initialize a SLAM landmark).
+struct RangeRows {
+  Eigen::MatrixXd H_x;  ///< 3 x H_x.cols()
+  Eigen::Matrix3d R;    ///< upper triangular
+  Eigen::Vector3d r;
+};
+void nullspace_project(Eigen::MatrixXd& H_f, Eigen::MatrixXd& H_x, Eigen::VectorXd& r,
+                       RangeRows* top = nullptr);
 
 /// 95% quantile of the chi-square distribution with `dof` degrees of freedom: exact table up to
 /// 30, Wilson-Hilferty above (relative error < 0.1%).
 double chi2_95(int dof);
 
-/// Mahalanobis distance r^T (H P H^T + sigma^2 I)^-1 r with H compact over `clone_ids`.
+/// Mahalanobis distance r^T (H P H^T + sigma^2 I)^-1 r with H compact over `clone_ids`
+/// (clones placed after `n_landmarks` landmarks).
 double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
-                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2);
+                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2,
+                   int n_landmarks = 0);
+
+/// The same chi-square as mahalanobis() after nullspace_project(), computed from the
+/// projection's inputs (feature_jacobian()'s H_x, H_f and r, whose rows 2 j, 2 j + 1 touch
+/// only the clone of obs[j]): with S = H_x P H_x^T + sigma2 I (block sparse, cheap),
+/// chi2 = r^T S^-1 r - u^T (H_f^T S^-1 H_f)^-1 u, u = H_f^T S^-1 r, i.e. the feature
+/// marginalized under a flat prior. Several times faster than forming the projected S.
+double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservation>& obs,
+                    const std::vector<int>& clone_ids, const Eigen::MatrixXd& H_x,
+                    const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r, double sigma2,
+                    int n_landmarks = 0);
 
 /// EKF update with a stack of measurements of isotropic noise sigma2 (H full width, dim()
 /// columns). Compresses by QR when there are more rows than columns. Returns dx.
@@ -68,5 +89,20 @@ Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorX
 /// (push-through identity; no stacked H, no QR). Returns dx (zeros if the solve fails).
 Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd& J,
                                        const Eigen::VectorXd& b);
+
+/// Scratch storage reused across updates (no heap traffic per frame).
+struct UpdateWorkspace {
+  Eigen::MatrixXd P_c, R, M, X;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  Eigen::VectorXd dx;
+};
+
+/// The information-form update for measurements that depend on the states `cols` only (any
+/// order, no repeats): J and b are over those states in that order. Only the lower triangle
+/// of the rank-|cols| downdate is computed and mirrored, so P stays exactly symmetric.
+/// Returns dx in ws.dx (zeros if the solve fails) and whether it succeeded.
+bool ekf_update_information(Eigen::MatrixXd& P, const std::vector<int>& cols,
+                            const Eigen::MatrixXd& J, const Eigen::VectorXd& b,
+                            UpdateWorkspace& ws);
 
 }  // namespace vifault::vio
