@@ -6,6 +6,7 @@
 
 #include "vifault/app/command.hpp"
 #include "vifault/app/version.hpp"
+#include "vifault/core/allocator.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault_commands.inc"  // generated: VIFAULT_COMMAND(name) for every cmd_<name>.cpp
 
@@ -17,6 +18,7 @@ VIFAULT_COMMANDS
 
 int main(int argc, char** argv) {
   using namespace vifault;
+  tune_allocator_for_filtering();
   CLI::App cli("vifault: synthetic visual-inertial data, sensor faults and VIO for XR tracking studies",
                "vifault");
   cli.set_version_flag("--version", std::string("vifault ") + app::kVersion);

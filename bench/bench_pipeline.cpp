@@ -17,6 +17,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "vifault/core/allocator.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/faults/injector.hpp"
@@ -143,6 +144,7 @@ Sequence simulated(double duration_s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  vifault::tune_allocator_for_filtering();  // as the vifault binary does
   std::string out_path;
   bool quick = false;
   for (int i = 1; i < argc; ++i) {

@@ -5,12 +5,15 @@
 // mean features used per update.
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <vector>
 
 #include <time.h>
 
 #include <benchmark/benchmark.h>
 
+#include "vifault/core/allocator.hpp"
+#include "vifault/core/config.hpp"
 #include "vifault/sim/feature_sim.hpp"
 #include "vifault/sim/simulate.hpp"
 #include "vifault/vio/msckf.hpp"
@@ -30,6 +33,13 @@ double quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))];
 }
 
+/// The default config, or VIFAULT_BENCH_MSCKF (a JSON object parsed like a config file).
+vio::MsckfConfig msckf_config() {
+  const char* v = std::getenv("VIFAULT_BENCH_MSCKF");
+  return v ? vio::parse_msckf_config(parse_json_text(v, "VIFAULT_BENCH_MSCKF"), "VIFAULT_BENCH_MSCKF")
+           : vio::MsckfConfig();
+}
+
 void BM_MsckfFrame(benchmark::State& state) {
   sim::SimulateConfig sc;
   sc.duration_s = 30.0;
@@ -43,7 +53,7 @@ void BM_MsckfFrame(benchmark::State& state) {
   double used = 0;
   int updates = 0;
   for (auto _ : state) {
-    vio::Msckf f(vio::MsckfConfig(), seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
+    vio::Msckf f(msckf_config(), seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
     const auto& g = seq.groundtruth.front();
     vio::ImuState x0;
     x0.t_ns = seq.cam0.t_ns.front();
@@ -62,7 +72,7 @@ void BM_MsckfFrame(benchmark::State& state) {
       const auto r = f.process_frame(fr);
       const double w =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (static_cast<int>(f.state().clones.size()) >= 11) {  // full window only
+      if (static_cast<int>(f.state().clones.size()) >= f.config().max_clones) {  // full window only
         wall.push_back(w);
         cpu.push_back(thread_cpu_ms() - c0);
         used += r.health.n_used;
@@ -81,4 +91,11 @@ void BM_MsckfFrame(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_MsckfFrame)->Arg(100)->Arg(200)->Iterations(1)->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  vifault::tune_allocator_for_filtering();  // as the vifault binary does
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

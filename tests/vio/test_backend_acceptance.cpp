@@ -65,7 +65,7 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
     for (const auto& r : ev.rpe)
       if (r.delta.label == "1s") rpe1s = r.translation_m.rmse;
     std::vector<double> t;
-    double used = 0, cand = 0, tri = 0, gated = 0, reproj = 0;
+    double used = 0, cand = 0, tri = 0, gated = 0, reproj = 0, slam = 0, slam_new = 0, slam_gated = 0;
     for (const auto& r : run.results) {
       t.push_back(r.update_ms);
       used += r.health.n_used;
@@ -73,6 +73,9 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
       tri += r.health.n_triangulation_failed;
       gated += r.health.n_gated;
       reproj += r.health.n_reprojection_failed;
+      slam += r.health.n_slam;
+      slam_new += r.health.n_slam_new;
+      slam_gated += r.health.n_slam_gated;
     }
     const double nf = static_cast<double>(run.results.size());
     std::sort(t.begin(), t.end());
@@ -81,7 +84,8 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
                     << rpe1s * 1e3 << " NEES_pos " << nees.position << " NEES_ori "
                     << nees.orientation << " median_ms " << t[t.size() / 2] << " per frame: cand "
                     << cand / nf << " used " << used / nf << " tri_fail " << tri / nf << " reproj "
-                    << reproj / nf << " gated " << gated / nf);
+                    << reproj / nf << " gated " << gated / nf << " slam " << slam / nf
+                    << " slam_new " << slam_new / nf << " slam_gated " << slam_gated / nf);
     if (full) {
       CHECK(ev.ate[0].translation_m.rmse < 0.01);
       CHECK(rpe1s < 0.005);

@@ -19,6 +19,7 @@ std::vector<std::string> MsckfConfig::validate() const {
   if (max_slam_landmarks < 0 || max_slam_landmarks > 200)
     e.push_back("max_slam_landmarks must be in [0, 200]");
   if (slam_max_gate_failures < 1) e.push_back("slam_max_gate_failures must be >= 1");
+  pos(slam_max_relative_sigma, "slam_max_relative_sigma");
   if (triangulation_iterations < 1) e.push_back("triangulation_iterations must be >= 1");
   pos(sigma_px, "sigma_px");
   pos(chi2_multiplier, "chi2_multiplier");
@@ -63,6 +64,7 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("fej", c.fej);
   r.get("max_slam_landmarks", c.max_slam_landmarks);
   r.get("slam_max_gate_failures", c.slam_max_gate_failures);
+  r.get("slam_max_relative_sigma", c.slam_max_relative_sigma);
   r.get("imu_noise_scale", c.imu_noise_scale);
   r.get("imu_gap_max_s", c.imu_gap_max_s);
   r.get("fallback_accel_sigma", c.fallback_accel_sigma);
@@ -106,6 +108,7 @@ Json to_json(const MsckfConfig& c) {
   j["fej"] = c.fej;
   j["max_slam_landmarks"] = c.max_slam_landmarks;
   j["slam_max_gate_failures"] = c.slam_max_gate_failures;
+  j["slam_max_relative_sigma"] = c.slam_max_relative_sigma;
   j["imu_noise_scale"] = c.imu_noise_scale;
   j["imu_gap_max_s"] = c.imu_gap_max_s;
   j["fallback_accel_sigma"] = c.fallback_accel_sigma;

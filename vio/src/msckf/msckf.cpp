@@ -278,7 +278,7 @@ void Msckf::slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealt
       remove_landmark(j);
 }
 
-void Msckf::add_landmark(const PendingLandmark& pl) {
+bool Msckf::add_landmark(const PendingLandmark& pl) {
   // Delayed initialization: the three range rows of the feature's window measurements,
   // r1 = H1 dx_c + R df + n1 (n1 ~ N(0, sigma2 I)), give df = R^-1 (r1 - H1 dx_c - n1): the new
   // landmark's covariance and its correlation with the state follow from P exactly.
@@ -299,7 +299,10 @@ void Msckf::add_landmark(const PendingLandmark& pl) {
   const Eigen::MatrixXd P_fx = -A * P_rows;  // 3 x n
   Eigen::Matrix3d P_ff = A * P_cc * A.transpose() + sigma2 * Rinv * Rinv.transpose();
   P_ff = (0.5 * (P_ff + P_ff.transpose())).eval();
-  if (!P_fx.allFinite() || !P_ff.allFinite()) return;
+  if (!P_fx.allFinite() || !P_ff.allFinite()) return false;
+  const Clone& newest = s_.clones.back();
+  const double dist = (pl.p_W - (newest.p_W_B + newest.q_W_B * rig_.cam[0].T_B_C.p)).norm();
+  if (!(std::sqrt(std::max(0.0, P_ff.trace())) <= cfg_.slam_max_relative_sigma * dist)) return false;
   const Eigen::Index o = FilterState::landmark_offset(s_.n_landmarks()), t = n - o;
   Eigen::MatrixXd Q(n + 3, n + 3);
   Q.topLeftCorner(o, o) = s_.P.topLeftCorner(o, o);
@@ -316,6 +319,7 @@ void Msckf::add_landmark(const PendingLandmark& pl) {
   l.id = pl.id;
   l.p_W = l.p_fej = pl.p_W;
   s_.landmarks.push_back(l);
+  return true;
 }
 
 void Msckf::remove_landmark(int j) {
@@ -434,9 +438,7 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
     pl.p_W += pl.top.R.triangularView<Eigen::Upper>().solve(pl.top.r - pl.top.H_x * dx_c);
   }
   for (const PendingLandmark& pl : pending) {
-    if (!pl.p_W.allFinite()) continue;
-    add_landmark(pl);
-    ++h.n_slam_new;
+    if (pl.p_W.allFinite() && add_landmark(pl)) ++h.n_slam_new;
   }
 }
 

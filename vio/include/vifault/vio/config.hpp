@@ -28,6 +28,9 @@ struct MsckfConfig {
   // row.
   int max_slam_landmarks = 20;      ///< 0 disables (pure MSCKF)
   int slam_max_gate_failures = 2;
+  /// A candidate enters only if its initial position sigma (sqrt of the covariance trace) is
+  /// at most this fraction of its distance from the camera (poor depth stays MSCKF-only).
+  double slam_max_relative_sigma = 0.05;
 
   // IMU handling and faults.
   double imu_noise_scale = 1.0;     ///< multiplies the sensor.yaml noise densities

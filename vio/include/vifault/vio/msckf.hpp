@@ -71,7 +71,7 @@ class Msckf {
   void augment_clone();
   void slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealth& h);
   void update(const std::vector<std::uint64_t>& ids, TimeNs t_now, FrameHealth& h);
-  void add_landmark(const PendingLandmark& pl);
+  bool add_landmark(const PendingLandmark& pl);  ///< false if refused (poor depth)
   void remove_landmark(int j);
   void marginalize_oldest();
   void prune_imu();
