@@ -1,7 +1,8 @@
 // Acceptance figures of issue 6 (60 s xr_walk, EuRoC IMU noise, 1 px tracks, 10 seeds, start
 // from truth). Long: runs only with VIFAULT_ACCEPTANCE=1 and prints one line per seed.
 // Faster iteration variant: VIFAULT_ACCEPTANCE_SEEDS=3 VIFAULT_ACCEPTANCE_DURATION_S=30
-// (the limits are only asserted on the full 60 s run). Experiments without rebuilding:
+// (the limits are only asserted on the full 60 s run); held-out seeds:
+// VIFAULT_ACCEPTANCE_FIRST_SEED=11 runs seeds 11..20. Experiments without rebuilding:
 // VIFAULT_ACCEPTANCE_MSCKF='{"max_clones": 15}', VIFAULT_ACCEPTANCE_FEATURES='{...}' (JSON
 // objects parsed strictly like the config files).
 #include <doctest/doctest.h>
@@ -39,6 +40,7 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
     return;
   }
   const int n_seeds = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_SEEDS", 10));
+  const int first_seed = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_FIRST_SEED", 1));
   const double duration_s = env_or("VIFAULT_ACCEPTANCE_DURATION_S", 60.0);
   const bool full = duration_s == 60.0;
   sim::SimulateConfig sc;  // the default 60 s xr_walk
@@ -53,7 +55,7 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
   const auto fc =
       env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES", sim::parse_feature_sim_config);
   double sum_ate = 0.0;
-  for (int seed = 1; seed <= n_seeds; ++seed) {
+  for (int seed = first_seed; seed < first_seed + n_seeds; ++seed) {
     const auto frames =
         sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib,
                                fc, static_cast<std::uint64_t>(seed))

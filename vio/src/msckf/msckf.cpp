@@ -330,8 +330,8 @@ void Msckf::remove_landmark(int j) {
 void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, FrameHealth& h) {
   struct Used {
     std::vector<int> clone_ids;
-    Eigen::MatrixXd H_x;
-    Eigen::VectorXd r;
+    Eigen::MatrixXd J_f;  ///< information of the projected rows, compact over clone_ids
+    Eigen::VectorXd b_f;
   };
   // Longest tracks first, capped.
   std::vector<std::pair<int, std::uint64_t>> order;
@@ -347,7 +347,8 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
   std::vector<Used> used;
   std::vector<PendingLandmark> pending;
   std::vector<WindowObservation> obs;
-  Eigen::MatrixXd H_f;
+  Eigen::MatrixXd H_x, H_f;
+  Eigen::VectorXd r;
   int rows = 0;
   double sum_r2 = 0.0, sum_chi = 0.0;
   int n_r = 0;
@@ -372,17 +373,17 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
       continue;
     }
     Used u;
-    if (!feature_jacobian(s_.clones, rig_, obs, p_W, cfg_.fej, u.clone_ids, u.H_x, H_f, u.r)) {
+    if (!feature_jacobian(s_.clones, rig_, obs, p_W, cfg_.fej, u.clone_ids, H_x, H_f, r)) {
       ++h.n_triangulation_failed;
       continue;
     }
-    const double r2 = u.r.squaredNorm();
+    const double r2 = r.squaredNorm();
     if (std::sqrt(r2 / static_cast<double>(obs.size())) > cfg_.max_reprojection_px) {
       ++h.n_reprojection_failed;
       continue;
     }
-    const int dof = static_cast<int>(u.r.size()) - 3;
-    const double chi2 = feature_chi2(s_.P, obs, u.clone_ids, u.H_x, H_f, u.r, sigma2, L);
+    const int dof = static_cast<int>(r.size()) - 3;
+    const double chi2 = feature_chi2(s_.P, obs, u.clone_ids, H_x, H_f, r, sigma2, L);
     if (!(chi2 <= cfg_.chi2_multiplier * chi2_95(dof))) {
       ++h.n_gated;
       continue;
@@ -390,9 +391,15 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
     // Still tracked over the whole window: a SLAM landmark if there is room.
     const bool to_slam = pending.size() < free_slots && track.back().t_ns == t_now &&
                          n_clones == static_cast<int>(s_.clones.size());
-    RangeRows top;
-    nullspace_project(H_f, u.H_x, u.r, to_slam ? &top : nullptr);
-    if (to_slam) pending.push_back({id, p_W, u.clone_ids, std::move(top)});
+    if (!projected_information(obs, u.clone_ids, H_x, H_f, r, u.J_f, u.b_f)) {
+      ++h.n_triangulation_failed;
+      continue;
+    }
+    if (to_slam) {  // the three range rows initialize the landmark after the update
+      RangeRows top;
+      nullspace_project(H_f, H_x, r, &top);
+      pending.push_back({id, p_W, u.clone_ids, std::move(top)});
+    }
     sum_r2 += r2;
     n_r += 2 * static_cast<int>(obs.size());
     sum_chi += chi2 / dof;
@@ -409,10 +416,9 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
   const Eigen::Index nc = kCloneDim * n_cl;
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nc, nc);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(nc);
-  Eigen::MatrixXd Jf;
   for (const Used& u : used) {
-    Jf.noalias() = u.H_x.transpose() * u.H_x;
-    const Eigen::VectorXd bf = u.H_x.transpose() * u.r;
+    const Eigen::MatrixXd& Jf = u.J_f;
+    const Eigen::VectorXd& bf = u.b_f;
     const std::size_t k = u.clone_ids.size();
     for (std::size_t a = 0; a < k; ++a) {
       const Eigen::Index oa = kCloneDim * static_cast<Eigen::Index>(u.clone_ids[a]);

@@ -270,6 +270,33 @@ double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservatio
   return std::isfinite(chi2) ? std::max(chi2, 0.0) : std::numeric_limits<double>::infinity();
 }
 
+bool projected_information(const std::vector<WindowObservation>& obs,
+                           const std::vector<int>& clone_ids, const Eigen::MatrixXd& H_x,
+                           const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r,
+                           Eigen::MatrixXd& J_f, Eigen::VectorXd& b_f) {
+  const int n = static_cast<int>(obs.size()), k = static_cast<int>(clone_ids.size());
+  if (H_x.rows() != 2 * n || H_f.rows() != 2 * n || r.size() != 2 * n) return false;
+  J_f.setZero(kCloneDim * k, kCloneDim * k);
+  b_f.setZero(kCloneDim * k);
+  Eigen::MatrixXd W = Eigen::MatrixXd::Zero(kCloneDim * k, 3);  // H_x^T H_f
+  for (int j = 0; j < n; ++j) {
+    const int cj = static_cast<int>(
+        std::lower_bound(clone_ids.begin(), clone_ids.end(), obs[static_cast<std::size_t>(j)].clone) -
+        clone_ids.begin());
+    const Eigen::Matrix<double, 2, 6> Hj = H_x.block<2, 6>(2 * j, kCloneDim * cj);
+    J_f.block<6, 6>(kCloneDim * cj, kCloneDim * cj).noalias() += Hj.transpose() * Hj;
+    W.middleRows<6>(kCloneDim * cj).noalias() += Hj.transpose() * H_f.middleRows<2>(2 * j);
+    b_f.segment<6>(kCloneDim * cj).noalias() += Hj.transpose() * r.segment<2>(2 * j);
+  }
+  const Eigen::Matrix3d G = H_f.transpose() * H_f;
+  const Eigen::LLT<Eigen::Matrix3d> llt(G);
+  if (llt.info() != Eigen::Success) return false;
+  const Eigen::MatrixXd WG = llt.solve(W.transpose()).transpose();  // W G^-1
+  J_f.noalias() -= WG * W.transpose();
+  b_f.noalias() -= WG * (H_f.transpose() * r);
+  return J_f.allFinite() && b_f.allFinite();
+}
+
 Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
                            double sigma2) {
   const Eigen::Index n = P.rows();

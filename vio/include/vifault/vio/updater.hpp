@@ -80,6 +80,17 @@ double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservatio
 
 /// EKF update with a stack of measurements of isotropic noise sigma2 (H full width, dim()
 /// columns). Compresses by QR when there are more rows than columns. Returns dx.
+/// The information of a feature's null-space-projected measurement (what the rows kept by
+/// nullspace_project() carry), from feature_jacobian()'s block-sparse H_x, H_f and r without
+/// projecting: with Pi the orthogonal projector onto the range of H_f,
+/// J_f = H_x^T (I - Pi) H_x and b_f = H_x^T (I - Pi) r, compact over clone_ids (6 k square),
+/// not yet divided by the pixel variance. Equal to H_o^T H_o and H_o^T r_o of the projected
+/// rows (Q_2 Q_2^T = I - Pi) at a fraction of the cost. False if H_f is rank deficient.
+bool projected_information(const std::vector<WindowObservation>& obs,
+                           const std::vector<int>& clone_ids, const Eigen::MatrixXd& H_x,
+                           const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r,
+                           Eigen::MatrixXd& J_f, Eigen::VectorXd& b_f);
+
 Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
                            double sigma2);
 
