@@ -283,7 +283,7 @@ int main(int argc, char** argv) {
   // 5. Backend per update, simulated tracks over the 60 s sequence.
   std::fprintf(stderr, "bench: backend\n");
   const auto [be_c, be_w] = run_backend(seq, 200);
-  rows.push_back({"vio: backend update (200 tracks, 11 clones)", "stereo frame", stats(be_c), stats(be_w), 50.0});
+  rows.push_back({"vio: backend update (200 tracks, 13 clones, 20 SLAM)", "stereo frame", stats(be_c), stats(be_w), 50.0});
   {
     std::vector<double> tot;
     const Stats a = stats(fe), b = stats(be_c);

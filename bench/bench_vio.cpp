@@ -1,6 +1,7 @@
-// MSCKF filter time per stereo frame (propagation + clone + update + marginalization) with 11
-// clones, on simulated stereo tracks (100 or 200 per frame) along a 30 s xr_walk.
-//   build-*/bench/bench_vio
+// MSCKF filter time per stereo frame (propagation + clone + landmark and window updates +
+// marginalization) on simulated stereo tracks (100 or 200 per frame) along a 30 s xr_walk:
+// the default config (13 clones, up to 20 SLAM landmarks) and with 11 clones.
+//   build-*/bench/bench_vio     (VIFAULT_BENCH_MSCKF='{"max_slam_landmarks": 0}' for others)
 // Counters: per-frame wall median_ms / p90_ms / p99_ms / max_ms and thread CPU cpu_median_ms,
 // mean features used per update.
 #include <algorithm>
@@ -53,7 +54,9 @@ void BM_MsckfFrame(benchmark::State& state) {
   double used = 0;
   int updates = 0;
   for (auto _ : state) {
-    vio::Msckf f(msckf_config(), seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
+    vio::MsckfConfig mc = msckf_config();
+    if (state.range(1) > 0) mc.max_clones = static_cast<int>(state.range(1));
+    vio::Msckf f(mc, seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
     const auto& g = seq.groundtruth.front();
     vio::ImuState x0;
     x0.t_ns = seq.cam0.t_ns.front();
@@ -90,7 +93,13 @@ void BM_MsckfFrame(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_MsckfFrame)->Arg(100)->Arg(200)->Iterations(1)->Unit(benchmark::kMillisecond);
+// Args: tracks per frame, clones (0: the config's).
+BENCHMARK(BM_MsckfFrame)
+    ->Args({100, 0})
+    ->Args({200, 0})
+    ->Args({200, 11})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
   vifault::tune_allocator_for_filtering();  // as the vifault binary does
   benchmark::Initialize(&argc, argv);

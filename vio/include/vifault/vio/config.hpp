@@ -10,7 +10,9 @@ namespace vifault::vio {
 
 struct MsckfConfig {
   // Sliding window and measurement model.
-  int max_clones = 11;              ///< cloned poses kept in the window
+  /// Cloned poses kept in the window. 13 rather than OpenVINS's 11: with the landmarks it is
+  /// what keeps the 60 s acceptance ATE under 1 cm on every seed (docs/vio.md).
+  int max_clones = 13;
   double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
   double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold
   int min_track_clones = 2;         ///< a track needs observations in this many clones
@@ -30,7 +32,7 @@ struct MsckfConfig {
   int slam_max_gate_failures = 2;
   /// A candidate enters only if its initial position sigma (sqrt of the covariance trace) is
   /// at most this fraction of its distance from the camera (poor depth stays MSCKF-only).
-  double slam_max_relative_sigma = 0.05;
+  double slam_max_relative_sigma = 0.03;
 
   // IMU handling and faults.
   double imu_noise_scale = 1.0;     ///< multiplies the sensor.yaml noise densities
