@@ -235,3 +235,133 @@ TEST_CASE("information-form update equals the stacked QR update") {
   CHECK((P_inf - P_qr).cwiseAbs().maxCoeff() < 1e-9 * P0.cwiseAbs().maxCoeff());
   CHECK((P_inf - P_inf.transpose()).cwiseAbs().maxCoeff() == 0.0);
 }
+
+namespace {
+
+/// Random SPD matrix of size n with entries of scale s.
+Eigen::MatrixXd random_spd(int n, double s, Rng& rng) {
+  Eigen::MatrixXd A(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) A(i, j) = s * rng.gaussian();
+  return A * A.transpose() / n + 1e-3 * s * s * Eigen::MatrixXd::Identity(n, n);
+}
+
+/// A noisy feature seen from perturbed clones: H_x, H_f, r as feature_jacobian() gives them.
+struct FeatureCase {
+  std::vector<WindowObservation> obs;
+  std::vector<int> ids;
+  Eigen::MatrixXd Hx, Hf;
+  Eigen::VectorXd r;
+};
+
+FeatureCase noisy_feature(Rng& rng, int n_clones) {
+  const Rig rig;
+  const auto truth = make_clones(n_clones, rng);
+  auto est = truth;
+  for (auto& c : est) {
+    c.q_W_B = quat_exp(rand3(rng, 2e-3)) * c.q_W_B;
+    c.p_W_B += rand3(rng, 0.01);
+    c.q_fej = quat_exp(rand3(rng, 1e-3)) * c.q_W_B;  // first estimates differ a little
+    c.p_fej = c.p_W_B + rand3(rng, 0.005);
+  }
+  const Vec3 p_W(4.5, 0.3, 1.8);
+  FeatureCase f;
+  f.obs = observe(truth, rig, p_W, 1.0, rng);
+  f.obs.erase(f.obs.begin() + 3);  // one clone seen by one camera only
+  Vec3 p_est;
+  REQUIRE(triangulate(est, rig, f.obs, 10, 0.2, 60, 1e5, p_est) == TriangulationStatus::kOk);
+  REQUIRE(feature_jacobian(est, rig, f.obs, p_est, true, f.ids, f.Hx, f.Hf, f.r));
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("projection-free chi-square and information equal the null-space-projected ones") {
+  Rng rng(21);
+  const int nc = 7, n_landmarks = 2;
+  const int n = kImuDim + kLandmarkDim * n_landmarks + kCloneDim * nc;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::MatrixXd P = random_spd(n, 0.01, rng);
+    FeatureCase f = noisy_feature(rng, nc);
+    const double sigma2 = 1.3;
+    const double chi2_fast = feature_chi2(P, f.obs, f.ids, f.Hx, f.Hf, f.r, sigma2, n_landmarks);
+    Eigen::MatrixXd Jf;
+    Eigen::VectorXd bf;
+    REQUIRE(projected_information(f.obs, f.ids, f.Hx, f.Hf, f.r, Jf, bf));
+    Eigen::MatrixXd Hx = f.Hx, Hf = f.Hf;
+    Eigen::VectorXd r = f.r;
+    nullspace_project(Hf, Hx, r);
+    const double chi2_ref = mahalanobis(P, f.ids, Hx, r, sigma2, n_landmarks);
+    CHECK(chi2_fast == doctest::Approx(chi2_ref).epsilon(1e-8));
+    const Eigen::MatrixXd J_ref = Hx.transpose() * Hx;
+    const Eigen::VectorXd b_ref = Hx.transpose() * r;
+    CHECK((Jf - J_ref).cwiseAbs().maxCoeff() < 1e-8 * J_ref.cwiseAbs().maxCoeff());
+    CHECK((bf - b_ref).cwiseAbs().maxCoeff() < 1e-8 * (1.0 + b_ref.cwiseAbs().maxCoeff()));
+  }
+}
+
+TEST_CASE("information-form update over a subset of states equals the stacked update") {
+  Rng rng(23);
+  const int n = 40, m = 30;
+  const std::vector<int> cols = {17, 18, 19, 3, 4, 30, 31, 32, 33, 34, 35};  // any order
+  const Eigen::MatrixXd P0 = random_spd(n, 0.1, rng);
+  Eigen::MatrixXd Hc(m, static_cast<int>(cols.size()));
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < Hc.cols(); ++k) Hc(i, k) = rng.gaussian();
+  Eigen::VectorXd r(m);
+  for (int i = 0; i < m; ++i) r(i) = rng.gaussian();
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, n);
+  for (int k = 0; k < Hc.cols(); ++k) H.col(cols[static_cast<std::size_t>(k)]) = Hc.col(k);
+  const double sigma2 = 0.4;
+  Eigen::MatrixXd P_ref = P0, P_inf = P0;
+  const Eigen::VectorXd dx_ref = ekf_update(P_ref, H, r, sigma2);
+  UpdateWorkspace ws;
+  REQUIRE(ekf_update_information(P_inf, cols, Hc.transpose() * Hc / sigma2, Hc.transpose() * r / sigma2, ws));
+  CHECK((ws.dx - dx_ref).cwiseAbs().maxCoeff() < 1e-9 * (1.0 + dx_ref.cwiseAbs().maxCoeff()));
+  CHECK((P_inf - P_ref).cwiseAbs().maxCoeff() < 1e-9 * P0.cwiseAbs().maxCoeff());
+  CHECK((P_inf - P_inf.transpose()).cwiseAbs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("delayed landmark initialization equals the joint update with a flat landmark prior") {
+  // Linear-Gaussian check: state x (IMU + clones) with prior P0, landmark f unknown,
+  // measurement r = H_x dx + H_f df + n. Reference: f appended with a huge prior, one stacked
+  // update. Filter: null-space rows update x, then insert_landmark() from the range rows.
+  Rng rng(29);
+  const int nc = 6, n = kImuDim + kCloneDim * nc;
+  FeatureCase f = noisy_feature(rng, nc);
+  const int m = static_cast<int>(f.r.size());
+  const double sigma2 = 1.0;
+  const Eigen::MatrixXd P0 = random_spd(n, 0.01, rng);
+  std::vector<int> cols;
+  for (int id : f.ids)
+    for (int k = 0; k < kCloneDim; ++k) cols.push_back(FilterState::clone_offset(id, 0) + k);
+  // Reference over [x, f] (f last) in information form: the flat prior adds no information
+  // on f; posterior covariance = inverse of the information, mean = covariance * H^T r / s2.
+  Eigen::MatrixXd Hj = Eigen::MatrixXd::Zero(m, n + 3);
+  for (std::size_t k = 0; k < cols.size(); ++k) Hj.col(cols[k]) = f.Hx.col(static_cast<int>(k));
+  Hj.rightCols<3>() = f.Hf;
+  Eigen::MatrixXd I = Hj.transpose() * Hj / sigma2;
+  I.topLeftCorner(n, n) += P0.inverse();
+  const Eigen::MatrixXd Pj = I.inverse();
+  const Eigen::VectorXd dx_ref = Pj * (Hj.transpose() * f.r / sigma2);
+  // Filter: null-space rows, then the landmark from the range rows.
+  Eigen::MatrixXd Jf;
+  Eigen::VectorXd bf;
+  REQUIRE(projected_information(f.obs, f.ids, f.Hx, f.Hf, f.r, Jf, bf));
+  Eigen::MatrixXd P = P0;
+  UpdateWorkspace ws;
+  REQUIRE(ekf_update_information(P, cols, Jf / sigma2, bf / sigma2, ws));
+  Eigen::MatrixXd Hx = f.Hx, Hf = f.Hf;
+  Eigen::VectorXd r = f.r;
+  RangeRows top;
+  nullspace_project(Hf, Hx, r, &top);
+  Eigen::VectorXd dx_c(static_cast<int>(cols.size()));
+  for (std::size_t k = 0; k < cols.size(); ++k) dx_c(static_cast<int>(k)) = ws.dx(cols[k]);
+  Eigen::Vector3d df;
+  REQUIRE(insert_landmark(P, cols, top, sigma2, n, dx_c, df));
+  REQUIRE(P.rows() == n + 3);
+  const double tol = 1e-7;
+  CHECK((ws.dx - dx_ref.head(n)).cwiseAbs().maxCoeff() < tol * (1.0 + dx_ref.head(n).cwiseAbs().maxCoeff()));
+  CHECK((df - dx_ref.tail<3>()).cwiseAbs().maxCoeff() < tol * (1.0 + dx_ref.tail<3>().cwiseAbs().maxCoeff()));
+  CHECK((P - Pj).cwiseAbs().maxCoeff() < tol * Pj.cwiseAbs().maxCoeff());
+}

@@ -279,45 +279,24 @@ void Msckf::slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealt
 }
 
 bool Msckf::add_landmark(const PendingLandmark& pl) {
-  // Delayed initialization: the three range rows of the feature's window measurements,
-  // r1 = H1 dx_c + R df + n1 (n1 ~ N(0, sigma2 I)), give df = R^-1 (r1 - H1 dx_c - n1): the new
-  // landmark's covariance and its correlation with the state follow from P exactly.
-  const Eigen::Index n = s_.P.rows();
-  const int k = static_cast<int>(pl.clone_ids.size());
-  const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
-  const Eigen::Matrix3d Rinv =
-      pl.top.R.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
-  const Eigen::MatrixXd A = Rinv * pl.top.H_x;  // 3 x 6k
-  Eigen::MatrixXd P_rows(kCloneDim * k, n);
-  for (int a = 0; a < k; ++a)
-    P_rows.middleRows<kCloneDim>(kCloneDim * a) =
-        s_.P.middleRows<kCloneDim>(s_.clone_offset(pl.clone_ids[static_cast<std::size_t>(a)]));
-  Eigen::MatrixXd P_cc(kCloneDim * k, kCloneDim * k);
-  for (int a = 0; a < k; ++a)
-    P_cc.middleCols<kCloneDim>(kCloneDim * a) =
-        P_rows.middleCols<kCloneDim>(s_.clone_offset(pl.clone_ids[static_cast<std::size_t>(a)]));
-  const Eigen::MatrixXd P_fx = -A * P_rows;  // 3 x n
-  Eigen::Matrix3d P_ff = A * P_cc * A.transpose() + sigma2 * Rinv * Rinv.transpose();
-  P_ff = (0.5 * (P_ff + P_ff.transpose())).eval();
-  if (!P_fx.allFinite() || !P_ff.allFinite()) return false;
+  std::vector<int> cols;
+  for (int id : pl.clone_ids)
+    for (int k = 0; k < kCloneDim; ++k) cols.push_back(s_.clone_offset(id) + k);
+  Eigen::MatrixXd P = s_.P;
+  Eigen::Vector3d df;
+  Eigen::Matrix3d P_ff;
+  if (!insert_landmark(P, cols, pl.top, cfg_.sigma_px * cfg_.sigma_px,
+                       FilterState::landmark_offset(s_.n_landmarks()), pl.dx_c, df, &P_ff))
+    return false;
+  // Depth quality: the initial sigma against the distance from the newest left camera.
   const Clone& newest = s_.clones.back();
-  const double dist = (pl.p_W - (newest.p_W_B + newest.q_W_B * rig_.cam[0].T_B_C.p)).norm();
+  const Vec3 p_W = pl.p_W + df;
+  const double dist = (p_W - (newest.p_W_B + newest.q_W_B * rig_.cam[0].T_B_C.p)).norm();
   if (!(std::sqrt(std::max(0.0, P_ff.trace())) <= cfg_.slam_max_relative_sigma * dist)) return false;
-  const Eigen::Index o = FilterState::landmark_offset(s_.n_landmarks()), t = n - o;
-  Eigen::MatrixXd Q(n + 3, n + 3);
-  Q.topLeftCorner(o, o) = s_.P.topLeftCorner(o, o);
-  Q.topRightCorner(o, t) = s_.P.topRightCorner(o, t);
-  Q.bottomLeftCorner(t, o) = s_.P.bottomLeftCorner(t, o);
-  Q.bottomRightCorner(t, t) = s_.P.bottomRightCorner(t, t);
-  Q.block(o, 0, 3, o) = P_fx.leftCols(o);
-  Q.block(o, o + 3, 3, t) = P_fx.rightCols(t);
-  Q.block(0, o, o, 3) = P_fx.leftCols(o).transpose();
-  Q.block(o + 3, o, t, 3) = P_fx.rightCols(t).transpose();
-  Q.block<3, 3>(o, o) = P_ff;
-  s_.P.swap(Q);
+  s_.P.swap(P);
   Landmark l;
   l.id = pl.id;
-  l.p_W = l.p_fej = pl.p_W;
+  l.p_W = l.p_fej = p_W;
   s_.landmarks.push_back(l);
   return true;
 }
@@ -435,17 +414,15 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
   for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s_.clone_offset(0) + k;
   if (!ekf_update_information(s_.P, cols, J, b, ws_)) return;
   apply_correction(s_, ws_.dx);
-  // New landmarks from the posterior: p_f = p_tri + R^-1 (r1 - H1 dx_c).
+  // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).
   for (PendingLandmark& pl : pending) {
-    Eigen::VectorXd dx_c(kCloneDim * static_cast<Eigen::Index>(pl.clone_ids.size()));
+    pl.dx_c.resize(kCloneDim * static_cast<Eigen::Index>(pl.clone_ids.size()));
     for (std::size_t a = 0; a < pl.clone_ids.size(); ++a)
-      dx_c.segment<kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a)) =
+      pl.dx_c.segment<kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a)) =
           ws_.dx.segment<kCloneDim>(s_.clone_offset(pl.clone_ids[a]));
-    pl.p_W += pl.top.R.triangularView<Eigen::Upper>().solve(pl.top.r - pl.top.H_x * dx_c);
   }
-  for (const PendingLandmark& pl : pending) {
-    if (pl.p_W.allFinite() && add_landmark(pl)) ++h.n_slam_new;
-  }
+  for (const PendingLandmark& pl : pending)
+    if (add_landmark(pl)) ++h.n_slam_new;
 }
 
 void Msckf::guard(FrameHealth& h, const FilterState& before) {

@@ -297,6 +297,39 @@ bool projected_information(const std::vector<WindowObservation>& obs,
   return J_f.allFinite() && b_f.allFinite();
 }
 
+bool insert_landmark(Eigen::MatrixXd& P, const std::vector<int>& cols, const RangeRows& top,
+                     double sigma2, Eigen::Index o, const Eigen::VectorXd& dx_c, Eigen::Vector3d& df,
+                     Eigen::Matrix3d* P_ff_out) {
+  const Eigen::Index n = P.rows(), c = static_cast<Eigen::Index>(cols.size());
+  if (top.H_x.rows() != 3 || top.H_x.cols() != c || dx_c.size() != c || o < 0 || o > n)
+    return false;
+  const Eigen::Matrix3d Rinv = top.R.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
+  const Eigen::MatrixXd A = Rinv * top.H_x;  // 3 x c
+  Eigen::MatrixXd P_rows(c, n);
+  for (Eigen::Index k = 0; k < c; ++k) P_rows.row(k) = P.row(cols[static_cast<std::size_t>(k)]);
+  Eigen::MatrixXd P_cc(c, c);
+  for (Eigen::Index k = 0; k < c; ++k) P_cc.col(k) = P_rows.col(cols[static_cast<std::size_t>(k)]);
+  const Eigen::MatrixXd P_fx = -A * P_rows;  // 3 x n
+  Eigen::Matrix3d P_ff = A * P_cc * A.transpose() + sigma2 * Rinv * Rinv.transpose();
+  P_ff = (0.5 * (P_ff + P_ff.transpose())).eval();
+  df = Rinv * (top.r - top.H_x * dx_c);
+  if (!P_fx.allFinite() || !P_ff.allFinite() || !df.allFinite()) return false;
+  const Eigen::Index t = n - o;
+  Eigen::MatrixXd Q(n + 3, n + 3);
+  Q.topLeftCorner(o, o) = P.topLeftCorner(o, o);
+  Q.topRightCorner(o, t) = P.topRightCorner(o, t);
+  Q.bottomLeftCorner(t, o) = P.bottomLeftCorner(t, o);
+  Q.bottomRightCorner(t, t) = P.bottomRightCorner(t, t);
+  Q.block(o, 0, 3, o) = P_fx.leftCols(o);
+  Q.block(o, o + 3, 3, t) = P_fx.rightCols(t);
+  Q.block(0, o, o, 3) = P_fx.leftCols(o).transpose();
+  Q.block(o + 3, o, t, 3) = P_fx.rightCols(t).transpose();
+  Q.block<3, 3>(o, o) = P_ff;
+  P.swap(Q);
+  if (P_ff_out) *P_ff_out = P_ff;
+  return true;
+}
+
 Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
                            double sigma2) {
   const Eigen::Index n = P.rows();

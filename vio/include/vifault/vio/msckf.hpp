@@ -63,9 +63,10 @@ class Msckf {
   };
   struct PendingLandmark {
     std::uint64_t id;
-    Vec3 p_W;
+    Vec3 p_W;                    ///< triangulated (before the update)
     std::vector<int> clone_ids;
     RangeRows top;
+    Eigen::VectorXd dx_c = {};   ///< the update's correction of its clones
   };
   void propagate_to(TimeNs t_ns, FrameHealth& h);
   void augment_clone();

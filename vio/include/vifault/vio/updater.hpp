@@ -101,6 +101,18 @@ Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorX
 Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd& J,
                                        const Eigen::VectorXd& b);
 
+/// Delayed landmark initialization from a feature's range rows (nullspace_project()'s `top`):
+/// with r1 = H1 dx_c + R df + n1 and n1 ~ N(0, sigma2 I), df = R^-1 (r1 - H1 dx_c - n1), so the
+/// landmark's covariance is P_ff = A P_cc A^T + sigma2 R^-1 R^-T and its correlation with the
+/// state P_f: = -A P_c:, A = R^-1 H1, where `cols` are the states of H1's columns. Inserts the
+/// three rows and columns at offset `o` (the later states move down by three). Together with
+/// the update by the null-space rows this is the joint posterior of state and landmark under
+/// a flat landmark prior. Returns false (P unchanged) if something is not finite; the mean
+/// correction R^-1 (r1 - H1 dx_c) is written to `df` given the update's dx_c.
+bool insert_landmark(Eigen::MatrixXd& P, const std::vector<int>& cols, const RangeRows& top,
+                     double sigma2, Eigen::Index o, const Eigen::VectorXd& dx_c, Eigen::Vector3d& df,
+                     Eigen::Matrix3d* P_ff = nullptr);
+
 /// Scratch storage reused across updates (no heap traffic per frame).
 struct UpdateWorkspace {
   Eigen::MatrixXd P_c, R, M, X;
