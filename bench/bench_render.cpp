@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "../tests/render/render_test_util.hpp"
@@ -67,6 +69,15 @@ int main(int argc, char** argv) {
     std::vector<double> totals;
     int tex_fail = 0, min_corners = 1 << 30, min_cells = 16, max_dark = 0;
     std::vector<uchar> buf;
+    // Process CPU time (all threads, llvmpipe's included): on a shared machine a steadier
+    // figure than wall time, and on 2 cores the bound on what a frame can take.
+    auto cpu_ms = [] {
+      rusage ru{};
+      getrusage(RUSAGE_SELF, &ru);
+      return (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 +
+             (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-3;
+    };
+    const double cpu0 = cpu_ms();
     for (int i = 0; i < frames; ++i) {
       const TimeNs t_ns = traj->t_begin_ns() + static_cast<TimeNs>(i * period_ns);
       const Pose T_W_B = traj->at(t_ns).T_W_B;
@@ -98,6 +109,7 @@ int main(int argc, char** argv) {
         }
       }
     }
+    const double cpu_per_frame = (cpu_ms() - cpu0) / frames;
     std::sort(totals.begin(), totals.end());
     const double n = frames;
     const double mean_total = sum_total / n;
@@ -105,6 +117,7 @@ int main(int argc, char** argv) {
                 "total %.2f (median %.2f, p95 %.2f)\n",
                 frames, sum_render / n, sum_warp / n, sum_noise / n, sum_png / n, mean_total,
                 totals[totals.size() / 2], totals[totals.size() * 95 / 100]);
+    std::printf("CPU time (all threads) %.2f ms per stereo frame\n", cpu_per_frame);
     std::printf("real-time factor %.2f (camera period %.1f ms)\n", period_ns * 1e-6 / mean_total,
                 period_ns * 1e-6);
     if (texture) {
