@@ -199,26 +199,17 @@ void Msckf::slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealt
     mj.H.setZero();
     mj.r.setZero();
     bool ok = true;
+    Eigen::Matrix<double, 2, 6> Hc;
+    Eigen::Matrix<double, 2, 3> Hf;
+    Vec2 rk;
     for (std::size_t k = 0; k < oj.size() && ok; ++k) {
-      const Pose& T_C_B = rig_.T_C_B[oj[k].cam];
-      const auto& model = rig_.cam[oj[k].cam].model;
-      Vec2 uv;
-      ok = model.project(T_C_B * (c.q_W_B.conjugate() * (l.p_W - c.p_W_B)), uv);
       // Jacobian at the first estimates of the clone and the landmark.
-      const Quat& q = cfg_.fej ? c.q_fej : c.q_W_B;
-      const Vec3& p = cfg_.fej ? c.p_fej : c.p_W_B;
-      const Vec3& pf = cfg_.fej ? l.p_fej : l.p_W;
-      const Mat3 R_B_W = q.conjugate().toRotationMatrix();
-      Vec2 uv_l;
-      Mat23 Jp;
-      ok = ok && model.project(T_C_B * (R_B_W * (pf - p)), uv_l, &Jp);
-      if (!ok) break;
-      const Eigen::Matrix<double, 2, 3> JR = Jp * (T_C_B.R() * R_B_W);
+      ok = observation_jacobian(c, rig_, oj[k].cam, oj[k].uv, l.p_W, cfg_.fej ? l.p_fej : l.p_W,
+                                cfg_.fej, Hc, Hf, rk);
       const int row = 2 * static_cast<int>(k);
-      mj.H.block<2, 3>(row, 0) = JR * skew(pf - p);
-      mj.H.block<2, 3>(row, 3) = -JR;
-      mj.H.block<2, 3>(row, 6) = JR;
-      mj.r.segment<2>(row) = oj[k].uv - uv;
+      mj.H.block<2, 6>(row, 0) = Hc;
+      mj.H.block<2, 3>(row, 6) = Hf;
+      mj.r.segment<2>(row) = rk;
     }
     if (!ok || !mj.H.allFinite() || !mj.r.allFinite()) {
       ++l.gate_failures;
@@ -282,21 +273,21 @@ bool Msckf::add_landmark(const PendingLandmark& pl) {
   std::vector<int> cols;
   for (int id : pl.clone_ids)
     for (int k = 0; k < kCloneDim; ++k) cols.push_back(s_.clone_offset(id) + k);
-  Eigen::MatrixXd P = s_.P;
-  Eigen::Vector3d df;
-  Eigen::Matrix3d P_ff;
-  if (!insert_landmark(P, cols, pl.top, cfg_.sigma_px * cfg_.sigma_px,
-                       FilterState::landmark_offset(s_.n_landmarks()), pl.dx_c, df, &P_ff))
-    return false;
   // Depth quality: the initial sigma against the distance from the newest left camera.
   const Clone& newest = s_.clones.back();
-  const Vec3 p_W = pl.p_W + df;
-  const double dist = (p_W - (newest.p_W_B + newest.q_W_B * rig_.cam[0].T_B_C.p)).norm();
-  if (!(std::sqrt(std::max(0.0, P_ff.trace())) <= cfg_.slam_max_relative_sigma * dist)) return false;
-  s_.P.swap(P);
+  const Vec3 c_W = newest.p_W_B + newest.q_W_B * rig_.cam[0].T_B_C.p;
+  const auto well_conditioned = [&](const Eigen::Vector3d& d, const Eigen::Matrix3d& P_ff) {
+    return std::sqrt(std::max(0.0, P_ff.trace())) <=
+           cfg_.slam_max_relative_sigma * (pl.p_W + d - c_W).norm();
+  };
+  Eigen::Vector3d df;
+  if (!insert_landmark(s_.P, cols, pl.top, cfg_.sigma_px * cfg_.sigma_px,
+                       FilterState::landmark_offset(s_.n_landmarks()), pl.dx_c, df,
+                       well_conditioned))
+    return false;
   Landmark l;
   l.id = pl.id;
-  l.p_W = l.p_fej = p_W;
+  l.p_W = l.p_fej = pl.p_W + df;
   s_.landmarks.push_back(l);
   return true;
 }

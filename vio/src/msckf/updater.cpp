@@ -18,6 +18,20 @@ Rig::Rig(const CameraCalib& c0, const CameraCalib& c1) {
   T_C_B[1] = c1.T_B_C.inverse();
 }
 
+namespace {
+
+/// Position of every observation's clone in the sorted `clone_ids`.
+std::vector<int> compact_clone_index(const std::vector<WindowObservation>& obs,
+                                     const std::vector<int>& clone_ids) {
+  std::vector<int> kj(obs.size());
+  for (std::size_t j = 0; j < obs.size(); ++j)
+    kj[j] = static_cast<int>(
+        std::lower_bound(clone_ids.begin(), clone_ids.end(), obs[j].clone) - clone_ids.begin());
+  return kj;
+}
+
+}  // namespace
+
 TriangulationStatus triangulate(const std::vector<Clone>& clones, const Rig& rig,
                                 const std::vector<WindowObservation>& obs, int iterations,
                                 double min_depth_m, double max_depth_m, double max_cond,
@@ -116,6 +130,28 @@ TriangulationStatus triangulate(const std::vector<Clone>& clones, const Rig& rig
   return p_W.allFinite() ? TriangulationStatus::kOk : TriangulationStatus::kIllConditioned;
 }
 
+bool observation_jacobian(const Clone& c, const Rig& rig, int cam, const Vec2& uv,
+                          const Vec3& p_W, const Vec3& p_lin, bool fej,
+                          Eigen::Matrix<double, 2, 6>& H_c, Eigen::Matrix<double, 2, 3>& H_f,
+                          Vec2& r) {
+  const Pose& T_C_B = rig.T_C_B[cam];
+  const CameraModel& model = rig.cam[cam].model;
+  Vec2 uv_hat;
+  if (!model.project(T_C_B * (c.q_W_B.conjugate() * (p_W - c.p_W_B)), uv_hat)) return false;
+  const Quat& q = fej ? c.q_fej : c.q_W_B;
+  const Vec3& p = fej ? c.p_fej : c.p_W_B;
+  const Mat3 R_B_W = q.conjugate().toRotationMatrix();
+  Vec2 uv_l;
+  Mat23 Jp;
+  if (!model.project(T_C_B * (R_B_W * (p_lin - p)), uv_l, &Jp)) return false;
+  const Eigen::Matrix<double, 2, 3> JR = Jp * (T_C_B.R() * R_B_W);
+  H_c.leftCols<3>() = JR * skew(p_lin - p);
+  H_c.rightCols<3>() = -JR;
+  H_f = JR;
+  r = uv - uv_hat;
+  return true;
+}
+
 bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
                       const std::vector<WindowObservation>& obs, const Vec3& p_W, bool fej,
                       std::vector<int>& clone_ids, Eigen::MatrixXd& H_x, Eigen::MatrixXd& H_f,
@@ -128,32 +164,19 @@ bool feature_jacobian(const std::vector<Clone>& clones, const Rig& rig,
   H_x.setZero(m, kCloneDim * static_cast<int>(clone_ids.size()));
   H_f.resize(m, 3);
   r.resize(m);
+  const std::vector<int> kj = compact_clone_index(obs, clone_ids);
+  Eigen::Matrix<double, 2, 6> Hc;
+  Eigen::Matrix<double, 2, 3> Hf;
+  Vec2 rj;
   for (std::size_t j = 0; j < obs.size(); ++j) {
     const WindowObservation& o = obs[j];
-    const Clone& c = clones[static_cast<std::size_t>(o.clone)];
-    const Pose& T_C_B = rig.T_C_B[o.cam];
-    const Mat3 R_C_B = T_C_B.R();
-    // Residual at the current estimate.
-    const Vec3 p_C = T_C_B * (c.q_W_B.conjugate() * (p_W - c.p_W_B));
-    Vec2 uv;
-    if (!rig.cam[o.cam].model.project(p_C, uv)) return false;
-    // Jacobian at the first estimate.
-    const Quat& q = fej ? c.q_fej : c.q_W_B;
-    const Vec3& p = fej ? c.p_fej : c.p_W_B;
-    const Mat3 R_B_W = q.conjugate().toRotationMatrix();
-    const Vec3 p_Cl = T_C_B * (R_B_W * (p_W - p));
-    Vec2 uv_l;
-    Mat23 Jp;
-    if (!rig.cam[o.cam].model.project(p_Cl, uv_l, &Jp)) return false;
-    const Mat3 RCW = R_C_B * R_B_W;
-    const Eigen::Matrix<double, 2, 3> JR = Jp * RCW;
-    const int k = static_cast<int>(
-        std::lower_bound(clone_ids.begin(), clone_ids.end(), o.clone) - clone_ids.begin());
+    if (!observation_jacobian(clones[static_cast<std::size_t>(o.clone)], rig, o.cam, o.uv, p_W,
+                              p_W, fej, Hc, Hf, rj))
+      return false;
     const int row = 2 * static_cast<int>(j);
-    H_x.block<2, 3>(row, kCloneDim * k) = JR * skew(p_W - p);
-    H_x.block<2, 3>(row, kCloneDim * k + 3) = -JR;
-    H_f.block<2, 3>(row, 0) = JR;
-    r.segment<2>(row) = o.uv - uv;
+    H_x.block<2, 6>(row, kCloneDim * kj[j]) = Hc;
+    H_f.block<2, 3>(row, 0) = Hf;
+    r.segment<2>(row) = rj;
   }
   return r.allFinite() && H_x.allFinite();
 }
@@ -231,11 +254,8 @@ double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservatio
   const int n = static_cast<int>(obs.size()), m = 2 * n, k = static_cast<int>(clone_ids.size());
   if (n < 2 || H_x.rows() != m || H_f.rows() != m || r.size() != m)
     return std::numeric_limits<double>::infinity();
-  std::vector<int> kj(static_cast<std::size_t>(n)), off(static_cast<std::size_t>(k));
-  for (int j = 0; j < n; ++j)
-    kj[static_cast<std::size_t>(j)] = static_cast<int>(
-        std::lower_bound(clone_ids.begin(), clone_ids.end(), obs[static_cast<std::size_t>(j)].clone) -
-        clone_ids.begin());
+  const std::vector<int> kj = compact_clone_index(obs, clone_ids);
+  std::vector<int> off(static_cast<std::size_t>(k));
   for (int a = 0; a < k; ++a)
     off[static_cast<std::size_t>(a)] = FilterState::clone_offset(clone_ids[static_cast<std::size_t>(a)], n_landmarks);
   // T = H_x P_cc (rows of observation j only touch its clone's 6 columns of H_x).
@@ -279,10 +299,9 @@ bool projected_information(const std::vector<WindowObservation>& obs,
   J_f.setZero(kCloneDim * k, kCloneDim * k);
   b_f.setZero(kCloneDim * k);
   Eigen::MatrixXd W = Eigen::MatrixXd::Zero(kCloneDim * k, 3);  // H_x^T H_f
+  const std::vector<int> kj = compact_clone_index(obs, clone_ids);
   for (int j = 0; j < n; ++j) {
-    const int cj = static_cast<int>(
-        std::lower_bound(clone_ids.begin(), clone_ids.end(), obs[static_cast<std::size_t>(j)].clone) -
-        clone_ids.begin());
+    const int cj = kj[static_cast<std::size_t>(j)];
     const Eigen::Matrix<double, 2, 6> Hj = H_x.block<2, 6>(2 * j, kCloneDim * cj);
     J_f.block<6, 6>(kCloneDim * cj, kCloneDim * cj).noalias() += Hj.transpose() * Hj;
     W.middleRows<6>(kCloneDim * cj).noalias() += Hj.transpose() * H_f.middleRows<2>(2 * j);
@@ -297,9 +316,10 @@ bool projected_information(const std::vector<WindowObservation>& obs,
   return J_f.allFinite() && b_f.allFinite();
 }
 
-bool insert_landmark(Eigen::MatrixXd& P, const std::vector<int>& cols, const RangeRows& top,
-                     double sigma2, Eigen::Index o, const Eigen::VectorXd& dx_c, Eigen::Vector3d& df,
-                     Eigen::Matrix3d* P_ff_out) {
+bool insert_landmark(
+    Eigen::MatrixXd& P, const std::vector<int>& cols, const RangeRows& top, double sigma2,
+    Eigen::Index o, const Eigen::VectorXd& dx_c, Eigen::Vector3d& df,
+    const std::function<bool(const Eigen::Vector3d&, const Eigen::Matrix3d&)>& accept) {
   const Eigen::Index n = P.rows(), c = static_cast<Eigen::Index>(cols.size());
   if (top.H_x.rows() != 3 || top.H_x.cols() != c || dx_c.size() != c || o < 0 || o > n)
     return false;
@@ -314,6 +334,7 @@ bool insert_landmark(Eigen::MatrixXd& P, const std::vector<int>& cols, const Ran
   P_ff = (0.5 * (P_ff + P_ff.transpose())).eval();
   df = Rinv * (top.r - top.H_x * dx_c);
   if (!P_fx.allFinite() || !P_ff.allFinite() || !df.allFinite()) return false;
+  if (accept && !accept(df, P_ff)) return false;
   const Eigen::Index t = n - o;
   Eigen::MatrixXd Q(n + 3, n + 3);
   Q.topLeftCorner(o, o) = P.topLeftCorner(o, o);
@@ -326,7 +347,6 @@ bool insert_landmark(Eigen::MatrixXd& P, const std::vector<int>& cols, const Ran
   Q.block(o + 3, o, t, 3) = P_fx.rightCols(t).transpose();
   Q.block<3, 3>(o, o) = P_ff;
   P.swap(Q);
-  if (P_ff_out) *P_ff_out = P_ff;
   return true;
 }
 

@@ -2,6 +2,7 @@
 // MSCKF measurement update pieces: triangulation, feature Jacobians, left null-space
 // projection, chi-square gate, measurement compression.
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -37,6 +38,15 @@ TriangulationStatus triangulate(const std::vector<Clone>& clones, const Rig& rig
                                 const std::vector<WindowObservation>& obs, int iterations,
                                 double min_depth_m, double max_depth_m, double max_cond,
                                 Vec3& p_W);
+
+/// One observation of a point from a clone: residual r = uv - h(clone, p_W) at the current
+/// estimates, and its Jacobian rows w.r.t. the clone's [dtheta dp] (H_c) and the point (H_f),
+/// linearized at the clone's first estimate when `fej` and at the point `p_lin`. False if the
+/// point is behind the camera.
+bool observation_jacobian(const Clone& c, const Rig& rig, int cam, const Vec2& uv,
+                          const Vec3& p_W, const Vec3& p_lin, bool fej,
+                          Eigen::Matrix<double, 2, 6>& H_c, Eigen::Matrix<double, 2, 3>& H_f,
+                          Vec2& r);
 
 /// Residual r = uv - h(x, p_W) (size 2 n), the Jacobian w.r.t. the clones observed (compact:
 /// columns 6 k .. 6 k + 5 for clones[k] in `clone_ids`) and w.r.t. p_W. Uses the first
@@ -108,10 +118,12 @@ Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd
 /// three rows and columns at offset `o` (the later states move down by three). Together with
 /// the update by the null-space rows this is the joint posterior of state and landmark under
 /// a flat landmark prior. Returns false (P unchanged) if something is not finite; the mean
-/// correction R^-1 (r1 - H1 dx_c) is written to `df` given the update's dx_c.
-bool insert_landmark(Eigen::MatrixXd& P, const std::vector<int>& cols, const RangeRows& top,
-                     double sigma2, Eigen::Index o, const Eigen::VectorXd& dx_c, Eigen::Vector3d& df,
-                     Eigen::Matrix3d* P_ff = nullptr);
+/// correction R^-1 (r1 - H1 dx_c) is written to `df` given the update's dx_c. When `accept` is
+/// given it sees (df, P_ff) first, and P is left unchanged if it returns false.
+bool insert_landmark(
+    Eigen::MatrixXd& P, const std::vector<int>& cols, const RangeRows& top, double sigma2,
+    Eigen::Index o, const Eigen::VectorXd& dx_c, Eigen::Vector3d& df,
+    const std::function<bool(const Eigen::Vector3d&, const Eigen::Matrix3d&)>& accept = {});
 
 /// Scratch storage reused across updates (no heap traffic per frame).
 struct UpdateWorkspace {
