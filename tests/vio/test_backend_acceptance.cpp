@@ -11,6 +11,7 @@
 #include <doctest/doctest.h>
 
 #include <cstdlib>
+#include <iostream>
 #include <set>
 #include <string>
 
@@ -51,17 +52,17 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
   const bool vary_imu = vary_env && std::string(vary_env) == "1";
   const char* sim_env = std::getenv("VIFAULT_ACCEPTANCE_SIM");
   // the default 60 s xr_walk unless replaced
-  sim::SimulateConfig sc = sim_env ? sim::SimulateConfig::from_json(
-                                         parse_json_text(sim_env, "VIFAULT_ACCEPTANCE_SIM"),
-                                         "VIFAULT_ACCEPTANCE_SIM")
-                                   : sim::SimulateConfig();
+  sim::SimulateConfig sc =
+      sim_env ? sim::SimulateConfig::from_json(parse_json_text(sim_env, "VIFAULT_ACCEPTANCE_SIM"),
+                                               "VIFAULT_ACCEPTANCE_SIM")
+              : sim::SimulateConfig();
   if (!full) {
     sc.duration_s = duration_s;
     sc.trajectory.xr_walk.duration_s = duration_s;
   }
   const auto mc = env_config<vio::MsckfConfig>("VIFAULT_ACCEPTANCE_MSCKF", vio::parse_msckf_config);
-  const auto fc =
-      env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES", sim::parse_feature_sim_config);
+  const auto fc = env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES",
+                                                    sim::parse_feature_sim_config);
   double sum_ate = 0.0;
   Sequence seq;
   std::vector<StampedPose> ref;
@@ -72,10 +73,9 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
       ref.clear();
       for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
     }
-    const auto frames =
-        sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib,
-                               fc, static_cast<std::uint64_t>(seed))
-            .frames;
+    const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
+                                               seq.cam1.calib, fc, static_cast<std::uint64_t>(seed))
+                            .frames;
     // left-camera track statistics: fraction of tracks of one frame missing in the next
     double continued = 0, ended = 0;
     for (std::size_t k = 1; k < frames.size(); ++k) {
@@ -86,13 +86,15 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
         if (o.cam == 0) (now.count(o.id) ? continued : ended) += 1;
     }
     const auto run = app::run_filter(seq, frames, mc, app::InitMode::kTruth);
-    const auto ev = metrics::evaluate(app::estimate_poses(run.results), ref, metrics::EvalOptions());
+    const auto ev =
+        metrics::evaluate(app::estimate_poses(run.results), ref, metrics::EvalOptions());
     const auto nees = app::compute_nees(run.results, seq.groundtruth);
     double rpe1s = 0;
     for (const auto& r : ev.rpe)
       if (r.delta.label == "1s") rpe1s = r.translation_m.rmse;
     std::vector<double> t;
-    double used = 0, cand = 0, tri = 0, gated = 0, reproj = 0, slam = 0, slam_new = 0, slam_gated = 0;
+    double used = 0, cand = 0, tri = 0, gated = 0, reproj = 0, slam = 0, slam_new = 0,
+           slam_gated = 0;
     for (const auto& r : run.results) {
       t.push_back(r.update_ms);
       used += r.health.n_used;
@@ -107,13 +109,14 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
     const double nf = static_cast<double>(run.results.size());
     std::sort(t.begin(), t.end());
     sum_ate += ev.ate[0].translation_m.rmse;
-    MESSAGE("seed " << seed << " ATE_se3_mm " << ev.ate[0].translation_m.rmse * 1e3 << " RPE1s_mm "
-                    << rpe1s * 1e3 << " NEES_pos " << nees.position << " NEES_ori "
-                    << nees.orientation << " median_ms " << t[t.size() / 2] << " per frame: cand "
-                    << cand / nf << " used " << used / nf << " tri_fail " << tri / nf << " reproj "
-                    << reproj / nf << " gated " << gated / nf << " slam " << slam / nf
-                    << " slam_new " << slam_new / nf << " slam_gated " << slam_gated / nf
-                    << " track_loss_per_frame " << ended / (ended + continued));
+    // std::cout, not MESSAGE: doctest shows messages only next to a failure (or with -s).
+    std::cout << "acceptance: seed " << seed << " ATE_se3_mm " << ev.ate[0].translation_m.rmse * 1e3
+              << " RPE1s_mm " << rpe1s * 1e3 << " NEES_pos " << nees.position << " NEES_ori "
+              << nees.orientation << " median_ms " << t[t.size() / 2] << " per frame: cand "
+              << cand / nf << " used " << used / nf << " tri_fail " << tri / nf << " reproj "
+              << reproj / nf << " gated " << gated / nf << " slam " << slam / nf << " slam_new "
+              << slam_new / nf << " slam_gated " << slam_gated / nf << " track_loss_per_frame "
+              << ended / (ended + continued) << std::endl;
     if (full) {
       CHECK(ev.ate[0].translation_m.rmse < 0.01);
       CHECK(rpe1s < 0.005);
@@ -124,5 +127,5 @@ TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
     }
     CHECK(!ev.divergence.diverged);
   }
-  MESSAGE("mean ATE_se3_mm " << sum_ate / n_seeds * 1e3);
+  std::cout << "acceptance: mean ATE_se3_mm " << sum_ate / n_seeds * 1e3 << std::endl;
 }
