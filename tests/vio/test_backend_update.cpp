@@ -30,8 +30,8 @@ std::vector<Clone> make_clones(int n, Rng& rng) {
   return c;
 }
 
-std::vector<WindowObservation> observe(const std::vector<Clone>& c, const Rig& rig,
-                                       const Vec3& p_W, double sigma, Rng& rng) {
+std::vector<WindowObservation> observe(const std::vector<Clone>& c, const Rig& rig, const Vec3& p_W,
+                                       double sigma, Rng& rng) {
   std::vector<WindowObservation> obs;
   for (std::size_t i = 0; i < c.size(); ++i) {
     for (int cam = 0; cam < 2; ++cam) {
@@ -142,7 +142,8 @@ TEST_CASE("null-space projection removes the landmark dependence exactly") {
   Eigen::MatrixXd I = Eigen::MatrixXd::Identity(m, m);
   dummy = Eigen::VectorXd::Zero(m);
   nullspace_project(Hf3, I, dummy);
-  CHECK((I * I.transpose() - Eigen::MatrixXd::Identity(m - 3, m - 3)).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK((I * I.transpose() - Eigen::MatrixXd::Identity(m - 3, m - 3)).cwiseAbs().maxCoeff() <
+        1e-12);
   CHECK((I * Hf).cwiseAbs().maxCoeff() < 1e-9 * Hf.cwiseAbs().maxCoeff());
 }
 
@@ -316,7 +317,8 @@ TEST_CASE("information-form update over a subset of states equals the stacked up
   Eigen::MatrixXd P_ref = P0, P_inf = P0;
   const Eigen::VectorXd dx_ref = ekf_update(P_ref, H, r, sigma2);
   UpdateWorkspace ws;
-  REQUIRE(ekf_update_information(P_inf, cols, Hc.transpose() * Hc / sigma2, Hc.transpose() * r / sigma2, ws));
+  REQUIRE(ekf_update_information(P_inf, cols, Hc.transpose() * Hc / sigma2,
+                                 Hc.transpose() * r / sigma2, ws));
   CHECK((ws.dx - dx_ref).cwiseAbs().maxCoeff() < 1e-9 * (1.0 + dx_ref.cwiseAbs().maxCoeff()));
   CHECK((P_inf - P_ref).cwiseAbs().maxCoeff() < 1e-9 * P0.cwiseAbs().maxCoeff());
   CHECK((P_inf - P_inf.transpose()).cwiseAbs().maxCoeff() == 0.0);
@@ -361,7 +363,57 @@ TEST_CASE("delayed landmark initialization equals the joint update with a flat l
   REQUIRE(insert_landmark(P, cols, top, sigma2, n, dx_c, df));
   REQUIRE(P.rows() == n + 3);
   const double tol = 1e-7;
-  CHECK((ws.dx - dx_ref.head(n)).cwiseAbs().maxCoeff() < tol * (1.0 + dx_ref.head(n).cwiseAbs().maxCoeff()));
-  CHECK((df - dx_ref.tail<3>()).cwiseAbs().maxCoeff() < tol * (1.0 + dx_ref.tail<3>().cwiseAbs().maxCoeff()));
+  CHECK((ws.dx - dx_ref.head(n)).cwiseAbs().maxCoeff() <
+        tol * (1.0 + dx_ref.head(n).cwiseAbs().maxCoeff()));
+  CHECK((df - dx_ref.tail<3>()).cwiseAbs().maxCoeff() <
+        tol * (1.0 + dx_ref.tail<3>().cwiseAbs().maxCoeff()));
   CHECK((P - Pj).cwiseAbs().maxCoeff() < tol * Pj.cwiseAbs().maxCoeff());
+}
+
+TEST_CASE("insert_landmark in the middle of the state equals insertion at the end, permuted") {
+  // The filter inserts landmarks before the clones (offset < dim); the joint test above
+  // inserts at the end. Same inputs, both offsets: the matrices must be permutations of each
+  // other exactly, and a refusing predicate must leave P untouched.
+  Rng rng(31);
+  const int nc = 5, n = kImuDim + kLandmarkDim + kCloneDim * nc;  // one landmark already in
+  FeatureCase f = noisy_feature(rng, nc);
+  const Eigen::MatrixXd P0 = random_spd(n, 0.01, rng);
+  std::vector<int> cols;
+  for (int id : f.ids)
+    for (int k = 0; k < kCloneDim; ++k) cols.push_back(FilterState::clone_offset(id, 1) + k);
+  Eigen::MatrixXd Hx = f.Hx, Hf = f.Hf;
+  Eigen::VectorXd r = f.r;
+  RangeRows top;
+  nullspace_project(Hf, Hx, r, &top);
+  Eigen::VectorXd dx_c(static_cast<int>(cols.size()));
+  for (int k = 0; k < dx_c.size(); ++k) dx_c(k) = 1e-3 * rng.gaussian();
+  const int o = FilterState::landmark_offset(1);  // after the existing landmark
+  Eigen::MatrixXd P_mid = P0, P_end = P0;
+  Eigen::Vector3d df_mid, df_end;
+  REQUIRE(insert_landmark(P_mid, cols, top, 1.0, o, dx_c, df_mid));
+  REQUIRE(insert_landmark(P_end, cols, top, 1.0, n, dx_c, df_end));
+  CHECK(df_mid == df_end);
+  // Index map from the middle layout to the end layout.
+  std::vector<int> to_end(static_cast<std::size_t>(n + 3));
+  for (int i = 0; i < n + 3; ++i)
+    to_end[static_cast<std::size_t>(i)] = i < o ? i : (i < o + 3 ? n + (i - o) : i - 3);
+  double max_diff = 0.0;
+  for (int i = 0; i < n + 3; ++i)
+    for (int j = 0; j < n + 3; ++j)
+      max_diff =
+          std::max(max_diff, std::abs(P_mid(i, j) - P_end(to_end[static_cast<std::size_t>(i)],
+                                                          to_end[static_cast<std::size_t>(j)])));
+  CHECK(max_diff == 0.0);
+  // A refusing predicate: P stays as it was, and the predicate saw the same df.
+  Eigen::MatrixXd P_ref = P0;
+  Eigen::Vector3d seen = Eigen::Vector3d::Zero();
+  Eigen::Vector3d df;
+  CHECK_FALSE(insert_landmark(P_ref, cols, top, 1.0, o, dx_c, df,
+                              [&](const Eigen::Vector3d& d, const Eigen::Matrix3d&) {
+                                seen = d;
+                                return false;
+                              }));
+  CHECK(P_ref.rows() == n);
+  CHECK((P_ref - P0).cwiseAbs().maxCoeff() == 0.0);
+  CHECK(seen == df_mid);
 }

@@ -406,6 +406,7 @@ void Msckf::update(const std::vector<std::uint64_t>& ids_in, TimeNs t_now, Frame
   if (!ekf_update_information(s_.P, cols, J, b, ws_)) return;
   apply_correction(s_, ws_.dx);
   // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).
+  // Every dx_c is read first: each insertion moves the clones' offsets by three.
   for (PendingLandmark& pl : pending) {
     pl.dx_c.resize(kCloneDim * static_cast<Eigen::Index>(pl.clone_ids.size()));
     for (std::size_t a = 0; a < pl.clone_ids.size(); ++a)

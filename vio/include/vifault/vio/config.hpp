@@ -10,8 +10,8 @@ namespace vifault::vio {
 
 struct MsckfConfig {
   // Sliding window and measurement model.
-  /// Cloned poses kept in the window. 13 rather than OpenVINS's 11: with the landmarks it is
-  /// what keeps the 60 s acceptance ATE under 1 cm on every seed (docs/vio.md).
+  /// Cloned poses kept in the window. 13 rather than OpenVINS's 11: lower ATE at little cost
+  /// with the landmarks (more clones lower it further at a higher cost; docs/vio.md).
   int max_clones = 13;
   double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
   double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold

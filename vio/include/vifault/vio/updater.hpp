@@ -88,8 +88,6 @@ double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservatio
                     const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r, double sigma2,
                     int n_landmarks = 0);
 
-/// EKF update with a stack of measurements of isotropic noise sigma2 (H full width, dim()
-/// columns). Compresses by QR when there are more rows than columns. Returns dx.
 /// The information of a feature's null-space-projected measurement (what the rows kept by
 /// nullspace_project() carry), from feature_jacobian()'s block-sparse H_x, H_f and r without
 /// projecting: with Pi the orthogonal projector onto the range of H_f,
@@ -101,6 +99,8 @@ bool projected_information(const std::vector<WindowObservation>& obs,
                            const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r,
                            Eigen::MatrixXd& J_f, Eigen::VectorXd& b_f);
 
+/// EKF update with a stack of measurements of isotropic noise sigma2 (H full width, dim()
+/// columns). Compresses by QR when there are more rows than columns. Returns dx.
 Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
                            double sigma2);
 
