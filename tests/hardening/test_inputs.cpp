@@ -239,6 +239,8 @@ TEST_CASE("hardening: --vio config of vifault run") {
   vio_case("unknown nested key", R"({"msckf": {"max_clone": 10}})", {"msckf", "'max_clone'", "unknown key"});
   vio_case("wrong type", R"({"msckf": {"sigma_px": "one"}})", {"msckf", "'sigma_px'", "expected a number"});
   vio_case("out of range", R"({"msckf": {"max_clones": 1000}})", {"msckf", "'max_clones'", "out of range"});
+  vio_case("invalid value", R"({"msckf": {"given_init_sigma_pos": -1}})",
+           {"msckf", "given_init_sigma_pos must be > 0"});
   vio_case("not an object", R"([1])", {"top level", "expected a JSON object"});
   vio_case("syntax error", "{\"msckf\": {\n", {":2:", "invalid JSON"});
   vio_case("empty", "", {"empty"});

@@ -77,7 +77,8 @@ TEST_CASE("analytic derivatives match finite differences for every generator") {
     check_fd(*make_circle(p), 1e-6, 1e-6, 1e-6, 1e-6);
   }
   SUBCASE("static") {
-    check_fd(*make_static(Pose(R_level(), Vec3(1, 2, 1.6)), 10.0), 1e-12, 1e-12, 1e-12, 1e-12);
+    // omega: the rounding of q^-1 q (a few eps, FMA or not) over 2h = 2e-5 s, eps / 2h ~ 1e-11.
+    check_fd(*make_static(Pose(R_level(), Vec3(1, 2, 1.6)), 10.0), 1e-12, 1e-12, 1e-11, 1e-12);
   }
   SUBCASE("file spline (circle sampled at 20 Hz)") {
     CircleParams cp;

@@ -1,8 +1,12 @@
-// Static initialization when there is no rest period: the filter waits for rest, then starts
-// anyway after static_init_timeout_s and flags it.
+// Initialization: without a rest period the filter waits for rest, then starts anyway after
+// static_init_timeout_s and flags it; the initial covariance of a static start and of a given
+// state.
 #include <doctest/doctest.h>
 
 #include "vifault/core/camera.hpp"
+#include "vifault/core/config.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/vio/config.hpp"
 #include "vifault/vio/msckf.hpp"
 
 using namespace vifault;
@@ -57,4 +61,59 @@ TEST_CASE("static init: timeout 0 waits for rest forever") {
     }
   }
   CHECK_FALSE(init);
+}
+
+TEST_CASE("initial covariance: init_sigma after a static start, given_init_sigma for a given state") {
+  vio::MsckfConfig cfg;
+  cfg.init_sigma = {0.02, 2e-3, 3e-3, 0.04, 5e-3, 0.07};
+  cfg.given_init_sigma = {1e-3, 2e-4, 3e-4, 4e-4, 5e-5, 6e-4};
+  const auto expect_diag = [](const Eigen::MatrixXd& P, const vio::InitSigmas& s) {
+    const double want[15] = {s.rollpitch, s.rollpitch, s.yaw, s.pos, s.pos, s.pos, s.vel, s.vel,
+                             s.vel,       s.bg,        s.bg,  s.bg,  s.ba,  s.ba,  s.ba};
+    for (int i = 0; i < 15; ++i) CHECK(P(i, i) == doctest::Approx(want[i] * want[i]).epsilon(1e-12));
+    CHECK(P.topLeftCorner<15, 15>().isDiagonal());
+  };
+  vio::Msckf given(cfg, euroc_cam0(), euroc_cam1(), ImuCalib{});
+  vio::ImuState x0;
+  x0.t_ns = 1000000000LL;
+  given.initialize(x0);
+  REQUIRE(given.state().P.rows() == 15);
+  expect_diag(given.state().P, cfg.given_init_sigma);
+
+  // Static start: 1 s at rest, then a frame without observations at the end of the window (no
+  // propagation interval, no update), so P is the initial covariance.
+  vio::Msckf stat(cfg, euroc_cam0(), euroc_cam1(), ImuCalib{});
+  TimeNs t = 0;
+  for (int i = 0; i <= 200; ++i) {
+    ImuSample s;
+    s.t_ns = t = 1000000000LL + i * 5000000LL;
+    s.a_B = Vec3(kGravity, 0.0, 0.0);
+    stat.add_imu(s);
+  }
+  FrameObservations fo;
+  fo.t_ns = t;
+  REQUIRE(stat.process_frame(fo).initialized);
+  REQUIRE(stat.state().P.rows() == 15);
+  expect_diag(stat.state().P, cfg.init_sigma);
+}
+
+TEST_CASE("msckf config: both sets of initial sigmas round-trip through JSON and are validated") {
+  vio::MsckfConfig cfg;
+  cfg.init_sigma.vel = 0.03;
+  cfg.given_init_sigma.ba = 2e-3;
+  const Json j = vio::to_json(cfg);
+  CHECK(j.at("init_sigma_vel") == 0.03);
+  CHECK(j.at("given_init_sigma_ba") == 2e-3);
+  const vio::MsckfConfig back = vio::parse_msckf_config(j, "cfg.json");
+  CHECK(back.init_sigma.vel == 0.03);
+  CHECK(back.given_init_sigma.ba == 2e-3);
+  CHECK(back.given_init_sigma.pos == cfg.given_init_sigma.pos);
+  Json bad = j;
+  bad["given_init_sigma_yaw"] = 0.0;
+  try {
+    (void)vio::parse_msckf_config(bad, "cfg.json");
+    FAIL("a zero sigma was accepted");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()).find("given_init_sigma_yaw must be > 0") != std::string::npos);
+  }
 }

@@ -7,6 +7,21 @@
 
 namespace vifault::vio {
 
+namespace {
+
+/// Calls f(field, prefix + name) for the six sigmas, in the order of the JSON keys.
+template <class S, class F>
+void for_each_init_sigma(S& s, const std::string& prefix, F f) {
+  f(s.rollpitch, prefix + "rollpitch");
+  f(s.yaw, prefix + "yaw");
+  f(s.pos, prefix + "pos");
+  f(s.vel, prefix + "vel");
+  f(s.bg, prefix + "bg");
+  f(s.ba, prefix + "ba");
+}
+
+}  // namespace
+
 std::vector<std::string> MsckfConfig::validate() const {
   std::vector<std::string> e;
   auto pos = [&](double v, const char* k) {
@@ -38,12 +53,10 @@ std::vector<std::string> MsckfConfig::validate() const {
     e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
   pos(static_max_accel_std, "static_max_accel_std");
   pos(static_max_gyro_std, "static_max_gyro_std");
-  pos(init_sigma_rollpitch, "init_sigma_rollpitch");
-  pos(init_sigma_yaw, "init_sigma_yaw");
-  pos(init_sigma_pos, "init_sigma_pos");
-  pos(init_sigma_vel, "init_sigma_vel");
-  pos(init_sigma_bg, "init_sigma_bg");
-  pos(init_sigma_ba, "init_sigma_ba");
+  for_each_init_sigma(init_sigma, "init_sigma_",
+                      [&](double v, const std::string& k) { pos(v, k.c_str()); });
+  for_each_init_sigma(given_init_sigma, "given_init_sigma_",
+                      [&](double v, const std::string& k) { pos(v, k.c_str()); });
   pos(max_position_sigma_m, "max_position_sigma_m");
   return e;
 }
@@ -75,12 +88,10 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("static_init_timeout_s", c.static_init_timeout_s);
   r.get("static_max_accel_std", c.static_max_accel_std);
   r.get("static_max_gyro_std", c.static_max_gyro_std);
-  r.get("init_sigma_rollpitch", c.init_sigma_rollpitch);
-  r.get("init_sigma_yaw", c.init_sigma_yaw);
-  r.get("init_sigma_pos", c.init_sigma_pos);
-  r.get("init_sigma_vel", c.init_sigma_vel);
-  r.get("init_sigma_bg", c.init_sigma_bg);
-  r.get("init_sigma_ba", c.init_sigma_ba);
+  for_each_init_sigma(c.init_sigma, "init_sigma_",
+                      [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
+  for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
+                      [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
   r.get("max_position_sigma_m", c.max_position_sigma_m);
   r.finish();
   const auto errs = c.validate();
@@ -119,12 +130,10 @@ Json to_json(const MsckfConfig& c) {
   j["static_init_timeout_s"] = c.static_init_timeout_s;
   j["static_max_accel_std"] = c.static_max_accel_std;
   j["static_max_gyro_std"] = c.static_max_gyro_std;
-  j["init_sigma_rollpitch"] = c.init_sigma_rollpitch;
-  j["init_sigma_yaw"] = c.init_sigma_yaw;
-  j["init_sigma_pos"] = c.init_sigma_pos;
-  j["init_sigma_vel"] = c.init_sigma_vel;
-  j["init_sigma_bg"] = c.init_sigma_bg;
-  j["init_sigma_ba"] = c.init_sigma_ba;
+  for_each_init_sigma(c.init_sigma, "init_sigma_",
+                      [&](double v, const std::string& k) { j[k] = v; });
+  for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
+                      [&](double v, const std::string& k) { j[k] = v; });
   j["max_position_sigma_m"] = c.max_position_sigma_m;
   return j;
 }

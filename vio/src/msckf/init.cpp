@@ -33,13 +33,11 @@ std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, Time
   return x;
 }
 
-Mat15 initial_covariance(const MsckfConfig& c) {
+Mat15 initial_covariance(const InitSigmas& s) {
   Mat15 P = Mat15::Zero();
-  const double rp = c.init_sigma_rollpitch * c.init_sigma_rollpitch;
-  P.diagonal() << rp, rp, c.init_sigma_yaw * c.init_sigma_yaw, Vec3::Constant(c.init_sigma_pos *
-                  c.init_sigma_pos), Vec3::Constant(c.init_sigma_vel * c.init_sigma_vel),
-      Vec3::Constant(c.init_sigma_bg * c.init_sigma_bg),
-      Vec3::Constant(c.init_sigma_ba * c.init_sigma_ba);
+  const double rp = s.rollpitch * s.rollpitch;
+  P.diagonal() << rp, rp, s.yaw * s.yaw, Vec3::Constant(s.pos * s.pos),
+      Vec3::Constant(s.vel * s.vel), Vec3::Constant(s.bg * s.bg), Vec3::Constant(s.ba * s.ba);
   return P;
 }
 

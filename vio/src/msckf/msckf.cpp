@@ -38,10 +38,12 @@ Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib&
   noise_.gyro_random_walk *= cfg.imu_noise_scale;
   noise_.accel_noise_density *= cfg.imu_noise_scale;
   noise_.accel_random_walk *= cfg.imu_noise_scale;
-  s_.P = initial_covariance(cfg_);
+  s_.P = initial_covariance(cfg_.init_sigma);
 }
 
-void Msckf::initialize(const ImuState& x0) { initialize(x0, initial_covariance(cfg_)); }
+void Msckf::initialize(const ImuState& x0) {
+  initialize(x0, initial_covariance(cfg_.given_init_sigma));
+}
 
 void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
   s_ = FilterState();
@@ -457,7 +459,8 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
   have_frame_ = true;
   last_frame_t_ns_ = f.t_ns;
   if (!initialized_) {
-    if (auto x = static_initialize(imu_, f.t_ns, cfg_, imu_calib_.rate_hz)) initialize(*x);
+    if (auto x = static_initialize(imu_, f.t_ns, cfg_, imu_calib_.rate_hz))
+      initialize(*x, initial_covariance(cfg_.init_sigma));
     if (!initialized_ && cfg_.static_init_timeout_s > 0.0 &&
         f.t_ns - first_frame_t_ns_ >= s_to_ns(cfg_.static_init_timeout_s)) {
       // No rest period (e.g. a gyro fault from the start): a real device must start anyway.
@@ -465,7 +468,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
       relaxed.static_max_accel_std = std::numeric_limits<double>::infinity();
       relaxed.static_max_gyro_std = std::numeric_limits<double>::infinity();
       if (auto x = static_initialize(imu_, f.t_ns, relaxed, imu_calib_.rate_hz)) {
-        initialize(*x);
+        initialize(*x, initial_covariance(cfg_.init_sigma));
         h.flags |= kFlagForcedInit;
       }
     }

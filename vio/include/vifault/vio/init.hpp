@@ -16,7 +16,7 @@ namespace vifault::vio {
 std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
                                           const MsckfConfig& cfg, double imu_rate_hz);
 
-/// The initial IMU covariance from the config's init sigmas (yaw about world z).
-Mat15 initial_covariance(const MsckfConfig& cfg);
+/// The diagonal initial IMU covariance of the sigmas (yaw about world z).
+Mat15 initial_covariance(const InitSigmas& s);
 
 }  // namespace vifault::vio

@@ -32,7 +32,8 @@ class Msckf {
   Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
         const ImuCalib& imu);
 
-  /// Starts from a given state (e.g. truth passed by the app) with the config's init sigmas.
+  /// Starts from a given state (e.g. truth passed by the app) with the config's
+  /// `given_init_sigma`.
   void initialize(const ImuState& x0);
   /// Same with an explicit IMU covariance.
   void initialize(const ImuState& x0, const Mat15& P0);
