@@ -21,8 +21,8 @@ struct InitSigmas {
 struct MsckfConfig {
   // Sliding window and measurement model.
   /// Cloned poses kept in the window. 20 rather than OpenVINS's 11: over 60 held-out and
-  /// tuning runs the ATE stays under 1 cm on 59 (13 clones: 55), at 1.6 ms per frame with the
-  /// AVX2 build (docs/vio.md).
+  /// tuning runs the ATE stays under 1 cm on 59 (13 clones: 55), at 1.6-2.2 ms per frame
+  /// with the AVX2 build (docs/vio.md).
   int max_clones = 20;
   double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
   double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold
