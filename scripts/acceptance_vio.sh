@@ -6,9 +6,10 @@
 #   scripts/acceptance_vio.sh [BUILD_DIR] [MSCKF_JSON] [FEATURES_JSON] [SET]
 # e.g. scripts/acceptance_vio.sh build '{"max_clones": 20}'. SET "tuning" (default) is the 30
 # runs above, on which the defaults were chosen; "holdout" is 30 runs never used for tuning:
-# feature seeds 21-40 on the default sequence and seeds 11-20 with their own IMU noise. Prints one line per run (set, seed,
-# ATE se3 mm, RPE 1 s mm, NEES pos, NEES ori, pass) and a summary: runs where every limit of the
-# issue holds (ATE < 10 mm, RPE < 5 mm, NEES pos and ori in 1.5..6), ATE mean / max, NEES means.
+# feature seeds 21-40 on the default sequence and seeds 11-20 with their own IMU noise.
+# Prints one line per run (set, seed, ATE se3 mm, RPE 1 s mm, NEES pos, NEES ori, pass) and a
+# summary: runs where every limit of the issue holds (ATE < 10 mm, RPE < 5 mm, NEES pos and ori
+# in 1.5..6), ATE mean / max, NEES means.
 # Takes about 70 s on the 2-core machine.
 set -euo pipefail
 build=${1:-build}

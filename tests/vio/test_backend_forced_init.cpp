@@ -70,7 +70,8 @@ TEST_CASE("initial covariance: init_sigma after a static start, given_init_sigma
   const auto expect_diag = [](const Eigen::MatrixXd& P, const vio::InitSigmas& s) {
     const double want[15] = {s.rollpitch, s.rollpitch, s.yaw, s.pos, s.pos, s.pos, s.vel, s.vel,
                              s.vel,       s.bg,        s.bg,  s.bg,  s.ba,  s.ba,  s.ba};
-    for (int i = 0; i < 15; ++i) CHECK(P(i, i) == doctest::Approx(want[i] * want[i]).epsilon(1e-12));
+    for (int i = 0; i < 15; ++i)
+      CHECK(P(i, i) == doctest::Approx(want[i] * want[i]).epsilon(1e-12));
     CHECK(P.topLeftCorner<15, 15>().isDiagonal());
   };
   vio::Msckf given(cfg, euroc_cam0(), euroc_cam1(), ImuCalib{});
