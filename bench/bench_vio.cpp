@@ -1,6 +1,6 @@
 // MSCKF filter time per stereo frame (propagation + clone + landmark and window updates +
 // marginalization) on simulated stereo tracks (100 or 200 per frame) along a 30 s xr_walk:
-// the default config (20 clones, up to 20 SLAM landmarks) and with 11 clones.
+// the default config (13 clones, up to 20 SLAM landmarks) and with 11 clones.
 //   build-*/bench/bench_vio     (VIFAULT_BENCH_MSCKF='{"max_slam_landmarks": 0}' for others)
 // Counters: per-frame wall median_ms / p90_ms / p99_ms / max_ms and thread CPU cpu_median_ms,
 // mean features used per update.

@@ -20,10 +20,11 @@ struct InitSigmas {
 
 struct MsckfConfig {
   // Sliding window and measurement model.
-  /// Cloned poses kept in the window. 20 rather than OpenVINS's 11: over 60 held-out and
-  /// tuning runs the ATE stays under 1 cm on 59 (13 clones: 55), at 1.6-2.2 ms per frame
-  /// with the AVX2 build (docs/vio.md).
-  int max_clones = 20;
+  /// Cloned poses kept in the window. 13 rather than OpenVINS's 11: lower ATE at little cost
+  /// with the landmarks. 20 lower the ATE on simulated tracks further (under 1 cm on 59 of 60
+  /// runs, 13: 55) but raise it on rendered images (mean of 5 seeds 13.3 mm, 13: 10.2 mm), whose
+  /// KLT tracks carry correlated errors; docs/vio.md.
+  int max_clones = 13;
   double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
   double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold
   int min_track_clones = 2;         ///< a track needs observations in this many clones
