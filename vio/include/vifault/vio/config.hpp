@@ -21,9 +21,9 @@ struct InitSigmas {
 struct MsckfConfig {
   // Sliding window and measurement model.
   /// Cloned poses kept in the window. 13 rather than OpenVINS's 11: lower ATE at little cost
-  /// with the landmarks. 20 lower the ATE on simulated tracks further (under 1 cm on 59 of 60
-  /// runs, 13: 55) but raise it on rendered images (mean of 5 seeds 13.3 mm, 13: 10.2 mm), whose
-  /// KLT tracks carry correlated errors; docs/vio.md.
+  /// with the landmarks. 20 lower the ATE on simulated tracks further (with the near-zero
+  /// given_init_sigma: under 1 cm on 59 of 60 runs, 13: 55) but raise it on rendered images
+  /// (mean of 5 seeds 13.3 mm, 13: 10.2 mm), whose KLT tracks carry correlated errors.
   int max_clones = 13;
   double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
   double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold
