@@ -69,7 +69,7 @@ struct MsckfConfig {
   /// ones. Near-zero values (1e-4) lower the ATE of 60 s truth starts on simulated tracks but
   /// gave an orientation NEES of 4.9-6.8 on a 12 s run (tests/vio), so they are an option,
   /// not the default (docs/vio.md).
-  InitSigmas given_init_sigma{0.01, 1e-3, 1e-3, 0.02, 2e-3, 0.05};
+  InitSigmas given_init_sigma = init_sigma;
 
   // Guards.
   double max_position_sigma_m = 50.0;  ///< above this the filter reports divergence
