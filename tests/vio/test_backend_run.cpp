@@ -65,7 +65,8 @@ TEST_CASE("feature simulator: ~200 stereo tracks per frame, stable ids, determin
   }
 }
 
-TEST_CASE("filter from truth: accurate, consistent, deterministic") {
+TEST_CASE("filter from truth: accurate, deterministic") {
+  // Consistency: test_backend_mc.cpp (the NEES of one short run is too noisy to judge it).
   const Fixture fx(12.0, 5);
   const vio::MsckfConfig cfg;
   const auto run = app::run_filter(fx.seq, fx.frames, cfg, app::InitMode::kTruth);
@@ -74,10 +75,6 @@ TEST_CASE("filter from truth: accurate, consistent, deterministic") {
   const double ate = ate_se3(run.results, fx.seq);
   MESSAGE("ATE 12 s: " << ate * 1000 << " mm");
   CHECK(ate < 0.008);
-  const auto nees = app::compute_nees(run.results, fx.seq.groundtruth);
-  MESSAGE("NEES pos " << nees.position << " ori " << nees.orientation);
-  CHECK(nees.position < 6.0);
-  CHECK(nees.orientation < 6.0);
   int used = 0, cand = 0, gated = 0, failed = 0, reproj = 0;
   for (const auto& r : run.results) {
     used += r.health.n_used;

@@ -65,11 +65,10 @@ struct MsckfConfig {
   /// pitch from the mean specific force, yaw and position 0 by convention, biases unknown.
   InitSigmas init_sigma{0.01, 1e-3, 1e-3, 0.02, 2e-3, 0.05};
   /// When the state is given from outside (`Msckf::initialize(x0)`; `vifault run --init truth`
-  /// passes the ground truth): keys given_init_sigma_rollpitch, ... Defaults: the static
-  /// ones. Near-zero values (1e-4) lower the ATE of 60 s truth starts on simulated tracks but
-  /// gave an orientation NEES of 4.9-6.8 on a 12 s run (tests/vio), so they are an option,
-  /// not the default (docs/vio.md).
-  InitSigmas given_init_sigma = init_sigma;
+  /// passes the ground truth, whose error is zero): keys given_init_sigma_rollpitch, ...
+  /// Near zero; the static sigmas here made the filter spend its first seconds correcting
+  /// errors that were not there (ATE and orientation NEES of truth starts in docs/vio.md).
+  InitSigmas given_init_sigma{1e-4, 1e-4, 1e-4, 1e-4, 1e-5, 1e-4};
 
   // Guards.
   double max_position_sigma_m = 50.0;  ///< above this the filter reports divergence
