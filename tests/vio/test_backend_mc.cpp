@@ -70,11 +70,13 @@ McResult monte_carlo(int runs, double duration_s, double bin_s, const vio::Msckf
 TEST_CASE("filter from truth: consistent over a Monte Carlo of 12 runs") {
   // 12 runs of 10 s with the default config. Measured (gcc Release, 16 runs): mean NEES
   // position 2.3, orientation 2.9, single runs 0.9-7.2; the mean of 12 runs of a consistent
-  // filter has a standard deviation of about 0.4. The filter told the wrong pixel noise fails:
-  // 0.6 px (overconfident) gave a position mean of 7.3, 1.6 px (pessimistic) 1.4 (8 runs).
+  // filter has a standard deviation of about 0.4. A filter told 0.6 px (overconfident) gave a
+  // position mean of 7.3 and fails; 1.6 px (pessimistic) gave 1.4 (8 runs), which the lower
+  // bound, kept loose for the run-to-run spread, does not catch.
   const McResult m = monte_carlo(12, 10.0, 10.0, vio::MsckfConfig());
   for (std::size_t k = 0; k < m.per_run.size(); ++k)
-    MESSAGE("run " << k << " NEES pos " << m.per_run[k].position << " ori " << m.per_run[k].orientation);
+    MESSAGE("run " << k << " NEES pos " << m.per_run[k].position << " ori "
+                   << m.per_run[k].orientation);
   MESSAGE("mean NEES pos " << m.pos << " ori " << m.ori);
   CHECK(m.pos > 1.2);
   CHECK(m.pos < 4.5);

@@ -56,7 +56,9 @@ TEST_CASE("noise-free propagation follows the analytic motion, second order in d
   };
   const auto [e200, r200] = run(200.0);
   const auto [e400, r400] = run(400.0);
-  MESSAGE("noise-free 5 s: position error " << e200 << " m at 200 Hz, " << e400 << " at 400 Hz; rotation " << r200 << " / " << r400 << " rad");
+  MESSAGE("noise-free 5 s: position error " << e200 << " m at 200 Hz, " << e400
+                                              << " at 400 Hz; rotation " << r200 << " / " << r400
+                                              << " rad");
   // 5 s of 1 m/s motion at 200 Hz: sub-millimetre, and the error falls ~4x when dt halves.
   CHECK(e200 < 1e-3);
   CHECK(r200 < 1e-4);
