@@ -12,7 +12,6 @@ endif()
 option(VIFAULT_SANITIZE "Build our targets with ASan + UBSan" OFF)
 option(VIFAULT_WERROR "Treat warnings as errors on our targets" ON)
 option(VIFAULT_BUILD_BENCH "Build benchmarks" ON)
-set(VIFAULT_TEST_ARGS "" CACHE STRING "Extra doctest arguments for every test suite")
 
 # AVX2 + FMA (x86-64-v3) for all of our code, when the build machine has them: Eigen's
 # kernels then run 1.4-2.1x faster (bench_vio, docs/vio.md). Project-wide, not per target:

@@ -26,21 +26,67 @@ function(vifault_library name)
   vifault_setup_target(vifault_${name})
 endfunction()
 
-# vifault_test(name SOURCES ... DEPS ...): a doctest executable registered with CTest.
+# vifault_test(name SOURCES ... DEPS ... [TIMEOUT s] [SEPARATE entry=pattern ...]): a doctest
+# executable registered with CTest. Each SEPARATE pair becomes its own CTest entry
+# `<name>.<entry>` running the cases that match the doctest pattern (e.g. a case that may skip
+# when a tool is missing, or a long acceptance case); the main entry `<name>` runs the rest.
+# A suite exits 77 when a case skipped (tests/test_util.hpp, VIFAULT_SKIP), which CTest reports
+# as skipped. VIFAULT_TEST_EXCLUDE (a cache variable, doctest patterns separated by commas) is
+# left out of every entry, e.g. the sanitizer build leaves out the long cases with "slow:*".
+set(VIFAULT_TEST_EXCLUDE "" CACHE STRING "doctest test-case patterns no CTest entry runs")
 function(vifault_test name)
-  cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;DEPS;SEPARATE" ${ARGN})
   add_executable(test_${name} ${A_SOURCES})
   target_link_libraries(test_${name} PRIVATE ${A_DEPS} doctest::doctest)
   target_compile_definitions(test_${name} PRIVATE
     VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VIFAULT_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   vifault_setup_target(test_${name})
-  # VIFAULT_TEST_ARGS (a cache variable) passes doctest options to every suite, e.g. the
-  # sanitizer build skips the long cases with --test-case-exclude=slow:*.
-  add_test(NAME ${name} COMMAND test_${name} ${VIFAULT_TEST_ARGS}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 600)
   endif()
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${A_TIMEOUT})
+  set(_exclude ${VIFAULT_TEST_EXCLUDE})
+  set(_entries)
+  foreach(_pair IN LISTS A_SEPARATE)
+    string(FIND "${_pair}" "=" _eq)
+    if(_eq LESS 1)
+      message(FATAL_ERROR "vifault_test(${name}): SEPARATE wants entry=pattern, got '${_pair}'")
+    endif()
+    string(SUBSTRING "${_pair}" 0 ${_eq} _entry)
+    math(EXPR _p0 "${_eq} + 1")
+    string(SUBSTRING "${_pair}" ${_p0} -1 _pattern)
+    list(APPEND _exclude "${_pattern}")
+    # An entry whose cases this build leaves out altogether (e.g. "slow:..." under the
+    # sanitizers) is not registered: it would run nothing.
+    set(_left_out FALSE)
+    foreach(_ex IN LISTS VIFAULT_TEST_EXCLUDE)
+      string(REGEX REPLACE "\\*$" "" _prefix "${_ex}")
+      string(FIND "${_pattern}" "${_prefix}" _at)
+      if(_at EQUAL 0)
+        set(_left_out TRUE)
+      endif()
+    endforeach()
+    if(_left_out)
+      continue()
+    endif()
+    list(APPEND _entries "${_entry}")
+    set(_pattern_${_entry} "${_pattern}")
+  endforeach()
+  list(JOIN _exclude "," _exclude_arg)
+  set(_args)
+  if(_exclude_arg)
+    set(_args "--test-case-exclude=${_exclude_arg}")
+  endif()
+  add_test(NAME ${name} COMMAND test_${name} ${_args} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${A_TIMEOUT} SKIP_RETURN_CODE 77)
+  foreach(_entry IN LISTS _entries)
+    set(_args "--test-case=${_pattern_${_entry}}")
+    if(VIFAULT_TEST_EXCLUDE)
+      list(JOIN VIFAULT_TEST_EXCLUDE "," _ex)
+      list(APPEND _args "--test-case-exclude=${_ex}")
+    endif()
+    add_test(NAME ${name}.${_entry} COMMAND test_${name} ${_args}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(${name}.${_entry} PROPERTIES TIMEOUT ${A_TIMEOUT} SKIP_RETURN_CODE 77)
+  endforeach()
 endfunction()

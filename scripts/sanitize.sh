@@ -19,7 +19,7 @@ configure() {
   CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Sanitize \
     -DVIFAULT_WERROR=OFF -DVIFAULT_BUILD_BENCH=OFF \
     -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
-    '-DVIFAULT_TEST_ARGS=--test-case-exclude=slow:*' >"$build/configure.log" 2>&1 ||
+    '-DVIFAULT_TEST_EXCLUDE=slow:*' >"$build/configure.log" 2>&1 ||
     { cat "$build/configure.log" >&2; echo "sanitize.sh: configure failed" >&2; exit 1; }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the test suites.
 #include <filesystem>
+#include <iostream>
 #include <random>
 #include <string>
 
@@ -28,10 +29,30 @@ struct TempDir {
   }
 };
 
+/// Number of test cases of this executable that skipped (see VIFAULT_SKIP).
+inline int& skipped_cases() {
+  static int n = 0;
+  return n;
+}
+
+/// Ends the running test case as skipped: prints the reason and counts it, so that the
+/// executable exits with 77 when nothing failed, which CTest (SKIP_RETURN_CODE) reports as
+/// skipped, not passed. With VIFAULT_TEST_NO_SKIP=1 in the environment (CI, where everything is
+/// installed) a skip is a failure. A case that may skip gets its own CTest entry
+/// (vifault_test's SEPARATE argument), so that a skip never hides the other cases' results.
+#define VIFAULT_SKIP(reason)                                                  \
+  do {                                                                        \
+    std::cout << "vifault-test: skipped: " << reason << std::endl;            \
+    ++::vifault::test::skipped_cases();                                       \
+    return;                                                                   \
+  } while (0)
+
 /// ../shared beside the repository, or empty if absent (tests then skip).
+#ifdef VIFAULT_SHARED_DIR
 inline std::filesystem::path shared_dir() {
   std::filesystem::path p = VIFAULT_SHARED_DIR;
   return std::filesystem::is_directory(p) ? p : std::filesystem::path();
 }
+#endif
 
 }  // namespace vifault::test
