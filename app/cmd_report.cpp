@@ -20,10 +20,24 @@ std::string report_python() {
   return "python3";
 }
 
+/// The folder holding the files vifault ships beside its binary (scripts/report.py, data/):
+/// $VIFAULT_HOME if set; else <prefix>/share/vifault for an installed binary at <prefix>/bin;
+/// else the source tree the binary was built from.
+fs::path resource_root() {
+  if (const char* h = std::getenv("VIFAULT_HOME")) return h;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path share = exe.parent_path().parent_path() / "share" / "vifault";
+    if (fs::exists(share / "scripts" / "report.py", ec)) return share;
+  }
+  return VIFAULT_SOURCE_DIR;
+}
+
 int make_report(const fs::path& dir, const fs::path& paper) {
   if (!fs::exists(dir / "results.json"))
     throw InputError(dir.string() + ": no results.json (run `vifault campaign` into it first)");
-  const fs::path script = fs::path(VIFAULT_SOURCE_DIR) / "scripts" / "report.py";
+  const fs::path script = resource_root() / "scripts" / "report.py";
   if (!fs::exists(script)) throw RuntimeFailure(script.string() + ": report script not found");
   std::string cmd = shell_quote(report_python()) + " " + shell_quote(script.string()) + " " +
                     shell_quote(dir.string());
@@ -34,7 +48,7 @@ int make_report(const fs::path& dir, const fs::path& paper) {
 }
 
 fs::path default_paper_results() {
-  const fs::path p = fs::path(VIFAULT_SOURCE_DIR) / ".." / "shared" / "paper" / "results.json";
+  const fs::path p = resource_root() / "data" / "paper" / "table1.json";
   return fs::exists(p) ? p.lexically_normal() : fs::path();
 }
 
@@ -44,7 +58,7 @@ void add_report_command(CLI::App& app, Action& action) {
   auto paper = std::make_shared<std::string>();
   cmd->add_option("dir", *dir, "Campaign output folder")->required();
   cmd->add_option("--paper", *paper,
-                  "The paper's results.json to compare with (default ../shared/paper/results.json if present)");
+                  "The paper's numbers to compare with (default data/paper/table1.json)");
   cmd->callback([dir, paper, &action] {
     action = [dir, paper] {
       const fs::path p = paper->empty() ? default_paper_results() : fs::path(*paper);

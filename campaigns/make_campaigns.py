@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes campaigns/paper_table1.json and campaigns/quick.json (run once; the JSON is committed).
 
-Every row of the paper's Table 1 (../shared/paper/results.json) becomes a family of runs here,
+Every row of the paper's Table 1 (data/paper/table1.json) becomes a family of runs here,
 with the choices the paper leaves open written into the file's "choices"."""
 import json
 import os
@@ -103,9 +103,9 @@ base = {
 write("paper_table1.json", dict({"name": "paper_table1"}, **base, families=paper_families()))
 v101 = dict(base)
 v101["description"] = ("The paper's Table 1 on the EuRoC V1_01 trajectory replayed in the simulated "
-                       "room (needs ../shared/trajectories).")
+                       "room (data/trajectories).")
 v101["sequence"] = {"simulate": {"trajectory": {"type": "file",
-                                                "file": "../../shared/trajectories/euroc_V1_01_easy_gt.csv"}}}
+                                                "file": "../data/trajectories/euroc_V1_01_easy_gt.csv"}}}
 write("paper_table1_v101.json", dict({"name": "paper_table1_v101"}, **v101, families=paper_families()))
 
 quick = {

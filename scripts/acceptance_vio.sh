@@ -2,7 +2,7 @@
 # Issue 6's acceptance on simulated feature tracks, widened to 30 runs: feature seeds 1-20 on
 # the default sequence (one IMU noise realization, seed 42) plus seeds 1-10 that also draw
 # their own IMU noise (VIFAULT_ACCEPTANCE_VARY_IMU=1). Each run is the 60 s xr_walk, 200 tracks,
-# 1 px, start from truth, through tests/vio's "slow: acceptance" case.
+# 1 px, start from truth, through tests/vio's "diag: acceptance" case.
 #   scripts/acceptance_vio.sh [BUILD_DIR] [MSCKF_JSON] [FEATURES_JSON] [SET]
 # e.g. scripts/acceptance_vio.sh build '{"max_clones": 20}'. SET "tuning" (default) is the 30
 # runs above, on which the defaults were chosen; "holdout" is 30 runs never used for tuning:
@@ -24,10 +24,10 @@ esac
 bin="$build/tests/vio/test_vio"
 [ -x "$bin" ] || { echo "acceptance_vio.sh: $bin not found (build first: make build)" >&2; exit 2; }
 run() {  # first_seed n_seeds vary_imu tag (test_vio exits 1 when a run misses a limit: counted below)
-  { VIFAULT_ACCEPTANCE=1 VIFAULT_ACCEPTANCE_FIRST_SEED=$1 VIFAULT_ACCEPTANCE_SEEDS=$2 \
+  { VIFAULT_ACCEPTANCE_FIRST_SEED=$1 VIFAULT_ACCEPTANCE_SEEDS=$2 \
     VIFAULT_ACCEPTANCE_VARY_IMU=$3 VIFAULT_ACCEPTANCE_MSCKF="$msckf" \
-    VIFAULT_ACCEPTANCE_FEATURES="$features" "$bin" -tc="slow: acceptance*" 2>&1 || true; } |
-    { grep "^acceptance: seed" || true; } | sed "s/^acceptance: //" |
+    VIFAULT_ACCEPTANCE_FEATURES="$features" "$bin" -tc="diag: acceptance*" 2>&1 || true; } |
+    { grep "^acceptance: diag seed" || true; } | sed "s/^acceptance: diag //" |
     awk -v tag="$4" '{print tag, $2, $4, $6, $8, $10}'
 }
 out=$({ run "$d0" 20 0 default_imu; run "$o0" 10 1 own_imu; })

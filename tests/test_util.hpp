@@ -47,12 +47,4 @@ inline int& skipped_cases() {
     return;                                                                   \
   } while (0)
 
-/// ../shared beside the repository, or empty if absent (tests then skip).
-#ifdef VIFAULT_SHARED_DIR
-inline std::filesystem::path shared_dir() {
-  std::filesystem::path p = VIFAULT_SHARED_DIR;
-  return std::filesystem::is_directory(p) ? p : std::filesystem::path();
-}
-#endif
-
 }  // namespace vifault::test

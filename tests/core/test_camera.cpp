@@ -63,7 +63,7 @@ TEST_CASE("distortion model names") {
   CHECK_THROWS_AS(distortion_model_from_string("fisheye62"), InputError);
 }
 
-// Note: ../shared/rig/README.md says the optical axes point along body x; EuRoC's T_BS puts
+// Note: a description of the rig may say the optical axes point along body x; EuRoC's T_BS puts
 // them along body z (camera z = third column of R_B_C), with image "down" along body -x.
 TEST_CASE("EuRoC rig: stereo baseline about 0.11 m, cameras look along body z") {
   const Pose T_C0_C1 = euroc_cam0().T_B_C.inverse() * euroc_cam1().T_B_C;

@@ -84,12 +84,8 @@ TEST_CASE("EuRoC exact header lines are written") {
 }
 
 TEST_CASE("the reader accepts the recorded EuRoC V1_01 ground truth") {
-  const fs::path shared = test::shared_dir();
-  if (shared.empty()) {
-    MESSAGE("skipped: ../shared is absent");
-    return;
-  }
-  const auto gt = read_groundtruth_csv(shared / "trajectories/euroc_V1_01_easy_gt.csv");
+  const auto gt = read_groundtruth_csv(fs::path(VIFAULT_SOURCE_DIR) /
+                                       "data/trajectories/euroc_V1_01_easy_gt.csv");
   CHECK(gt.size() == 2895);
   CHECK(gt.front().t_ns == 1403715273262142976LL);
   CHECK(gt.front().T_W_B.p.x() == doctest::Approx(0.878895));

@@ -8,7 +8,8 @@ if(_src)
   vifault_setup_target(render_frame_tool)
 
   vifault_test(render SOURCES ${_src} DEPS vifault::render opencv::imgproc opencv::imgcodecs
-               opencv::features2d vifault_test_main)
+               opencv::features2d vifault_test_main
+               SEPARATE "egl=OSMesa and EGL surfaceless*")
   target_include_directories(test_render PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(test_render PRIVATE
     VIFAULT_RENDER_FRAME_TOOL="$<TARGET_FILE:render_frame_tool>")

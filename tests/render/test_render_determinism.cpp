@@ -83,8 +83,7 @@ TEST_CASE("OSMesa and EGL surfaceless images agree within one grey level on aver
   try {
     egl = render::probe_gl_backend(render::GlBackend::kEgl);
   } catch (const RuntimeFailure& e) {
-    MESSAGE("skipped: EGL cannot make a context here: " << e.what());
-    return;
+    VIFAULT_SKIP("EGL cannot make a context here: " << e.what());
   }
   MESSAGE(egl);
   test::TempDir dir("render_egl");

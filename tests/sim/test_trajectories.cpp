@@ -183,16 +183,8 @@ TEST_CASE("xr_walk: head bob near the step frequency while walking") {
 }
 
 TEST_CASE("file trajectory: spline through EuRoC V1_01_easy within 1 cm / 0.5 deg") {
-  const auto dir = vifault::test::shared_dir();
-  if (dir.empty()) {
-    MESSAGE("skipped: ../shared absent");
-    return;
-  }
-  const auto file = dir / "trajectories" / "euroc_V1_01_easy_gt.csv";
-  if (!std::filesystem::exists(file)) {
-    MESSAGE("skipped: " << file << " absent");
-    return;
-  }
+  const std::filesystem::path file =
+      std::filesystem::path(VIFAULT_SOURCE_DIR) / "data/trajectories/euroc_V1_01_easy_gt.csv";
   const auto poses = read_trajectory(file);
   const auto tr = make_file_trajectory(file);
   double max_dp = 0, max_dr = 0;

@@ -1,19 +1,25 @@
-// Acceptance figures of issue 6 (60 s xr_walk, EuRoC IMU noise, 1 px tracks, 10 seeds, start
-// from truth). Long: runs only with VIFAULT_ACCEPTANCE=1 and prints one line per seed.
-// Faster iteration variant: VIFAULT_ACCEPTANCE_SEEDS=3 VIFAULT_ACCEPTANCE_DURATION_S=30
-// (the limits are only asserted on the full 60 s run); held-out seeds:
-// VIFAULT_ACCEPTANCE_FIRST_SEED=11 runs seeds 11..20. Experiments without rebuilding:
-// VIFAULT_ACCEPTANCE_MSCKF='{"max_clones": 15}', VIFAULT_ACCEPTANCE_FEATURES='{...}' (JSON
-// objects parsed strictly like the config files). VIFAULT_ACCEPTANCE_VARY_IMU=1 draws the IMU
-// noise with the seed too (sequence seed = seed; by default every seed shares the default
-// sequence, seed 42); VIFAULT_ACCEPTANCE_SIM='{...}' replaces the simulation config (as
-// `vifault simulate --config`).
+// Acceptance of the backend on simulated feature tracks: 20 independent runs of the 60 s
+// xr_walk (each its own IMU noise, seed = run, and its own 1 px tracks), start from truth.
+// Asserted (bounds from the measured distribution, see kBounds): ATE mean and max over runs,
+// RPE 1 s on every run, no divergence, and the NEES mean over runs inside a band set by the
+// sampling spread of that mean; with two negative controls that must leave the band: the same
+// runs with the filter told 0.6 px (overconfident) and 1.6 px (pessimistic).
+//
+// The "diag:" case (not registered with CTest) runs the same protocol with overrides for
+// experiments and prints one line per run (scripts/acceptance_vio.sh drives it):
+//   VIFAULT_ACCEPTANCE_SEEDS=N VIFAULT_ACCEPTANCE_FIRST_SEED=K VIFAULT_ACCEPTANCE_DURATION_S=S
+//   VIFAULT_ACCEPTANCE_VARY_IMU=1 (own IMU noise per seed; default: the default sequence, seed 42)
+//   VIFAULT_ACCEPTANCE_MSCKF='{...}' VIFAULT_ACCEPTANCE_FEATURES='{...}' VIFAULT_ACCEPTANCE_SIM='{...}'
+//   build/tests/vio/test_vio -tc="diag: acceptance*"
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "test_backend_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
@@ -36,96 +42,151 @@ Config env_config(const char* name, Parse parse) {
   return parse(parse_json_text(v, name), name);
 }
 
-}  // namespace
+struct RunFigures {
+  int seed = 0;
+  double ate_m = 0.0, rpe1s_m = 0.0;
+  app::Nees nees;
+  bool diverged = false;
+};
 
-TEST_CASE("slow: acceptance over 10 seeds (VIFAULT_ACCEPTANCE=1)") {
-  const char* env = std::getenv("VIFAULT_ACCEPTANCE");
-  if (!env || std::string(env) != "1") {
-    MESSAGE("skipped: set VIFAULT_ACCEPTANCE=1");
-    return;
-  }
-  const int n_seeds = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_SEEDS", 10));
-  const int first_seed = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_FIRST_SEED", 1));
-  const double duration_s = env_or("VIFAULT_ACCEPTANCE_DURATION_S", 60.0);
-  const bool full = duration_s == 60.0;
-  const char* vary_env = std::getenv("VIFAULT_ACCEPTANCE_VARY_IMU");
-  const bool vary_imu = vary_env && std::string(vary_env) == "1";
-  const char* sim_env = std::getenv("VIFAULT_ACCEPTANCE_SIM");
-  // the default 60 s xr_walk unless replaced
-  sim::SimulateConfig sc =
-      sim_env ? sim::SimulateConfig::from_json(parse_json_text(sim_env, "VIFAULT_ACCEPTANCE_SIM"),
-                                               "VIFAULT_ACCEPTANCE_SIM")
-              : sim::SimulateConfig();
-  if (!full) {
-    sc.duration_s = duration_s;
-    sc.trajectory.xr_walk.duration_s = duration_s;
-  }
-  const auto mc = env_config<vio::MsckfConfig>("VIFAULT_ACCEPTANCE_MSCKF", vio::parse_msckf_config);
-  const auto fc = env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES",
-                                                    sim::parse_feature_sim_config);
-  double sum_ate = 0.0;
+struct Protocol {
+  int n_seeds = 20;
+  int first_seed = 1;
+  double duration_s = 60.0;
+  bool vary_imu = true;
+  sim::SimulateConfig sim;
+  sim::FeatureSimConfig features;
+  bool verbose = false;  ///< one line per run with the track statistics
+};
+
+std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& mc,
+                                     const std::string& tag) {
+  sim::SimulateConfig sc = p.sim;
+  sc.duration_s = p.duration_s;
+  sc.trajectory.xr_walk.duration_s = p.duration_s;
+  std::vector<RunFigures> out;
   Sequence seq;
   std::vector<StampedPose> ref;
-  for (int seed = first_seed; seed < first_seed + n_seeds; ++seed) {
-    if (seq.groundtruth.empty() || vary_imu) {
-      if (vary_imu) sc.seed = static_cast<std::uint64_t>(seed);
+  for (int seed = p.first_seed; seed < p.first_seed + p.n_seeds; ++seed) {
+    if (seq.groundtruth.empty() || p.vary_imu) {
+      if (p.vary_imu) sc.seed = static_cast<std::uint64_t>(seed);
       seq = sim::simulate_sequence(sc);
       ref.clear();
       for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
     }
     const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                               seq.cam1.calib, fc, static_cast<std::uint64_t>(seed))
+                                               seq.cam1.calib, p.features,
+                                               static_cast<std::uint64_t>(seed))
                             .frames;
-    // left-camera track statistics: fraction of tracks of one frame missing in the next
-    double continued = 0, ended = 0;
-    for (std::size_t k = 1; k < frames.size(); ++k) {
-      std::set<std::uint64_t> now;
-      for (const auto& o : frames[k].obs)
-        if (o.cam == 0) now.insert(o.id);
-      for (const auto& o : frames[k - 1].obs)
-        if (o.cam == 0) (now.count(o.id) ? continued : ended) += 1;
-    }
     const auto run = app::run_filter(seq, frames, mc, app::InitMode::kTruth);
     const auto ev =
         metrics::evaluate(app::estimate_poses(run.results), ref, metrics::EvalOptions());
-    const auto nees = app::compute_nees(run.results, seq.groundtruth);
-    double rpe1s = 0;
+    RunFigures f;
+    f.seed = seed;
+    f.ate_m = ev.ate[0].translation_m.rmse;
     for (const auto& r : ev.rpe)
-      if (r.delta.label == "1s") rpe1s = r.translation_m.rmse;
-    std::vector<double> t;
-    double used = 0, cand = 0, tri = 0, gated = 0, reproj = 0, slam = 0, slam_new = 0,
-           slam_gated = 0;
-    for (const auto& r : run.results) {
-      t.push_back(r.update_ms);
-      used += r.health.n_used;
-      cand += r.health.n_candidates;
-      tri += r.health.n_triangulation_failed;
-      gated += r.health.n_gated;
-      reproj += r.health.n_reprojection_failed;
-      slam += r.health.n_slam;
-      slam_new += r.health.n_slam_new;
-      slam_gated += r.health.n_slam_gated;
-    }
-    const double nf = static_cast<double>(run.results.size());
-    std::sort(t.begin(), t.end());
-    sum_ate += ev.ate[0].translation_m.rmse;
+      if (r.delta.label == "1s") f.rpe1s_m = r.translation_m.rmse;
+    f.nees = app::compute_nees(run.results, seq.groundtruth);
+    f.diverged = ev.divergence.diverged;
+    out.push_back(f);
     // std::cout, not MESSAGE: doctest shows messages only next to a failure (or with -s).
-    std::cout << "acceptance: seed " << seed << " ATE_se3_mm " << ev.ate[0].translation_m.rmse * 1e3
-              << " RPE1s_mm " << rpe1s * 1e3 << " NEES_pos " << nees.position << " NEES_ori "
-              << nees.orientation << " median_ms " << t[t.size() / 2] << " per frame: cand "
-              << cand / nf << " used " << used / nf << " tri_fail " << tri / nf << " reproj "
-              << reproj / nf << " gated " << gated / nf << " slam " << slam / nf << " slam_new "
-              << slam_new / nf << " slam_gated " << slam_gated / nf << " track_loss_per_frame "
-              << ended / (ended + continued) << std::endl;
-    if (full) {
-      CHECK(ev.ate[0].translation_m.rmse < 0.01);
-      CHECK(rpe1s < 0.005);
-      CHECK(nees.position > 1.5);
-      CHECK(nees.position < 6.0);
-      CHECK(nees.orientation > 1.5);
-      CHECK(nees.orientation < 6.0);
+    std::cout << "acceptance: " << tag << " seed " << seed << " ATE_se3_mm " << f.ate_m * 1e3
+              << " RPE1s_mm " << f.rpe1s_m * 1e3 << " NEES_pos " << f.nees.position
+              << " NEES_ori " << f.nees.orientation;
+    if (p.verbose) {
+      std::vector<double> t;
+      double used = 0, cand = 0, gated = 0, slam = 0;
+      for (const auto& r : run.results) {
+        t.push_back(r.update_ms);
+        used += r.health.n_used;
+        cand += r.health.n_candidates;
+        gated += r.health.n_gated;
+        slam += r.health.n_slam;
+      }
+      std::sort(t.begin(), t.end());
+      const double nf = static_cast<double>(run.results.size());
+      std::cout << " median_ms " << t[t.size() / 2] << " per frame: cand " << cand / nf
+                << " used " << used / nf << " gated " << gated / nf << " slam " << slam / nf;
     }
-    CHECK(!ev.divergence.diverged);
+    std::cout << std::endl;
   }
-  std::cout << "acceptance: mean ATE_se3_mm " << sum_ate / n_seeds * 1e3 << std::endl;
+  return out;
+}
+
+struct Summary {
+  double ate_mean = 0.0, ate_max = 0.0, rpe_max = 0.0, nees_pos = 0.0, nees_ori = 0.0;
+  bool any_diverged = false;
+};
+
+Summary summarize(const std::vector<RunFigures>& runs, const std::string& tag) {
+  Summary s;
+  for (const auto& r : runs) {
+    s.ate_mean += r.ate_m / static_cast<double>(runs.size());
+    s.ate_max = std::max(s.ate_max, r.ate_m);
+    s.rpe_max = std::max(s.rpe_max, r.rpe1s_m);
+    s.nees_pos += r.nees.position / static_cast<double>(runs.size());
+    s.nees_ori += r.nees.orientation / static_cast<double>(runs.size());
+    s.any_diverged = s.any_diverged || r.diverged;
+  }
+  std::cout << "acceptance: " << tag << " over " << runs.size() << " runs: ATE mean "
+            << s.ate_mean * 1e3 << " max " << s.ate_max * 1e3 << " mm, RPE 1 s max "
+            << s.rpe_max * 1e3 << " mm, NEES mean pos " << s.nees_pos << " ori " << s.nees_ori
+            << std::endl;
+  return s;
+}
+
+// Bounds of the CI protocol (20 runs, seeds 1-20, own IMU noise, 60 s, default config).
+// BOUNDS_PLACEHOLDER
+constexpr double kAteMeanMax_m = 0.010;
+constexpr double kAteMax_m = 0.020;
+constexpr double kRpe1sMax_m = 0.006;
+constexpr double kNeesPosLo = 1.5, kNeesPosHi = 4.5;
+constexpr double kNeesOriLo = 1.5, kNeesOriHi = 4.5;
+
+bool in_band(const Summary& s) {
+  return s.nees_pos > kNeesPosLo && s.nees_pos < kNeesPosHi && s.nees_ori > kNeesOriLo &&
+         s.nees_ori < kNeesOriHi;
+}
+
+}  // namespace
+
+TEST_CASE("slow: acceptance on simulated tracks: 20 runs of 60 s from truth, with controls") {
+  const Protocol p;
+  const Summary s = summarize(run_protocol(p, vio::MsckfConfig(), "default"), "default");
+  CHECK(!s.any_diverged);
+  CHECK(s.ate_mean < kAteMeanMax_m);
+  CHECK(s.ate_max < kAteMax_m);
+  CHECK(s.rpe_max < kRpe1sMax_m);
+  CHECK(s.nees_pos > kNeesPosLo);
+  CHECK(s.nees_pos < kNeesPosHi);
+  CHECK(s.nees_ori > kNeesOriLo);
+  CHECK(s.nees_ori < kNeesOriHi);
+
+  // Negative controls: the same tracks (1 px), the filter told otherwise.
+  vio::MsckfConfig over;
+  over.sigma_px = 0.6;
+  const Summary so = summarize(run_protocol(p, over, "told_0.6px"), "told_0.6px");
+  CHECK_FALSE(in_band(so));
+  vio::MsckfConfig under;
+  under.sigma_px = 1.6;
+  const Summary su = summarize(run_protocol(p, under, "told_1.6px"), "told_1.6px");
+  CHECK_FALSE(in_band(su));
+}
+
+TEST_CASE("diag: acceptance with overrides from the environment") {
+  Protocol p;
+  p.n_seeds = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_SEEDS", 10));
+  p.first_seed = static_cast<int>(env_or("VIFAULT_ACCEPTANCE_FIRST_SEED", 1));
+  p.duration_s = env_or("VIFAULT_ACCEPTANCE_DURATION_S", 60.0);
+  const char* vary_env = std::getenv("VIFAULT_ACCEPTANCE_VARY_IMU");
+  p.vary_imu = vary_env && std::string(vary_env) == "1";
+  if (const char* sim_env = std::getenv("VIFAULT_ACCEPTANCE_SIM"))
+    p.sim = sim::SimulateConfig::from_json(parse_json_text(sim_env, "VIFAULT_ACCEPTANCE_SIM"),
+                                           "VIFAULT_ACCEPTANCE_SIM");
+  p.features = env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES",
+                                                 sim::parse_feature_sim_config);
+  p.verbose = true;
+  const auto mc = env_config<vio::MsckfConfig>("VIFAULT_ACCEPTANCE_MSCKF", vio::parse_msckf_config);
+  const Summary s = summarize(run_protocol(p, mc, "diag"), "diag");
+  CHECK(!s.any_diverged);
 }

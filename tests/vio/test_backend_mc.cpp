@@ -3,8 +3,9 @@
 // position and yaw errors are random walks), so consistency is judged on the average over runs.
 // A fast check runs in the suite; the long diagnostic below prints the NEES averaged over runs
 // in time bins, split into tilt (world x, y: 2 dof), yaw (world z: 1 dof) and position (3 dof):
-//   VIFAULT_MC=1 VIFAULT_MC_RUNS=20 VIFAULT_MC_DURATION_S=12 VIFAULT_MC_BIN_S=1
-//   VIFAULT_MC_MSCKF='{...}' build/tests/vio/test_vio -tc="slow: Monte Carlo*"
+//   VIFAULT_MC_RUNS=20 VIFAULT_MC_DURATION_S=12 VIFAULT_MC_BIN_S=1
+//   VIFAULT_MC_MSCKF='{...}' build/tests/vio/test_vio -tc="diag: Monte Carlo*"
+// ("diag:" cases are diagnostics that print figures; CTest never runs them.)
 #include <doctest/doctest.h>
 
 #include <cstdio>
@@ -84,12 +85,7 @@ TEST_CASE("filter from truth: consistent over a Monte Carlo of 12 runs") {
   CHECK(m.ori < 4.5);
 }
 
-TEST_CASE("slow: Monte Carlo NEES over time (VIFAULT_MC=1)") {
-  const char* env = std::getenv("VIFAULT_MC");
-  if (!env || std::string(env) != "1") {
-    MESSAGE("skipped: set VIFAULT_MC=1");
-    return;
-  }
+TEST_CASE("diag: Monte Carlo NEES over time") {
   auto env_num = [](const char* name, double def) {
     const char* v = std::getenv(name);
     return v ? std::strtod(v, nullptr) : def;
