@@ -42,6 +42,19 @@ include(VifaultDeps)
 
 enable_testing()
 
+# `cmake --install build --prefix P`: the binary in P/bin, what it reads at run time under
+# P/share/vifault (the report script, default configs, campaigns, fault plans, data/ and the
+# generated industrial room from scenes/). The binary finds them from its own location
+# (core/include/vifault/core/resources.hpp), so the layout bin/ + share/vifault/ is fixed.
+set(VIFAULT_INSTALL_DATADIR share/vifault)
+install(FILES scripts/report.py DESTINATION ${VIFAULT_INSTALL_DATADIR}/scripts)
+install(DIRECTORY configs campaigns plans data DESTINATION ${VIFAULT_INSTALL_DATADIR})
+install(FILES LICENSE CITATION.cff README.md DESTINATION share/doc/vifault)
+file(STRINGS CITATION.cff _cff_version REGEX "^version:")
+if(NOT _cff_version STREQUAL "version: ${PROJECT_VERSION}")
+  message(FATAL_ERROR "CITATION.cff says '${_cff_version}', the project is ${PROJECT_VERSION}")
+endif()
+
 # Dependencies point down this list, never back up (see DESIGN.md).
 foreach(dir core render sim scenes faults metrics vio app bench tests)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
@@ -51,3 +64,8 @@ foreach(dir core render sim scenes faults metrics vio app bench tests)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The installed tree on its own: install into a temporary prefix, hide the source and build
+# trees, run a campaign and a report from another folder (scripts/test_install.sh).
+add_test(NAME install COMMAND ${PROJECT_SOURCE_DIR}/scripts/test_install.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(install PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

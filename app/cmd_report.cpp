@@ -8,6 +8,7 @@
 
 #include "vifault/app/command.hpp"
 #include "vifault/core/error.hpp"
+#include "vifault/core/resources.hpp"
 
 namespace fs = std::filesystem;
 
@@ -20,24 +21,16 @@ std::string report_python() {
   return "python3";
 }
 
-/// The folder holding the files vifault ships beside its binary (scripts/report.py, data/):
-/// $VIFAULT_HOME if set; else <prefix>/share/vifault for an installed binary at <prefix>/bin;
-/// else the source tree the binary was built from.
-fs::path resource_root() {
-  if (const char* h = std::getenv("VIFAULT_HOME")) return h;
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    const fs::path share = exe.parent_path().parent_path() / "share" / "vifault";
-    if (fs::exists(share / "scripts" / "report.py", ec)) return share;
-  }
-  return VIFAULT_SOURCE_DIR;
+/// A file the project ships (report script, the paper's numbers): found beside an installed
+/// binary, else in the source tree this binary was built from (vifault/core/resources.hpp).
+static fs::path shipped_file(const fs::path& relative) {
+  return find_resource(relative, fs::path(VIFAULT_SOURCE_DIR) / relative);
 }
 
 int make_report(const fs::path& dir, const fs::path& paper) {
   if (!fs::exists(dir / "results.json"))
     throw InputError(dir.string() + ": no results.json (run `vifault campaign` into it first)");
-  const fs::path script = resource_root() / "scripts" / "report.py";
+  const fs::path script = shipped_file("scripts/report.py");
   if (!fs::exists(script)) throw RuntimeFailure(script.string() + ": report script not found");
   std::string cmd = shell_quote(report_python()) + " " + shell_quote(script.string()) + " " +
                     shell_quote(dir.string());
@@ -48,12 +41,13 @@ int make_report(const fs::path& dir, const fs::path& paper) {
 }
 
 fs::path default_paper_results() {
-  const fs::path p = resource_root() / "data" / "paper" / "table1.json";
+  const fs::path p = shipped_file("data/paper/table1.json");
   return fs::exists(p) ? p.lexically_normal() : fs::path();
 }
 
 void add_report_command(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("report", "Write figures and DIR/report/index.html for a campaign");
+  auto* cmd =
+      app.add_subcommand("report", "Write figures and DIR/report/index.html for a campaign");
   auto dir = std::make_shared<std::string>();
   auto paper = std::make_shared<std::string>();
   cmd->add_option("dir", *dir, "Campaign output folder")->required();

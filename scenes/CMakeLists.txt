@@ -17,3 +17,5 @@ add_custom_target(industrial_room_scene ALL DEPENDS ${_room}/scene.json)
 if(TARGET vifault_render)
   add_dependencies(vifault_render industrial_room_scene)
 endif()
+# Installed beside the binary, where render's default_scene_path() looks for it.
+install(DIRECTORY ${_room}/ DESTINATION ${VIFAULT_INSTALL_DATADIR}/scenes/industrial_room)

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "vifault/core/error.hpp"
+#include "vifault/core/resources.hpp"
 
 #ifndef VIFAULT_DEFAULT_SCENE
 #error "VIFAULT_DEFAULT_SCENE must be defined by the build"
@@ -18,7 +19,9 @@ GlBackend gl_backend_from_string(const std::string& s) {
   throw InputError("render backend '" + s + "' is not known, expected 'osmesa' or 'egl'");
 }
 
-std::filesystem::path default_scene_path() { return VIFAULT_DEFAULT_SCENE; }
+std::filesystem::path default_scene_path() {
+  return find_resource("scenes/industrial_room/scene.json", VIFAULT_DEFAULT_SCENE);
+}
 
 std::vector<std::string> RenderConfig::validate() const {
   std::vector<std::string> p;
