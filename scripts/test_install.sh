@@ -68,6 +68,22 @@ ls "$tmp/sim/mav0/cam1/data/"*.png >/dev/null || { echo "simulate wrote no image
 [[ -s $tmp/q/report/index.html ]] || { echo "the report wrote no report/index.html" >&2; exit 1; }
 '
 
+# A sanitizer build's suppression files (e.g. LSAN_OPTIONS=suppressions=tests/lsan.supp) lie in
+# the trees about to be hidden: the checks read copies.
+for var in ASAN_OPTIONS LSAN_OPTIONS UBSAN_OPTIONS; do
+  [[ -n ${!var:-} ]] || continue
+  opts=""
+  IFS=: read -ra parts <<<"${!var}"
+  for part in "${parts[@]}"; do
+    if [[ $part == suppressions=* && -f ${part#suppressions=} ]]; then
+      cp "${part#suppressions=}" "$tmp/$var.supp"
+      part=suppressions=$tmp/$var.supp
+    fi
+    opts+=${opts:+:}$part
+  done
+  export "$var=$opts"
+done
+
 hidden=no
 if unshare --user --map-root-user --mount true 2>/dev/null; then
   # Empty folders over the build and the source tree, in this namespace only.
