@@ -1,7 +1,7 @@
 // vifault eval --est EST --ref REF [--align M ...] [--align-first N | --align-window t0:t1]
 //              [--rpe-delta 1f|0.5s|1m ...] [--all-pairs] [--max-dt S] [--offset S]
-//              [--faults EVENTS.csv] [--config OPTIONS.json] --out metrics.json
-//              [--series errors.csv] [--force]
+//              [--convention vifault|evo] [--faults EVENTS.csv] [--config OPTIONS.json]
+//              --out metrics.json [--series errors.csv] [--force]
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -19,7 +19,7 @@ namespace vifault::app {
 namespace {
 
 struct EvalArgs {
-  std::string est, ref, out, series, faults, config, align_window;
+  std::string est, ref, out, series, faults, config, align_window, convention;
   std::vector<std::string> align, rpe_deltas;
   int align_first = 0;
   bool all_pairs = false, force = false;
@@ -42,6 +42,7 @@ metrics::EvalOptions build_options(const EvalArgs& a) {
   if (!a.align.empty()) o.align = a.align;
   if (!a.rpe_deltas.empty()) o.rpe_deltas = a.rpe_deltas;
   if (a.all_pairs) o.rpe_all_pairs = true;
+  if (!a.convention.empty()) o.convention = a.convention;
   if (a.align_first > 0) {
     o.align_fit.mode = "first_n";
     o.align_fit.first_n = a.align_first;
@@ -75,6 +76,9 @@ void print_table(const metrics::Evaluation& ev) {
       std::printf("  scale %.6f", a.alignment.scale);
     std::printf("\n");
   }
+  if (ev.options.convention != "vifault")
+    std::printf("convention %s: RPE after the %s alignment\n", ev.options.convention.c_str(),
+                ev.options.align.front().c_str());
   for (const auto& r : ev.rpe) {
     const std::string name = "RPE " + r.delta.label;
     std::printf("%-12s %10.4f %10.4f %10.4f %10.4f %12.4f %12.4f  (%zu pairs)\n", name.c_str(),
@@ -105,7 +109,7 @@ void add_eval_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<EvalArgs>();
   cmd->add_option("--est", a->est, "Estimated trajectory (TUM, or EuRoC ground-truth CSV)")->required();
   cmd->add_option("--ref", a->ref, "Reference trajectory (TUM, or EuRoC ground-truth CSV)")->required();
-  cmd->add_option("--align", a->align, "Alignment(s): none|se3|sim3|posyaw (repeatable; the first drives growth and fault windows; default se3)");
+  cmd->add_option("--align", a->align, "Alignment(s): none|origin|se3|sim3|posyaw (repeatable; the first drives growth and fault windows; default se3; origin = evo's --align_origin)");
   auto* first = cmd->add_option("--align-first", a->align_first, "Fit the alignment on the first N matched poses only");
   auto* win = cmd->add_option("--align-window", a->align_window, "Fit the alignment on poses in t0:t1 [s after the first reference stamp]");
   first->excludes(win);
@@ -113,6 +117,11 @@ void add_eval_command(CLI::App& app, Action& action) {
   cmd->add_flag("--all-pairs", a->all_pairs, "RPE over all (overlapping) pairs instead of consecutive ones");
   cmd->add_option("--max-dt", a->max_dt_s, "Association tolerance [s] (default 0.01)");
   cmd->add_option("--offset", a->offset_s, "Time offset added to estimate stamps [s] (default 0)");
+  cmd->add_option("--convention", a->convention,
+                  "vifault (default) | evo: evo reproduces evo_ape/evo_rpe exactly: the shorter "
+                  "trajectory is matched into the longer, the RPE is taken after the first "
+                  "--align (as evo_rpe -a / -as / --align_origin, sim3 scale included), and a "
+                  "metre delta walks that aligned estimate's path by evo's rule (docs/metrics.md)");
   cmd->add_option("--growth-window", a->growth_window_s, "Error growth regression window [s] (default 2)");
   cmd->add_option("--divergence-threshold", a->divergence_threshold_m, "Error that counts as divergence [m] (default 10)");
   cmd->add_option("--faults", a->faults, "Fault event log CSV (columns t_ns, fault_id by header)");

@@ -14,6 +14,7 @@ std::string to_string(AlignMethod m) {
     case AlignMethod::se3: return "se3";
     case AlignMethod::sim3: return "sim3";
     case AlignMethod::posyaw: return "posyaw";
+    case AlignMethod::origin: return "origin";
   }
   return "none";
 }
@@ -23,7 +24,9 @@ AlignMethod parse_align_method(const std::string& s, const std::string& where) {
   if (s == "se3") return AlignMethod::se3;
   if (s == "sim3") return AlignMethod::sim3;
   if (s == "posyaw") return AlignMethod::posyaw;
-  throw InputError(where + ": alignment '" + s + "' is not valid, expected none|se3|sim3|posyaw");
+  if (s == "origin") return AlignMethod::origin;
+  throw InputError(where + ": alignment '" + s +
+                   "' is not valid, expected none|origin|se3|sim3|posyaw");
 }
 
 Pose Alignment::apply(const Pose& T) const {
@@ -42,6 +45,11 @@ void check_sizes(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, std
   if (est.size() < min_n)
     throw InputError(std::string(what) + " alignment needs at least " + std::to_string(min_n) +
                      " matched poses, got " + std::to_string(est.size()));
+}
+
+void check_sizes_poses(std::size_t n_est, std::size_t n_ref) {
+  if (n_est != n_ref) throw InputError("origin alignment: pose sets differ in size");
+  if (n_est == 0) throw InputError("origin alignment needs at least 1 matched pose, got 0");
 }
 
 void means(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, Vec3& mu_e, Vec3& mu_r) {
@@ -105,17 +113,41 @@ Alignment align_posyaw(const std::vector<Vec3>& est, const std::vector<Vec3>& re
   return a;
 }
 
+Alignment align_origin(const Pose& T_W_B_est0, const Pose& T_W_B_ref0) {
+  const Pose T_ref_est = T_W_B_ref0 * T_W_B_est0.inverse();
+  Alignment a;
+  a.method = AlignMethod::origin;
+  a.R = T_ref_est.q.toRotationMatrix();
+  a.t = T_ref_est.p;
+  a.n_fit = 1;
+  return a;
+}
+
 Alignment fit_alignment(AlignMethod method, const std::vector<Vec3>& est,
                         const std::vector<Vec3>& ref) {
   switch (method) {
     case AlignMethod::se3: return umeyama(est, ref, false);
     case AlignMethod::sim3: return umeyama(est, ref, true);
     case AlignMethod::posyaw: return align_posyaw(est, ref);
+    case AlignMethod::origin:
+      throw InputError("origin alignment needs the first poses' orientations, not positions only");
     case AlignMethod::none: break;
   }
   Alignment a;
   a.n_fit = est.size();
   return a;
+}
+
+Alignment fit_alignment(AlignMethod method, const std::vector<Pose>& est,
+                        const std::vector<Pose>& ref) {
+  if (method == AlignMethod::origin) {
+    check_sizes_poses(est.size(), ref.size());
+    return align_origin(est.front(), ref.front());
+  }
+  std::vector<Vec3> p_est(est.size()), p_ref(ref.size());
+  for (std::size_t i = 0; i < est.size(); ++i) p_est[i] = est[i].p;
+  for (std::size_t i = 0; i < ref.size(); ++i) p_ref[i] = ref[i].p;
+  return fit_alignment(method, p_est, p_ref);
 }
 
 }  // namespace vifault::metrics

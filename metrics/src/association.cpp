@@ -52,14 +52,31 @@ Association associate(const std::vector<StampedPose>& est, const std::vector<Sta
 
   std::vector<TimeNs> t_est_finite;  // shifted stamps of finite estimates (for coverage)
   t_est_finite.reserve(est.size());
-  for (std::size_t i = 0; i < est.size(); ++i) {
-    const TimeNs t = est[i].t_ns + offset_ns;
-    const bool fin = is_finite(est[i].T);
-    if (fin) t_est_finite.push_back(t);
-    const std::size_t j = nearest(t_ref, t);
-    if (std::llabs(t_ref[j] - t) <= max_dt_ns) {
-      a.pairs.push_back({i, j, fin});
-      if (!fin) ++a.nonfinite;
+  for (std::size_t i = 0; i < est.size(); ++i)
+    if (is_finite(est[i].T)) t_est_finite.push_back(est[i].t_ns + offset_ns);
+
+  if (opts.convention == Convention::evo && est.size() > ref.size()) {
+    // evo matches the shorter trajectory into the longer: each reference stamp to the nearest
+    // shifted estimate stamp (ties to the earlier, as numpy's argmin).
+    std::vector<TimeNs> t_est(est.size());
+    for (std::size_t i = 0; i < est.size(); ++i) t_est[i] = est[i].t_ns + offset_ns;
+    for (std::size_t j = 0; j < ref.size(); ++j) {
+      const std::size_t i = nearest(t_est, t_ref[j]);
+      if (std::llabs(t_est[i] - t_ref[j]) <= max_dt_ns) {
+        const bool fin = is_finite(est[i].T);
+        a.pairs.push_back({i, j, fin});
+        if (!fin) ++a.nonfinite;
+      }
+    }
+  } else {
+    for (std::size_t i = 0; i < est.size(); ++i) {
+      const TimeNs t = est[i].t_ns + offset_ns;
+      const std::size_t j = nearest(t_ref, t);
+      if (std::llabs(t_ref[j] - t) <= max_dt_ns) {
+        const bool fin = is_finite(est[i].T);
+        a.pairs.push_back({i, j, fin});
+        if (!fin) ++a.nonfinite;
+      }
     }
   }
   a.matched = a.pairs.size();

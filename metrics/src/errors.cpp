@@ -17,6 +17,50 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Rotation angle of a unit quaternion [rad], accurate near zero.
 double quat_angle(const Quat& q) { return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())); }
+// evo's filter_pairs_by_path (rel_delta_tol 0.1), operation for operation, so that its
+// threshold and argmin decisions come out the same.
+std::vector<std::pair<std::size_t, std::size_t>> evo_path_pairs(const std::vector<Vec3>& p,
+                                                                double delta, bool all_pairs) {
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  const std::size_t n = p.size();
+  if (n < 2) return pairs;
+  if (!all_pairs) {
+    // Record every pose at which the summed segment lengths reach delta (then restart the sum);
+    // pairs join consecutive recorded poses, so the first pair starts at the first record.
+    std::vector<std::size_t> ids;
+    double path = 0.0;
+    for (std::size_t k = 1; k < n; ++k) {
+      path += (p[k] - p[k - 1]).norm();
+      if (path >= delta) {
+        ids.push_back(k);
+        path = 0.0;
+      }
+    }
+    for (std::size_t m = 1; m < ids.size(); ++m) pairs.emplace_back(ids[m - 1], ids[m]);
+    return pairs;
+  }
+  std::vector<double> dist(n, 0.0);  // cumulative sum of segment lengths (numpy cumsum)
+  for (std::size_t k = 1; k < n; ++k) dist[k] = dist[k - 1] + (p[k - 1] - p[k]).norm();
+  const double tol = delta * 0.1;
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    // |(d_k - d_i) - delta| falls then rises along k (d is non-decreasing), so the first
+    // minimum (numpy's argmin) is found by scanning until the value rises above it.
+    std::size_t best_k = i + 1;
+    double best = std::abs((dist[i + 1] - dist[i]) - delta);
+    for (std::size_t k = i + 2; k < n; ++k) {
+      const double v = std::abs((dist[k] - dist[i]) - delta);
+      if (v < best) {
+        best = v;
+        best_k = k;
+      } else if (v > best) {
+        break;
+      }
+    }
+    if (!(best > tol)) pairs.emplace_back(i, best_k);
+  }
+  return pairs;
+}
+
 }  // namespace
 
 PoseErrors absolute_errors(const std::vector<Pose>& est, const std::vector<Pose>& ref) {
@@ -55,7 +99,9 @@ RpeDelta parse_rpe_delta(const std::string& text, const std::string& where) {
 
 std::vector<std::pair<std::size_t, std::size_t>> select_rpe_pairs(
     const std::vector<TimeNs>& t_ns, const std::vector<Vec3>& p_ref, const RpeDelta& delta,
-    bool all_pairs) {
+    bool all_pairs, Convention convention) {
+  if (delta.unit == DeltaUnit::metres && convention == Convention::evo)
+    return evo_path_pairs(p_ref, delta.value, all_pairs);
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
   const std::size_t n = t_ns.size();
   if (n < 2) return pairs;

@@ -48,7 +48,8 @@ std::vector<std::string> EvalOptions::problems() const {
   };
   finite_ge0(max_dt_s, "max_dt_s");
   if (!std::isfinite(offset_s)) p.push_back("offset_s must be finite");
-  if (align.empty()) p.push_back("align must name at least one method (none|se3|sim3|posyaw)");
+  if (align.empty())
+    p.push_back("align must name at least one method (none|origin|se3|sim3|posyaw)");
   for (std::size_t i = 0; i < align.size(); ++i) {
     const auto& a = align[i];
     for (std::size_t k = 0; k < i; ++k)
@@ -89,6 +90,11 @@ std::vector<std::string> EvalOptions::problems() const {
     p.push_back("fault.recover_factor must be >= 1");
   for (const auto& w : fault_windows)
     if (w.t1_ns < w.t0_ns) p.push_back("fault window '" + w.id + "' ends before it starts");
+  try {
+    parse_convention(convention, "convention");
+  } catch (const InputError& e) {
+    p.push_back(e.what());
+  }
   return p;
 }
 
@@ -145,6 +151,7 @@ EvalOptions parse_eval_options(const Json& j, const std::string& source) {
       o.fault_windows.push_back(fw);
     }
   }
+  r.get_enum("convention", o.convention, {"vifault", "evo"});
   r.finish();
   o.validate(source);
   return o;
@@ -172,6 +179,7 @@ Json to_json(const EvalOptions& o) {
   for (const auto& f : o.fault_windows)
     w.push_back({{"id", f.id}, {"type", f.type}, {"t0_ns", f.t0_ns}, {"t1_ns", f.t1_ns}});
   j["fault_windows"] = w;
+  if (o.convention != "vifault") j["convention"] = o.convention;
   return j;
 }
 
@@ -184,7 +192,8 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
   ev.options = opts;
   ev.options.fault.divergence_threshold_m = opts.divergence_threshold_m;
   ev.t_ref0_ns = ref.front().t_ns;
-  ev.association = associate(est, ref, {opts.max_dt_s, opts.offset_s});
+  const Convention convention = parse_convention(opts.convention, "convention");
+  ev.association = associate(est, ref, {opts.max_dt_s, opts.offset_s, convention});
   const Association& as = ev.association;
   if (as.matched == as.nonfinite) {
     char buf[320];
@@ -199,11 +208,11 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
 
   // Finite matched poses (used by every fit and statistic) and the full matched series.
   std::vector<Pose> P, Q;
-  std::vector<Vec3> p_est, p_ref;
+  std::vector<Vec3> p_ref;
   std::vector<TimeNs> t_fin;
   std::vector<std::size_t> fin_to_all;
   for (auto* v : {&P, &Q}) v->reserve(as.pairs.size());
-  for (auto* v : {&p_est, &p_ref}) v->reserve(as.pairs.size());
+  p_ref.reserve(as.pairs.size());
   t_fin.reserve(as.pairs.size());
   fin_to_all.reserve(as.pairs.size());
   ev.t_ns.reserve(as.pairs.size());
@@ -213,14 +222,13 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
     if (!mp.finite) continue;
     P.push_back(est[mp.est_index].T);
     Q.push_back(ref[mp.ref_index].T);
-    p_est.push_back(P.back().p);
     p_ref.push_back(Q.back().p);
     t_fin.push_back(ref[mp.ref_index].t_ns);
     fin_to_all.push_back(k);
   }
 
   // Poses the alignment is fitted on.
-  std::vector<Vec3> fit_e, fit_r;
+  std::vector<Pose> fit_e, fit_r;
   for (std::size_t i = 0; i < P.size(); ++i) {
     const double t_s = ns_to_s(t_fin[i] - ev.t_ref0_ns);
     const bool use =
@@ -228,11 +236,12 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
         (opts.align_fit.mode == "first_n" && i < static_cast<std::size_t>(opts.align_fit.first_n)) ||
         (opts.align_fit.mode == "window" && t_s >= opts.align_fit.t0_s && t_s <= opts.align_fit.t1_s);
     if (use) {
-      fit_e.push_back(p_est[i]);
-      fit_r.push_back(p_ref[i]);
+      fit_e.push_back(P[i]);
+      fit_r.push_back(Q[i]);
     }
   }
 
+  std::vector<Pose> P_first_aligned;  // the estimate under align[0]
   for (const std::string& name : opts.align) {
     const AlignMethod m = parse_align_method(name, "align");
     AteResult a;
@@ -245,6 +254,7 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
     std::vector<Pose> P_aligned(P.size());
     for (std::size_t i = 0; i < P.size(); ++i) P_aligned[i] = a.alignment.apply(P[i]);
     const PoseErrors fin = absolute_errors(P_aligned, Q);
+    if (ev.ate.empty()) P_first_aligned = P_aligned;
     a.translation_m = compute_stats(fin.translation_m);
     a.rotation_deg = compute_stats(fin.rotation_deg);
     a.errors.translation_m.assign(as.pairs.size(), kNaN);
@@ -256,14 +266,22 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
     ev.ate.push_back(std::move(a));
   }
 
-  // RPE on the unaligned estimate (invariant to an SE(3) alignment; evo's default).
+  // vifault: RPE on the unaligned estimate (invariant to an SE(3) alignment, not to a scale),
+  // metre steps along the reference path. evo: on the estimate under align[0] (scale included),
+  // metre steps along that estimate's path, with evo's pair rules.
+  const bool evo = convention == Convention::evo;
+  const std::vector<Pose>& P_rpe = evo ? P_first_aligned : P;
+  std::vector<Vec3> p_path = p_ref;
+  if (evo)
+    for (std::size_t i = 0; i < P_rpe.size(); ++i) p_path[i] = P_rpe[i].p;
   for (const std::string& d : opts.rpe_deltas) {
     RpeResult r;
     r.delta = parse_rpe_delta(d, "rpe_deltas");
     r.all_pairs = opts.rpe_all_pairs;
-    const auto pairs = select_rpe_pairs(t_fin, p_ref, r.delta, r.all_pairs);
+    if (evo) r.alignment = ev.ate.front().alignment.method;
+    const auto pairs = select_rpe_pairs(t_fin, p_path, r.delta, r.all_pairs, convention);
     r.pairs = pairs.size();
-    const PoseErrors e = relative_errors(P, Q, pairs);
+    const PoseErrors e = relative_errors(P_rpe, Q, pairs);
     r.translation_m = compute_stats(e.translation_m);
     r.rotation_deg = compute_stats(e.rotation_deg);
     ev.rpe.push_back(r);
@@ -323,6 +341,8 @@ Json to_json(const Evaluation& ev) {
                           {"pairs", r.pairs},
                           {"translation_m", stats_json(r.translation_m)},
                           {"rotation_deg", stats_json(r.rotation_deg)}};
+    if (ev.options.convention != "vifault")
+      rpe[r.delta.label]["alignment"] = to_string(r.alignment);
   }
   j["rpe"] = rpe;
   const Growth& g = ev.growth;

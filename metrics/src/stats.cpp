@@ -21,6 +21,7 @@ Stats compute_stats(const std::vector<double>& e) {
   }
   s.mean = sum / n;
   s.rmse = std::sqrt(sum_sq / n);
+  s.sse = sum_sq;
   double var = 0.0;  // two-pass for accuracy
   for (double x : v) var += (x - s.mean) * (x - s.mean);
   s.std = std::sqrt(var / n);

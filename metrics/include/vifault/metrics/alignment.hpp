@@ -12,10 +12,12 @@ enum class AlignMethod {
   se3,     ///< rotation + translation (Umeyama, s = 1)
   sim3,    ///< rotation + translation + scale (Umeyama)
   posyaw,  ///< rotation about the gravity axis z + translation (rpg_trajectory_evaluation)
+  origin,  ///< the rigid motion that puts the first estimate pose on the first reference pose
+           ///< (evo's --align_origin)
 };
 
 std::string to_string(AlignMethod m);
-/// "none" | "se3" | "sim3" | "posyaw"; throws InputError naming `where` otherwise.
+/// "none" | "origin" | "se3" | "sim3" | "posyaw"; throws InputError naming `where` otherwise.
 AlignMethod parse_align_method(const std::string& s, const std::string& where);
 
 /// The similarity that maps estimate world coordinates into the reference world.
@@ -39,8 +41,16 @@ Alignment umeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& ref, bo
 /// s = 1 (rpg_trajectory_evaluation's posyaw). Needs >= 2 points.
 Alignment align_posyaw(const std::vector<Vec3>& est, const std::vector<Vec3>& ref);
 
-/// Dispatches on `method` (none returns the identity with n_fit = est.size()).
+/// evo's origin alignment: T = T_ref0 T_est0^-1 (s = 1, n_fit = 1), so that the aligned first
+/// estimate pose is the first reference pose.
+Alignment align_origin(const Pose& T_W_B_est0, const Pose& T_W_B_ref0);
+
+/// Dispatches on `method` (none returns the identity with n_fit = est.size()). Positions only:
+/// throws InputError for origin, which needs orientations (use the Pose overload).
 Alignment fit_alignment(AlignMethod method, const std::vector<Vec3>& est,
                         const std::vector<Vec3>& ref);
+/// The same on matched poses; origin uses the first pair (at least one).
+Alignment fit_alignment(AlignMethod method, const std::vector<Pose>& est,
+                        const std::vector<Pose>& ref);
 
 }  // namespace vifault::metrics

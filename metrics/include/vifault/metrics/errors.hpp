@@ -7,6 +7,7 @@
 
 #include "vifault/core/lie.hpp"
 #include "vifault/core/time.hpp"
+#include "vifault/metrics/convention.hpp"
 
 namespace vifault::metrics {
 
@@ -33,12 +34,17 @@ struct RpeDelta {
 /// throws InputError naming `where` and the valid forms.
 RpeDelta parse_rpe_delta(const std::string& text, const std::string& where);
 
-/// Index pairs (i, j), i < j, into matched pose lists with stamps t_ns and reference positions
-/// p_ref. Consecutive (all_pairs = false) pairs do not overlap: each pair starts where the
-/// previous one ended, as evo. See docs/metrics.md for the rules of each unit.
+/// Index pairs (i, j), i < j, into matched pose lists with stamps t_ns; `p_path` are the
+/// positions whose path a metre delta walks (evaluate passes the reference positions, or the
+/// aligned estimate's under Convention::evo). Consecutive (all_pairs = false) pairs do not
+/// overlap: each pair starts where the previous one ended, as evo. Metre deltas: vifault's walk
+/// starts its first pair at pose 0; Convention::evo follows evo's filter_pairs_by_path (the first
+/// pair starts at the first pose where the walked path reaches delta; all pairs: the first j
+/// minimising |(d_j - d_i) - delta|). Frames and seconds do not depend on the convention. See
+/// docs/metrics.md for the rules of each unit.
 std::vector<std::pair<std::size_t, std::size_t>> select_rpe_pairs(
-    const std::vector<TimeNs>& t_ns, const std::vector<Vec3>& p_ref, const RpeDelta& delta,
-    bool all_pairs);
+    const std::vector<TimeNs>& t_ns, const std::vector<Vec3>& p_path, const RpeDelta& delta,
+    bool all_pairs, Convention convention = Convention::vifault);
 
 /// E_ij = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j), Q reference, P estimate: translation |E.p| [m] and
 /// rotation angle [deg], one entry per pair.

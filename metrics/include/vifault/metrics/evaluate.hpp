@@ -33,6 +33,9 @@ struct EvalOptions {
   double divergence_threshold_m = 10.0;   ///< translation error that counts as divergence [m]
   FaultWindowOptions fault;               ///< its divergence threshold is set from the above
   std::vector<FaultWindow> fault_windows;  ///< explicit windows (API; merged with a log's)
+  /// "vifault" (default) | "evo": see Convention. Under "evo" the RPE is taken on the estimate
+  /// aligned by align[0], as `evo_rpe` with the matching alignment flag.
+  std::string convention = "vifault";
 
   /// Lists every problem (empty when valid).
   std::vector<std::string> problems() const;
@@ -43,6 +46,8 @@ struct EvalOptions {
 /// Strict parsing: unknown keys are errors. Keys as the member names; "align_fit" and "fault"
 /// are objects; "fault_windows" is a list of {"id", "type", "t0_ns", "t1_ns"}.
 EvalOptions parse_eval_options(const Json& j, const std::string& source);
+/// "convention" is written only when it is not the default, so that default outputs keep the
+/// layout they always had.
 Json to_json(const EvalOptions& o);
 
 struct AteResult {
@@ -55,6 +60,9 @@ struct AteResult {
 struct RpeResult {
   RpeDelta delta;
   bool all_pairs = false;
+  /// The alignment applied to the estimate before the RPE: none under the vifault convention,
+  /// options.align[0] under evo's.
+  AlignMethod alignment = AlignMethod::none;
   std::size_t pairs = 0;
   Stats translation_m;
   Stats rotation_deg;
@@ -87,7 +95,8 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
                     const EvalOptions& opts);
 
 /// Stable layout (docs/metrics.md): schema, options, association, ate.<method>, rpe.<delta>,
-/// growth, fault_windows[], divergence. NaN values are written as null.
+/// growth, fault_windows[], divergence. NaN values are written as null. Under the evo
+/// convention each rpe.<delta> also names its "alignment".
 Json to_json(const Evaluation& ev);
 
 /// Per-pose error series: "t_ns,t_s,finite,<method>_translation_m,<method>_rotation_deg,...".

@@ -15,6 +15,8 @@ struct Stats {
   double std = std::numeric_limits<double>::quiet_NaN();
   double min = std::numeric_limits<double>::quiet_NaN();
   double max = std::numeric_limits<double>::quiet_NaN();
+  /// Sum of squares (evo's `sse`). Not written to metrics.json (its layout is fixed).
+  double sse = std::numeric_limits<double>::quiet_NaN();
   std::size_t count = 0;
 };
 
