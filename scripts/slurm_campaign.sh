@@ -18,8 +18,17 @@ set -euo pipefail
 campaign=${1:?campaign file}
 out=${2:?output folder}
 n=${SLURM_ARRAY_TASK_COUNT:?run as a job array}
-i=${SLURM_ARRAY_TASK_ID:?run as a job array}
-# Array ids may not start at 0: shard index relative to the minimum id.
-i=$(( i - ${SLURM_ARRAY_TASK_MIN:-0} ))
+id=${SLURM_ARRAY_TASK_ID:?run as a job array}
+# The shard index counts the array's tasks from the lowest id, so the ids need not start at 0
+# and may step (--array=1-16, --array=0-30:2, a %limit too); a list of ids (--array=1,4,5)
+# would leave shards out, so it is refused.
+min=${SLURM_ARRAY_TASK_MIN:-0}
+max=${SLURM_ARRAY_TASK_MAX:-$((min + n - 1))}
+step=${SLURM_ARRAY_TASK_STEP:-1}
+if [ $((max - min)) -ne $(((n - 1) * step)) ]; then
+  echo "slurm_campaign.sh: error: --array must be a range A-B or A-B:S (ids $min..$max, $n tasks)" >&2
+  exit 2
+fi
+i=$(((id - min) / step))
 exec "${VIFAULT:-vifault}" campaign "$campaign" --out "$out" --shard "$i/$n" --jobs 1 \
   --cache "${VIFAULT_CACHE:-$out/.cache}"

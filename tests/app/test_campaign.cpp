@@ -1,5 +1,8 @@
-// End-to-end campaign tests: the runner, resume after a kill, sharding through GNU parallel
-// with several local processes, merge, byte-identical results, and campaign file validation.
+// End-to-end campaign tests: the values in results.csv and results.json (each row is what
+// `vifault eval` gives on that run, the baseline is as accurate as measured, a longer camera
+// drop peaks higher, the report's table holds the same numbers), a byte-identical rerun, resume
+// after a kill, the report in headless Chromium, and campaign file validation. Sharding through
+// GNU parallel and a Slurm array: test_scaleout.cpp.
 #include <doctest/doctest.h>
 
 #include <signal.h>
@@ -8,13 +11,18 @@
 
 #include <algorithm>
 #include <chrono>
-#include <set>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include "test_util.hpp"
 #include "vifault/app/campaign.hpp"
+#include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 
@@ -41,8 +49,8 @@ std::string small_campaign(const fs::path& cache) {
     {"family": "camera_drop", "runs": [
       {"label": "10 frames", "params": {"frames": 10},
        "faults": [{"id": "b", "type": "camera_drop", "start": {"time_s": 4}, "duration": {"frames": 10}}]},
-      {"label": "30 frames", "params": {"frames": 30},
-       "faults": [{"id": "b", "type": "camera_drop", "start": {"time_s": 4}, "duration": {"frames": 30}}]}]},
+      {"label": "50 frames", "params": {"frames": 50},
+       "faults": [{"id": "b", "type": "camera_drop", "start": {"time_s": 4}, "duration": {"frames": 50}}]}]},
     {"family": "imu_noise", "stochastic": true, "runs": [
       {"label": "5x", "params": {"factor": 5},
        "faults": [{"id": "n", "type": "imu_noise", "start": {"time_s": 4}, "duration": {"samples": 200}, "factor": 5}]}]},
@@ -54,6 +62,189 @@ std::string small_campaign(const fs::path& cache) {
 }
 
 std::string exe() { return VIFAULT_EXE; }
+
+// One CSV record, with RFC 4180 quoting (results.csv quotes its params field).
+std::vector<std::string> csv_record(const std::string& line) {
+  std::vector<std::string> out(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        out.back() += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        out.back() += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return out;
+}
+
+// results.csv as rows of named fields.
+std::vector<std::map<std::string, std::string>> read_results_csv(const fs::path& file) {
+  std::istringstream in(read_text_file(file));
+  std::string line;
+  std::getline(in, line);
+  const auto header = csv_record(line);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    const auto f = csv_record(line);
+    REQUIRE_MESSAGE(f.size() == header.size(), "results.csv: " << line);
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < f.size(); ++i) row[header[i]] = f[i];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// A number as results.csv prints it (6 significant digits; empty when not a number).
+std::string printed(const Json& v) {
+  if (!v.is_number()) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v.get<double>());
+  return buf;
+}
+
+double number(const Json& j, const std::string& ptr) {
+  const Json::json_pointer p(ptr);
+  return j.contains(p) && j.at(p).is_number() ? j.at(p).get<double>() : std::nan("");
+}
+
+// The columns of results.csv and where `vifault eval` puts each (docs/campaigns.md), for the
+// campaign's metric settings (align se3, rpe_delta 1s). Against the truth, `vifault run --eval`
+// scored the poses in memory while `vifault eval` reads estimate.tum, which holds them to 9
+// decimals: positions within 0.5 nm, quaternion components within 5e-10, so each rotation within
+// 2e-9 rad, and the alignment fitted to the rounded positions turns by a few 1e-9 rad more. The
+// tolerance is what that rounding can move each metric by: lengths 1e-8 m (the alignment's turn
+// times a lever arm of a few metres), rates 2e-8 m/s (a regression slope over 2 s windows weighs
+// an error change by at most 1.5/s), angles 1e-6 deg (about 5e-9 rad doubled); counts, times on
+// the frame grid and flags are exact. Measured over the 6 runs: at most 4.9e-10 m, 1.3e-10 m/s
+// and 2.9e-7 deg apart.
+struct Column {
+  std::string name, pointer;
+  double tolerance;
+};
+const std::vector<Column> kTruthColumns = {
+    {"ate_m", "/ate/se3/translation_m/mean", 1e-8},
+    {"ate_rmse_m", "/ate/se3/translation_m/rmse", 1e-8},
+    {"ate_rot_deg", "/ate/se3/rotation_deg/mean", 1e-6},
+    {"rpe_m", "/rpe/1s/translation_m/mean", 1e-8},
+    {"rpe_rot_deg", "/rpe/1s/rotation_deg/mean", 1e-6},
+    {"growth_mean_m_s", "/growth/rate_mean_m_per_s", 2e-8},
+    {"growth_peak_m_s", "/growth/rate_peak_m_per_s", 2e-8},
+    {"final_error_m", "/growth/final_error_m", 1e-8},
+    {"recovery_s", "/fault_windows/0/time_to_recover_s", 0},
+    {"coverage", "/association/coverage", 0}};
+// Against the baseline run the campaign itself runs `vifault eval` on the written estimates:
+// exact.
+const std::vector<Column> kBaselineColumns = {
+    {"ate_vs_baseline_m", "/ate/se3/translation_m/mean", 0},
+    {"rpe_vs_baseline_m", "/rpe/1s/translation_m/mean", 0}};
+
+// Half a unit in the last of the 6 significant digits results.csv prints.
+double half_last_digit(double v) {
+  if (v == 0 || !std::isfinite(v)) return 0;
+  return 0.5 * std::pow(10.0, std::floor(std::log10(std::fabs(v))) - 5);
+}
+
+const std::string kDash = "\xE2\x80\x93";  // the en dash the report prints for "no number"
+
+// A length as the report prints it (scripts/report.py fmt_m).
+std::string report_length(double v) {
+  if (std::isnan(v)) return kDash;
+  char buf[48];
+  if (std::fabs(v) < 1.0)
+    std::snprintf(buf, sizeof buf, "%.2f cm", 100 * v);
+  else
+    std::snprintf(buf, sizeof buf, "%.2f m", v);
+  return buf;
+}
+
+double median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+}
+
+double csv_number(const std::string& s) { return s.empty() ? std::nan("") : std::stod(s); }
+
+std::string html_unescape(std::string s) {
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&#x27;", "'"}, {"&amp;", "&"}})
+    for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
+      s.replace(p, from.size(), to);
+  return s;
+}
+
+// The cells of the report's results table ("Results beside the paper"), one row per run label.
+std::vector<std::vector<std::string>> report_table(const std::string& html) {
+  const auto start = html.find("<h2>Results beside the paper</h2>");
+  REQUIRE(start != std::string::npos);
+  const auto end = html.find("</table>", start);
+  REQUIRE(end != std::string::npos);
+  const std::string table = html.substr(start, end - start);
+  std::vector<std::vector<std::string>> rows;
+  for (auto tr = table.find("<tr>"); tr != std::string::npos; tr = table.find("<tr>", tr + 1)) {
+    const auto tr_end = table.find("</tr>", tr);
+    const std::string row = table.substr(tr, tr_end - tr);
+    std::vector<std::string> cells;
+    for (auto td = row.find("<td"); td != std::string::npos; td = row.find("<td", td + 1)) {
+      const auto open_end = row.find('>', td) + 1;
+      cells.push_back(html_unescape(row.substr(open_end, row.find("</td>", open_end) - open_end)));
+    }
+    if (!cells.empty()) rows.push_back(cells);  // the header row has <th> cells only
+  }
+  return rows;
+}
+
+// The table the report must show for these results.csv rows: per family (the baseline first,
+// then in order of appearance) and label, the median over seeds and the min-max spread.
+std::vector<std::vector<std::string>> expected_report_table(
+    const std::vector<std::map<std::string, std::string>>& rows) {
+  std::vector<std::string> families = {"baseline"};
+  for (const auto& r : rows)
+    if (std::find(families.begin(), families.end(), r.at("family")) == families.end())
+      families.push_back(r.at("family"));
+  std::vector<std::vector<std::string>> table;
+  for (const auto& fam : families) {
+    std::vector<std::string> labels;
+    for (const auto& r : rows)
+      if (r.at("family") == fam &&
+          std::find(labels.begin(), labels.end(), r.at("label")) == labels.end())
+        labels.push_back(r.at("label"));
+    for (const auto& lab : labels) {
+      std::vector<double> ate_b, rpe_b, ate;
+      int diverged = 0;
+      for (const auto& r : rows) {
+        if (r.at("family") != fam || r.at("label") != lab) continue;
+        ate_b.push_back(csv_number(r.at("ate_vs_baseline_m")));
+        rpe_b.push_back(csv_number(r.at("rpe_vs_baseline_m")));
+        ate.push_back(csv_number(r.at("ate_m")));
+        diverged += r.at("diverged") == "true";
+      }
+      const std::size_t n = ate.size();
+      std::string ate_cell = report_length(median(ate_b));
+      if (n > 1)
+        ate_cell += " (" + report_length(*std::min_element(ate_b.begin(), ate_b.end())) +
+                    kDash + report_length(*std::max_element(ate_b.begin(), ate_b.end())) + ")";
+      table.push_back({fam, lab, std::to_string(n), ate_cell, report_length(median(rpe_b)),
+                       report_length(median(ate)), kDash, kDash,
+                       std::to_string(diverged) + "/" + std::to_string(n)});
+    }
+  }
+  return table;
+}
 
 }  // namespace
 
@@ -111,7 +302,7 @@ TEST_CASE("the shipped campaigns parse and hold every family of the paper's Tabl
   CHECK(all.runs.size() == 1 + 2 * 20);
 }
 
-TEST_CASE("slow: campaign runs, resumes after a kill, and shards through GNU parallel give identical results") {
+TEST_CASE("slow: campaign results are what vifault eval gives; a rerun and a resume after a kill reproduce them") {
   test::TempDir d("camp");
   const fs::path camp = d.path / "small.json";
   write_text_file(camp, small_campaign(d.path / "cache"));
@@ -125,7 +316,123 @@ TEST_CASE("slow: campaign runs, resumes after a kill, and shards through GNU par
   const std::string results_a = read_text_file(a / "results.csv");
   // 1 baseline + 2 camera_drop + 2 seeds of imu_noise + 1 dropout = 6 runs (+ header).
   CHECK(std::count(results_a.begin(), results_a.end(), '\n') == 7);
-  CHECK(results_a.find("baseline") != std::string::npos);
+
+  // 1a. Every row is what `vifault eval` gives on that run's folder with the campaign's metric
+  // settings: against the ground truth of the sequence, with the run's fault event log, and
+  // against the baseline's estimate (association tolerance half the 20 Hz frame spacing, as the
+  // campaign scores). results.json holds the same doubles, results.csv prints them to 6 digits.
+  const auto spec = app::load_campaign(camp);
+  const auto rows = read_results_csv(a / "results.csv");
+  const Json res = load_json_file(a / "results.json");
+  REQUIRE(rows.size() == spec.runs.size());
+  REQUIRE(res["runs"].size() == spec.runs.size());
+  std::string seq = read_text_file(a / "sequence.txt");
+  seq.erase(std::remove(seq.begin(), seq.end(), '\n'), seq.end());
+  const fs::path gt = fs::path(seq) / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  const fs::path base_est = a / "runs" / "baseline" / "estimate.tum";
+  std::map<std::string, Json> vs_truth;
+  for (std::size_t i = 0; i < spec.runs.size(); ++i) {
+    const auto& run = spec.runs[i];
+    const auto& row = rows[i];
+    const Json& jrow = res["runs"][i];
+    INFO("run " << run.id);
+    REQUIRE(row.at("id") == run.id);
+    REQUIRE(jrow.at("id") == run.id);
+    const fs::path dir = a / "runs" / app::run_dir_name(run);
+    const fs::path est = dir / "estimate.tum";
+    const fs::path m_truth = d.path / "eval" / (app::run_dir_name(run) + ".truth.json");
+    const fs::path m_base = d.path / "eval" / (app::run_dir_name(run) + ".baseline.json");
+    fs::create_directories(m_truth.parent_path());
+    std::string faults;
+    if (fs::exists(dir / "fault_events.csv")) faults = " --faults " + (dir / "fault_events.csv").string();
+    REQUIRE(sh(exe() + " eval --est " + est.string() + " --ref " + gt.string() +
+               " --align se3 --rpe-delta 1s" + faults + " --out " + m_truth.string() +
+               " >/dev/null 2>&1") == 0);
+    REQUIRE(sh(exe() + " eval --est " + est.string() + " --ref " + base_est.string() +
+               " --align se3 --rpe-delta 1s --max-dt 0.025 --out " + m_base.string() +
+               " >/dev/null 2>&1") == 0);
+    const Json e_truth = load_json_file(m_truth);
+    const Json e_base = load_json_file(m_base);
+    vs_truth[run.id] = e_truth;
+    auto check_column = [&](const Column& col, const Json& eval) {
+      const Json::json_pointer p(col.pointer);
+      const Json v = eval.contains(p) ? eval.at(p) : Json();
+      INFO("column " << col.name << " (eval " << col.pointer << " = " << v.dump() << ")");
+      if (!v.is_number() || col.tolerance == 0) {
+        CHECK(row.at(col.name) == printed(v));
+        CHECK(jrow.at(col.name) == (v.is_number() ? v : Json()));
+        return;
+      }
+      REQUIRE(jrow.at(col.name).is_number());
+      REQUIRE_FALSE(row.at(col.name).empty());
+      const double want = v.get<double>();
+      CHECK(std::fabs(jrow.at(col.name).get<double>() - want) <= col.tolerance);
+      const double shown = std::stod(row.at(col.name));
+      CHECK(std::fabs(shown - want) <= half_last_digit(shown) + col.tolerance);
+      // results.csv prints results.json's number.
+      CHECK(row.at(col.name) == printed(jrow.at(col.name)));
+    };
+    for (const auto& col : kTruthColumns) check_column(col, e_truth);
+    for (const auto& col : kBaselineColumns) check_column(col, e_base);
+    // What `vifault run --eval` wrote into the run's folder is what results.json holds.
+    const Json m_run = load_json_file(dir / "metrics.json");
+    for (const auto& col : kTruthColumns) {
+      const Json::json_pointer p(col.pointer);
+      CHECK_MESSAGE(jrow.at(col.name) == (m_run.contains(p) && m_run.at(p).is_number() ? m_run.at(p) : Json()),
+                    col.name);
+    }
+    const bool diverged = e_truth["divergence"]["diverged"].get<bool>();
+    CHECK(row.at("diverged") == (diverged ? "true" : "false"));
+    CHECK(jrow.at("diverged") == diverged);
+    CHECK(row.at("family") == run.family);
+    CHECK(row.at("label") == run.label);
+    CHECK(row.at("seed") == std::to_string(run.seed));
+    CHECK(Json::parse(row.at("params")) == run.params);
+  }
+
+  // 1b. The fault-free baseline: finite and as accurate as measured. Measured: ATE 2.34 mm
+  // (8 s, simulated tracks, truth init); a broken filter or alignment is off by far more than
+  // the band, whose lower edge catches an estimate scored against itself.
+  const double base_ate_m = csv_number(rows[0].at("ate_m"));
+  CHECK(rows[0].at("id") == "baseline");
+  CHECK(std::isfinite(base_ate_m));
+  CHECK(base_ate_m > 0.0012);
+  CHECK(base_ate_m < 0.0035);
+  CHECK(rows[0].at("diverged") == "false");
+  CHECK(csv_number(rows[0].at("ate_vs_baseline_m")) < 1e-9);  // the baseline against itself
+
+  // 1c. A longer camera drop peaks higher: the VIO dead-reckons on the IMU alone through the
+  // blackout, and the first 10 frames of both drops are the same. Measured peak error in the
+  // fault window: 3.7 mm for 10 frames, 27.6 mm for 50 frames, the latter at the end of the
+  // blackout (6.5 s; the drop covers 4.0-6.45 s).
+  {
+    const Json& d10 = vs_truth.at("camera_drop/10 frames");
+    const Json& d50 = vs_truth.at("camera_drop/50 frames");
+    const double peak10_m = number(d10, "/fault_windows/0/peak_m");
+    const double peak50_m = number(d50, "/fault_windows/0/peak_m");
+    CHECK(number(d50, "/fault_windows/0/t1_s") - number(d50, "/fault_windows/0/t0_s") ==
+          doctest::Approx(2.45));
+    CHECK(std::isfinite(peak10_m));
+    CHECK(peak50_m >= peak10_m);
+    const double peak50_t_s = number(d50, "/fault_windows/0/peak_t_s");
+    CHECK(peak50_t_s >= 4.0);
+    CHECK(peak50_t_s <= 6.45 + 0.5);
+  }
+
+  // 1d. The report's table holds the numbers of results.csv (median over seeds, spread,
+  // diverged count), as the page prints them.
+  REQUIRE(sh(exe() + " report " + a.string() + " >" + (d.path / "report.log").string() +
+             " 2>&1") == 0);
+  const auto shown = report_table(read_text_file(a / "report" / "index.html"));
+  const auto expected = expected_report_table(rows);
+  CHECK(shown.size() == 5);  // baseline, 2 camera drops, imu_noise (2 seeds), imu_dropout
+  REQUIRE(shown.size() == expected.size());
+  for (std::size_t i = 0; i < shown.size(); ++i) {
+    std::string got, want;
+    for (const auto& c : shown[i]) got += c + " | ";
+    for (const auto& c : expected[i]) want += c + " | ";
+    CHECK(got == want);
+  }
 
   // 2. Rerun from scratch reproduces results.csv byte for byte.
   const fs::path b = d.path / "b";
@@ -160,17 +467,6 @@ TEST_CASE("slow: campaign runs, resumes after a kill, and shards through GNU par
              " --jobs 2 >/dev/null 2>&1") == 0);
   CHECK(read_text_file(c / "results.csv") == results_a);
 
-  // 4. Three shards as separate local processes through GNU parallel, then merge.
-  if (sh("command -v parallel >/dev/null 2>&1") != 0) {
-    MESSAGE("skipped the GNU parallel part: `parallel` is not installed");
-    return;
-  }
-  const fs::path s = d.path / "s";
-  const std::string cmd = "VIFAULT=" + exe() + " " + env + std::string(VIFAULT_SOURCE_DIR) +
-                          "/scripts/parallel_campaign.sh " + camp.string() + " " + s.string() +
-                          " 3 -j3 >/dev/null 2>&1";
-  REQUIRE(sh(cmd) == 0);
-  CHECK(read_text_file(s / "results.csv") == results_a);
 }
 
 namespace {
@@ -184,10 +480,8 @@ std::string find_chromium() {
 
 TEST_CASE("slow: the report page renders in headless Chromium and every figure loads") {
   const std::string browser = find_chromium();
-  if (browser.empty()) {
-    MESSAGE("skipped: no headless Chromium (scripts/install_deps.sh installs chromium-headless-shell)");
-    return;
-  }
+  if (browser.empty())
+    VIFAULT_SKIP("no headless Chromium (scripts/install_deps.sh installs chromium-headless-shell)");
   test::TempDir d("report");
   const fs::path camp = d.path / "small.json";
   write_text_file(camp, small_campaign(d.path / "cache"));
