@@ -23,13 +23,16 @@ using namespace vifault;
 
 namespace {
 
-// Bounds: BOUNDS_PLACEHOLDER
-constexpr double kAteBound_m = 0.05;
-constexpr double kRpe1sBound_m = 0.02;
+// Bounds from the measured spread (gcc 12 Release, AVX2; seeds 1-5 of this case): ATE se3
+// 3.7-6.5 mm (mean 5.0, sd 1.0), RPE 1 s 4.0-6.6 mm (mean 5.2, sd 1.0); the bounds are the
+// mean plus about 4 sd. The vision-off control: ATE 0.69-1.54 m, RPE 1 s 0.18-0.38 m. CI runs
+// seed 1 (5.3 / 5.2 mm).
+constexpr double kAteBound_m = 0.009;
+constexpr double kRpe1sBound_m = 0.010;
 
 struct RenderedResult {
-  double ate_m = 0.0;      ///< ATE se3 translation RMSE
-  double rpe1s_m = 0.0;    ///< RPE over 1 s, translation RMSE
+  double ate_m = 0.0;    ///< ATE se3 translation RMSE
+  double rpe1s_m = 0.0;  ///< RPE over 1 s, translation RMSE
   bool diverged = false;
   std::size_t n_init = 0;  ///< frames with an initialized estimate
 };
@@ -50,9 +53,8 @@ RenderedResult score(const Sequence& seq, const app::RunOutput& out) {
 /// Renders frame i of the sequence on demand (both cameras once), with the per-frame noise seed
 /// that `vifault simulate` uses.
 app::ImageLoader rendered_loader(const Sequence& seq, std::uint64_t seed) {
-  auto renderer =
-      std::make_shared<render::StereoRenderer>(render::RenderConfig{}, seq.cam0.calib,
-                                               seq.cam1.calib);
+  auto renderer = std::make_shared<render::StereoRenderer>(render::RenderConfig{}, seq.cam0.calib,
+                                                           seq.cam1.calib);
   auto cache_i = std::make_shared<std::size_t>(static_cast<std::size_t>(-1));
   auto cache = std::make_shared<render::StereoImages>();
   return [&seq, seed, renderer, cache_i, cache](int cam, std::size_t i) -> cv::Mat {
@@ -83,20 +85,22 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
     sc.duration_s = 20.0;
     sc.trajectory.xr_walk.duration_s = 20.0;
     sc.seed = seed;
-    const Sequence seq = sim::simulate_sequence(sc);
+    Sequence seq = sim::simulate_sequence(sc);
+    seq.has_images = true;  // rendered on demand by the loader below
     app::RunConfig cfg;
     app::RunOptions opt;
     opt.frontend = "images";
     opt.init = app::InitMode::kStatic;
     opt.seed = seed;
-    const auto with_vision = score(
-        seq, app::run_sequence(seq, cfg, opt, nullptr, rendered_loader(seq, sc.seed)));
+    const auto with_vision =
+        score(seq, app::run_sequence(seq, cfg, opt, nullptr, rendered_loader(seq, sc.seed)));
     // Negative control: the same run with every image uniform grey (no corners, nothing to
     // track), i.e. the filter on the IMU alone after its static start.
-    const cv::Mat grey(seq.cam0.calib.model.height(), seq.cam0.calib.model.width(), CV_8UC1, cv::Scalar(128));
-    const auto imu_only = score(
-        seq, app::run_sequence(seq, cfg, opt, nullptr,
-                               [&grey](int, std::size_t) { return grey.clone(); }));
+    const cv::Mat grey(seq.cam0.calib.model.height(), seq.cam0.calib.model.width(), CV_8UC1,
+                       cv::Scalar(128));
+    const auto imu_only =
+        score(seq, app::run_sequence(seq, cfg, opt, nullptr,
+                                     [&grey](int, std::size_t) { return grey.clone(); }));
     std::cout << "acceptance rendered: seed " << seed << " ATE_se3_mm " << with_vision.ate_m * 1e3
               << " RPE1s_mm " << with_vision.rpe1s_m * 1e3 << " diverged " << with_vision.diverged
               << " initialized " << with_vision.n_init << "/" << seq.cam0.t_ns.size()

@@ -9,8 +9,8 @@
 // experiments and prints one line per run (scripts/acceptance_vio.sh drives it):
 //   VIFAULT_ACCEPTANCE_SEEDS=N VIFAULT_ACCEPTANCE_FIRST_SEED=K VIFAULT_ACCEPTANCE_DURATION_S=S
 //   VIFAULT_ACCEPTANCE_VARY_IMU=1 (own IMU noise per seed; default: the default sequence, seed 42)
-//   VIFAULT_ACCEPTANCE_MSCKF='{...}' VIFAULT_ACCEPTANCE_FEATURES='{...}' VIFAULT_ACCEPTANCE_SIM='{...}'
-//   build/tests/vio/test_vio -tc="diag: acceptance*"
+//   VIFAULT_ACCEPTANCE_MSCKF='{...}' VIFAULT_ACCEPTANCE_FEATURES='{...}'
+//   VIFAULT_ACCEPTANCE_SIM='{...}' build/tests/vio/test_vio -tc="diag: acceptance*"
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -74,10 +74,10 @@ std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& 
       ref.clear();
       for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
     }
-    const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                               seq.cam1.calib, p.features,
-                                               static_cast<std::uint64_t>(seed))
-                            .frames;
+    const auto frames =
+        sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib,
+                               p.features, static_cast<std::uint64_t>(seed))
+            .frames;
     const auto run = app::run_filter(seq, frames, mc, app::InitMode::kTruth);
     const auto ev =
         metrics::evaluate(app::estimate_poses(run.results), ref, metrics::EvalOptions());
@@ -91,8 +91,8 @@ std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& 
     out.push_back(f);
     // std::cout, not MESSAGE: doctest shows messages only next to a failure (or with -s).
     std::cout << "acceptance: " << tag << " seed " << seed << " ATE_se3_mm " << f.ate_m * 1e3
-              << " RPE1s_mm " << f.rpe1s_m * 1e3 << " NEES_pos " << f.nees.position
-              << " NEES_ori " << f.nees.orientation;
+              << " RPE1s_mm " << f.rpe1s_m * 1e3 << " NEES_pos " << f.nees.position << " NEES_ori "
+              << f.nees.orientation;
     if (p.verbose) {
       std::vector<double> t;
       double used = 0, cand = 0, gated = 0, slam = 0;
@@ -105,8 +105,8 @@ std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& 
       }
       std::sort(t.begin(), t.end());
       const double nf = static_cast<double>(run.results.size());
-      std::cout << " median_ms " << t[t.size() / 2] << " per frame: cand " << cand / nf
-                << " used " << used / nf << " gated " << gated / nf << " slam " << slam / nf;
+      std::cout << " median_ms " << t[t.size() / 2] << " per frame: cand " << cand / nf << " used "
+                << used / nf << " gated " << gated / nf << " slam " << slam / nf;
     }
     std::cout << std::endl;
   }
@@ -135,17 +135,23 @@ Summary summarize(const std::vector<RunFigures>& runs, const std::string& tag) {
   return s;
 }
 
-// Bounds of the CI protocol (20 runs, seeds 1-20, own IMU noise, 60 s, default config).
-// BOUNDS_PLACEHOLDER
-constexpr double kAteMeanMax_m = 0.010;
-constexpr double kAteMax_m = 0.020;
-constexpr double kRpe1sMax_m = 0.006;
-constexpr double kNeesPosLo = 1.5, kNeesPosHi = 4.5;
-constexpr double kNeesOriLo = 1.5, kNeesOriHi = 4.5;
+// Bounds of the CI protocol (20 runs, seeds 1-20, own IMU noise, 60 s, default config), from
+// its measured distribution (gcc 12 Release, AVX2): ATE 4.0-12.0 mm, mean 7.12, standard
+// deviation of the mean 0.49; RPE 1 s 2.88-3.93 mm, mean 3.50, sd 0.24; NEES over runs: position
+// mean 2.78 (per-run sd 1.61, sd of the mean 0.36), orientation 2.91 (sd 1.30, of the mean 0.29).
+// The NEES bands are the ideal 3 (3 dof) plus or minus three standard deviations of the mean of
+// 20 runs. Measured controls: told 0.6 px, position NEES 15.8, ATE mean 157 mm, RPE 1 s up to
+// 48 mm; told 1.6 px, position NEES 1.38 (below the band), ATE mean 7.6 mm. The orientation NEES
+// hardly depends on the pixel sigma (3.47 and 2.54 for the controls: the gyro sets the attitude
+// error), so the controls are judged on the position band.
+constexpr double kAteMeanMax_m = 0.0086;  // mean + 3 sd of the mean
+constexpr double kAteMax_m = 0.015;       // mean + 3.6 per-run sd
+constexpr double kRpe1sMax_m = 0.0045;    // mean + 4 per-run sd
+constexpr double kNeesPosLo = 3.0 - 3 * 0.36, kNeesPosHi = 3.0 + 3 * 0.36;
+constexpr double kNeesOriLo = 3.0 - 3 * 0.29, kNeesOriHi = 3.0 + 3 * 0.29;
 
-bool in_band(const Summary& s) {
-  return s.nees_pos > kNeesPosLo && s.nees_pos < kNeesPosHi && s.nees_ori > kNeesOriLo &&
-         s.nees_ori < kNeesOriHi;
+bool position_in_band(const Summary& s) {
+  return s.nees_pos > kNeesPosLo && s.nees_pos < kNeesPosHi;
 }
 
 }  // namespace
@@ -166,11 +172,13 @@ TEST_CASE("slow: acceptance on simulated tracks: 20 runs of 60 s from truth, wit
   vio::MsckfConfig over;
   over.sigma_px = 0.6;
   const Summary so = summarize(run_protocol(p, over, "told_0.6px"), "told_0.6px");
-  CHECK_FALSE(in_band(so));
+  CHECK_FALSE(position_in_band(so));
+  CHECK(so.ate_mean > kAteMeanMax_m);
+  CHECK(so.rpe_max > kRpe1sMax_m);
   vio::MsckfConfig under;
   under.sigma_px = 1.6;
   const Summary su = summarize(run_protocol(p, under, "told_1.6px"), "told_1.6px");
-  CHECK_FALSE(in_band(su));
+  CHECK_FALSE(position_in_band(su));
 }
 
 TEST_CASE("diag: acceptance with overrides from the environment") {

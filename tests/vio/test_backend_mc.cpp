@@ -68,12 +68,14 @@ McResult monte_carlo(int runs, double duration_s, double bin_s, const vio::Msckf
 
 }  // namespace
 
-TEST_CASE("filter from truth: consistent over a Monte Carlo of 12 runs") {
-  // 12 runs of 10 s with the default config. Measured (gcc Release, 16 runs): mean NEES
-  // position 2.3, orientation 2.9, single runs 0.9-7.2; the mean of 12 runs of a consistent
-  // filter has a standard deviation of about 0.4. A filter told 0.6 px (overconfident) gave a
-  // position mean of 7.3 and fails; 1.6 px (pessimistic) gave 1.4 (8 runs), which the lower
-  // bound, kept loose for the run-to-run spread, does not catch.
+TEST_CASE("filter from truth: not overconfident over a Monte Carlo of 12 runs, with a control") {
+  // 12 runs of 10 s with the default config; runs under the sanitizers too. Measured (gcc
+  // Release): mean NEES position 2.24, orientation 3.24 (clang ASan+UBSan: 3.40 / 3.19); single
+  // runs 0.9-7.2. The control, the filter told 0.6 px on 1 px tracks: position 7.39, so the
+  // upper bound 4.5 catches overconfidence. Pessimism (told 1.6 px: 1.47 on these short runs)
+  // is caught by the 60 s acceptance protocol on 20 runs (vio.acceptance_tracks), whose band is
+  // set by the sampling spread of its mean; the lower bound here is loose (short runs give a
+  // low mean, and the compilers differ by 1.2).
   const McResult m = monte_carlo(12, 10.0, 10.0, vio::MsckfConfig());
   for (std::size_t k = 0; k < m.per_run.size(); ++k)
     MESSAGE("run " << k << " NEES pos " << m.per_run[k].position << " ori "
@@ -83,6 +85,11 @@ TEST_CASE("filter from truth: consistent over a Monte Carlo of 12 runs") {
   CHECK(m.pos < 4.5);
   CHECK(m.ori > 1.2);
   CHECK(m.ori < 4.5);
+  vio::MsckfConfig told_06;
+  told_06.sigma_px = 0.6;
+  const McResult c = monte_carlo(12, 10.0, 10.0, told_06);
+  MESSAGE("control, told 0.6 px: mean NEES pos " << c.pos << " ori " << c.ori);
+  CHECK(c.pos > 4.5);
 }
 
 TEST_CASE("diag: Monte Carlo NEES over time") {
@@ -103,8 +110,8 @@ TEST_CASE("diag: Monte Carlo NEES over time") {
   for (std::size_t k = 0; k < m.per_run.size(); ++k)
     std::printf("mc: run %zu NEES pos %.2f ori %.2f\n", k, m.per_run[k].position,
                 m.per_run[k].orientation);
-  std::printf("mc: %d runs of %.1f s; NEES averaged over runs (ideal tilt 2, yaw 1, pos 3)\n",
-              runs, duration_s);
+  std::printf("mc: %d runs of %.1f s; NEES averaged over runs (ideal tilt 2, yaw 1, pos 3)\n", runs,
+              duration_s);
   for (std::size_t b = 0; b < m.count.size(); ++b) {
     if (m.count[b] == 0) continue;
     std::printf("mc: t %5.1f s  tilt %6.2f  yaw %6.2f  pos %6.2f\n", static_cast<double>(b) * bin_s,
