@@ -12,6 +12,7 @@ PKGS=(
   python3 python3-matplotlib python3-numpy ffmpeg parallel
   clang libclang-rt-dev
   chromium-headless-shell
+  slurm-wlm munge
 )
 
 missing=()
