@@ -158,8 +158,8 @@ video = {
 write("demo_video.json", video)
 
 # Every fault type of plans/<type>.json on the default rendered sequence, at the example plan's
-# severity (the paper's Table 1 values where the paper has the fault) and at twice it (issue 7's
-# acceptance: every run completes with a finite pose at every nominal camera time).
+# severity (the paper's Table 1 values where the paper has the fault) and at twice it (the
+# check: every run completes with a finite pose at every nominal camera time).
 DOUBLE = {"factor", "probability", "sigma", "sigma_s", "offset_s", "length_px", "radius_px",
           "fraction", "lag_frames", "gyro_rate", "accel_rate", "gyro_offset", "accel_offset",
           "gyro_magnitude", "accel_magnitude", "offset"}

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 7's accuracy acceptance on rendered images: the default 60 s xr_walk in the industrial
+# Accuracy on rendered images: the default 60 s xr_walk in the industrial
 # room, rendered for each seed (sensor noise and pixel noise differ; the walk is the same), run
 # through the image frontend and the MSCKF, scored against the exact ground truth.
 #   scripts/acceptance_images.sh [BUILD_DIR] [WORK_DIR] [SEEDS...]

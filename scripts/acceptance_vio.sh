@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 6's acceptance on simulated feature tracks, widened to 30 runs: feature seeds 1-20 on
+# The 30-run accuracy protocol on simulated feature tracks: feature seeds 1-20 on
 # the default sequence (one IMU noise realization, seed 42) plus seeds 1-10 that also draw
 # their own IMU noise (VIFAULT_ACCEPTANCE_VARY_IMU=1). Each run is the 60 s xr_walk, 200 tracks,
 # 1 px, start from truth, through tests/vio's "diag: acceptance" case.
@@ -8,7 +8,7 @@
 # runs above, on which the defaults were chosen; "holdout" is 30 runs never used for tuning:
 # feature seeds 21-40 on the default sequence and seeds 11-20 with their own IMU noise.
 # Prints one line per run (set, seed, ATE se3 mm, RPE 1 s mm, NEES pos, NEES ori, pass) and a
-# summary: runs where every limit of the issue holds (ATE < 10 mm, RPE < 5 mm, NEES pos and ori
+# summary: runs where every per-run limit holds (ATE < 10 mm, RPE < 5 mm, NEES pos and ori
 # in 1.5..6), ATE mean / max, NEES means.
 # Takes about 70 s on the 2-core machine.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How often does a *perfectly consistent* estimator meet issue 6's per-run NEES band?
+"""How often does a *perfectly consistent* estimator meet a per-run NEES band of 1.5-6?
 
 Model: the 3-D position error of one 60 s run (1200 frames at 20 Hz) is a random walk (the
 drift of an unobservable global position) plus white noise; the estimator reports exactly the
