@@ -1,8 +1,10 @@
 // The vifault command line: subcommands registered from app/cmd_*.cpp.
+#include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <exception>
-
-#include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
 
 #include "vifault/app/command.hpp"
 #include "vifault/app/version.hpp"
@@ -16,11 +18,65 @@ VIFAULT_COMMANDS
 #undef VIFAULT_COMMAND
 }  // namespace vifault::app
 
+namespace {
+
+/// One line: newlines of a CLI11 message become spaces.
+std::string one_line(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  return s;
+}
+
+/// The message after "vifault: error: " for a command line CLI11 refused: names the offending
+/// word (unknown subcommand, unknown option, unexpected argument) and the subcommand it was
+/// given to, and where the help is.
+std::string describe_parse_error(CLI::App& cli, const CLI::ParseError& e) {
+  // The subcommands parsed so far, outermost first ("campaign", "merge").
+  std::vector<CLI::App*> chain{&cli};
+  while (!chain.back()->get_subcommands().empty())
+    chain.push_back(chain.back()->get_subcommands().front());
+  // Words no parser took: CLI11 keeps them in the (sub)command that saw them, which is the one
+  // the message names ("vifault --bogus run ..." is the top level's unknown option).
+  std::string word;
+  std::size_t scope = chain.size() - 1;
+  for (std::size_t i = chain.size(); i-- > 0 && word.empty();) {
+    const auto left = chain[i]->remaining(false);
+    if (!left.empty()) {
+      word = left.front();
+      scope = i;
+    }
+  }
+  std::string name;
+  for (std::size_t i = 1; i <= scope; ++i) name += (i > 1 ? " " : "") + chain[i]->get_name();
+  const std::string help = " (see vifault " + (name.empty() ? "" : name + " ") + "--help)";
+  const std::string where = name.empty() ? "" : name + ": ";
+  if (!word.empty()) {
+    if (word.size() > 1 && word[0] == '-') return where + "unknown option '" + word + "'" + help;
+    if (scope == 0) return "unknown subcommand '" + word + "'" + help;
+    return where + "unexpected argument '" + word + "'" + help;
+  }
+  if (chain.size() == 1 && dynamic_cast<const CLI::RequiredError*>(&e) != nullptr) {
+    std::string names;
+    for (const CLI::App* sub : cli.get_subcommands([](CLI::App*) { return true; }))
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    return "no subcommand given; expected one of " + names + help;
+  }
+  return where + one_line(e.what()) + help;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace vifault;
   tune_allocator_for_filtering();
-  CLI::App cli("vifault: synthetic visual-inertial data, sensor faults and VIO for XR tracking studies",
-               "vifault");
+  // Past a file-size limit (RLIMIT_FSIZE) the kernel sends SIGXFSZ, whose default action kills
+  // the process before any clean-up; ignored, the write fails with EFBIG instead, the output
+  // writers report it and remove their temporary files.
+  std::signal(SIGXFSZ, SIG_IGN);
+  CLI::App cli(
+      "vifault: synthetic visual-inertial data, sensor faults and VIO for XR tracking studies",
+      "vifault");
   cli.set_version_flag("--version", std::string("vifault ") + app::kVersion);
   cli.require_subcommand(1);
   app::Action action;
@@ -30,13 +86,17 @@ int main(int argc, char** argv) {
   try {
     cli.parse(argc, argv);
   } catch (const CLI::Success& e) {
-    return cli.exit(e);
+    return cli.exit(e);  // --help, --version
   } catch (const CLI::ParseError& e) {
-    cli.exit(e);
+    std::fprintf(stderr, "vifault: error: %s\n", describe_parse_error(cli, e).c_str());
+    return 2;
+  }
+  if (!action) {
+    std::fprintf(stderr, "vifault: error: nothing to do (see vifault --help)\n");
     return 2;
   }
   try {
-    return action ? action() : 2;
+    return action();
   } catch (const InputError& e) {
     std::fprintf(stderr, "vifault: error: %s\n", e.what());
     return 2;

@@ -3,7 +3,11 @@
 // `vifault: error:` line naming the file, line or key, and no output folder afterwards.
 #include <doctest/doctest.h>
 
+#include <pwd.h>
 #include <unistd.h>
+
+#include <algorithm>
+#include <cstdint>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -16,12 +20,16 @@ using namespace vifault::hardening;
 namespace {
 
 /// A 3 s sequence without images, simulated once per test process.
+/// Every Batch watches its folder: no case may write into the shared sequence.
 const fs::path& base_sequence() {
   static test::TempDir dir("hard_base");
   static bool made = false;
   if (!made) {
     const Result r = run_vifault("simulate --no-images --duration 3 --out " + q((dir.path / "seq").string()), dir.path);
     REQUIRE_MESSAGE(r.rc == 0, r.err);
+    fs::remove(dir.path / "r.stderr.txt");
+    fs::remove(dir.path / "r.stdout.txt");
+    watched_roots().push_back(dir.path);
     made = true;
   }
   static const fs::path p = dir.path / "seq";
@@ -486,12 +494,62 @@ TEST_CASE("hardening: images of the wrong size or depth, unreadable and missing 
   img_case("PNG missing", [](const fs::path& p) { fs::remove(p); }, {"missing"});
 }
 
+TEST_CASE("hardening: the command line itself (subcommands, options)") {
+  test::TempDir d("hard_cli");
+  const fs::path seq = base_sequence();
+  const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
+  {
+    Batch b(d.path);
+    b.expect_failure("unknown subcommand", "frobnicate",
+                     {"unknown subcommand 'frobnicate'", "(see vifault --help)"});
+    b.expect_failure("unknown subcommand with options", "frobnicate --out @OUT@ --force",
+                     {"unknown subcommand 'frobnicate'"});
+    b.expect_failure("no subcommand", "", {"no subcommand given", "simulate", "campaign"});
+    b.expect_failure("unknown top-level option", "--frobnicate", {"unknown option '--frobnicate'"});
+    b.expect_failure("unknown top-level option before a subcommand",
+                     "--frobnicate simulate --no-images --duration 1 --out @OUT@",
+                     {"unknown option '--frobnicate' (see vifault --help)"});
+    b.expect_failure("unknown option of run", run_args(seq, "--frobnicate"),
+                     {"run: unknown option '--frobnicate'", "(see vifault run --help)"});
+    b.expect_failure("misspelt option of simulate",
+                     "simulate --no-images --durration 1 --out @OUT@",
+                     {"simulate: unknown option '--durration'"});
+    b.expect_failure(
+        "unknown short option of eval",
+        "eval -x --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out @OUT@",
+        {"eval: unknown option '-x'"});
+    b.expect_failure(
+        "unknown option of campaign merge",
+        "campaign merge --out @OUT@ --frobnicate " + q((d.path / "shard").string()),
+        {"campaign merge: unknown option '--frobnicate'", "vifault campaign merge --help"});
+    b.expect_failure(
+        "stray argument of eval",
+        "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out @OUT@ stray",
+        {"eval: unexpected argument 'stray'"});
+    b.expect_failure("required option missing", "run --in " + q(seq.string()),
+                     {"run: ", "--out", "required"});
+    b.expect_failure("option value not a number", "simulate --no-images --duration abc --out @OUT@",
+                     {"simulate: ", "--duration", "abc"});
+    b.expect_failure("option without its value", "simulate --no-images --out",
+                     {"simulate: ", "--out"});
+  }
+  // --help and --version are answers, not errors: stdout, exit 0.
+  for (const char* args : {"--help", "--version", "run --help", "campaign merge --help"}) {
+    ++case_count();
+    const Result r = run_vifault(args, d.path);
+    INFO("vifault " << args << "\n  stderr: " << r.err);
+    CHECK(r.rc == 0);
+    CHECK(r.err.empty());
+    CHECK_FALSE(r.out.empty());
+  }
+}
+
 TEST_CASE("hardening: outputs are never overwritten without --force, never half-written") {
   test::TempDir d("hard_out");
-  Batch b(d.path);
   const fs::path seq = base_sequence();
   write_text_file(d.path / "plan.json", kPlanOk);
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
+  const std::vector<fs::path> roots{d.path, seq.parent_path()};
   struct Cmd {
     std::string name, args;
     fs::path out;
@@ -499,10 +557,19 @@ TEST_CASE("hardening: outputs are never overwritten without --force, never half-
   const fs::path o = d.path / "existing";
   const std::vector<Cmd> cmds = {
       {"simulate", "simulate --no-images --duration 1 --out " + q(o.string()), o},
-      {"inject", "inject --in " + q(seq.string()) + " --faults " + q((d.path / "plan.json").string()) + " --out " + q(o.string()), o},
-      {"run", "run --in " + q(seq.string()) + " --out " + q(o.string()) + " --frontend simulated --init truth", o},
-      {"eval", "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out " + q(o.string()), o},
+      {"inject",
+       "inject --in " + q(seq.string()) + " --faults " + q((d.path / "plan.json").string()) +
+           " --out " + q(o.string()),
+       o},
+      {"run",
+       "run --in " + q(seq.string()) + " --out " + q(o.string()) +
+           " --frontend simulated --init truth",
+       o},
+      {"eval",
+       "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out " + q(o.string()), o},
   };
+  const RunEnv env{d.path, "", ""};
+  test::TempDir capture("hard_out_capture");
   for (const auto& c : cmds) {
     ++case_count();
     fs::remove_all(o);
@@ -512,62 +579,199 @@ TEST_CASE("hardening: outputs are never overwritten without --force, never half-
       fs::remove_all(o);
       write_text_file(o, "mine");
     }
-    const Result r = run_vifault(c.args, d.path);
+    // Refused: not a byte changes anywhere.
+    const Snapshot before = snapshot(roots);
+    const Result r = run_vifault(c.args, capture.path, 60, c.name, env);
+    const auto written = snapshot_diff(before, snapshot(roots));
     INFO(c.name << ": " << r.err);
     CHECK(r.rc == 2);
     CHECK(count_error_lines(r.err) == 1);
-    CHECK((r.err.find("exists") != std::string::npos && r.err.find("--force") != std::string::npos));
+    CHECK(
+        (r.err.find("exists") != std::string::npos && r.err.find("--force") != std::string::npos));
     CHECK(read_text_file(c.name == "eval" ? o : o / "keep.txt") == "mine");
-    // With --force it is replaced.
-    const Result f = run_vifault(c.args + " --force", d.path);
+    CHECK_MESSAGE(written.empty(), "written although refused:" << join_lines(written));
+    // With --force it is replaced, and nothing else changes (no temporary file, no partial
+    // folder left beside it).
+    const Snapshot before_force = snapshot(roots);
+    const Result f = run_vifault(c.args + " --force", capture.path, 60, c.name + "_force", env);
+    const auto stray = snapshot_diff(before_force, snapshot(roots), {o});
     CHECK_MESSAGE(f.rc == 0, f.err);
     CHECK_FALSE(fs::exists(o / "keep.txt"));
-    CHECK_FALSE(has_partial_sibling(o));
+    CHECK(fs::exists(o));
+    CHECK_MESSAGE(stray.empty(), "written beside the output:" << join_lines(stray));
   }
   // --series of eval is an output too.
   {
-    ++case_count();
-    const fs::path m = d.path / "m.json", s = d.path / "series.csv";
+    Batch b(d.path);
+    const fs::path s = d.path / "series.csv";
     write_text_file(s, "mine");
-    const Result r = run_vifault("eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out " + q(m.string()) +
-                                 " --series " + q(s.string()), d.path);
-    CHECK(r.rc == 2);
-    CHECK(r.err.find(s.string()) != std::string::npos);
-    CHECK(read_text_file(s) == "mine");
-    CHECK_FALSE(fs::exists(m));
+    b.expect_failure("eval --series exists",
+                     "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) +
+                         " --out @OUT@ --series " + q(s.string()),
+                     {s.string(), "exists", "--force"});
   }
   // An interrupted campaign leaves only complete run folders and resumes: covered by
   // tests/app/test_campaign.cpp ("slow: campaign runs, resumes after a kill, ...").
 }
 
-TEST_CASE("hardening: read-only and full output folders") {
-  test::TempDir d("hard_ro");
-  Batch b(d.path);
+namespace {
+
+/// The user id and group id of "nobody", or false when the system has none.
+bool nobody_ids(unsigned& uid, unsigned& gid) {
+  const struct passwd* pw = ::getpwnam("nobody");
+  if (pw == nullptr || pw->pw_uid == 0) return false;
+  uid = pw->pw_uid;
+  gid = pw->pw_gid;
+  return true;
+}
+
+/// Commands whose output goes to `out_dir`, each refused there with `rc` and `expect`.
+void output_cases(Batch& b, const fs::path& work, const fs::path& out_dir, int rc_folder,
+                  int rc_file, const std::vector<std::string>& expect_folder,
+                  const std::vector<std::string>& expect_file) {
   const fs::path seq = base_sequence();
+  const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
+  write_text_file(work / "plan.json", kPlanOk);
+  b.expect_failure("simulate", "simulate --no-images --duration 3 --out @OUT@", expect_folder,
+                   rc_folder, out_dir / "sim");
+  b.expect_failure("inject",
+                   "inject --in " + q(seq.string()) + " --faults " +
+                       q((work / "plan.json").string()) + " --out @OUT@",
+                   expect_folder, rc_folder, out_dir / "inj");
+  b.expect_failure("run", run_args(seq), expect_folder, rc_folder, out_dir / "run");
+  b.expect_failure("eval --out",
+                   "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out @OUT@",
+                   expect_file, rc_file, out_dir / "metrics.json");
+  b.expect_failure("eval --out and --series",
+                   "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) +
+                       " --out @OUT@ --series " + q((out_dir / "series.csv").string()),
+                   expect_file, rc_file, out_dir / "metrics2.json");
+}
+
+/// A mounted file system, unmounted at scope exit.
+struct Mount {
+  fs::path at;
+  bool mounted = false;
+  ~Mount() {
+    if (mounted) CHECK(std::system(("umount " + q(at.string())).c_str()) == 0);
+  }
+};
+
+/// Fills the file system of `dir` with one file `name` until `free_bytes` (a multiple of the
+/// block size) are left.
+void fill_file_system(const fs::path& dir, const std::string& name, std::uintmax_t free_bytes) {
+  const std::uintmax_t avail = fs::space(dir).available;
+  REQUIRE(avail > free_bytes);
+  std::ofstream f(dir / name, std::ios::binary);
+  const std::string block(4096, 'x');
+  for (std::uintmax_t n = 0; n + free_bytes < avail; n += block.size())
+    f.write(block.data(), static_cast<std::streamsize>(
+                              std::min<std::uintmax_t>(block.size(), avail - free_bytes - n)));
+  f.close();
+  REQUIRE(fs::space(dir).available <= free_bytes);
+}
+
+}  // namespace
+
+TEST_CASE("hardening: read-only output folder") {
+  test::TempDir d("hard_ro");
+  base_sequence();
   const fs::path ro = d.path / "readonly";
   fs::create_directories(ro);
   fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
                           fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
-  // Root ignores permission bits: detect it and skip rather than pass vacuously.
-  const fs::path probe = ro / "probe";
-  bool writable = false;
-  {
-    std::ofstream f(probe);
-    writable = static_cast<bool>(f);
+  // Root writes into a mode-555 folder anyway: as root, the command runs as "nobody".
+  RunEnv env{d.path, "", ""};
+  if (::geteuid() == 0) {
+    unsigned uid = 0, gid = 0;
+    if (!nobody_ids(uid, gid))
+      VIFAULT_SKIP("read-only output folder: running as root and no user 'nobody' to run as");
+    env.wrapper = "setpriv --reuid=" + std::to_string(uid) + " --regid=" + std::to_string(gid) +
+                  " --clear-groups";
+    if (std::system((env.wrapper + " true >/dev/null 2>&1").c_str()) != 0)
+      VIFAULT_SKIP("read-only output folder: running as root and '"
+                   << env.wrapper << "' fails (setpriv from util-linux)");
   }
-  if (writable) {
-    std::error_code ec;
-    fs::remove(probe, ec);
-    MESSAGE("skipped: read-only output folder — this process (uid " << ::getuid()
-                                                                     << ") can still write into a mode-555 folder");
-  } else {
-    b.expect_failure("read-only output folder", run_args(seq), {"cannot create output folder"}, 2, ro / "out");
-    b.run();
+  // The case would pass vacuously if whoever runs it could write there, or fail for the
+  // wrong reason if it could not read the inputs or start the binary.
+  const std::string as = env.wrapper.empty() ? "" : env.wrapper + " ";
+  REQUIRE_MESSAGE(
+      std::system(
+          (as + "sh -c " + q(": > " + q((ro / "probe").string())) + " 2>/dev/null").c_str()) != 0,
+      "the folder is writable for the command's user");
+  REQUIRE(std::system(
+              (as + "cat " + q((base_sequence() / "mav0/imu0/data.csv").string()) + " >/dev/null")
+                  .c_str()) == 0);
+  REQUIRE(std::system((as + q(exe()) + " --version >/dev/null").c_str()) == 0);
+  {
+    Batch b(d.path, env);
+    // Output folders (AtomicOutputDir) cannot make their temporary sibling: bad input, exit 2.
+    // Single files (eval) cannot be opened: a run-time failure, exit 1.
+    output_cases(b, d.path, ro, 2, 1,
+                 {ro.string(), "cannot create output folder", "Permission denied"},
+                 {ro.string(), "cannot open for writing"});
   }
   fs::permissions(ro, fs::perms::owner_all);
-  // A full disk needs a small file system (tmpfs or a loop mount), which needs privileges the
-  // test does not assume; write_text_file's "write failed (disk full?)" path is exit 1.
-  MESSAGE("skipped: full output folder — making a full file system needs mount privileges");
+}
+
+TEST_CASE("hardening: full file system (small tmpfs)") {
+  if (::geteuid() != 0)
+    VIFAULT_SKIP("full file system: mounting a small tmpfs needs root (uid " << ::geteuid() << ")");
+  test::TempDir d("hard_full");
+  base_sequence();
+  Mount m{d.path / "small"};
+  fs::create_directories(m.at);
+  const std::string mount =
+      "mount -t tmpfs -o size=256k,mode=0755 vifault_small " + q(m.at.string());
+  if (std::system((mount + " 2>/dev/null").c_str()) != 0)
+    VIFAULT_SKIP("full file system: '" << mount << "' failed");
+  m.mounted = true;
+  // Completely full: every file write fails with ENOSPC (creating folders still works on a
+  // tmpfs, so the commands get as far as their first file).
+  fill_file_system(m.at, "filler", 0);
+  {
+    Batch b(d.path);
+    output_cases(b, d.path, m.at, 1, 1, {m.at.string(), "write failed"},
+                 {m.at.string(), "write failed"});
+  }
+  // Nearly full (16 KiB left), one case at a time: the small files of a sequence (sensor.yaml,
+  // the camera CSVs, 0.1 to 2.7 kB) are written into the partial folder before the IMU CSV
+  // (88 kB for 3 s) fails, and the partial folder must go with them; eval's metrics JSON
+  // (3.2 kB) fits but its error series (31 kB) does not, and neither may remain.
+  fs::remove(m.at / "filler");
+  fill_file_system(m.at, "filler", 16 * 1024);
+  {
+    Batch b(d.path, RunEnv{}, 1);
+    const fs::path seq = base_sequence();
+    const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
+    REQUIRE(fs::file_size(seq / "mav0/imu0/data.csv") > 16 * 1024);
+    write_text_file(d.path / "plan.json", kPlanOk);
+    b.expect_failure("simulate (nearly full)", "simulate --no-images --duration 3 --out @OUT@",
+                     {m.at.string(), "write failed"}, 1, m.at / "sim");
+    b.expect_failure("inject (nearly full)",
+                     "inject --in " + q(seq.string()) + " --faults " +
+                         q((d.path / "plan.json").string()) + " --out @OUT@",
+                     {m.at.string(), "write failed"}, 1, m.at / "inj");
+    b.expect_failure("eval --out fits, --series does not (nearly full)",
+                     "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) +
+                         " --out @OUT@ --series " + q((m.at / "series.csv").string()),
+                     {(m.at / "series.csv").string(), "write failed"}, 1, m.at / "metrics.json");
+  }
+}
+
+TEST_CASE("hardening: file-size limit (RLIMIT_FSIZE) while writing outputs") {
+  // `ulimit -f 2`: 2 blocks of 512 bytes (POSIX sh) or of 1024 (bash) per file, so the
+  // sensor.yaml files (0.7 kB) get written and every CSV of a 3 s sequence (2.7 to 180 kB), the
+  // estimate and eval's metrics JSON (3.2 kB) are too large. Past the limit the kernel sends
+  // SIGXFSZ, whose default action kills the binary before it removes its temporary files;
+  // vifault ignores it, so the write fails (EFBIG) and is reported.
+  test::TempDir d("hard_fsize");
+  base_sequence();
+  const fs::path out = d.path / "limited";
+  fs::create_directories(out);
+  Batch b(d.path, RunEnv{d.path, "ulimit -f 2", ""});
+  output_cases(b, d.path, out, 1, 1, {out.string(), "write failed"},
+               {out.string(), "write failed"});
 }
 
 TEST_CASE("hardening: summary") {
