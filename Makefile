@@ -5,7 +5,7 @@ BUILD_SAN  ?= build-san
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps configure build test test-asan demo bench clean
+.PHONY: all deps configure build test test-asan demo bench results clean
 
 all: build
 
@@ -36,6 +36,11 @@ demo: build
 bench: build
 	./$(BUILD)/bench/bench_pipeline --out $(BUILD)/bench.json
 	/usr/bin/python3 scripts/bench_figure.py $(BUILD)/bench.json $(BUILD)/bench_scaling.png
+
+# docs/results.md from the benchmarks, the acceptance protocols and the paper campaign
+# (scripts/results.sh; RESULTS_IMAGES=1 adds the campaign on rendered images).
+results: build
+	./scripts/results.sh $(BUILD) out/results
 
 clean:
 	rm -rf $(BUILD) $(BUILD_SAN)

@@ -311,6 +311,7 @@ def main():
     camp_cfg = load_json(os.path.join(camp, "campaign.json")) if os.path.exists(os.path.join(camp, "campaign.json")) else {}
     findings = evaluate_findings(runs, fams, growth, paper, camp_cfg.get("frontend", "images"))
     write_html(out, res, runs, fams, figures, findings, paper_by_family)
+    write_summary(out, runs, fams, findings, paper_by_family)
     print(os.path.join(out, "index.html"))
 
 
@@ -388,6 +389,34 @@ def evaluate_findings(runs, fams, growth, paper, frontend="images"):
                     "reproduced" if dominated and rel <= 0.02 else ("partly" if dominated else "not reproduced"),
                     f"camera only {fmt_m(co)}, IMU only {fmt_m(io)}, both {fmt_m(bo)} (both vs IMU only: {100 * rel:.1f}%)"))
     return out
+
+
+def write_summary(out, runs, fams, findings, paper_by_family):
+    """report/summary.json: per family and run label our ATE against the baseline (median, min,
+    max over seeds) beside the paper's, and the findings' verdicts (scripts/results.py reads it)."""
+    rows = []
+    for fam in fams:
+        fr = [r for r in runs if r.family == fam]
+        labels = []
+        for r in fr:
+            if r.label not in labels:
+                labels.append(r.label)
+        pf = paper_by_family.get(fr[0].row.get("params", {}).get("paper_family", ""), None)
+        for j, lab in enumerate(labels):
+            med, lo, hi = median_over_seeds([r for r in fr if r.label == lab], "ate_vs_baseline_m")
+            paper_ate = None
+            if pf and j < len(pf["runs"]) and pf["runs"][j].get("ate_m") is not None:
+                paper_ate = float(pf["runs"][j]["ate_m"])
+            rows.append({"family": fam, "label": lab,
+                         "ate_vs_baseline_m": None if math.isnan(med) else med,
+                         "min_m": None if math.isnan(lo) else lo,
+                         "max_m": None if math.isnan(hi) else hi,
+                         "paper_ate_m": paper_ate})
+    doc = {"families": rows,
+           "findings": [{"finding": f, "verdict": v, "why": w} for f, v, w in findings]}
+    with open(os.path.join(out, "summary.json"), "w") as fh:
+        json.dump(doc, fh, indent=1)
+        fh.write("\n")
 
 
 def img_tag(png):

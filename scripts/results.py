@@ -1,0 +1,189 @@
+#!/usr/bin/env python3
+"""Writes docs/results.md (to stdout) from the JSON that scripts/results.sh collected in OUT:
+bench.json (bench_pipeline), acceptance_tracks.json and acceptance_rendered.json (the CI
+acceptance protocols of tests/vio), paper_tracks/ and paper_images/ (campaigns with their
+report/summary.json) and durations.txt. Usage: results.py OUT
+"""
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def mm(v):
+    return f"{1e3 * v:.2f}"
+
+
+def length(v):
+    if v is None:
+        return "-"
+    if abs(v) < 1.0:
+        return f"{100 * v:.2f} cm"
+    return f"{v:.1f} m"
+
+
+def commit():
+    try:
+        return subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], check=True,
+                              capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def durations(out):
+    d = {}
+    path = os.path.join(out, "durations.txt")
+    if os.path.exists(path):
+        for line in open(path):
+            name, sec = line.split()
+            d[name] = int(sec)
+    return d
+
+
+def minutes(sec):
+    return f"{sec // 60} min {sec % 60:02d} s" if sec >= 60 else f"{sec} s"
+
+
+def tracks_section(a):
+    p, b = a["protocol"], a["bounds"]
+    d, over, under = a["default"], a["told_0.6px"], a["told_1.6px"]
+    ates = [r["ate_m"] for r in d["runs"]]
+    rpes = [r["rpe1s_m"] for r in d["runs"]]
+    lines = [
+        "## Accuracy on simulated feature tracks",
+        f"{p['runs']} independent runs (seeds {p['first_seed']}-{p['first_seed'] + p['runs'] - 1}, "
+        f"each with its own IMU noise and 1 px tracks) of the default {p['duration_s']:.0f} s "
+        "`xr_walk`, start from truth, default filter; the CTest entry `vio.acceptance_tracks`:",
+        "`build/tests/vio/test_vio -tc=\"slow: acceptance on simulated*\"`",
+        "",
+        "| figure | measured | bound in the test |",
+        "|---|---|---|",
+        f"| ATE se3 mean / max over the runs [mm] | {mm(d['ate_mean_m'])} / {mm(d['ate_max_m'])} "
+        f"(min {mm(min(ates))}) | < {mm(b['ate_mean_m'])} / < {mm(b['ate_max_m'])} |",
+        f"| RPE 1 s, every run [mm] | {mm(min(rpes))}-{mm(max(rpes))} | < {mm(b['rpe1s_max_m'])} |",
+        f"| NEES position, mean over runs (ideal 3) | {d['nees_position_mean']:.2f} | "
+        f"{b['nees_position'][0]:.2f}-{b['nees_position'][1]:.2f} |",
+        f"| NEES orientation, mean over runs (ideal 3) | {d['nees_orientation_mean']:.2f} | "
+        f"{b['nees_orientation'][0]:.2f}-{b['nees_orientation'][1]:.2f} |",
+        f"| control, filter told 0.6 px: NEES position / ATE mean | "
+        f"{over['nees_position_mean']:.2f} / {mm(over['ate_mean_m'])} mm | outside the band |",
+        f"| control, filter told 1.6 px: NEES position / ATE mean | "
+        f"{under['nees_position_mean']:.2f} / {mm(under['ate_mean_m'])} mm | outside the band |",
+        "",
+    ]
+    return lines
+
+
+def rendered_section(a):
+    runs = a["runs"]
+    ates = [r["ate_m"] for r in runs]
+    lines = [
+        "## Accuracy on rendered images",
+        f"The industrial room rendered by the OSMesa renderer (MSAA 4, sensor noise), a "
+        f"{a['duration_s']:.0f} s `xr_walk` with 3 s of rest first, the image frontend, "
+        f"{a['init']} initialization; the CTest entry `vio.acceptance_rendered` runs seed 1:",
+        "`VIFAULT_RENDERED_SEEDS=" + ",".join(str(r["seed"]) for r in runs) +
+        " build/tests/vio/test_vio -tc=\"slow: acceptance on rendered*\"`",
+        "",
+        "| seed | ATE se3 [mm] | RPE 1 s [mm] | initialized frames | vision off: ATE [m] |",
+        "|---|---|---|---|---|",
+    ]
+    for r in runs:
+        lines.append(f"| {r['seed']} | {mm(r['ate_m'])} | {mm(r['rpe1s_m'])} | "
+                     f"{r['initialized_frames']} of {r['frames']} | {r['vision_off_ate_m']:.2f} |")
+    lines += [
+        "",
+        f"Mean ATE {mm(statistics.mean(ates))} mm; bounds in the test: ATE < "
+        f"{mm(a['bounds']['ate_m'])} mm, RPE 1 s < {mm(a['bounds']['rpe1s_m'])} mm, and the "
+        "vision-off control above both.",
+        "",
+    ]
+    return lines
+
+
+def bench_section(b):
+    m = b["machine"]
+    lines = [
+        "## Per-stage timings",
+        f"`build/bench/bench_pipeline --out bench.json` on {m.get('cpu', '?')} ({m.get('cores', '?')} "
+        f"cores), {m.get('compiler', '?')}, {m.get('build_type', '?')}; CPU time of the calling "
+        "thread (render stages: wall time, llvmpipe threads):",
+        "",
+        "| stage | per | median [ms] | p90 | p99 | max | real-time factor |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in b["stages"]:
+        c = s["cpu_ms"]
+        rtf = s.get("real_time_factor")
+        lines.append(f"| {s['stage']} | {s['unit']} | {c['median']:.3g} | {c['p90']:.3g} | "
+                     f"{c['p99']:.3g} | {c['max']:.3g} | {'' if rtf is None else f'{rtf:.2g}x'} |")
+    lines.append("")
+    return lines
+
+
+def paper_section(name, camp_dir, cmd, dur):
+    summary = os.path.join(camp_dir, "report", "summary.json")
+    if not os.path.exists(summary):
+        return []
+    s = load(summary)
+    lines = [
+        f"## The paper's Table 1, {name}",
+        f"`{cmd}` then `vifault report OUT`" + (f" ({minutes(dur)} for the campaign)" if dur else "") +
+        ". ATE of each faulted run against the fault-free baseline (median over seeds where "
+        "stochastic), beside the paper's (OpenVINS on EuRoC V1_01):",
+        "",
+        "| family | run | vifault | paper |",
+        "|---|---|---|---|",
+    ]
+    for r in s["families"]:
+        lines.append(f"| {r['family']} | {r['label']} | {length(r['ate_vs_baseline_m'])} | "
+                     f"{length(r['paper_ate_m'])} |")
+    lines += ["", "The paper's findings on this data:", ""]
+    for f in s["findings"]:
+        lines.append(f"- **{f['verdict']}**: {f['finding']} ({f['why']})")
+    lines.append("")
+    return lines
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit("usage: results.py OUT")
+    out = sys.argv[1]
+    d = durations(out)
+    lines = [
+        "# Results",
+        "",
+        "Written by `scripts/results.sh` (`make results`) from the JSON of the runs below; do not "
+        f"edit by hand. Commit {commit()}."
+        + (f" The whole script took {minutes(sum(d.values()))}." if d else ""),
+        "",
+    ]
+    path = os.path.join(out, "acceptance_tracks.json")
+    if os.path.exists(path):
+        lines += tracks_section(load(path))
+    path = os.path.join(out, "acceptance_rendered.json")
+    if os.path.exists(path):
+        lines += rendered_section(load(path))
+    path = os.path.join(out, "bench.json")
+    if os.path.exists(path):
+        lines += bench_section(load(path))
+    lines += paper_section("on simulated feature tracks", os.path.join(out, "paper_tracks"),
+                           "vifault campaign campaigns/paper_table1_tracks.json --out OUT",
+                           d.get("campaign_tracks"))
+    lines += paper_section("on rendered images", os.path.join(out, "paper_images"),
+                           "vifault campaign campaigns/paper_table1.json --out OUT (fresh cache: "
+                           "rendering included)", d.get("campaign_images"))
+    print("\n".join(lines).rstrip() + "\n")
+
+
+if __name__ == "__main__":
+    main()
