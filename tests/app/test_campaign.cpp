@@ -4,7 +4,6 @@
 // after a kill, the report in headless Chromium, and campaign file validation. Sharding through
 // GNU parallel and a Slurm array: test_scaleout.cpp.
 #include <doctest/doctest.h>
-
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -133,17 +132,16 @@ struct Column {
   std::string name, pointer;
   double tolerance;
 };
-const std::vector<Column> kTruthColumns = {
-    {"ate_m", "/ate/se3/translation_m/mean", 1e-8},
-    {"ate_rmse_m", "/ate/se3/translation_m/rmse", 1e-8},
-    {"ate_rot_deg", "/ate/se3/rotation_deg/mean", 1e-6},
-    {"rpe_m", "/rpe/1s/translation_m/mean", 1e-8},
-    {"rpe_rot_deg", "/rpe/1s/rotation_deg/mean", 1e-6},
-    {"growth_mean_m_s", "/growth/rate_mean_m_per_s", 2e-8},
-    {"growth_peak_m_s", "/growth/rate_peak_m_per_s", 2e-8},
-    {"final_error_m", "/growth/final_error_m", 1e-8},
-    {"recovery_s", "/fault_windows/0/time_to_recover_s", 0},
-    {"coverage", "/association/coverage", 0}};
+const std::vector<Column> kTruthColumns = {{"ate_m", "/ate/se3/translation_m/mean", 1e-8},
+                                           {"ate_rmse_m", "/ate/se3/translation_m/rmse", 1e-8},
+                                           {"ate_rot_deg", "/ate/se3/rotation_deg/mean", 1e-6},
+                                           {"rpe_m", "/rpe/1s/translation_m/mean", 1e-8},
+                                           {"rpe_rot_deg", "/rpe/1s/rotation_deg/mean", 1e-6},
+                                           {"growth_mean_m_s", "/growth/rate_mean_m_per_s", 2e-8},
+                                           {"growth_peak_m_s", "/growth/rate_peak_m_per_s", 2e-8},
+                                           {"final_error_m", "/growth/final_error_m", 1e-8},
+                                           {"recovery_s", "/fault_windows/0/time_to_recover_s", 0},
+                                           {"coverage", "/association/coverage", 0}};
 // Against the baseline run the campaign itself runs `vifault eval` on the written estimates:
 // exact.
 const std::vector<Column> kBaselineColumns = {
@@ -236,8 +234,8 @@ std::vector<std::vector<std::string>> expected_report_table(
       const std::size_t n = ate.size();
       std::string ate_cell = report_length(median(ate_b));
       if (n > 1)
-        ate_cell += " (" + report_length(*std::min_element(ate_b.begin(), ate_b.end())) +
-                    kDash + report_length(*std::max_element(ate_b.begin(), ate_b.end())) + ")";
+        ate_cell += " (" + report_length(*std::min_element(ate_b.begin(), ate_b.end())) + kDash +
+                    report_length(*std::max_element(ate_b.begin(), ate_b.end())) + ")";
       table.push_back({fam, lab, std::to_string(n), ate_cell, report_length(median(rpe_b)),
                        report_length(median(ate)), kDash, kDash,
                        std::to_string(diverged) + "/" + std::to_string(n)});
@@ -279,9 +277,9 @@ TEST_CASE("the shipped campaigns parse and hold every family of the paper's Tabl
   std::set<std::string> paper_families;
   for (const auto& r : spec.runs)
     if (r.params.contains("paper_family")) paper_families.insert(r.params["paper_family"]);
-  for (const char* f : {"timing_camera_drop", "timing_imu_noise", "duration_camera_drop",
-                        "duration_imu_dropout", "random_camera_drop", "severity_imu_noise",
-                        "imu_bias_drift", "camera_noise", "combined"})
+  for (const char* f :
+       {"timing_camera_drop", "timing_imu_noise", "duration_camera_drop", "duration_imu_dropout",
+        "random_camera_drop", "severity_imu_noise", "imu_bias_drift", "camera_noise", "combined"})
     CHECK_MESSAGE(paper_families.count(f), f);
   std::set<std::string> types;
   for (const auto& r : spec.runs)
@@ -302,7 +300,9 @@ TEST_CASE("the shipped campaigns parse and hold every family of the paper's Tabl
   CHECK(all.runs.size() == 1 + 2 * 20);
 }
 
-TEST_CASE("slow: campaign results are what vifault eval gives; a rerun and a resume after a kill reproduce them") {
+TEST_CASE(
+    "slow: campaign results are what vifault eval gives; a rerun and a resume after a kill "
+    "reproduce them") {
   test::TempDir d("camp");
   const fs::path camp = d.path / "small.json";
   write_text_file(camp, small_campaign(d.path / "cache"));
@@ -344,7 +344,8 @@ TEST_CASE("slow: campaign results are what vifault eval gives; a rerun and a res
     const fs::path m_base = d.path / "eval" / (app::run_dir_name(run) + ".baseline.json");
     fs::create_directories(m_truth.parent_path());
     std::string faults;
-    if (fs::exists(dir / "fault_events.csv")) faults = " --faults " + (dir / "fault_events.csv").string();
+    if (fs::exists(dir / "fault_events.csv"))
+      faults = " --faults " + (dir / "fault_events.csv").string();
     REQUIRE(sh(exe() + " eval --est " + est.string() + " --ref " + gt.string() +
                " --align se3 --rpe-delta 1s" + faults + " --out " + m_truth.string() +
                " >/dev/null 2>&1") == 0);
@@ -378,7 +379,8 @@ TEST_CASE("slow: campaign results are what vifault eval gives; a rerun and a res
     const Json m_run = load_json_file(dir / "metrics.json");
     for (const auto& col : kTruthColumns) {
       const Json::json_pointer p(col.pointer);
-      CHECK_MESSAGE(jrow.at(col.name) == (m_run.contains(p) && m_run.at(p).is_number() ? m_run.at(p) : Json()),
+      CHECK_MESSAGE(jrow.at(col.name) ==
+                        (m_run.contains(p) && m_run.at(p).is_number() ? m_run.at(p) : Json()),
                     col.name);
     }
     const bool diverged = e_truth["divergence"]["diverged"].get<bool>();
@@ -421,8 +423,8 @@ TEST_CASE("slow: campaign results are what vifault eval gives; a rerun and a res
 
   // 1d. The report's table holds the numbers of results.csv (median over seeds, spread,
   // diverged count), as the page prints them.
-  REQUIRE(sh(exe() + " report " + a.string() + " >" + (d.path / "report.log").string() +
-             " 2>&1") == 0);
+  REQUIRE(sh(exe() + " report " + a.string() + " >" + (d.path / "report.log").string() + " 2>&1") ==
+          0);
   const auto shown = report_table(read_text_file(a / "report" / "index.html"));
   const auto expected = expected_report_table(rows);
   CHECK(shown.size() == 5);  // baseline, 2 camera drops, imu_noise (2 seeds), imu_dropout
@@ -462,11 +464,11 @@ TEST_CASE("slow: campaign results are what vifault eval gives; a rerun and a res
   waitpid(pid, &status, 0);
   CHECK_FALSE(fs::exists(c / "results.csv"));
   for (const auto& e : fs::directory_iterator(c / "runs"))
-    CHECK_MESSAGE(fs::exists(e.path() / "metrics.json"), "incomplete run folder left: " << e.path());
+    CHECK_MESSAGE(fs::exists(e.path() / "metrics.json"),
+                  "incomplete run folder left: " << e.path());
   REQUIRE(sh(env + exe() + " campaign " + camp.string() + " --out " + c.string() +
              " --jobs 2 >/dev/null 2>&1") == 0);
   CHECK(read_text_file(c / "results.csv") == results_a);
-
 }
 
 namespace {
@@ -489,12 +491,14 @@ TEST_CASE("slow: the report page renders in headless Chromium and every figure l
   const fs::path out = d.path / "c";
   REQUIRE(sh(env + exe() + " campaign " + camp.string() + " --out " + out.string() +
              " --jobs 2 >/dev/null 2>&1") == 0);
-  REQUIRE(sh(exe() + " report " + out.string() + " >" + (d.path / "report.log").string() + " 2>&1") == 0);
+  REQUIRE(sh(exe() + " report " + out.string() + " >" + (d.path / "report.log").string() +
+             " 2>&1") == 0);
   const fs::path page = out / "report" / "index.html";
   REQUIRE(fs::exists(page));
   const std::string html = read_text_file(page);
   std::size_t n_img = 0;
-  for (std::size_t p = html.find("<img "); p != std::string::npos; p = html.find("<img ", p + 1)) ++n_img;
+  for (std::size_t p = html.find("<img "); p != std::string::npos; p = html.find("<img ", p + 1))
+    ++n_img;
   REQUIRE(n_img >= 4);  // trajectories, error over time, ATE and RPE bars at least
   // Every figure is also written as PNG and PDF.
   std::size_t n_png = 0, n_pdf = 0;
@@ -507,13 +511,17 @@ TEST_CASE("slow: the report page renders in headless Chromium and every figure l
 
   // The browser runs the page's own check after the load event and writes the count into the DOM.
   const fs::path dom = d.path / "dom.html";
-  const std::string cmd = browser + " --headless --no-sandbox --disable-gpu --virtual-time-budget=20000 "
-                          "--user-data-dir=" + (d.path / "profile").string() + " --dump-dom file://" +
-                          page.string() + " >" + dom.string() + " 2>" + (d.path / "chromium.log").string();
+  const std::string cmd = browser +
+                          " --headless --no-sandbox --disable-gpu --virtual-time-budget=20000 "
+                          "--user-data-dir=" +
+                          (d.path / "profile").string() + " --dump-dom file://" + page.string() +
+                          " >" + dom.string() + " 2>" + (d.path / "chromium.log").string();
   REQUIRE_MESSAGE(sh(cmd) == 0, read_text_file(d.path / "chromium.log"));
   const std::string rendered = read_text_file(dom);
-  const std::string expect = "figures loaded: " + std::to_string(n_img) + " of " + std::to_string(n_img);
+  const std::string expect =
+      "figures loaded: " + std::to_string(n_img) + " of " + std::to_string(n_img);
   CHECK_MESSAGE(rendered.find(expect) != std::string::npos,
                 "expected \"" << expect << "\" in the rendered page; got: "
-                              << rendered.substr(std::min(rendered.size(), rendered.find("image-check")), 120));
+                              << rendered.substr(
+                                     std::min(rendered.size(), rendered.find("image-check")), 120));
 }

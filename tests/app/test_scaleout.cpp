@@ -3,7 +3,6 @@
 // reached through a stand-in for ssh) and through scripts/slurm_campaign.sh (a Slurm job array
 // on a one-node cluster started for the test), merged, gives the one-machine run byte for byte.
 #include <doctest/doctest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -94,7 +93,8 @@ bool alive(const std::string& pid) {
 
 }  // namespace
 
-TEST_CASE("slow: scale-out: GNU parallel shards, local and over two hosts, equal the one-machine run") {
+TEST_CASE(
+    "slow: scale-out: GNU parallel shards, local and over two hosts, equal the one-machine run") {
   if (!have("parallel"))
     VIFAULT_SKIP("GNU parallel is not installed (scripts/install_deps.sh installs it)");
   test::TempDir d("par");
@@ -122,12 +122,12 @@ TEST_CASE("slow: scale-out: GNU parallel shards, local and over two hosts, equal
   const fs::path home = d.path / "home";
   fs::create_directories(home);
   const fs::path hosts_log = d.path / "hosts.log";
-  const std::string cmd =
-      "cd " + d.path.string() + " && HOME=" + home.string() + " LOOPBACK_SSH_LOG=" +
-      hosts_log.string() + " VIFAULT=" + exe() + " " +
-      (kSource / "scripts/parallel_campaign.sh").string() + " quick.json hosts 4 --ssh " +
-      (kSource / "tests/app/loopback_ssh.sh").string() +
-      " -S 1/hostA,1/hostB --workdir " + d.path.string() + " >hosts.out 2>&1";
+  const std::string cmd = "cd " + d.path.string() + " && HOME=" + home.string() +
+                          " LOOPBACK_SSH_LOG=" + hosts_log.string() + " VIFAULT=" + exe() + " " +
+                          (kSource / "scripts/parallel_campaign.sh").string() +
+                          " quick.json hosts 4 --ssh " +
+                          (kSource / "tests/app/loopback_ssh.sh").string() +
+                          " -S 1/hostA,1/hostB --workdir " + d.path.string() + " >hosts.out 2>&1";
   REQUIRE_MESSAGE(sh(cmd) == 0, tail_of(d.path / "hosts.out"));
   check_same_results(ref, d.path / "hosts");
   std::multiset<std::string> hosts;
@@ -165,7 +165,8 @@ struct SlurmCluster {
 
 TEST_CASE("slow: scale-out: a Slurm job array of shards, merged, equals the one-machine run") {
   if (::geteuid() != 0)
-    VIFAULT_SKIP("the one-node Slurm cluster needs root (munged, slurmctld and slurmd run as root)");
+    VIFAULT_SKIP(
+        "the one-node Slurm cluster needs root (munged, slurmctld and slurmd run as root)");
   for (const char* t : {"munged", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo", "scancel"})
     if (!have(t))
       VIFAULT_SKIP(t << " is not installed (scripts/install_deps.sh installs slurm-wlm and munge)");
@@ -207,8 +208,8 @@ TEST_CASE("slow: scale-out: a Slurm job array of shards, merged, equals the one-
       ++n_logs;
       logs += e.path().filename().string() + ":\n" + tail_of(e.path()) + "\n";
     }
-  REQUIRE_MESSAGE(rc == 0, tail_of(d.path / "sbatch.out") << logs
-                               << tail_of(cluster.dir / "slurmctld.log"));
+  REQUIRE_MESSAGE(rc == 0, tail_of(d.path / "sbatch.out")
+                               << logs << tail_of(cluster.dir / "slurmctld.log"));
   CHECK_MESSAGE(n_logs == 3, logs);  // one log per array task (#SBATCH --output)
   CHECK(fs::is_directory(d.path / "slurm" / ".cache"));
   MESSAGE("Slurm array of 3 shards (sbatch --wait): " << seconds_since(t2) << " s");
