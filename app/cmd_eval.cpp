@@ -5,8 +5,11 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include "vifault/app/command.hpp"
+#include "vifault/app/util.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/sequence.hpp"
@@ -141,8 +144,10 @@ void add_eval_command(CLI::App& app, Action& action) {
       const metrics::Evaluation ev = metrics::evaluate(est, ref, opts);
       Json j = metrics::to_json(ev);
       j["inputs"] = {{"est", a->est}, {"ref", a->ref}, {"faults", a->faults}};
-      write_text_file(a->out, j.dump(2) + "\n");
-      if (!a->series.empty()) write_text_file(a->series, metrics::error_series_csv(ev));
+      // --out and --series are one output: both or neither.
+      std::vector<std::pair<fs::path, std::string>> files{{a->out, j.dump(2) + "\n"}};
+      if (!a->series.empty()) files.emplace_back(a->series, metrics::error_series_csv(ev));
+      write_text_files(files);
       print_table(ev);
       return 0;
     };

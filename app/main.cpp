@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
   CLI::App cli(
       "vifault: synthetic visual-inertial data, sensor faults and VIO for XR tracking studies",
       "vifault");
-  cli.set_version_flag("--version", std::string("vifault ") + app::kVersion);
+  cli.set_version_flag("--version", app::kVersionLine);
   cli.require_subcommand(1);
   app::Action action;
 #define VIFAULT_COMMAND(name) app::add_##name##_command(cli, action);
