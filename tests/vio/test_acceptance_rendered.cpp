@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/io.hpp"
 #include "vifault/core/rng.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/render/stereo_renderer.hpp"
@@ -80,6 +81,8 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
     std::string tok;
     while (std::getline(ss, tok, ',')) seeds.push_back(std::stoull(tok));
   }
+  Json figures = {{"duration_s", 20.0}, {"init", "static"}, {"frontend", "images"},
+                  {"bounds", {{"ate_m", kAteBound_m}, {"rpe1s_m", kRpe1sBound_m}}}};
   for (const std::uint64_t seed : seeds) {
     sim::SimulateConfig sc;  // the built-in default: xr_walk in the industrial room, EuRoC rig
     sc.duration_s = 20.0;
@@ -106,6 +109,14 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
               << " initialized " << with_vision.n_init << "/" << seq.cam0.t_ns.size()
               << " | vision off: ATE_se3_mm " << imu_only.ate_m * 1e3 << " RPE1s_mm "
               << imu_only.rpe1s_m * 1e3 << std::endl;
+    figures["runs"].push_back({{"seed", seed},
+                               {"ate_m", with_vision.ate_m},
+                               {"rpe1s_m", with_vision.rpe1s_m},
+                               {"diverged", with_vision.diverged},
+                               {"initialized_frames", with_vision.n_init},
+                               {"frames", seq.cam0.t_ns.size()},
+                               {"vision_off_ate_m", imu_only.ate_m},
+                               {"vision_off_rpe1s_m", imu_only.rpe1s_m}});
     CHECK(!with_vision.diverged);
     CHECK(with_vision.n_init + 61 >= seq.cam0.t_ns.size());  // static start within the 3 s rest
     CHECK(with_vision.ate_m < kAteBound_m);
@@ -113,4 +124,8 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
     CHECK(imu_only.ate_m > kAteBound_m);
     CHECK(imu_only.rpe1s_m > kRpe1sBound_m);
   }
+  // scripts/results.sh collects the figures for docs/results.md.
+  if (const char* dir = std::getenv("VIFAULT_RESULTS_DIR"))
+    write_text_file(std::filesystem::path(dir) / "acceptance_rendered.json",
+                    figures.dump(2) + "\n");
 }

@@ -23,6 +23,7 @@
 
 #include "test_backend_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/io.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/sim/feature_sim.hpp"
 
@@ -150,6 +151,23 @@ constexpr double kRpe1sMax_m = 0.0045;    // mean + 4 per-run sd
 constexpr double kNeesPosLo = 3.0 - 3 * 0.36, kNeesPosHi = 3.0 + 3 * 0.36;
 constexpr double kNeesOriLo = 3.0 - 3 * 0.29, kNeesOriHi = 3.0 + 3 * 0.29;
 
+Json summary_json(const Summary& s, const std::vector<RunFigures>& runs) {
+  Json j;
+  j["ate_mean_m"] = s.ate_mean;
+  j["ate_max_m"] = s.ate_max;
+  j["rpe1s_max_m"] = s.rpe_max;
+  j["nees_position_mean"] = s.nees_pos;
+  j["nees_orientation_mean"] = s.nees_ori;
+  j["any_diverged"] = s.any_diverged;
+  for (const auto& r : runs)
+    j["runs"].push_back({{"seed", r.seed},
+                         {"ate_m", r.ate_m},
+                         {"rpe1s_m", r.rpe1s_m},
+                         {"nees_position", r.nees.position},
+                         {"nees_orientation", r.nees.orientation}});
+  return j;
+}
+
 bool position_in_band(const Summary& s) {
   return s.nees_pos > kNeesPosLo && s.nees_pos < kNeesPosHi;
 }
@@ -158,7 +176,8 @@ bool position_in_band(const Summary& s) {
 
 TEST_CASE("slow: acceptance on simulated tracks: 20 runs of 60 s from truth, with controls") {
   const Protocol p;
-  const Summary s = summarize(run_protocol(p, vio::MsckfConfig(), "default"), "default");
+  const auto runs = run_protocol(p, vio::MsckfConfig(), "default");
+  const Summary s = summarize(runs, "default");
   CHECK(!s.any_diverged);
   CHECK(s.ate_mean < kAteMeanMax_m);
   CHECK(s.ate_max < kAteMax_m);
@@ -171,14 +190,30 @@ TEST_CASE("slow: acceptance on simulated tracks: 20 runs of 60 s from truth, wit
   // Negative controls: the same tracks (1 px), the filter told otherwise.
   vio::MsckfConfig over;
   over.sigma_px = 0.6;
-  const Summary so = summarize(run_protocol(p, over, "told_0.6px"), "told_0.6px");
+  const auto runs_over = run_protocol(p, over, "told_0.6px");
+  const Summary so = summarize(runs_over, "told_0.6px");
   CHECK_FALSE(position_in_band(so));
   CHECK(so.ate_mean > kAteMeanMax_m);
   CHECK(so.rpe_max > kRpe1sMax_m);
   vio::MsckfConfig under;
   under.sigma_px = 1.6;
-  const Summary su = summarize(run_protocol(p, under, "told_1.6px"), "told_1.6px");
+  const auto runs_under = run_protocol(p, under, "told_1.6px");
+  const Summary su = summarize(runs_under, "told_1.6px");
   CHECK_FALSE(position_in_band(su));
+
+  // scripts/results.sh collects the figures for docs/results.md.
+  if (const char* dir = std::getenv("VIFAULT_RESULTS_DIR")) {
+    Json j;
+    j["protocol"] = {{"runs", p.n_seeds}, {"first_seed", p.first_seed},
+                     {"duration_s", p.duration_s}, {"own_imu_noise", p.vary_imu}};
+    j["bounds"] = {{"ate_mean_m", kAteMeanMax_m},         {"ate_max_m", kAteMax_m},
+                   {"rpe1s_max_m", kRpe1sMax_m},          {"nees_position", {kNeesPosLo, kNeesPosHi}},
+                   {"nees_orientation", {kNeesOriLo, kNeesOriHi}}};
+    j["default"] = summary_json(s, runs);
+    j["told_0.6px"] = summary_json(so, runs_over);
+    j["told_1.6px"] = summary_json(su, runs_under);
+    write_text_file(std::filesystem::path(dir) / "acceptance_tracks.json", j.dump(2) + "\n");
+  }
 }
 
 TEST_CASE("diag: acceptance with overrides from the environment") {
