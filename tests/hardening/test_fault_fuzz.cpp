@@ -4,11 +4,11 @@
 //    there the six pixel faults are only logged), and
 //  - a short sequence rendered by the real renderer (`vifault simulate --trajectory circle`)
 //    through the image frontend, where the pixel faults change what the KLT tracker sees
-//    (30 plans on 4 s; a 4-plan, 2 s case that the sanitizer build runs too).
+//    (30 plans on 4 s; a 3-plan, 2 s case that the sanitizer build runs too).
 // Every run must complete: exit 0 with a finite pose at every nominal camera timestamp, or a
 // divergence the filter flags itself (health flag kFlagDiverged); never a crash, a hang (time
 // limit per run) or an uncaught error. On images, the frontend must also report exactly the
-// camera frames the fault log removed as missing, with no observations when both are gone.
+// camera frames the fault log removed as missing, with no observations without the left one.
 #include <doctest/doctest.h>
 
 #include <atomic>
@@ -243,7 +243,8 @@ Tally check_runs(const fs::path& dir, const std::vector<std::string>& plans,
     if (images) {
       // The frontend saw the faulted stream: an image is missing exactly where the log says a
       // fault removed it (drops, desync without a delayed frame, time faults reordering), and
-      // a frame with both images gone carries no observations. Pixel faults never remove one.
+      // a frame without its left image carries no observations (the tracker tracks on the
+      // left image; the right one only adds stereo matches). Pixel faults never remove one.
       const auto ev = e2e::read_fault_events(out / "fault_events.csv");
       const e2e::CsvTable h = e2e::read_csv_table(out / "health.csv");
       const std::set<std::int64_t> gone[2] = {e2e::removed_frames(ev, 0),
@@ -254,7 +255,7 @@ Tally check_runs(const fs::path& dir, const std::vector<std::string>& plans,
         const std::int64_t idx = h.integer(k, "index");
         const bool g0 = gone[0].count(idx) > 0, g1 = gone[1].count(idx) > 0;
         if ((h.integer(k, "missing0") != 0) != g0 || (h.integer(k, "missing1") != 0) != g1 ||
-            (g0 && g1 && h.integer(k, "n_obs") != 0)) {
+            (g0 && h.integer(k, "n_obs") != 0)) {
           if (++mismatches <= 3)
             FAIL_CHECK("run " << i << " frame " << idx << ": removed by the log cam0 " << g0
                               << " cam1 " << g1 << ", frontend missing0 " << h.cell(k, "missing0")
