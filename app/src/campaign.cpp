@@ -183,9 +183,12 @@ CampaignSpec load_campaign(const fs::path& file) {
   if (const Json* m = r.raw("metrics")) {
     if (!m->is_object()) r.fail("metrics", "expected an object");
     JsonReader mr(*m, src, "metrics");
+    // The results table reads the scores `vifault run --eval` writes (se3; RPE over 1 frame and
+    // 1 s): other settings would leave its columns empty, so they are refused here; score a
+    // campaign's runs with other settings through `vifault eval`.
     std::string align = "se3", rpe = "1s";
-    mr.get_enum("align", align, {"none", "se3", "sim3", "posyaw"});
-    mr.get("rpe_delta", rpe);
+    mr.get_enum("align", align, {"se3"});
+    mr.get_enum("rpe_delta", rpe, {"1f", "1s"});
     mr.finish();
     spec.metrics = *m;
   }
