@@ -5,8 +5,9 @@
 #include <Eigen/Eigenvalues>
 
 #include "test_backend_util.hpp"
+#include "../../vio/src/msckf/imu_step.hpp"
+#include "../../vio/src/msckf/state_ops.hpp"
 #include "vifault/vio/msckf.hpp"
-#include "vifault/vio/propagator.hpp"
 
 using namespace vifault;
 using namespace vifault::vio;

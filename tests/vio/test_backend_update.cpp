@@ -2,15 +2,89 @@
 // table and gate (rejects planted outliers, keeps inliers at the nominal rate).
 #include <doctest/doctest.h>
 
-#include <Eigen/Eigenvalues>
+#include <limits>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+
+#include "../../vio/src/msckf/feature_model.hpp"
+#include "../../vio/src/msckf/state_ops.hpp"
+#include "../../vio/src/msckf/triangulation.hpp"
 #include "vifault/core/rng.hpp"
-#include "vifault/vio/updater.hpp"
 
 using namespace vifault;
 using namespace vifault::vio;
 
 namespace {
+
+// Reference forms the filter does not use, to check its faster equivalents against.
+
+/// Mahalanobis distance r^T (H P H^T + sigma^2 I)^-1 r with H compact over `clone_ids`
+/// (clones placed after `n_landmarks` landmarks): the chi-square of projected rows, formed
+/// directly.
+double mahalanobis(const Eigen::MatrixXd& P, const std::vector<int>& clone_ids,
+                   const Eigen::MatrixXd& H_x, const Eigen::VectorXd& r, double sigma2,
+                   int n_landmarks = 0) {
+  const int k = static_cast<int>(clone_ids.size());
+  Eigen::MatrixXd Ps(kCloneDim * k, kCloneDim * k);
+  for (int a = 0; a < k; ++a)
+    for (int b = 0; b < k; ++b)
+      Ps.block<kCloneDim, kCloneDim>(kCloneDim * a, kCloneDim * b) =
+          P.block<kCloneDim, kCloneDim>(FilterState::clone_offset(clone_ids[a], n_landmarks),
+                                        FilterState::clone_offset(clone_ids[b], n_landmarks));
+  // P is stored full and symmetric: two general products are faster than a selfadjoint one.
+  const Eigen::MatrixXd T = H_x * Ps;
+  Eigen::MatrixXd S(H_x.rows(), H_x.rows());
+  S.noalias() = T * H_x.transpose();
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return r.dot(llt.solve(r));
+}
+
+/// The textbook EKF update with a stack of measurements of isotropic noise sigma2 (H full
+/// width), compressed by QR when there are more rows than states. Returns dx.
+Eigen::VectorXd ekf_update(Eigen::MatrixXd& P, Eigen::MatrixXd H, Eigen::VectorXd r,
+                           double sigma2) {
+  const Eigen::Index n = P.rows();
+  if (H.rows() > n) {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(H);
+    const Eigen::VectorXd qtr = qr.householderQ().transpose() * r;
+    H = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
+    r = qtr.head(n);
+  }
+  const Eigen::MatrixXd PHt = P * H.transpose();
+  Eigen::MatrixXd S = H * PHt;
+  S.diagonal().array() += sigma2;
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) return Eigen::VectorXd::Zero(n);
+  const Eigen::MatrixXd Kt = llt.solve(PHt.transpose());  // S^-1 H P
+  P.noalias() -= PHt * Kt;
+  return Kt.transpose() * r;
+}
+
+/// ekf_update_information() over the last J.rows() states (the clones). Returns dx.
+Eigen::VectorXd ekf_update_information(Eigen::MatrixXd& P, const Eigen::MatrixXd& J,
+                                       const Eigen::VectorXd& b) {
+  const int n = static_cast<int>(P.rows()), nc = static_cast<int>(J.rows());
+  std::vector<int> cols(static_cast<std::size_t>(nc));
+  for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = n - nc + k;
+  UpdateWorkspace ws;
+  ekf_update_information(P, cols, J, b, ws);
+  return ws.dx;
+}
+
+/// Triangulation with the filter's solver constants and the given limits.
+TriangulationOptions tri_options(int iterations, double min_depth_m, double max_depth_m,
+                                 double max_condition) {
+  TriangulationOptions o;
+  o.iterations = iterations;
+  o.min_depth_m = min_depth_m;
+  o.max_depth_m = max_depth_m;
+  o.max_condition = max_condition;
+  return o;
+}
 
 Vec3 rand3(Rng& r, double s) { return s * Vec3(r.gaussian(), r.gaussian(), r.gaussian()); }
 
@@ -105,19 +179,20 @@ TEST_CASE("triangulation recovers the landmark") {
   const Rig rig;
   const auto clones = make_clones(6, rng);
   const Vec3 p_W(6.0, -0.8, 2.4);
+  const TriangulationOptions opt = tri_options(10, 0.2, 60, 1e4);
   Vec3 est;
   auto obs = observe(clones, rig, p_W, 0.0, rng);
-  REQUIRE(triangulate(clones, rig, obs, 10, 0.2, 60, 1e4, est) == TriangulationStatus::kOk);
+  REQUIRE(triangulate(clones, rig, obs, opt, est) == TriangulationStatus::kOk);
   CHECK((est - p_W).norm() < 1e-8);
   // With 1 px noise at 6 m and ~0.5 m baseline the error is centimetres.
   obs = observe(clones, rig, p_W, 1.0, rng);
-  REQUIRE(triangulate(clones, rig, obs, 10, 0.2, 60, 1e4, est) == TriangulationStatus::kOk);
+  REQUIRE(triangulate(clones, rig, obs, opt, est) == TriangulationStatus::kOk);
   CHECK((est - p_W).norm() < 0.3);
   // Too few views or a single ray: refused, never a crash.
   std::vector<WindowObservation> one(obs.begin(), obs.begin() + 1);
-  CHECK(triangulate(clones, rig, one, 10, 0.2, 60, 1e4, est) == TriangulationStatus::kTooFewViews);
+  CHECK(triangulate(clones, rig, one, opt, est) == TriangulationStatus::kTooFewViews);
   std::vector<WindowObservation> same{obs[0], obs[0]};
-  CHECK(triangulate(clones, rig, same, 10, 0.2, 60, 1e4, est) != TriangulationStatus::kOk);
+  CHECK(triangulate(clones, rig, same, opt, est) != TriangulationStatus::kOk);
 }
 
 TEST_CASE("null-space projection removes the landmark dependence exactly") {
@@ -189,7 +264,9 @@ TEST_CASE("chi-square gate keeps ~95% of inliers and rejects planted outliers") 
       REQUIRE(rig.cam[obs[6].cam].model.unproject(obs[6].uv, obs[6].m));
     }
     Vec3 p_est;
-    if (triangulate(est, rig, obs, 10, 0.2, 60, 1e4, p_est) != TriangulationStatus::kOk) continue;
+    if (triangulate(est, rig, obs, tri_options(10, 0.2, 60, 1e4), p_est) !=
+        TriangulationStatus::kOk)
+      continue;
     std::vector<int> ids;
     Eigen::MatrixXd Hx, Hf;
     Eigen::VectorXd r;
@@ -270,7 +347,8 @@ FeatureCase noisy_feature(Rng& rng, int n_clones) {
   f.obs = observe(truth, rig, p_W, 1.0, rng);
   f.obs.erase(f.obs.begin() + 3);  // one clone seen by one camera only
   Vec3 p_est;
-  REQUIRE(triangulate(est, rig, f.obs, 10, 0.2, 60, 1e5, p_est) == TriangulationStatus::kOk);
+  REQUIRE(triangulate(est, rig, f.obs, tri_options(10, 0.2, 60, 1e5), p_est) ==
+          TriangulationStatus::kOk);
   REQUIRE(feature_jacobian(est, rig, f.obs, p_est, true, f.ids, f.Hx, f.Hf, f.r));
   return f;
 }

@@ -1,6 +1,7 @@
-#include "vifault/vio/init.hpp"
+#include "init.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace vifault::vio {
 
@@ -30,6 +31,23 @@ std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, Time
   // At rest the specific force is R_W_B^T (0, 0, g): rotate its direction onto +z.
   x.q_W_B = Quat::FromTwoVectors(ma.normalized(), Vec3::UnitZ()).normalized();
   x.bg = mw;
+  return x;
+}
+
+std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
+                                      TimeNs t_first_frame_ns, const MsckfConfig& cfg,
+                                      double imu_rate_hz, bool& forced) {
+  forced = false;
+  if (auto x = static_initialize(imu, t_frame_ns, cfg, imu_rate_hz)) return x;
+  if (!(cfg.static_init_timeout_s > 0.0) ||
+      t_frame_ns - t_first_frame_ns < s_to_ns(cfg.static_init_timeout_s))
+    return std::nullopt;
+  // No rest period (e.g. a gyro fault from the start).
+  MsckfConfig relaxed = cfg;
+  relaxed.static_max_accel_std = std::numeric_limits<double>::infinity();
+  relaxed.static_max_gyro_std = std::numeric_limits<double>::infinity();
+  auto x = static_initialize(imu, t_frame_ns, relaxed, imu_rate_hz);
+  forced = x.has_value();
   return x;
 }
 

@@ -1,115 +1,113 @@
-#include "vifault/vio/propagator.hpp"
+#include "propagator.hpp"
+
+#include <algorithm>
+#include <vector>
+
+#include "imu_step.hpp"
+#include "state_ops.hpp"
 
 namespace vifault::vio {
 
 namespace {
 
-void process_noise(const Mat3& R, double dt, double sg2, double sa2, double sbg2, double sba2,
-                   Mat15& Qd) {
-  // Qd = G Qc G^T dt with noise entering through -R (rotation, velocity), -R dt/2 (position).
-  Qd.setZero();
-  const double q_th = sg2 * dt;
-  const double q_v = sa2 * dt;
-  Qd.block<3, 3>(0, 0) = q_th * Mat3::Identity();
-  Qd.block<3, 3>(6, 6) = q_v * Mat3::Identity();
-  Qd.block<3, 3>(3, 3) = (q_v * dt * dt / 3.0) * Mat3::Identity();
-  Qd.block<3, 3>(3, 6) = (q_v * dt / 2.0) * Mat3::Identity();
-  Qd.block<3, 3>(6, 3) = (q_v * dt / 2.0) * Mat3::Identity();
-  Qd.block<3, 3>(9, 9) = sbg2 * dt * Mat3::Identity();
-  Qd.block<3, 3>(12, 12) = sba2 * dt * Mat3::Identity();
-  (void)R;  // isotropic noise: R G R^T = G
+bool finite_sample(const ImuSample& s, const MsckfConfig& c) {
+  return s.omega_B.allFinite() && s.a_B.allFinite() &&
+         s.omega_B.cwiseAbs().maxCoeff() <= c.max_imu_abs_gyro &&
+         s.a_B.cwiseAbs().maxCoeff() <= c.max_imu_abs_accel;
 }
 
 }  // namespace
 
-ImuState imu_step_mean(const ImuState& x, const Vec3& w0, const Vec3& w1, const Vec3& a0,
-                       const Vec3& a1, double dt) {
-  ImuState y = x;
-  const Mat3 R0 = x.q_W_B.toRotationMatrix();
-  const Vec3 w = 0.5 * (w0 + w1) - x.bg;
-  y.q_W_B = (x.q_W_B * quat_exp(w * dt)).normalized();
-  const Mat3 R1 = y.q_W_B.toRotationMatrix();
-  const Vec3 A0 = R0 * (a0 - x.ba);
-  const Vec3 A1 = R1 * (a1 - x.ba);
-  const Vec3 g = gravity_W();
-  y.v_W_B = x.v_W_B + g * dt + 0.5 * dt * (A0 + A1);
-  y.p_W_B = x.p_W_B + x.v_W_B * dt + 0.5 * g * dt * dt + dt * dt / 6.0 * (2.0 * A0 + A1);
-  return y;
+ImuPropagator::ImuPropagator(const MsckfConfig& cfg, const ImuNoise& noise)
+    : cfg_(cfg), noise_(noise) {
+  noise_.gyro_noise_density *= cfg.imu_noise_scale;
+  noise_.gyro_random_walk *= cfg.imu_noise_scale;
+  noise_.accel_noise_density *= cfg.imu_noise_scale;
+  noise_.accel_random_walk *= cfg.imu_noise_scale;
 }
 
-void imu_step(ImuState& x, const Vec3& w0, const Vec3& w1, const Vec3& a0, const Vec3& a1,
-              double dt, const ImuNoise& n, Mat15* Phi, Mat15* Qd, const FejStart* fej) {
-  const ImuState y = imu_step_mean(x, w0, w1, a0, a1, dt);
-  if (Phi) {
-    const Vec3 w = 0.5 * (w0 + w1) - x.bg;
-    const Mat3 R0 = fej ? fej->q_W_B.toRotationMatrix() : x.q_W_B.toRotationMatrix();
-    const Mat3 R1 = y.q_W_B.toRotationMatrix();
-    const Vec3 A0 = R0 * (a0 - x.ba);
-    const Vec3 A1 = R1 * (a1 - x.ba);
-    const Mat3 RJ = R1 * so3_right_jacobian(w * dt) * dt;
-    const Mat3 SA0 = skew(A0), SA1 = skew(A1);
-    const double d2 = dt * dt / 6.0;
-    Mat15& F = *Phi;
-    F.setIdentity();
-    F.block<3, 3>(0, 9) = -RJ;
-    F.block<3, 3>(6, 0) = -0.5 * dt * (SA0 + SA1);
-    F.block<3, 3>(6, 9) = 0.5 * dt * SA1 * RJ;
-    F.block<3, 3>(6, 12) = -0.5 * dt * (R0 + R1);
-    F.block<3, 3>(3, 0) = -d2 * (2.0 * SA0 + SA1);
-    F.block<3, 3>(3, 6) = dt * Mat3::Identity();
-    F.block<3, 3>(3, 9) = d2 * SA1 * RJ;
-    F.block<3, 3>(3, 12) = -d2 * (2.0 * R0 + R1);
-    if (fej) {
-      F.block<3, 3>(3, 0) -= skew(fej->dp + fej->dv * dt);
-      F.block<3, 3>(6, 0) -= skew(fej->dv);
+bool ImuPropagator::add(const ImuSample& s, std::optional<TimeNs> t_state_ns,
+                        std::uint32_t& flags) {
+  if (!finite_sample(s, cfg_)) {
+    flags |= kFlagImuNonFinite;
+    return false;
+  }
+  if (!imu_.empty() && s.t_ns <= imu_.back().t_ns) {
+    flags |= kFlagImuOutOfOrder;
+    return false;
+  }
+  imu_.push_back(s);
+  // Bound memory whatever the input (no frames, no initialization).
+  const TimeNs keep = s_to_ns(cfg_.static_window_s + 2.0);
+  while (imu_.size() > 2 && imu_.front().t_ns < s.t_ns - keep &&
+         (!t_state_ns || imu_[1].t_ns <= *t_state_ns))
+    imu_.pop_front();
+  return true;
+}
+
+void ImuPropagator::propagate(FilterState& s, TimeNs t_ns, FrameHealth& h) {
+  ImuState& x = s.imu;
+  if (t_ns <= x.t_ns) return;
+  if (imu_.empty()) h.flags |= kFlagNoImu;
+  const TimeNs gap_ns = s_to_ns(cfg_.imu_gap_max_s);
+  auto by_t = [](const ImuSample& a, TimeNs t) { return a.t_ns < t; };
+  // Segment boundaries: the state time, every sample strictly inside, the target time.
+  std::vector<TimeNs> nodes{x.t_ns};
+  for (auto it = std::upper_bound(imu_.begin(), imu_.end(), x.t_ns,
+                                  [](TimeNs t, const ImuSample& a) { return t < a.t_ns; });
+       it != imu_.end() && it->t_ns < t_ns; ++it)
+    nodes.push_back(it->t_ns);
+  nodes.push_back(t_ns);
+
+  Mat15 Phi_tot = Mat15::Identity(), Q_tot = Mat15::Zero(), Phi, Qd;
+  bool fallback = false;
+  for (std::size_t k = 0; k + 1 < nodes.size(); ++k) {
+    const TimeNs ta = nodes[k], tb = nodes[k + 1];
+    const double dt = ns_to_s(tb - ta);
+    // prev: last sample at or before ta; next: first sample at or after tb.
+    const auto it_next = std::lower_bound(imu_.begin(), imu_.end(), tb, by_t);
+    const ImuSample* next = it_next != imu_.end() ? &*it_next : nullptr;
+    auto it_prev = std::upper_bound(imu_.begin(), imu_.end(), ta,
+                                    [](TimeNs t, const ImuSample& a) { return t < a.t_ns; });
+    const ImuSample* prev = it_prev != imu_.begin() ? &*(it_prev - 1) : nullptr;
+    FejStart fs;
+    const FejStart* fej = nullptr;
+    if (k == 0 && cfg_.fej) {
+      fs.q_W_B = s.q_fej;
+      fs.dp = x.p_W_B - s.p_fej;
+      fs.dv = x.v_W_B - s.v_fej;
+      fej = &fs;
     }
+    if (prev && next) h.imu_gap_s = std::max(h.imu_gap_s, ns_to_s(next->t_ns - prev->t_ns));
+    if (prev && next && next->t_ns - prev->t_ns <= gap_ns) {
+      const double span = static_cast<double>(next->t_ns - prev->t_ns);
+      auto lerp = [&](TimeNs t, const Vec3& a, const Vec3& b) {
+        const double u = span > 0.0 ? static_cast<double>(t - prev->t_ns) / span : 0.0;
+        return Vec3(a + u * (b - a));
+      };
+      imu_step(x, lerp(ta, prev->omega_B, next->omega_B), lerp(tb, prev->omega_B, next->omega_B),
+               lerp(ta, prev->a_B, next->a_B), lerp(tb, prev->a_B, next->a_B), dt, noise_, &Phi,
+               &Qd, fej);
+    } else if (prev && !next && tb - prev->t_ns <= gap_ns) {
+      imu_step(x, prev->omega_B, prev->omega_B, prev->a_B, prev->a_B, dt, noise_, &Phi, &Qd, fej);
+    } else {
+      fallback = true;
+      h.imu_gap_s =
+          std::max(h.imu_gap_s, ns_to_s((next ? next->t_ns : tb) - (prev ? prev->t_ns : ta)));
+      fallback_step(x, prev ? prev->omega_B : x.bg, dt, cfg_.fallback_accel_sigma,
+                    cfg_.fallback_gyro_sigma, noise_, &Phi, &Qd);
+    }
+    Phi_tot = Phi * Phi_tot;
+    Q_tot = Phi * Q_tot * Phi.transpose() + Qd;
   }
-  if (Qd) {
-    process_noise(Mat3::Identity(), dt, n.gyro_noise_density * n.gyro_noise_density,
-                  n.accel_noise_density * n.accel_noise_density,
-                  n.gyro_random_walk * n.gyro_random_walk,
-                  n.accel_random_walk * n.accel_random_walk, *Qd);
-  }
-  x.q_W_B = y.q_W_B;
-  x.p_W_B = y.p_W_B;
-  x.v_W_B = y.v_W_B;
-}
-
-void fallback_step(ImuState& x, const Vec3& w_meas, double dt, double sigma_acc,
-                   double sigma_gyro, const ImuNoise& n, Mat15* Phi, Mat15* Qd) {
-  const Vec3 w = w_meas - x.bg;
-  x.q_W_B = (x.q_W_B * quat_exp(w * dt)).normalized();
-  x.p_W_B += x.v_W_B * dt;
-  if (Phi) {
-    Phi->setIdentity();
-    Phi->block<3, 3>(0, 9) = -x.q_W_B.toRotationMatrix() * so3_right_jacobian(w * dt) * dt;
-    Phi->block<3, 3>(3, 6) = dt * Mat3::Identity();
-  }
-  if (Qd) {
-    process_noise(Mat3::Identity(), dt, sigma_gyro * sigma_gyro, sigma_acc * sigma_acc,
-                  n.gyro_random_walk * n.gyro_random_walk,
-                  n.accel_random_walk * n.accel_random_walk, *Qd);
-  }
-}
-
-ImuState imu_boxplus(const ImuState& x, const Vec15& dx) {
-  ImuState y = x;
-  y.q_W_B = (quat_exp(dx.segment<3>(0)) * x.q_W_B).normalized();
-  y.p_W_B += dx.segment<3>(3);
-  y.v_W_B += dx.segment<3>(6);
-  y.bg += dx.segment<3>(9);
-  y.ba += dx.segment<3>(12);
-  return y;
-}
-
-Vec15 imu_boxminus(const ImuState& y, const ImuState& x) {
-  Vec15 d;
-  d.segment<3>(0) = quat_log(y.q_W_B * x.q_W_B.conjugate());
-  d.segment<3>(3) = y.p_W_B - x.p_W_B;
-  d.segment<3>(6) = y.v_W_B - x.v_W_B;
-  d.segment<3>(9) = y.bg - x.bg;
-  d.segment<3>(12) = y.ba - x.ba;
-  return d;
+  x.t_ns = t_ns;
+  if (fallback) h.flags |= kFlagImuGap;
+  propagate_covariance(s, Phi_tot, Q_tot);
+  s.q_fej = x.q_W_B;
+  s.p_fej = x.p_W_B;
+  s.v_fej = x.v_W_B;
+  // Keep the last sample at or before the state time (the next interval interpolates from it).
+  while (imu_.size() > 1 && imu_[1].t_ns <= x.t_ns) imu_.pop_front();
 }
 
 }  // namespace vifault::vio

@@ -2,20 +2,27 @@
 // The stereo MSCKF estimator: feed IMU samples with add_imu() and per-frame feature
 // observations with process_frame(); every frame returns the state at the frame time, also
 // when the frame is empty or rejected. No input can make it assert, abort or hang.
+//
+// The frame-processing orchestration; the units it drives live in vio/src/msckf: the IMU
+// propagator (propagator.hpp), the state operations (state_ops.hpp), the SLAM and MSCKF
+// updaters (updater_slam.hpp, updater_msckf.hpp) and the track database.
 #include <cstdint>
-#include <deque>
-#include <map>
-#include <optional>
-#include <vector>
+#include <memory>
 
+#include "vifault/core/camera.hpp"
 #include "vifault/core/imu.hpp"
 #include "vifault/core/measurements.hpp"
 #include "vifault/vio/config.hpp"
 #include "vifault/vio/health.hpp"
 #include "vifault/vio/state.hpp"
-#include "vifault/vio/updater.hpp"
 
 namespace vifault::vio {
+
+struct Rig;
+class ImuPropagator;
+class TrackDatabase;
+class UpdaterMsckf;
+class UpdaterSlam;
 
 struct FrameResult {
   TimeNs t_ns = 0;
@@ -31,6 +38,9 @@ class Msckf {
  public:
   Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
         const ImuCalib& imu);
+  ~Msckf();
+  Msckf(Msckf&&) noexcept;
+  Msckf& operator=(Msckf&&) noexcept;
 
   /// Starts from a given state (e.g. truth passed by the app) with the config's
   /// `given_init_sigma`.
@@ -52,44 +62,28 @@ class Msckf {
   const MsckfConfig& config() const { return cfg_; }
 
  private:
-  struct TrackObs {
-    TimeNs t_ns;
-    int cam;
-    Vec2 uv;
-    Vec2 m;
-  };
-  struct SlamObs {
-    int cam;
-    Vec2 uv;
-  };
-  struct PendingLandmark {
-    std::uint64_t id;
-    Vec3 p_W;                    ///< triangulated (before the update)
-    std::vector<int> clone_ids;
-    RangeRows top;
-    Eigen::VectorXd dx_c = {};   ///< the update's correction of its clones
-  };
-  void propagate_to(TimeNs t_ns, FrameHealth& h);
-  void augment_clone();
-  void slam_update(const std::vector<std::vector<SlamObs>>& obs, FrameHealth& h);
-  void update(const std::vector<std::uint64_t>& ids, TimeNs t_now, FrameHealth& h);
-  bool add_landmark(const PendingLandmark& pl);  ///< false if refused (poor depth)
-  void remove_landmark(int j);
-  void marginalize_oldest();
-  void prune_imu();
-  void guard(FrameHealth& h, const FilterState& before);
+  /// The initialization policy (init.hpp) at a frame; true once initialized.
+  bool try_initialize(TimeNs t_ns, FrameHealth& h);
+  /// With the frame's valid observations (false if there is none): a clone of the frame, the
+  /// observations into the landmarks' and the tracks' lists, the landmarks not seen out of the
+  /// state, the SLAM update, the MSCKF update of the tracks that ended or reach the oldest
+  /// clone, and the marginalization of that clone.
+  bool update_with_frame(const FrameObservations& f, FrameHealth& h);
+  /// Reverts a frame that left something non-finite, conditions the covariance, flags
+  /// divergence.
+  void guard(FrameHealth& h);
   FrameResult make_result(const FrameHealth& h) const;
 
   MsckfConfig cfg_;
-  Rig rig_;
   ImuCalib imu_calib_;
-  ImuNoise noise_;
   FilterState s_;
-  FilterState before_;   ///< state before the frame's updates (reverted to on failure)
-  UpdateWorkspace ws_;
+  FilterState before_;  ///< state before the frame's updates (reverted to on failure)
+  std::unique_ptr<Rig> rig_;
+  std::unique_ptr<ImuPropagator> propagator_;
+  std::unique_ptr<TrackDatabase> tracks_;
+  std::unique_ptr<UpdaterSlam> slam_updater_;
+  std::unique_ptr<UpdaterMsckf> msckf_updater_;
   bool initialized_ = false;
-  std::deque<ImuSample> imu_;
-  std::map<std::uint64_t, std::vector<TrackObs>> tracks_;
   TimeNs last_frame_t_ns_ = 0;
   bool have_frame_ = false;
   TimeNs first_frame_t_ns_ = 0;  ///< time of the first accepted frame (forced-init timeout)

@@ -1,6 +1,7 @@
 #pragma once
 // Filter state: IMU state, SLAM landmarks, sliding window of cloned body poses, joint
-// covariance.
+// covariance. Only the state operations of the filter (vio/src/msckf/state_ops.hpp) change
+// its size or its covariance.
 //
 // Error state (left / world-frame perturbation): R_W_B = Exp(dtheta) * R_hat, p = p_hat + dp,
 // v = v_hat + dv, bg = bg_hat + dbg, ba = ba_hat + dba, landmark p_W = p_hat + dp_f. Order in
@@ -76,17 +77,5 @@ struct FilterState {
   /// Index of the landmark with this id, -1 if none.
   int landmark_index(std::uint64_t id) const;
 };
-
-/// Applies an error-state correction dx (size dim()) to the nominal state.
-void apply_correction(FilterState& s, const Eigen::VectorXd& dx);
-
-/// Replaces P by (P + P^T) / 2 in place.
-void symmetrize(Eigen::MatrixXd& P);
-
-/// Makes P symmetric and clamps tiny or negative diagonal entries to `min_var`; returns true
-/// if something had to be clamped.
-bool condition_covariance(Eigen::MatrixXd& P, double min_var = 1e-14);
-
-bool is_finite(const FilterState& s);
 
 }  // namespace vifault::vio

@@ -1,5 +1,6 @@
 #pragma once
-// IMU propagation of the mean and the error-state covariance.
+// The IMU step kernel: the mean and the error-state transition of one step (ImuPropagator in
+// propagator.hpp strings the steps of a frame interval together).
 //
 // One step from t0 to t1 = t0 + dt with measured rates w0, w1 and specific forces a0, a1 at
 // the two ends (trapezoidal scheme, second order):
@@ -8,8 +9,6 @@
 //   v1 = v0 + g dt + dt/2 (A0 + A1)
 //   p1 = p0 + v0 dt + g dt^2 / 2 + dt^2/6 (2 A0 + A1)   (world acceleration linear in time)
 // Phi is the exact Jacobian of this discrete map in the error state of state.hpp.
-#include <optional>
-
 #include "vifault/core/imu.hpp"
 #include "vifault/vio/state.hpp"
 
@@ -37,9 +36,5 @@ void fallback_step(ImuState& x, const Vec3& w, double dt_s, double sigma_acc, do
 /// The map of the step only (no Jacobians), for numeric differentiation in tests.
 ImuState imu_step_mean(const ImuState& x, const Vec3& w0, const Vec3& w1, const Vec3& a0,
                        const Vec3& a1, double dt_s);
-
-/// x (+) dx and y (-) x for the 15-dim IMU error state (world-frame rotation error).
-ImuState imu_boxplus(const ImuState& x, const Vec15& dx);
-Vec15 imu_boxminus(const ImuState& y, const ImuState& x);
 
 }  // namespace vifault::vio

@@ -16,6 +16,13 @@ namespace vifault::vio {
 std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
                                           const MsckfConfig& cfg, double imu_rate_hz);
 
+/// The filter's initialization policy at a frame at t_frame_ns: static_initialize(); if the IMU
+/// shows no rest static_init_timeout_s after the first frame (t_first_frame_ns), the same with
+/// the rest thresholds lifted (`forced` set): a real device must start anyway.
+std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
+                                      TimeNs t_first_frame_ns, const MsckfConfig& cfg,
+                                      double imu_rate_hz, bool& forced);
+
 /// The diagonal initial IMU covariance of the sigmas (yaw about world z).
 Mat15 initial_covariance(const InitSigmas& s);
 

@@ -1,0 +1,139 @@
+#include "updater_msckf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+namespace vifault::vio {
+
+bool UpdaterMsckf::add_landmark(FilterState& s, const PendingLandmark& pl) const {
+  // Depth quality: the initial sigma against the distance from the newest left camera.
+  const Clone& newest = s.clones.back();
+  const Vec3 c_W = newest.p_W_B + newest.q_W_B * rig_.cam[0].T_B_C.p;
+  const auto well_conditioned = [&](const Eigen::Vector3d& d, const Eigen::Matrix3d& P_ff) {
+    return std::sqrt(std::max(0.0, P_ff.trace())) <=
+           cfg_.slam_max_relative_sigma * (pl.p_W + d - c_W).norm();
+  };
+  return vio::add_landmark(s, pl.id, pl.p_W, pl.clone_ids, pl.top, cfg_.sigma_px * cfg_.sigma_px,
+                           pl.dx_c, well_conditioned);
+}
+
+void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
+                          const std::vector<std::uint64_t>& ids_in, TimeNs t_now_ns,
+                          FrameHealth& h) {
+  struct Used {
+    std::vector<int> clone_ids;
+    Eigen::MatrixXd J_f;  ///< information of the projected rows, compact over clone_ids
+    Eigen::VectorXd b_f;
+  };
+  // Longest tracks first, capped.
+  std::vector<std::pair<int, std::uint64_t>> order;
+  for (auto id : ids_in) order.emplace_back(-static_cast<int>(tracks.track(id).size()), id);
+  std::sort(order.begin(), order.end());
+  if (static_cast<int>(order.size()) > cfg_.max_features_per_update)
+    order.resize(static_cast<std::size_t>(cfg_.max_features_per_update));
+
+  const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
+  const int L = s.n_landmarks();
+  const std::size_t free_slots = static_cast<std::size_t>(std::max(0, cfg_.max_slam_landmarks - L));
+  std::vector<Used> used;
+  std::vector<PendingLandmark> pending;
+  std::vector<WindowObservation> obs;
+  Eigen::MatrixXd H_x, H_f;
+  Eigen::VectorXd r;
+  int rows = 0;
+  double sum_r2 = 0.0, sum_chi = 0.0;
+  int n_r = 0;
+  for (const auto& [neg, id] : order) {
+    obs.clear();
+    const auto& track = tracks.track(id);
+    for (const TrackObs& o : track) {
+      const auto it = std::lower_bound(s.clones.begin(), s.clones.end(), o.t_ns,
+                                       [](const Clone& c, TimeNs t) { return c.t_ns < t; });
+      if (it == s.clones.end() || it->t_ns != o.t_ns) continue;
+      obs.push_back({static_cast<int>(it - s.clones.begin()), o.cam, o.uv, o.m});
+    }
+    int n_clones = 0;
+    for (std::size_t j = 0; j < obs.size(); ++j)
+      if (j == 0 || obs[j].clone != obs[j - 1].clone) ++n_clones;
+    if (n_clones < cfg_.min_track_clones) continue;
+    Vec3 p_W;
+    if (triangulate(s.clones, rig_, obs, tri_, p_W) != TriangulationStatus::kOk) {
+      ++h.n_triangulation_failed;
+      continue;
+    }
+    Used u;
+    if (!feature_jacobian(s.clones, rig_, obs, p_W, cfg_.fej, u.clone_ids, H_x, H_f, r)) {
+      ++h.n_triangulation_failed;
+      continue;
+    }
+    const double r2 = r.squaredNorm();
+    if (std::sqrt(r2 / static_cast<double>(obs.size())) > cfg_.max_reprojection_px) {
+      ++h.n_reprojection_failed;
+      continue;
+    }
+    const int dof = static_cast<int>(r.size()) - 3;
+    const double chi2 = feature_chi2(s.P, obs, u.clone_ids, H_x, H_f, r, sigma2, L);
+    if (!(chi2 <= cfg_.chi2_multiplier * chi2_95(dof))) {
+      ++h.n_gated;
+      continue;
+    }
+    // Still tracked over the whole window: a SLAM landmark if there is room.
+    const bool to_slam = pending.size() < free_slots && track.back().t_ns == t_now_ns &&
+                         n_clones == static_cast<int>(s.clones.size());
+    if (!projected_information(obs, u.clone_ids, H_x, H_f, r, u.J_f, u.b_f)) {
+      ++h.n_triangulation_failed;
+      continue;
+    }
+    if (to_slam) {  // the three range rows initialize the landmark after the update
+      RangeRows top;
+      nullspace_project(H_f, H_x, r, &top);
+      pending.push_back({id, p_W, u.clone_ids, std::move(top)});
+    }
+    sum_r2 += r2;
+    n_r += 2 * static_cast<int>(obs.size());
+    sum_chi += chi2 / dof;
+    rows += dof;
+    used.push_back(std::move(u));
+  }
+  h.n_used = static_cast<int>(used.size());
+  h.n_rows = rows;
+  if (used.empty()) return;
+  h.innovation_rms_px = std::sqrt(sum_r2 / n_r);
+  h.chi2_mean = sum_chi / static_cast<double>(used.size());
+  // Information form over the clone columns: J = sum H^T H / sigma2, b = sum H^T r / sigma2.
+  const int n_cl = static_cast<int>(s.clones.size());
+  const Eigen::Index nc = kCloneDim * n_cl;
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nc, nc);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(nc);
+  for (const Used& u : used) {
+    const Eigen::MatrixXd& Jf = u.J_f;
+    const Eigen::VectorXd& bf = u.b_f;
+    const std::size_t k = u.clone_ids.size();
+    for (std::size_t a = 0; a < k; ++a) {
+      const Eigen::Index oa = kCloneDim * static_cast<Eigen::Index>(u.clone_ids[a]);
+      b.segment<kCloneDim>(oa) += bf.segment<kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a));
+      for (std::size_t c = 0; c < k; ++c)
+        J.block<kCloneDim, kCloneDim>(oa, kCloneDim * static_cast<Eigen::Index>(u.clone_ids[c])) +=
+            Jf.block<kCloneDim, kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a),
+                                           kCloneDim * static_cast<Eigen::Index>(c));
+    }
+  }
+  J /= sigma2;
+  b /= sigma2;
+  std::vector<int> cols(static_cast<std::size_t>(nc));
+  for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s.clone_offset(0) + k;
+  if (!update_information(s, cols, J, b, ws_)) return;
+  // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).
+  // Every dx_c is read first: each insertion moves the clones' offsets by three.
+  for (PendingLandmark& pl : pending) {
+    pl.dx_c.resize(kCloneDim * static_cast<Eigen::Index>(pl.clone_ids.size()));
+    for (std::size_t a = 0; a < pl.clone_ids.size(); ++a)
+      pl.dx_c.segment<kCloneDim>(kCloneDim * static_cast<Eigen::Index>(a)) =
+          ws_.dx.segment<kCloneDim>(s.clone_offset(pl.clone_ids[a]));
+  }
+  for (const PendingLandmark& pl : pending)
+    if (add_landmark(s, pl)) ++h.n_slam_new;
+}
+
+}  // namespace vifault::vio

@@ -1,0 +1,47 @@
+#pragma once
+// The MSCKF updater: the tracks that ended or reached the oldest clone are triangulated, their
+// measurements projected on the left null space of the feature (the feature marginalized),
+// gated and used together in one information-form update over the clones. A track still seen
+// over the whole window takes a free landmark slot after the update (delayed initialization
+// from its range rows).
+#include <cstdint>
+#include <vector>
+
+#include "feature_model.hpp"
+#include "state_ops.hpp"
+#include "track_database.hpp"
+#include "triangulation.hpp"
+#include "vifault/vio/config.hpp"
+#include "vifault/vio/health.hpp"
+
+namespace vifault::vio {
+
+class UpdaterMsckf {
+ public:
+  UpdaterMsckf(const MsckfConfig& cfg, const Rig& rig)
+      : cfg_(cfg), rig_(rig), tri_(triangulation_options(cfg)) {}
+
+  /// Updates with the tracks `ids` of `tracks` (the longest first, at most
+  /// max_features_per_update); `t_now_ns` is the newest frame's time. Fills the update's
+  /// counts and statistics in h.
+  void update(FilterState& s, const TrackDatabase& tracks, const std::vector<std::uint64_t>& ids,
+              TimeNs t_now_ns, FrameHealth& h);
+
+ private:
+  struct PendingLandmark {
+    std::uint64_t id;
+    Vec3 p_W;  ///< triangulated (before the update)
+    std::vector<int> clone_ids;
+    RangeRows top;
+    Eigen::VectorXd dx_c = {};  ///< the update's correction of its clones
+  };
+  /// Moves a feature into the state; false if refused (poor depth).
+  bool add_landmark(FilterState& s, const PendingLandmark& pl) const;
+
+  MsckfConfig cfg_;
+  Rig rig_;
+  TriangulationOptions tri_;
+  UpdateWorkspace ws_;
+};
+
+}  // namespace vifault::vio
