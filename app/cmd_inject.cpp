@@ -4,7 +4,7 @@
 #include <string>
 
 #include "vifault/app/command.hpp"
-#include "vifault/faults/inject.hpp"
+#include "vifault/faults/faulted_sequence.hpp"
 
 namespace vifault::app {
 
@@ -23,7 +23,8 @@ void add_inject_command(CLI::App& app, Action& action) {
   sub->add_flag("--force", o->force, "replace an existing output folder");
   sub->callback([o, &action] {
     action = [o] {
-      const faults::InjectResult r = faults::inject_files(o->in, o->plan, o->out, o->force);
+      const faults::FaultedSequence r =
+          faults::write_faulted_sequence_files(o->in, o->plan, o->out, o->force);
       const Json& s = r.summary;
       std::printf("vifault inject: %s: %lld events; frames cam0 %lld/%lld, cam1 %lld/%lld; IMU %lld/%lld samples\n",
                   r.out_dir.string().c_str(), static_cast<long long>(s["events"].get<long long>()),

@@ -1,4 +1,4 @@
-#include "vifault/faults/inject.hpp"
+#include "vifault/faults/faulted_sequence.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -45,8 +45,9 @@ void write_png(const fs::path& file, const cv::Mat& img) {
 
 }  // namespace
 
-InjectResult inject_sequence(const Sequence& seq, const FaultPlan& plan, const fs::path& out_dir,
-                             bool force, const std::string& plan_source) {
+FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& plan,
+                                       const fs::path& out_dir, bool force,
+                                       const std::string& plan_source) {
   FaultInjector inj = FaultInjector::for_sequence(plan, seq, plan_source);
   AtomicOutputDir out(out_dir, force);
   const fs::path mav = out.path() / "mav0";
@@ -127,7 +128,7 @@ InjectResult inject_sequence(const Sequence& seq, const FaultPlan& plan, const f
   write_text_file(out.path() / "vifault.json", vj.dump(2) + "\n");
   write_text_file(out.path() / "fault_plan.json", to_json(plan).dump(2) + "\n");
   write_text_file(out.path() / "fault_events.csv", inj.events_csv());
-  InjectResult r;
+  FaultedSequence r;
   r.summary = inj.summary();
   write_text_file(out.path() / "fault_summary.json", r.summary.dump(2) + "\n");
   out.commit();
@@ -135,11 +136,11 @@ InjectResult inject_sequence(const Sequence& seq, const FaultPlan& plan, const f
   return r;
 }
 
-InjectResult inject_files(const fs::path& seq_dir, const fs::path& plan_file,
-                          const fs::path& out_dir, bool force) {
+FaultedSequence write_faulted_sequence_files(const fs::path& seq_dir, const fs::path& plan_file,
+                                             const fs::path& out_dir, bool force) {
   const FaultPlan plan = load_fault_plan(plan_file);
   const Sequence seq = read_euroc(seq_dir);
-  return inject_sequence(seq, plan, out_dir, force, plan_file.string());
+  return write_faulted_sequence(seq, plan, out_dir, force, plan_file.string());
 }
 
 }  // namespace vifault::faults

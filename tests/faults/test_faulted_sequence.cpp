@@ -16,7 +16,7 @@
 #include "fault_test_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/error.hpp"
-#include "vifault/faults/inject.hpp"
+#include "vifault/faults/faulted_sequence.hpp"
 
 using namespace vifault;
 using namespace vifault::faults;
@@ -77,7 +77,7 @@ TEST_CASE("inject: faulted EuRoC folder read back by core, consistent with the e
   const Sequence in = vifault::test::write_sequence_with_images(tmp.path / "seq", vifault::test::make_sequence(40));
   const FaultPlan plan = vifault::test::plan_from(kPlan);
   const fs::path out_dir = tmp.path / "out";
-  inject_sequence(in, plan, out_dir, false, "test plan");
+  write_faulted_sequence(in, plan, out_dir, false, "test plan");
   const Sequence out = read_euroc(out_dir);
   CHECK(out.has_images);
 
@@ -165,7 +165,7 @@ TEST_CASE("inject: faulted EuRoC folder read back by core, consistent with the e
 
   // Deterministic bytes, refused without --force.
   const fs::path out2 = tmp.path / "out2";
-  inject_sequence(in, plan, out2, false, "test plan");
+  write_faulted_sequence(in, plan, out2, false, "test plan");
   for (const auto& e : fs::recursive_directory_iterator(out_dir)) {
     if (!e.is_regular_file()) continue;
     const fs::path rel = fs::relative(e.path(), out_dir);
@@ -173,8 +173,8 @@ TEST_CASE("inject: faulted EuRoC folder read back by core, consistent with the e
     CAPTURE(rel);
     CHECK(file_bytes(e.path()) == file_bytes(out2 / rel));
   }
-  CHECK_THROWS_AS(inject_sequence(in, plan, out2, false, "test plan"), InputError);
-  CHECK_NOTHROW(inject_sequence(in, plan, out2, true, "test plan"));
+  CHECK_THROWS_AS(write_faulted_sequence(in, plan, out2, false, "test plan"), InputError);
+  CHECK_NOTHROW(write_faulted_sequence(in, plan, out2, true, "test plan"));
 }
 
 TEST_CASE("inject: sequences without images: camera faults act on the time stamp lists") {
@@ -184,7 +184,7 @@ TEST_CASE("inject: sequences without images: camera faults act on the time stamp
   write_text_file(tmp.path / "seq" / "vifault.json", "{\"has_images\": false}\n");
   const Sequence in = read_euroc(tmp.path / "seq");
   REQUIRE(!in.has_images);
-  inject_sequence(in, vifault::test::plan_from(kPlan), tmp.path / "out", false);
+  write_faulted_sequence(in, vifault::test::plan_from(kPlan), tmp.path / "out", false);
   const Sequence out = read_euroc(tmp.path / "out");
   CHECK(!out.has_images);
   CHECK(out.cam0.t_ns.size() == 35);

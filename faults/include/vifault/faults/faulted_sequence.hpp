@@ -13,20 +13,20 @@
 
 namespace vifault::faults {
 
-struct InjectResult {
+struct FaultedSequence {
   std::filesystem::path out_dir;
   Json summary;  ///< as written to fault_summary.json
 };
 
 /// Applies `plan` to `seq` and writes the result into `out_dir` atomically (refused if it
 /// exists unless `force`). `seq.root` may be empty for an in-memory sequence without images.
-InjectResult inject_sequence(const Sequence& seq, const FaultPlan& plan,
-                             const std::filesystem::path& out_dir, bool force,
-                             const std::string& plan_source = "fault plan");
+FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& plan,
+                                       const std::filesystem::path& out_dir, bool force,
+                                       const std::string& plan_source = "fault plan");
 
-/// Reads the sequence and the plan file, then inject_sequence().
-InjectResult inject_files(const std::filesystem::path& seq_dir,
-                          const std::filesystem::path& plan_file,
-                          const std::filesystem::path& out_dir, bool force);
+/// Reads the sequence and the plan file, then write_faulted_sequence().
+FaultedSequence write_faulted_sequence_files(const std::filesystem::path& seq_dir,
+                                             const std::filesystem::path& plan_file,
+                                             const std::filesystem::path& out_dir, bool force);
 
 }  // namespace vifault::faults
