@@ -6,7 +6,7 @@
 #include <map>
 #include <numeric>
 
-#include "image_ops.hpp"
+#include "fault_descriptor.hpp"
 #include "vifault/core/error.hpp"
 
 namespace vifault::faults {
@@ -14,34 +14,6 @@ namespace vifault::faults {
 namespace {
 
 constexpr std::uint64_t kCamSalt[2] = {0x6a09e667f3bcc908ULL, 0xbb67ae8584caa73bULL};
-constexpr std::int64_t kStaticIndex = -1;  ///< "index" of draws made once per fault window
-
-// A time-stamp jitter is clamped to +-kJitterClamp of the smaller gap to the neighbours, so
-// jitter alone never reorders samples.
-constexpr double kJitterClamp = 0.45;
-
-TimeNs neighbour_gap(const std::vector<TimeNs>& t, std::size_t i) {
-  TimeNs g = std::numeric_limits<TimeNs>::max();
-  if (i > 0) g = std::min(g, t[i] - t[i - 1]);
-  if (i + 1 < t.size()) g = std::min(g, t[i + 1] - t[i]);
-  return g == std::numeric_limits<TimeNs>::max() ? TimeNs{1000000000} : g;
-}
-
-TimeNs jitter_ns(Rng& rng, double sigma_s, TimeNs gap_ns) {
-  const double d = sigma_s * 1e9 * rng.gaussian();
-  const double lim = kJitterClamp * static_cast<double>(gap_ns);
-  return static_cast<TimeNs>(std::llround(std::clamp(d, -lim, lim)));
-}
-
-std::string shifted(TimeNs d) { return "shifted_ns=" + std::to_string(d); }
-
-Vec3 random_unit(Rng& rng) {
-  for (;;) {
-    const Vec3 v(rng.gaussian(), rng.gaussian(), rng.gaussian());
-    const double n = v.norm();
-    if (n > 1e-12) return v / n;
-  }
-}
 
 }  // namespace
 
@@ -68,6 +40,7 @@ FaultInjector::FaultInjector(FaultPlan plan, std::vector<TimeNs> cam_t_ns,
       imu_calib_(imu_calib) {
   windows_ = resolve_windows(plan_, cam_t_ns_, imu_t_ns_, source);
   const std::size_t nf = plan_.faults.size();
+  types_.resize(nf);
   keys_.resize(nf);
   cam_shift_ns_.resize(nf);
   cam_removed_.resize(nf);
@@ -77,9 +50,10 @@ FaultInjector::FaultInjector(FaultPlan plan, std::vector<TimeNs> cam_t_ns,
   std::vector<char> alive(n, 1);
   for (std::size_t k = 0; k < nf; ++k) {
     const FaultSpec& f = plan_.faults[k];
+    types_[k] = &f.descriptor();
     keys_[k] = Rng::stream(plan_.seed ^ f.seed, "fault." + f.id).next_u64();
     cam_state_[k].resize(2);
-    if (f.type != FaultType::kCameraTimeOffset && f.type != FaultType::kCameraJitter) continue;
+    if (!types_[k]->time_shift) continue;
     // Camera time faults act on the nominal list in plan order; a frame whose new time does
     // not come after the previous surviving frame is removed by the fault that caused it.
     cam_shift_ns_[k].assign(n, 0);
@@ -87,12 +61,7 @@ FaultInjector::FaultInjector(FaultPlan plan, std::vector<TimeNs> cam_t_ns,
     const ResolvedWindow& w = windows_[k];
     for (auto i = w.first; i < w.last; ++i) {
       const auto u = static_cast<std::size_t>(i);
-      if (f.type == FaultType::kCameraTimeOffset) {
-        cam_shift_ns_[k][u] = s_to_ns(f.offset_s);
-      } else {
-        Rng rng = indexed_rng(keys_[k], i);
-        cam_shift_ns_[k][u] = jitter_ns(rng, f.sigma_s, neighbour_gap(cam_t_ns_, u));
-      }
+      cam_shift_ns_[k][u] = types_[k]->time_shift(f.params, keys_[k], i, cam_t_ns_);
       t_eff[u] += cam_shift_ns_[k][u];
     }
     TimeNs prev = std::numeric_limits<TimeNs>::min();
@@ -136,170 +105,27 @@ std::vector<ImuSample> FaultInjector::apply_imu(const std::vector<ImuSample>& im
   if (imu.size() != imu_t_ns_.size())
     throw InputError("fault injection: apply_imu got " + std::to_string(imu.size()) +
                      " IMU samples, the plan was resolved on " + std::to_string(imu_t_ns_.size()));
-  struct Tagged {
-    ImuSample s;
-    std::int64_t idx;
-    TimeNs t_nom;
-  };
-  std::vector<Tagged> cur(imu.size());
+  std::vector<TaggedImuSample> cur(imu.size());
   for (std::size_t i = 0; i < imu.size(); ++i) {
     if (imu[i].t_ns != imu_t_ns_[i])
       throw InputError("fault injection: IMU sample " + std::to_string(i) + " has time " +
                        std::to_string(imu[i].t_ns) + ", the plan was resolved on " +
                        std::to_string(imu_t_ns_[i]));
-    cur[i] = Tagged{imu[i], static_cast<std::int64_t>(i), imu[i].t_ns};
+    cur[i] = TaggedImuSample{imu[i], static_cast<std::int64_t>(i), imu[i].t_ns};
   }
   imu_in_ = static_cast<std::int64_t>(imu.size());
-  const double rate_sqrt = std::sqrt(imu_calib_.rate_hz);
-  const EventStream S = EventStream::kImu;
-
   for (std::size_t k = 0; k < plan_.faults.size(); ++k) {
-    const FaultSpec& f = plan_.faults[k];
-    if (is_camera_fault(f.type)) continue;
-    const ResolvedWindow& w = windows_[k];
-    const std::uint64_t key = keys_[k];
-    // Removes samples whose time does not increase, attributing them to fault k.
-    auto enforce_order = [&] {
-      std::vector<Tagged> kept;
-      kept.reserve(cur.size());
-      for (auto& x : cur) {
-        if (!kept.empty() && x.s.t_ns <= kept.back().s.t_ns) {
-          log(x.t_nom, S, x.idx, k, "removed_out_of_order");
-        } else if (x.s.t_ns < 0) {
-          log(x.t_nom, S, x.idx, k, "removed_out_of_order");
-        } else {
-          kept.push_back(x);
-        }
-      }
-      cur.swap(kept);
-    };
-    switch (f.type) {
-      case FaultType::kImuDropout: {
-        std::vector<Tagged> kept;
-        kept.reserve(cur.size());
-        for (auto& x : cur) {
-          if (w.contains(x.idx)) {
-            log(x.t_nom, S, x.idx, k, "removed");
-          } else {
-            kept.push_back(x);
-          }
-        }
-        cur.swap(kept);
-        break;
-      }
-      case FaultType::kImuNoise: {
-        // Total per-sample std = factor * nominal, nominal = density * sqrt(rate) (white noise
-        // discretised at the IMU rate): extra std = nominal * sqrt(factor^2 - 1).
-        const double extra = std::sqrt(f.factor * f.factor - 1.0);
-        const double sg = imu_calib_.noise.gyro_noise_density * rate_sqrt * extra;
-        const double sa = imu_calib_.noise.accel_noise_density * rate_sqrt * extra;
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          Rng rng = indexed_rng(key, x.idx);
-          const Vec3 ng(rng.gaussian(), rng.gaussian(), rng.gaussian());
-          const Vec3 na(rng.gaussian(), rng.gaussian(), rng.gaussian());
-          if (f.gyro) x.s.omega_B += sg * ng;
-          if (f.accel) x.s.a_B += sa * na;
-          log(x.t_nom, S, x.idx, k, "noise");
-        }
-        break;
-      }
-      case FaultType::kImuScale:
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          if (f.gyro) x.s.omega_B *= f.factor;
-          if (f.accel) x.s.a_B *= f.factor;
-          log(x.t_nom, S, x.idx, k, "scaled");
-        }
-        break;
-      case FaultType::kImuBiasDrift:
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          const double dt_s = ns_to_s(x.t_nom - w.t_start_ns);
-          x.s.omega_B += f.gyro_rate * dt_s;
-          x.s.a_B += f.accel_rate * dt_s;
-          log(x.t_nom, S, x.idx, k, "bias_drift");
-        }
-        break;
-      case FaultType::kImuBiasStep:
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          x.s.omega_B += f.gyro_offset;
-          x.s.a_B += f.accel_offset;
-          log(x.t_nom, S, x.idx, k, "bias_step");
-        }
-        break;
-      case FaultType::kImuSaturation:
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          bool clipped = false;
-          auto clip = [&](Vec3& v, double lim) {
-            if (!(lim > 0.0)) return;
-            for (int a = 0; a < 3; ++a) {
-              const double c = std::clamp(v[a], -lim, lim);
-              if (c != v[a]) clipped = true;
-              v[a] = c;
-            }
-          };
-          clip(x.s.omega_B, f.gyro_limit);
-          clip(x.s.a_B, f.accel_limit);
-          if (clipped) log(x.t_nom, S, x.idx, k, "clipped");
-        }
-        break;
-      case FaultType::kImuSpike:
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          Rng rng = indexed_rng(key, x.idx);
-          if (!rng.bernoulli(f.probability)) continue;
-          const Vec3 dg = random_unit(rng);
-          const Vec3 da = random_unit(rng);
-          x.s.omega_B += f.gyro_magnitude * dg;
-          x.s.a_B += f.accel_magnitude * da;
-          log(x.t_nom, S, x.idx, k, "spike");
-        }
-        break;
-      case FaultType::kImuFreeze: {
-        const Tagged* held = nullptr;
-        for (auto& x : cur) {
-          if (x.idx < w.first) {
-            held = &x;
-            continue;
-          }
-          if (!w.contains(x.idx)) continue;
-          if (!held) {  // nothing before the window: the first sample in it is held
-            held = &x;
-            continue;
-          }
-          if (f.gyro) x.s.omega_B = held->s.omega_B;
-          if (f.accel) x.s.a_B = held->s.a_B;
-          log(x.t_nom, S, x.idx, k, "frozen");
-        }
-        break;
-      }
-      case FaultType::kImuTimeOffset: {
-        const TimeNs d = s_to_ns(f.offset_s);
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          x.s.t_ns += d;
-          log(x.t_nom, S, x.idx, k, shifted(d));
-        }
-        enforce_order();
-        break;
-      }
-      case FaultType::kImuJitter:
-        for (auto& x : cur) {
-          if (!w.contains(x.idx)) continue;
-          Rng rng = indexed_rng(key, x.idx);
-          const TimeNs d =
-              jitter_ns(rng, f.sigma_s, neighbour_gap(imu_t_ns_, static_cast<std::size_t>(x.idx)));
-          x.s.t_ns += d;
-          log(x.t_nom, S, x.idx, k, shifted(d));
-        }
-        enforce_order();
-        break;
-      default:
-        break;
-    }
+    const FaultDescriptor& d = *types_[k];
+    if (d.stream != StreamKind::kImu) continue;
+    ImuStream stream{cur,
+                     windows_[k],
+                     keys_[k],
+                     imu_calib_,
+                     imu_t_ns_,
+                     [&](const TaggedImuSample& x, std::string action) {
+                       log(x.t_nom, EventStream::kImu, x.idx, k, std::move(action));
+                     }};
+    d.apply_imu(plan_.faults[k].params, stream);
   }
   std::vector<ImuSample> out;
   out.reserve(cur.size());
@@ -320,12 +146,12 @@ void FaultInjector::apply_frame(StereoFrame& frame, bool pixels) {
 
   for (std::size_t k = 0; k < plan_.faults.size(); ++k) {
     const FaultSpec& f = plan_.faults[k];
-    if (!is_camera_fault(f.type)) continue;
+    const FaultDescriptor& d = *types_[k];
+    if (d.stream != StreamKind::kCamera) continue;
     const ResolvedWindow& w = windows_[k];
-    const std::uint64_t key = keys_[k];
     const auto u = static_cast<std::size_t>(i);
 
-    if (f.type == FaultType::kCameraTimeOffset || f.type == FaultType::kCameraJitter) {
+    if (d.time_shift) {
       if (cam_removed_[k][u]) {
         for (int c = 0; c < 2; ++c) {
           if (img[c]->empty()) continue;
@@ -333,10 +159,10 @@ void FaultInjector::apply_frame(StereoFrame& frame, bool pixels) {
           log(t_nom, es[c], i, k, "dropped_out_of_order");
         }
       } else if (w.contains(i)) {
-        const TimeNs d = cam_shift_ns_[k][u];
-        frame.t_ns += d;
+        const TimeNs shift = cam_shift_ns_[k][u];
+        frame.t_ns += shift;
         for (int c = 0; c < 2; ++c)
-          if (!img[c]->empty()) log(t_nom, es[c], i, k, shifted(d));
+          if (!img[c]->empty()) log(t_nom, es[c], i, k, shifted(shift));
       }
       continue;
     }
@@ -344,109 +170,20 @@ void FaultInjector::apply_frame(StereoFrame& frame, bool pixels) {
     const bool sel[2] = {f.cam0, f.cam1};
     if (!w.contains(i)) {
       // Memory for freeze (the last frame before the window) and desync (recent frames).
-      if (i < w.first) {
-        for (int c = 0; c < 2; ++c) {
-          if (!sel[c] || img[c]->empty()) continue;
-          CamState& st = cam_state_[k][static_cast<std::size_t>(c)];
-          if (f.type == FaultType::kCameraFreeze) {
-            st.held = *img[c];
-            st.has_held = true;
-          } else if (f.type == FaultType::kCameraDesync) {
-            st.history.emplace_back(i, *img[c]);
-            while (!st.history.empty() && st.history.front().first < i - f.lag_frames)
-              st.history.erase(st.history.begin());
-          }
-        }
+      if (i < w.first && d.remember) {
+        for (int c = 0; c < 2; ++c)
+          if (sel[c] && !img[c]->empty())
+            d.remember(f.params, cam_state_[k][static_cast<std::size_t>(c)], i, *img[c]);
       }
       continue;
     }
-
-    // Whole-stereo-frame random drop: one draw per frame unless `independent`.
-    bool drop_both = false;
-    if (f.type == FaultType::kCameraRandomDrop && !f.independent) {
-      Rng rng = indexed_rng(key, i);
-      drop_both = rng.bernoulli(f.probability);
-    }
     for (int c = 0; c < 2; ++c) {
       if (!sel[c] || img[c]->empty()) continue;
-      cv::Mat& im = *img[c];
-      CamState& st = cam_state_[k][static_cast<std::size_t>(c)];
-      const std::uint64_t ckey = key ^ kCamSalt[c];
-      switch (f.type) {
-        case FaultType::kCameraDrop:
-          im = cv::Mat();
-          log(t_nom, es[c], i, k, "dropped");
-          break;
-        case FaultType::kCameraRandomDrop: {
-          bool drop = drop_both;
-          if (f.independent) {
-            Rng rng = indexed_rng(ckey, i);
-            drop = rng.bernoulli(f.probability);
-          }
-          if (drop) {
-            im = cv::Mat();
-            log(t_nom, es[c], i, k, "dropped");
-          }
-          break;
-        }
-        case FaultType::kCameraNoise:
-          if (pixels) {
-            Rng rng = indexed_rng(ckey, i);
-            im = detail::add_gaussian_noise(im, f.sigma, rng);
-          }
-          log(t_nom, es[c], i, k, "noise");
-          break;
-        case FaultType::kCameraOcclusion:
-          if (pixels) {
-            if (f.per_frame || st.held.empty() || st.held.size() != im.size()) {
-              Rng rng = indexed_rng(ckey, f.per_frame ? i : kStaticIndex);
-              st.held = detail::occlusion_mask(im.cols, im.rows, f.fraction, f.blobs, rng);
-            }
-            im = detail::apply_occlusion(im, st.held, f.mode == "opaque", f.value, f.blur_sigma_px);
-          }
-          log(t_nom, es[c], i, k, "occluded");
-          break;
-        case FaultType::kCameraExposure:
-          if (pixels) im = detail::apply_exposure(im, f.gain, f.offset);
-          log(t_nom, es[c], i, k, "exposure");
-          break;
-        case FaultType::kCameraBlur:
-          if (pixels) {
-            if (st.held.empty())
-              st.held = f.kernel == "motion" ? detail::motion_kernel(f.length_px, f.angle_deg)
-                                             : detail::defocus_kernel(f.radius_px);
-            im = detail::convolve(im, st.held);
-          }
-          log(t_nom, es[c], i, k, "blurred");
-          break;
-        case FaultType::kCameraFreeze:
-          if (!st.has_held) {  // nothing before the window: the first frame in it is held
-            st.held = im;
-            st.has_held = true;
-          } else {
-            im = st.held;
-            log(t_nom, es[c], i, k, "frozen");
-          }
-          break;
-        case FaultType::kCameraDesync: {
-          st.history.emplace_back(i, im);
-          while (!st.history.empty() && st.history.front().first < i - f.lag_frames)
-            st.history.erase(st.history.begin());
-          const auto it = std::find_if(st.history.begin(), st.history.end(), [&](const auto& h) {
-            return h.first == i - f.lag_frames;
-          });
-          if (it != st.history.end()) {
-            im = it->second;
-            log(t_nom, es[c], i, k, "delayed_frames=" + std::to_string(f.lag_frames));
-          } else {
-            im = cv::Mat();
-            log(t_nom, es[c], i, k, "dropped_no_delayed_frame");
-          }
-          break;
-        }
-        default:
-          break;
-      }
+      CameraImage ci{
+          *img[c], cam_state_[k][static_cast<std::size_t>(c)], i, keys_[k], keys_[k] ^ kCamSalt[c],
+          pixels};
+      std::string action = d.apply_camera(f.params, ci);
+      if (!action.empty()) log(t_nom, es[c], i, k, std::move(action));
     }
   }
   for (int c = 0; c < 2; ++c)
@@ -477,7 +214,7 @@ std::string FaultInjector::events_csv() const {
     s += ',';
     s += f.id;
     s += ',';
-    s += to_string(f.type);
+    s += f.type_name();
     s += ',';
     s += e.action;
     s += '\n';
@@ -509,8 +246,8 @@ Json FaultInjector::summary() const {
     const ResolvedWindow& w = windows_[k];
     Json o;
     o["id"] = f.id;
-    o["type"] = to_string(f.type);
-    o["window"] = {{"unit", is_camera_fault(f.type) ? "frame" : "sample"},
+    o["type"] = f.type_name();
+    o["window"] = {{"unit", f.is_camera() ? "frame" : "sample"},
                    {"first", w.first},
                    {"last", w.last},
                    {"t_start_ns", w.t_start_ns},

@@ -1,7 +1,10 @@
 // Fault plan parsing and validation: every invalid plan names the fault id and the key.
 #include <doctest/doctest.h>
 
+#include <set>
 #include <string>
+#include <utility>
+#include <variant>
 
 #include "fault_test_util.hpp"
 #include "vifault/core/error.hpp"
@@ -42,16 +45,40 @@ TEST_CASE("plan: the brief's example parses with the intended fields") {
     {"id": "drift", "type": "imu_bias_drift", "start": {"time_s": 0}, "duration": "end", "gyro_rate": 0.01}]})");
   CHECK(p.seed == 7);
   REQUIRE(p.faults.size() == 3);
-  CHECK(p.faults[0].type == FaultType::kCameraDrop);
+  CHECK(std::holds_alternative<CameraDrop>(p.faults[0].params));
+  CHECK(p.faults[0].type_name() == "camera_drop");
   CHECK(p.faults[0].start.kind == FaultStart::Kind::kFrame);
   CHECK(p.faults[0].start.index == 500);
   CHECK(p.faults[0].duration.count == 50);
-  CHECK(p.faults[1].factor == 5.0);
+  CHECK(std::get<ImuNoiseFault>(p.faults[1].params).factor == 5.0);
   CHECK(p.faults[1].start.time_s == 25.0);
   CHECK(p.faults[1].duration.kind == FaultDuration::Kind::kSamples);
   CHECK(p.faults[2].duration.kind == FaultDuration::Kind::kEnd);
-  CHECK(p.faults[2].gyro_rate == Vec3::Constant(0.01));
-  CHECK(p.faults[2].accel_rate == Vec3::Zero());
+  CHECK(std::get<ImuBiasDrift>(p.faults[2].params).gyro_rate == Vec3::Constant(0.01));
+  CHECK(std::get<ImuBiasDrift>(p.faults[2].params).accel_rate == Vec3::Zero());
+}
+
+TEST_CASE("plan: one descriptor per type, in the order of FaultParams") {
+  const std::vector<std::string> names = all_fault_type_names();
+  REQUIRE(names.size() == std::variant_size_v<FaultParams>);
+  CHECK(std::set<std::string>(names.begin(), names.end()).size() == names.size());
+  const std::set<std::string> pixel = {"camera_noise", "camera_occlusion", "camera_exposure",
+                                       "camera_blur",  "camera_freeze",    "camera_desync"};
+  auto spec_of = [](FaultParams params) {
+    FaultSpec f;
+    f.params = std::move(params);
+    return f;
+  };
+  auto check = [&](const FaultSpec& f, const std::string& name) {
+    CAPTURE(name);
+    CHECK(f.type_name() == name);
+    CHECK(f.is_camera() == (name.rfind("camera_", 0) == 0));
+    CHECK(f.is_pixel() == (pixel.count(name) == 1));
+  };
+  [&]<std::size_t... I>(std::index_sequence<I...>) {
+    (check(spec_of(FaultParams(std::in_place_index<I>)), names[I]), ...);
+  }
+  (std::make_index_sequence<std::variant_size_v<FaultParams>>{});
 }
 
 TEST_CASE("plan: to_json gives the effective plan, which parses back to the same plan") {
@@ -64,7 +91,7 @@ TEST_CASE("plan: to_json gives the effective plan, which parses back to the same
   CHECK(q.faults[0].cam0 == false);
   CHECK(q.faults[0].cam1 == true);
   CHECK(q.faults[1].seed == 9);
-  CHECK(q.faults[1].gyro_offset == Vec3(0.1, 0.0, -0.1));
+  CHECK(std::get<ImuBiasStep>(q.faults[1].params).gyro_offset == Vec3(0.1, 0.0, -0.1));
 }
 
 TEST_CASE("plan: every fault type has an example plan in plans/ that parses and resolves") {
@@ -76,7 +103,7 @@ TEST_CASE("plan: every fault type has an example plan in plans/ that parses and 
     REQUIRE(std::filesystem::exists(file));
     const FaultPlan p = load_fault_plan(file);
     bool has = false;
-    for (const auto& f : p.faults) has = has || to_string(f.type) == name;
+    for (const auto& f : p.faults) has = has || f.type_name() == name;
     CHECK(has);
     CHECK_NOTHROW(FaultInjector::for_sequence(p, s, file.string()));
   }

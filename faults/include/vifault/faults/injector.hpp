@@ -36,6 +36,14 @@ struct FaultEvent {
   std::string action;  ///< "dropped", "noise", "shifted_ns=5000000", ... (docs/faults.md)
 };
 
+/// The memory of one camera fault for one camera: the held image of freeze, the fixed mask of
+/// occlusion and kernel of blur (held), the recent frames of desync (history).
+struct CameraFaultState {
+  cv::Mat held;
+  bool has_held = false;
+  std::vector<std::pair<std::int64_t, cv::Mat>> history;  ///< (index, image)
+};
+
 class FaultInjector {
  public:
   /// Throws InputError (naming fault id and key) for windows outside the sequence or time
@@ -69,15 +77,10 @@ class FaultInjector {
   Json summary() const;
 
  private:
-  struct CamState {  // per-fault, per-camera memory of freeze / desync
-    cv::Mat held;     ///< freeze: the image repeated
-    bool has_held = false;
-    std::vector<std::pair<std::int64_t, cv::Mat>> history;  ///< desync: (index, image)
-  };
-  std::uint64_t key(std::size_t k) const { return keys_[k]; }
   void log(TimeNs t_ns, EventStream s, std::int64_t index, std::size_t fault, std::string action);
 
   FaultPlan plan_;
+  std::vector<const FaultDescriptor*> types_;  ///< per fault, its type
   std::vector<TimeNs> cam_t_ns_;
   std::vector<TimeNs> imu_t_ns_;
   ImuCalib imu_calib_;
@@ -87,7 +90,7 @@ class FaultInjector {
   // frame [ns] and whether the frame is removed because its time would not increase.
   std::vector<std::vector<TimeNs>> cam_shift_ns_;
   std::vector<std::vector<char>> cam_removed_;
-  std::vector<std::vector<CamState>> cam_state_;  ///< [fault][camera]
+  std::vector<std::vector<CameraFaultState>> cam_state_;  ///< [fault][camera]
   std::vector<FaultEvent> events_;
   std::int64_t frames_in_ = 0;
   std::int64_t frames_out_[2] = {0, 0};

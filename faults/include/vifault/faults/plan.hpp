@@ -1,53 +1,28 @@
 #pragma once
 // Fault plans: a list of faults (type, window, severity, streams, seed) read from JSON with the
 // strict JsonReader. parse_fault_plan() checks everything that does not depend on the sequence;
-// resolve_windows() (called by FaultInjector) checks the windows against the sequence.
-// docs/faults.md describes every type and key.
+// resolve_windows() (window.hpp, called by FaultInjector) checks the windows against the
+// sequence. docs/faults.md describes every type and key; camera_faults.hpp and imu_faults.hpp
+// hold the parameters of each type.
 #include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "vifault/core/config.hpp"
-#include "vifault/core/lie.hpp"
-#include "vifault/core/time.hpp"
+#include "vifault/faults/camera_faults.hpp"
+#include "vifault/faults/fault_params.hpp"
+#include "vifault/faults/imu_faults.hpp"
 
 namespace vifault::faults {
 
-enum class FaultType {
-  // Camera faults (paper)
-  kCameraDrop,
-  kCameraRandomDrop,
-  kCameraNoise,
-  // Camera faults (beyond the paper)
-  kCameraOcclusion,
-  kCameraExposure,
-  kCameraBlur,
-  kCameraFreeze,
-  kCameraDesync,
-  kCameraTimeOffset,
-  kCameraJitter,
-  // IMU faults (paper)
-  kImuNoise,
-  kImuScale,
-  kImuDropout,
-  kImuBiasDrift,
-  // IMU faults (beyond the paper)
-  kImuSaturation,
-  kImuSpike,
-  kImuFreeze,
-  kImuBiasStep,
-  kImuTimeOffset,
-  kImuJitter,
-};
+struct FaultDescriptor;
 
-/// "camera_drop", ...; fault_type_from_string() throws InputError listing the valid names.
-std::string to_string(FaultType t);
-FaultType fault_type_from_string(const std::string& s, const std::string& where);
+/// The parameters of one fault: one alternative per fault type, camera types first.
+using FaultParams = VariantOf<JoinTypes<CameraFaultTypes, ImuFaultTypes>::type>::type;
+
+/// Every fault type's name ("camera_drop", ...), in the order of FaultParams.
 std::vector<std::string> all_fault_type_names();
-bool is_camera_fault(FaultType t);
-/// Faults that change pixels (skipped, but still logged, for sequences without images).
-bool is_pixel_fault(FaultType t);
 
 /// Where a fault window starts: a camera frame index, an IMU sample index, or a time from the
 /// sequence start (the earlier of the first camera frame and the first IMU sample).
@@ -64,52 +39,22 @@ struct FaultDuration {
   double time_s = 0.0;  ///< for kTime [s]
 };
 
-/// One fault. Only the severity keys of its type may appear in the JSON; the others keep their
-/// defaults and are ignored.
+/// One fault: what every type has, and the parameters of its type.
 struct FaultSpec {
   std::string id;
-  FaultType type = FaultType::kCameraDrop;
   FaultStart start;
   FaultDuration duration;
-  bool cam0 = true;  ///< camera faults: acts on the left camera
-  bool cam1 = true;  ///< camera faults: acts on the right camera
-  bool gyro = true;  ///< IMU faults with `sensors`: acts on the gyroscope
-  bool accel = true; ///< IMU faults with `sensors`: acts on the accelerometer
+  bool cam0 = true;        ///< camera faults: acts on the left camera
+  bool cam1 = true;        ///< camera faults: acts on the right camera
   std::uint64_t seed = 0;  ///< mixed with the plan seed for this fault's random stream
+  FaultParams params;      ///< the type and its severity keys
 
-  double probability = 0.0;  ///< camera_random_drop, imu_spike: per frame / sample [0, 1]
-  bool independent = false;  ///< camera_random_drop: draw each camera separately
-  double sigma = 0.0;        ///< camera_noise: additive Gaussian std [grey levels]
-  double factor = 1.0;       ///< imu_noise: total std / nominal std (>= 1); imu_scale: gain
-  // camera_occlusion
-  double fraction = 0.1;     ///< image area covered (0, 1]
-  int blobs = 1;             ///< number of discs sharing the area
-  std::string mode = "opaque";  ///< "opaque" or "blur"
-  double value = 0.0;        ///< opaque grey level [0, 255]
-  double blur_sigma_px = 8.0;   ///< blur mode Gaussian std [px]
-  bool per_frame = false;    ///< new blob positions every frame (else fixed for the window)
-  // camera_exposure: out = gain * in + offset, saturated to 0..255
-  double gain = 1.0;
-  double offset = 0.0;       ///< [grey levels]
-  // camera_blur
-  std::string kernel = "motion";  ///< "motion" or "defocus"
-  double length_px = 9.0;    ///< motion blur length [px]
-  double angle_deg = 0.0;    ///< motion direction, 0 = along +u [deg]
-  double radius_px = 3.0;    ///< defocus disc radius [px]
-  // camera_desync
-  int lag_frames = 1;        ///< the camera delivers the image of lag_frames earlier
-  // time faults
-  double offset_s = 0.0;     ///< camera/imu_time_offset: added to the time stamps [s]
-  double sigma_s = 0.0;      ///< camera/imu_jitter: time stamp noise std [s]
-  // IMU bias / saturation / spikes (per axis, body frame)
-  Vec3 gyro_rate = Vec3::Zero();     ///< imu_bias_drift [rad/s^2]
-  Vec3 accel_rate = Vec3::Zero();    ///< imu_bias_drift [m/s^3]
-  Vec3 gyro_offset = Vec3::Zero();   ///< imu_bias_step [rad/s]
-  Vec3 accel_offset = Vec3::Zero();  ///< imu_bias_step [m/s^2]
-  double gyro_limit = 0.0;   ///< imu_saturation: |omega| clipped per axis [rad/s]; 0 = off
-  double accel_limit = 0.0;  ///< imu_saturation: |a| clipped per axis [m/s^2]; 0 = off
-  double gyro_magnitude = 0.0;   ///< imu_spike: outlier size [rad/s]
-  double accel_magnitude = 0.0;  ///< imu_spike: outlier size [m/s^2]
+  /// The type's descriptor (faults/src/fault_descriptor.hpp): name, stream, keys, effect.
+  const FaultDescriptor& descriptor() const;
+  const std::string& type_name() const;  ///< "camera_drop", ...
+  bool is_camera() const;                ///< a camera fault (else an IMU fault)
+  /// Changes pixels (skipped, but still logged, for sequences without images).
+  bool is_pixel() const;
 };
 
 struct FaultPlan {
@@ -124,22 +69,6 @@ FaultPlan load_fault_plan(const std::filesystem::path& file);
 /// The effective plan (every key of every fault, defaults filled in), parseable again.
 Json to_json(const FaultPlan& plan);
 
-/// A fault window resolved on the nominal streams: camera faults cover frames [first, last),
-/// IMU faults cover samples [first, last); t_start_ns is the time the fault starts (used by
-/// ramps), t_end_ns the time just after its window.
-struct ResolvedWindow {
-  std::int64_t first = 0;
-  std::int64_t last = 0;
-  TimeNs t_start_ns = 0;
-  TimeNs t_end_ns = 0;
-  bool contains(std::int64_t i) const { return i >= first && i < last; }
-};
-
-/// Resolves every fault's window on the nominal camera and IMU time lists; throws one
-/// InputError naming the fault id and key of every window outside the sequence.
-std::vector<ResolvedWindow> resolve_windows(const FaultPlan& plan,
-                                            const std::vector<TimeNs>& cam_t_ns,
-                                            const std::vector<TimeNs>& imu_t_ns,
-                                            const std::string& source = "fault plan");
-
 }  // namespace vifault::faults
+
+#include "vifault/faults/window.hpp"
