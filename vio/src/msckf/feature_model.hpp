@@ -62,9 +62,9 @@ double chi2_95(int dof);
 
 /// The chi-square r_o^T (H_o P H_o^T + sigma2 I)^-1 r_o of the rows nullspace_project()
 /// keeps, computed from the projection's inputs (feature_jacobian()'s H_x, H_f and r, whose
-/// rows 2 j, 2 j + 1 touch only the clone of obs[j]): with S = H_x P H_x^T + sigma2 I (block sparse, cheap),
-/// chi2 = r^T S^-1 r - u^T (H_f^T S^-1 H_f)^-1 u, u = H_f^T S^-1 r, i.e. the feature
-/// marginalized under a flat prior. Several times faster than forming the projected S.
+/// rows 2 j, 2 j + 1 touch only the clone of obs[j]): with S = H_x P H_x^T + sigma2 I (block
+/// sparse, cheap), chi2 = r^T S^-1 r - u^T (H_f^T S^-1 H_f)^-1 u, u = H_f^T S^-1 r, i.e. the
+/// feature marginalized under a flat prior. Several times faster than forming the projected S.
 double feature_chi2(const Eigen::MatrixXd& P, const std::vector<WindowObservation>& obs,
                     const std::vector<int>& clone_ids, const Eigen::MatrixXd& H_x,
                     const Eigen::MatrixXd& H_f, const Eigen::VectorXd& r, double sigma2,
