@@ -150,7 +150,7 @@ std::vector<std::string> data_lines(const fs::path& file) {
   return out;
 }
 
-/// The six fault types that change pixels (faults::is_pixel_fault) and the event action each
+/// The six fault types that change pixels (FaultSpec::is_pixel) and the event action each
 /// logs for a frame it changed.
 const std::map<std::string, std::string>& pixel_fault_actions() {
   static const std::map<std::string, std::string> m = {
