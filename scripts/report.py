@@ -251,23 +251,12 @@ def main():
     for key, pkey, title in [("ate_vs_baseline_m", "ate_m", "ATE"), ("rpe_vs_baseline_m", "rpe_m", "RPE")]:
         fig, ax = plt.subplots(figsize=(max(8, 0.35 * len(runs)), 4.5))
         names, ours, spread_lo, spread_hi, theirs = [], [], [], [], []
-        for fam in fams:
-            fr = [r for r in runs if r.family == fam]
-            labels = []
-            for r in fr:
-                if r.label not in labels:
-                    labels.append(r.label)
-            pf = paper_by_family.get(fr[0].row.get("params", {}).get("paper_family", ""), None)
-            for j, lab in enumerate(labels):
-                med, lo, hi = median_over_seeds([r for r in fr if r.label == lab], key)
-                names.append(f"{fam}\n{lab}")
-                ours.append(med)
-                spread_lo.append(med - lo if not math.isnan(med) else 0)
-                spread_hi.append(hi - med if not math.isnan(med) else 0)
-                pv = float("nan")
-                if pf and j < len(pf["runs"]) and pf["runs"][j].get(pkey) is not None:
-                    pv = float(pf["runs"][j][pkey])
-                theirs.append(pv)
+        for fam, lab, (med, lo, hi), pv in family_rows(runs, fams, paper_by_family, key, pkey):
+            names.append(f"{fam}\n{lab}")
+            ours.append(med)
+            spread_lo.append(med - lo if not math.isnan(med) else 0)
+            spread_hi.append(hi - med if not math.isnan(med) else 0)
+            theirs.append(float("nan") if pv is None else pv)
         x = np.arange(len(names))
         ours_a = np.array(ours)
         ax.bar(x - 0.2, np.where(np.isnan(ours_a), 0, np.maximum(ours_a, 1e-5)), 0.4,
@@ -391,10 +380,9 @@ def evaluate_findings(runs, fams, growth, paper, frontend="images"):
     return out
 
 
-def write_summary(out, runs, fams, findings, paper_by_family):
-    """report/summary.json: per family and run label our ATE against the baseline (median, min,
-    max over seeds) beside the paper's, and the findings' verdicts (scripts/results.py reads it)."""
-    rows = []
+def family_rows(runs, fams, paper_by_family, key, pkey):
+    """Per family and run label, in order: (family, label, (median, min, max) of `key` over
+    seeds, the paper's `pkey` for that row or None)."""
     for fam in fams:
         fr = [r for r in runs if r.family == fam]
         labels = []
@@ -403,15 +391,23 @@ def write_summary(out, runs, fams, findings, paper_by_family):
                 labels.append(r.label)
         pf = paper_by_family.get(fr[0].row.get("params", {}).get("paper_family", ""), None)
         for j, lab in enumerate(labels):
-            med, lo, hi = median_over_seeds([r for r in fr if r.label == lab], "ate_vs_baseline_m")
-            paper_ate = None
-            if pf and j < len(pf["runs"]) and pf["runs"][j].get("ate_m") is not None:
-                paper_ate = float(pf["runs"][j]["ate_m"])
-            rows.append({"family": fam, "label": lab,
-                         "ate_vs_baseline_m": None if math.isnan(med) else med,
-                         "min_m": None if math.isnan(lo) else lo,
-                         "max_m": None if math.isnan(hi) else hi,
-                         "paper_ate_m": paper_ate})
+            pv = None
+            if pf and j < len(pf["runs"]) and pf["runs"][j].get(pkey) is not None:
+                pv = float(pf["runs"][j][pkey])
+            yield fam, lab, median_over_seeds([r for r in fr if r.label == lab], key), pv
+
+
+def write_summary(out, runs, fams, findings, paper_by_family):
+    """report/summary.json: per family and run label our ATE against the baseline (median, min,
+    max over seeds) beside the paper's, and the findings' verdicts (scripts/results.py reads it)."""
+    rows = []
+    for fam, lab, (med, lo, hi), paper_ate in family_rows(runs, fams, paper_by_family,
+                                                          "ate_vs_baseline_m", "ate_m"):
+        rows.append({"family": fam, "label": lab,
+                     "ate_vs_baseline_m": None if math.isnan(med) else med,
+                     "min_m": None if math.isnan(lo) else lo,
+                     "max_m": None if math.isnan(hi) else hi,
+                     "paper_ate_m": paper_ate})
     doc = {"families": rows,
            "findings": [{"finding": f, "verdict": v, "why": w} for f, v, w in findings]}
     with open(os.path.join(out, "summary.json"), "w") as fh:
