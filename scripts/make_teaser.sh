@@ -18,8 +18,8 @@ trap 'rm -rf "$work"' EXIT
 run_id="camera_drop/50 frames at 8 s"
 "$vf" campaign "$root/campaigns/demo_video.json" --out "$work/c" >"$work/campaign.log" 2>&1
 "$vf" demo --campaign "$work/c" --run "$run_id" --out "$work/demo.mp4" >"$work/demo.log" 2>&1
-# A frame just before the blackout (the video starts at the sequence start, 20 fps).
-ffmpeg -loglevel error -ss 7.5 -i "$work/demo.mp4" -frames:v 1 "$work/frame.png"
+# A frame before the blackout (the video starts 3 s into the sequence: t = 6.5 s).
+ffmpeg -loglevel error -ss 3.5 -i "$work/demo.mp4" -frames:v 1 "$work/frame.png"
 errors=$(find "$work/c/runs" -path "*camera_drop*" -name errors.csv | head -1)
 [ -n "$errors" ] || { echo "make_teaser.sh: no errors.csv for $run_id" >&2; exit 1; }
 "$py" - "$work/frame.png" "$errors" "$png" <<'PY'
