@@ -363,7 +363,8 @@ void fuzz_images(const char* tag, double duration_s, int n_plans, std::uint64_t 
   CHECK(tally.completed + tally.rejected_plans == n_plans);
   CHECK(tally.rejected_plans <= n_plans / 10);
   // Every pixel fault type was drawn and changed at least one frame that the frontend tracked.
-  for (const auto& [type, action] : pixel_fault_actions()) {
+  for (const auto& entry : pixel_fault_actions()) {
+    const std::string& type = entry.first;  // not a structured binding: CAPTURE is a lambda
     CAPTURE(type);
     CHECK(types_used.count(type) == 1);
     CHECK(tally.pixel_types_applied.count(type) == 1);
