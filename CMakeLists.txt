@@ -66,6 +66,10 @@ foreach(dir core render sim scenes faults metrics vio app bench tests)
 endforeach()
 
 # The installed tree on its own: install into a temporary prefix, hide the source and build
-# trees, run a campaign and a report from another folder (scripts/test_install.sh).
-add_test(NAME install COMMAND ${PROJECT_SOURCE_DIR}/scripts/test_install.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(install PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# trees, run a campaign and a report from another folder (scripts/test_install.sh). A packaging
+# check and a long one under the sanitizers (about 3 minutes), so that pass leaves it out with
+# the other slow cases.
+if(NOT "slow:*" IN_LIST VIFAULT_TEST_EXCLUDE)
+  add_test(NAME install COMMAND ${PROJECT_SOURCE_DIR}/scripts/test_install.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(install PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
