@@ -38,7 +38,7 @@ std::string window_error(const std::string& json, int frames = 200) {
 
 }  // namespace
 
-TEST_CASE("plan: the brief's example parses with the intended fields") {
+TEST_CASE("plan: the documented example plan parses with the intended fields") {
   const FaultPlan p = plan_from(R"({"seed": 7, "faults": [
     {"id": "blackout", "type": "camera_drop", "start": {"frame": 500}, "duration": {"frames": 50}},
     {"id": "shake", "type": "imu_noise", "start": {"time_s": 25}, "duration": {"samples": 200}, "factor": 5},
