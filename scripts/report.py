@@ -380,9 +380,9 @@ def evaluate_findings(runs, fams, growth, paper, frontend="images"):
     return out
 
 
-def family_rows(runs, fams, paper_by_family, key, pkey):
-    """Per family and run label, in order: (family, label, (median, min, max) of `key` over
-    seeds, the paper's `pkey` for that row or None)."""
+def label_groups(runs, fams, paper_by_family):
+    """Per family and run label, in order: (family, label, its runs over seeds, the paper's row
+    for it or None)."""
     for fam in fams:
         fr = [r for r in runs if r.family == fam]
         labels = []
@@ -391,10 +391,16 @@ def family_rows(runs, fams, paper_by_family, key, pkey):
                 labels.append(r.label)
         pf = paper_by_family.get(fr[0].row.get("params", {}).get("paper_family", ""), None)
         for j, lab in enumerate(labels):
-            pv = None
-            if pf and j < len(pf["runs"]) and pf["runs"][j].get(pkey) is not None:
-                pv = float(pf["runs"][j][pkey])
-            yield fam, lab, median_over_seeds([r for r in fr if r.label == lab], key), pv
+            prow = pf["runs"][j] if pf and j < len(pf["runs"]) else None
+            yield fam, lab, [r for r in fr if r.label == lab], prow
+
+
+def family_rows(runs, fams, paper_by_family, key, pkey):
+    """Per family and run label, in order: (family, label, (median, min, max) of `key` over
+    seeds, the paper's `pkey` for that row or None)."""
+    for fam, lab, rr, prow in label_groups(runs, fams, paper_by_family):
+        pv = float(prow[pkey]) if prow and prow.get(pkey) is not None else None
+        yield fam, lab, median_over_seeds(rr, key), pv
 
 
 def write_summary(out, runs, fams, findings, paper_by_family):
@@ -437,27 +443,19 @@ def write_html(out, res, runs, fams, figures, findings, paper_by_family):
     h.append("<h2>Results beside the paper</h2><table><tr><th>family</th><th>run</th><th>seeds</th>"
              "<th>ATE vs baseline (median)</th><th>RPE vs baseline</th><th>ATE vs truth</th>"
              "<th>paper ATE</th><th>paper RPE</th><th>diverged</th></tr>")
-    for fam in ["baseline"] + fams:
-        fr = [r for r in runs if r.family == fam]
-        labels = []
-        for r in fr:
-            if r.label not in labels:
-                labels.append(r.label)
-        pf = paper_by_family.get(fr[0].row.get("params", {}).get("paper_family", ""), None)
-        for j, lab in enumerate(labels):
-            rr = [r for r in fr if r.label == lab]
-            a = median_over_seeds(rr, "ate_vs_baseline_m")
-            rp = median_over_seeds(rr, "rpe_vs_baseline_m")[0]
-            at = median_over_seeds(rr, "ate_m")[0]
-            pa = pr = "–"
-            if pf and j < len(pf["runs"]):
-                pa = fmt_m(pf["runs"][j].get("ate_m"))
-                pr = fmt_m(pf["runs"][j].get("rpe_m"))
-            spread = f" ({fmt_m(a[1])}–{fmt_m(a[2])})" if len(rr) > 1 else ""
-            div = sum(1 for r in rr if r.row.get("diverged"))
-            h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{len(rr)}</td>"
-                     f"<td>{fmt_m(a[0])}{spread}</td><td>{fmt_m(rp)}</td><td>{fmt_m(at)}</td>"
-                     f"<td>{pa}</td><td>{pr}</td><td>{div}/{len(rr)}</td></tr>")
+    for fam, lab, rr, prow in label_groups(runs, ["baseline"] + fams, paper_by_family):
+        a = median_over_seeds(rr, "ate_vs_baseline_m")
+        rp = median_over_seeds(rr, "rpe_vs_baseline_m")[0]
+        at = median_over_seeds(rr, "ate_m")[0]
+        pa = pr = "–"
+        if prow is not None:
+            pa = fmt_m(prow.get("ate_m"))
+            pr = fmt_m(prow.get("rpe_m"))
+        spread = f" ({fmt_m(a[1])}–{fmt_m(a[2])})" if len(rr) > 1 else ""
+        div = sum(1 for r in rr if r.row.get("diverged"))
+        h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{len(rr)}</td>"
+                 f"<td>{fmt_m(a[0])}{spread}</td><td>{fmt_m(rp)}</td><td>{fmt_m(at)}</td>"
+                 f"<td>{pa}</td><td>{pr}</td><td>{div}/{len(rr)}</td></tr>")
     h.append("</table>")
     ch = res.get("choices") or {}
     if ch:

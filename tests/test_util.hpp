@@ -1,10 +1,12 @@
 #pragma once
 // Helpers shared by the test suites.
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <random>
 #include <string>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 namespace vifault::test {
@@ -28,6 +30,12 @@ struct TempDir {
     return c;
   }
 };
+
+/// Runs `cmd` through /bin/sh: its exit status, or -1 when it did not exit normally.
+inline int shell_status(const std::string& cmd) {
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
 
 /// Number of test cases of this executable that skipped (see VIFAULT_SKIP).
 inline int& skipped_cases() {

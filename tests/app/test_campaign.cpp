@@ -30,10 +30,7 @@ using namespace vifault;
 
 namespace {
 
-int sh(const std::string& cmd) {
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+int sh(const std::string& cmd) { return test::shell_status(cmd); }
 
 // A small campaign: 8 s sequence, simulated feature tracks, a few fault kinds.
 std::string small_campaign(const fs::path& cache) {

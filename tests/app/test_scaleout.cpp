@@ -24,10 +24,7 @@ using namespace vifault;
 
 namespace {
 
-int sh(const std::string& cmd) {
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+int sh(const std::string& cmd) { return test::shell_status(cmd); }
 
 bool have(const std::string& tool) {
   return sh("command -v " + tool + " >/dev/null 2>&1 || test -x /usr/sbin/" + tool) == 0;

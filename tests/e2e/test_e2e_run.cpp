@@ -44,9 +44,9 @@ int vifault_exe(const std::string& args, std::string* err = nullptr) {
   test::TempDir tmp("e2e_log");
   const fs::path log = tmp.path / "stderr.txt";
   const std::string cmd = std::string(VIFAULT_EXE) + " " + args + " >/dev/null 2>" + log.string();
-  const int rc = std::system(cmd.c_str());
+  const int rc = test::shell_status(cmd);
   if (err) *err = slurp(log);
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return rc;
 }
 
 /// The test sequence: 6 s of xr_walk (3 s rest, then walking and looking around), written
@@ -182,8 +182,7 @@ void run_jobs(std::vector<Job>& jobs, int parallel) {
         const fs::path log = j.out.string() + ".stderr.txt";
         const std::string cmd =
             std::string(VIFAULT_EXE) + " " + j.args + " >/dev/null 2>" + log.string();
-        const int st = std::system(cmd.c_str());
-        j.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+        j.rc = test::shell_status(cmd);
         j.err = slurp(log);
       }
     });

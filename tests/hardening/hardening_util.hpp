@@ -73,9 +73,8 @@ inline Result run_vifault(const std::string& args, const fs::path& capture, int 
   if (!env.wrapper.empty()) cmd += env.wrapper + " ";
   cmd += "timeout " + std::to_string(timeout_s) + " " + q(exe()) + " " + args + " >" +
          q(o.string()) + " 2>" + q(e.string());
-  const int st = std::system(cmd.c_str());
   Result r;
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.rc = test::shell_status(cmd);
   if (fs::exists(e)) r.err = read_text_file(e);
   if (fs::exists(o)) r.out = read_text_file(o);
   return r;

@@ -331,8 +331,7 @@ namespace {
 int run_eval(const std::string& args, const fs::path& err) {
   const std::string cmd =
       std::string(VIFAULT_BIN) + " eval " + args + " >/dev/null 2>" + err.string();
-  const int st = std::system(cmd.c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return test::shell_status(cmd);
 }
 }  // namespace
 

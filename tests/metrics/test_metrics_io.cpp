@@ -138,8 +138,7 @@ TEST_CASE("malformed trajectory files give file:line errors") {
 namespace {
 int run(const std::string& args, const fs::path& err) {
   const std::string cmd = std::string(VIFAULT_BIN) + " " + args + " >/dev/null 2>" + err.string();
-  const int st = std::system(cmd.c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return test::shell_status(cmd);
 }
 }  // namespace
 
