@@ -33,6 +33,9 @@ endforeach()
 vifault_library(app SOURCES progress.cpp ${VIFAULT_APP_LIB_SOURCES}
   PUBLIC_DEPS ${_app_deps} CLI11::CLI11 Threads::Threads)
 target_include_directories(vifault_app PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/gen)
+target_link_libraries(vifault_app PRIVATE yaml-cpp)
+# Shipped files (estimators/, scripts/) found beside the source tree when not installed.
+target_compile_definitions(vifault_app PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(vifault_app vifault_version)
 
 add_executable(vifault main.cpp ${VIFAULT_CMD_SOURCES})

@@ -6,6 +6,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "vifault/app/command.hpp"
+#include "vifault/app/estimator.hpp"
 #include "vifault/app/run_pipeline.hpp"
 
 namespace vifault::app {
@@ -13,11 +14,12 @@ namespace vifault::app {
 void add_run_command(CLI::App& app, Action& action) {
   struct Args {
     std::string in, out, vio, faults, frontend = "auto", init = "truth", frame_store;
+    std::string estimator = kInternalEstimator;
     std::uint64_t seed = 1;
     bool eval = false, force = false, no_gyro_prior = false;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* c = app.add_subcommand("run", "Run the MSCKF VIO on a sequence");
+  CLI::App* c = app.add_subcommand("run", "Run the MSCKF VIO (or another estimator) on a sequence");
   c->add_option("--in", a->in, "EuRoC ASL sequence folder")->required();
   c->add_option("--out", a->out, "output folder")->required();
   c->add_option("--faults", a->faults, "fault plan JSON injected into the sensor streams");
@@ -35,10 +37,23 @@ void add_run_command(CLI::App& app, Action& action) {
   c->add_option("--frame-store", a->frame_store,
                 "decoded images of --in (written by `vifault campaign`) instead of its PNGs; "
                 "the same pixels, read without decoding");
+  c->add_option("--estimator", a->estimator,
+                "estimator: 'internal' (our MSCKF in process, the default), a shipped one by "
+                "name (estimators/NAME.json) or an estimator file (docs/estimators.md); an "
+                "external one gets the faulted sequence as a EuRoC folder, and --frontend, "
+                "--init, --vio, --seed and --frame-store do not apply to it");
   c->add_flag("--eval", a->eval, "score against the ground truth, write metrics.json");
   c->add_flag("--force", a->force, "replace an existing output folder");
   c->callback([a, &action] {
     action = [a] {
+      const EstimatorSpec est = load_estimator(a->estimator);
+      if (!est.internal) {
+        ExternalRunOptions eo;
+        eo.faults = a->faults;
+        eo.eval = a->eval;
+        eo.force = a->force;
+        return run_external_command(a->in, a->out, est, eo);
+      }
       // One core: timings are per core and the outputs do not depend on OpenCV's threads.
       cv::setNumThreads(0);
       RunOptions o;

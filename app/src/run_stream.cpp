@@ -271,7 +271,9 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
     metrics::EvalOptions eo;
     if (run.has_faults && !run.fault_events_csv.empty())
       eo.fault_windows = metrics::parse_fault_windows(run.fault_events_csv, "fault_events.csv");
-    const metrics::Evaluation ev = metrics::evaluate(poses, ref, eo);
+    // Scored as written to estimate.tum, so that `vifault eval` of that file, and the same
+    // trajectory from an external estimator, give these numbers to the last digit.
+    const metrics::Evaluation ev = metrics::evaluate(read_tum(dir.path() / "estimate.tum"), ref, eo);
     Json mj = metrics::to_json(ev);
     const Nees ne = compute_nees(run.results, seq.groundtruth);
     mj["nees"] = {{"position_mean", ne.position}, {"orientation_mean", ne.orientation},

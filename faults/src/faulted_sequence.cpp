@@ -1,5 +1,7 @@
 #include "vifault/faults/faulted_sequence.hpp"
 
+#include <map>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "vifault/core/error.hpp"
@@ -62,17 +64,32 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
   }
   for (int c = 0; c < 2; ++c) fs::create_directories(mav / (c == 0 ? "cam0" : "cam1") / "data");
 
+  // Frames no pixel fault touches are not decoded: they go through the injector as 1x1
+  // placeholders (one per frame and camera, kept alive so that their addresses stay distinct),
+  // and whatever placeholder comes out (the frame itself, or a held or delayed earlier one) is
+  // a link to that frame's file. Only changed images are encoded.
   const std::size_t n = seq.cam0.t_ns.size();
-  const cv::Mat placeholder(1, 1, CV_8UC1, cv::Scalar(0));
+  std::vector<cv::Mat> placeholders;
+  placeholders.reserve(2 * n);
+  std::map<const uchar*, fs::path> source_of;  // an unchanged image's data -> its file
   for (std::size_t i = 0; i < n; ++i) {
     StereoFrame f;
     f.index = static_cast<std::int64_t>(i);
     f.t_ns = seq.cam0.t_ns[i];
+    const bool pixels = images && inj.needs_pixels(f.index);
     cv::Mat in[2];
-    for (int c = 0; c < 2; ++c) in[c] = images ? seq.load_image(c, i) : placeholder;
+    for (int c = 0; c < 2; ++c) {
+      if (pixels) {
+        in[c] = seq.load_image(c, i);
+      } else {
+        placeholders.emplace_back(1, 1, CV_8UC1, cv::Scalar(0));
+        in[c] = placeholders.back();
+      }
+      if (images) source_of[in[c].data] = seq.image_path(c, i);
+    }
     f.left = in[0];
     f.right = in[1];
-    inj.apply_frame(f, images);
+    inj.apply_frame(f, pixels);
     const cv::Mat* outm[2] = {&f.left, &f.right};
     for (int c = 0; c < 2; ++c) {
       if (outm[c]->empty()) continue;
@@ -83,12 +100,16 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
       cams[c]->filenames.push_back(name);
       if (!images) continue;
       const fs::path dst = mav / (c == 0 ? "cam0" : "cam1") / "data" / name;
-      if (outm[c]->data == in[c].data) {
-        link_or_copy(seq.image_path(c, i), dst);
+      const auto it = source_of.find(outm[c]->data);
+      if (it != source_of.end()) {
+        link_or_copy(it->second, dst);
       } else {
         write_png(dst, *outm[c]);
       }
     }
+    // Decoded images are only remembered by the injector as long as it needs them.
+    if (pixels)
+      for (int c = 0; c < 2; ++c) source_of.erase(in[c].data);
   }
 
   // CSVs (and, for an in-memory sequence, the sensor files and ground truth).

@@ -190,6 +190,25 @@ void FaultInjector::apply_frame(StereoFrame& frame, bool pixels) {
     if (!img[c]->empty()) ++frames_out_[c];
 }
 
+bool FaultInjector::needs_pixels(std::int64_t i) const {
+  std::size_t n_camera = 0;
+  for (const FaultDescriptor* d : types_) n_camera += d->stream == StreamKind::kCamera ? 1 : 0;
+  for (std::size_t k = 0; k < plan_.faults.size(); ++k) {
+    const FaultDescriptor& d = *types_[k];
+    if (d.stream != StreamKind::kCamera || !d.pixel) continue;
+    const ResolvedWindow& w = windows_[k];
+    if (w.contains(i)) return true;
+    if (!d.remember || i >= w.first) continue;
+    // How far back the fault remembers: desync its lag, freeze the last frame before it. With
+    // other camera faults in the plan that frame may be dropped or changed, so then every
+    // earlier frame counts.
+    const auto* desync = std::get_if<CameraDesync>(&plan_.faults[k].params);
+    const std::int64_t memory = n_camera > 1 ? w.first : desync ? desync->lag_frames : 1;
+    if (i >= w.first - memory) return true;
+  }
+  return false;
+}
+
 std::string FaultInjector::events_csv() const {
   std::vector<std::size_t> order(events_.size());
   std::iota(order.begin(), order.end(), std::size_t{0});

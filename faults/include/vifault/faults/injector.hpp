@@ -67,6 +67,12 @@ class FaultInjector {
   /// remember earlier frames); skipped frames are fine.
   void apply_frame(StereoFrame& frame, bool pixels = true);
 
+  /// Whether apply_frame needs the real pixels of nominal frame `index`: a pixel fault acts on
+  /// it, or a fault with memory (freeze, desync) will remember it. Elsewhere apply_frame with
+  /// placeholders (pixels == false) gives the same frame, so a writer of a faulted copy can
+  /// link such frames' files instead of decoding and re-encoding them.
+  bool needs_pixels(std::int64_t index) const;
+
   const FaultPlan& plan() const { return plan_; }
   const std::vector<ResolvedWindow>& windows() const { return windows_; }
   const std::vector<FaultEvent>& events() const { return events_; }
