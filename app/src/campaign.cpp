@@ -202,6 +202,30 @@ CampaignSpec load_campaign(const fs::path& file) {
       spec.seeds.push_back(e.get<std::uint64_t>());
     }
   }
+  if (const Json* e = r.raw("estimators")) {
+    if (!e->is_array() || e->empty())
+      r.fail("estimators", "expected a non-empty array of estimator names or files");
+    std::set<std::string> names;
+    for (const auto& v : *e) {
+      if (!v.is_string()) r.fail("estimators", "every element must be a string, got " + v.dump());
+      std::string ref = v.get<std::string>();
+      // A file path is relative to the campaign file; a bare name is a shipped estimator.
+      if (ref.find('/') != std::string::npos && !fs::path(ref).is_absolute())
+        ref = (file.parent_path() / ref).lexically_normal().string();
+      EstimatorSpec est;
+      try {
+        est = load_estimator(ref);
+      } catch (const InputError& err) {
+        r.fail("estimators", err.what());
+      }
+      if (!names.insert(est.name).second)
+        r.fail("estimators", "estimator '" + est.name + "' is listed twice");
+      spec.estimators.push_back(std::move(est));
+    }
+    spec.estimators_given = true;
+  } else {
+    spec.estimators.push_back(load_estimator(kInternalEstimator));
+  }
   if (const Json* c = r.raw("choices")) spec.choices = *c;
   if (const Json* p = r.raw("paper")) spec.paper = *p;
 
@@ -250,7 +274,22 @@ CampaignSpec load_campaign(const fs::path& file) {
     fr.finish();
   }
   r.finish();
+  if (spec.estimators_given) {
+    std::vector<CampaignRun> all;
+    for (std::size_t ei = 0; ei < spec.estimators.size(); ++ei) {
+      for (CampaignRun run : spec.runs) {
+        run.estimator = ei;
+        run.id = spec.estimators[ei].name + "/" + run.id;
+        all.push_back(std::move(run));
+      }
+    }
+    spec.runs = std::move(all);
+  }
   return spec;
+}
+
+std::string baseline_id(const CampaignSpec& spec, std::size_t estimator) {
+  return spec.estimators_given ? spec.estimators[estimator].name + "/baseline" : "baseline";
 }
 
 namespace {
@@ -380,25 +419,32 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
       const std::string name = run_dir_name(r);
       const fs::path plan = opt.out / "plans" / (name + ".json");
       write_text_file(plan, r.plan.dump(2) + "\n");
+      const EstimatorSpec& est = spec.estimators[r.estimator];
       std::vector<std::string> args = {opt.vifault_exe.string(), "run",
                                        "--in", seq.string(),
                                        "--out", (opt.out / "runs" / name).string(),
-                                       "--frontend", spec.frontend,
-                                       "--init", spec.init,
                                        "--eval", "--force"};
-      if (!frames.empty()) {
-        args.push_back("--frame-store");
-        args.push_back(frames.string());
+      if (est.internal) {
+        for (const std::string& a : {std::string("--frontend"), spec.frontend,
+                                     std::string("--init"), spec.init})
+          args.push_back(a);
+        if (!frames.empty()) {
+          args.push_back("--frame-store");
+          args.push_back(frames.string());
+        }
+        if (!spec.vio.is_null()) {
+          const fs::path vio = opt.out / "plans" / "vio.json";
+          if (!fs::exists(vio)) write_text_file(vio, spec.vio.dump(2) + "\n");
+          args.push_back("--vio");
+          args.push_back(vio.string());
+        }
+      } else {
+        args.push_back("--estimator");
+        args.push_back(est.file.string());
       }
       if (!r.plan["faults"].empty()) {
         args.push_back("--faults");
         args.push_back(plan.string());
-      }
-      if (!spec.vio.is_null()) {
-        const fs::path vio = opt.out / "plans" / "vio.json";
-        if (!fs::exists(vio)) write_text_file(vio, spec.vio.dump(2) + "\n");
-        args.push_back("--vio");
-        args.push_back(vio.string());
       }
       const pid_t pid = spawn(args, opt.out / "logs" / (name + ".log"));
       running[pid] = {&r, now_s()};
@@ -419,7 +465,11 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
     const double dt = now_s() - it->second.second;
     running.erase(it);
     const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    const bool ok = rc == 0 && fs::exists(opt.out / "runs" / run_dir_name(r) / "metrics.json");
+    // Exit 3: an external estimator failed (crashed, hung, wrote nothing or garbage); the run
+    // is complete, with its status in metrics.json.
+    const bool external = !spec.estimators[r.estimator].internal;
+    const bool ok = (rc == 0 || (external && rc == 3)) &&
+                    fs::exists(opt.out / "runs" / run_dir_name(r) / "metrics.json");
     if (!ok && !g_stop_signal) {
       ++failed;
       std::fprintf(stderr, "\ncampaign: run %s failed (exit %d), see %s\n", r.id.c_str(), rc,
@@ -454,25 +504,34 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
                      "); run or merge all shards first");
   }
   fs::create_directories(out / "vs_baseline");
-  const fs::path base_est = runs / "baseline" / "estimate.tum";
   const std::string align = spec.metrics.value("align", "se3");
   const std::string rpe = spec.metrics.value("rpe_delta", "1s");
-  // A run's poses are compared with the baseline's at the same camera frame. Time faults
-  // (camera_time_offset, camera_jitter) move a frame's stamp, so the association tolerance is
-  // half the baseline's frame spacing, not eval's default 10 ms (which the 20 ms offset of
-  // camera_time_offset x2 exceeded: no pose matched).
-  std::string max_dt = "0.01";
-  {
-    const auto b = read_tum(base_est);
+  // The nominal camera times, for every run's pose coverage and time to its first pose.
+  std::vector<TimeNs> cam_t;
+  if (fs::exists(out / "sequence.txt")) {
+    std::string p = read_text_file(out / "sequence.txt");
+    while (!p.empty() && (p.back() == '\n' || p.back() == '\r')) p.pop_back();
+    if (fs::is_directory(fs::path(p) / "mav0")) cam_t = read_euroc(p).cam0.t_ns;
+  }
+  const TimeNs period = cam_t.size() > 1 ? (cam_t.back() - cam_t.front()) /
+                                               static_cast<TimeNs>(cam_t.size() - 1)
+                                         : s_to_ns(0.05);
+  // A run's poses are compared with its estimator's baseline at the same camera frame. Time
+  // faults (camera_time_offset, camera_jitter) move a frame's stamp, so the association
+  // tolerance is half the nominal frame spacing, not eval's default 10 ms (which the 20 ms
+  // offset of camera_time_offset x2 exceeded: no pose matched).
+  auto max_dt_for = [&](const std::vector<StampedPose>& b) {
     std::vector<TimeNs> d;
     for (std::size_t i = 1; i < b.size(); ++i) d.push_back(b[i].t_ns - b[i - 1].t_ns);
+    std::string max_dt = "0.01";
     if (!d.empty()) {
       std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
       char buf[32];
       std::snprintf(buf, sizeof buf, "%.6f", std::max(0.01, 0.5 * ns_to_s(d[d.size() / 2])));
       max_dt = buf;
     }
-  }
+    return max_dt;
+  };
 
   Json timing = Json::object();
   for (const auto& e : fs::directory_iterator(out / "logs")) {
@@ -487,22 +546,33 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   std::string csv =
       "id,family,label,seed,params,ate_m,ate_rmse_m,ate_rot_deg,rpe_m,rpe_rot_deg,"
       "ate_vs_baseline_m,rpe_vs_baseline_m,growth_mean_m_s,growth_peak_m_s,final_error_m,"
-      "recovery_s,diverged,coverage\n";
+      "recovery_s,diverged,coverage,estimator,status,pose_coverage,first_pose_s\n";
   for (const auto& r : spec.runs) {
     const std::string name = run_dir_name(r);
+    const EstimatorSpec& est = spec.estimators[r.estimator];
     const Json m = load_json_file(runs / name / "metrics.json");
+    const std::string status =
+        est.internal ? "ok" : m.value("/estimator/status"_json_pointer, std::string("ok"));
+    const fs::path base_est = runs / safe_file_name(baseline_id(spec, r.estimator)) / "estimate.tum";
+    const std::vector<StampedPose> poses = read_tum(runs / name / "estimate.tum");
+    const std::vector<StampedPose> base_poses = read_tum(base_est);
     const fs::path vs = out / "vs_baseline" / (name + ".json");
-    if (!fs::exists(vs)) {
+    // An estimator without poses (in the run or its baseline) has nothing to compare.
+    const bool comparable = poses.size() >= 2 && base_poses.size() >= 2;
+    if (comparable && !fs::exists(vs)) {
       const fs::path tmp_log = out / "logs" / (name + ".vs_baseline.log");
       const int rc = run_and_wait({vifault_exe.string(), "eval", "--est",
                                    (runs / name / "estimate.tum").string(), "--ref",
                                    base_est.string(), "--align", align, "--rpe-delta", rpe,
-                                   "--max-dt", max_dt, "--out", vs.string(), "--force"},
+                                   "--max-dt", max_dt_for(base_poses), "--out", vs.string(),
+                                   "--force"},
                                   tmp_log);
-      if (rc != 0)
+      // An internal run is always comparable; an external one may share no time with its
+      // baseline (e.g. it initialized after the baseline had stopped): then no numbers.
+      if (rc != 0 && est.internal)
         throw RuntimeFailure("scoring " + r.id + " against the baseline failed, see " + tmp_log.string());
     }
-    const Json b = load_json_file(vs);
+    const Json b = fs::exists(vs) ? load_json_file(vs) : Json::object();
     const std::string a = "/ate/" + align;
     const std::string rp = "/rpe/" + rpe;
     Json row;
@@ -532,12 +602,19 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     const bool diverged = div && div->is_boolean() && div->get<bool>();
     row["diverged"] = diverged;
     const double cov = put("coverage", number_at(m, "/association/coverage"));
+    const PoseCoverage pc = pose_coverage(poses, cam_t, period);
+    row["estimator"] = est.name;
+    row["status"] = status;
+    put("pose_coverage", cam_t.empty() ? std::nan("") : pc.coverage);
+    put("first_pose_s", cam_t.empty() ? std::nan("") : pc.time_to_first_pose_s);
     row["run_time_s"] = timing.contains(r.id) ? timing[r.id] : Json(nullptr);
     rows.push_back(row);
     csv += csv_field(r.id) + "," + csv_field(r.family) + "," + csv_field(r.label) + "," +
            std::to_string(r.seed) + "," + csv_field(r.params.dump());
     for (double x : v) csv += "," + csv_num(x);
-    csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "\n";
+    csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
+           csv_field(est.name) + "," + status + "," + csv_num(row["pose_coverage"].is_null() ? std::nan("") : pc.coverage) +
+           "," + csv_num(row["first_pose_s"].is_null() ? std::nan("") : pc.time_to_first_pose_s) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.
@@ -548,6 +625,10 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   res["metrics"] = spec.metrics;
   res["choices"] = spec.choices;
   res["paper"] = spec.paper;
+  res["init"] = spec.init;
+  res["frontend"] = spec.frontend;
+  res["estimators"] = Json::array();
+  for (const auto& e : spec.estimators) res["estimators"].push_back(to_json(e));
   res["runs"] = rows;
   write_text_file(out / "results.json", res.dump(2) + "\n");
 }

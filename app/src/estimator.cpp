@@ -356,7 +356,11 @@ EstimatorOutcome run_estimator(const EstimatorSpec& e, const fs::path& sequence,
   } catch (const InputError& err) {
     o.poses.clear();
     if (o.status == "ok") o.status = "bad_output";
-    o.detail += (o.detail.empty() ? "" : "; ") + std::string(err.what());
+    // Named as the estimator knows it ({out}/...), not by the temporary folder.
+    std::string what = err.what();
+    const std::string prefix = traj.string();
+    if (what.rfind(prefix, 0) == 0) what = e.trajectory + what.substr(prefix.size());
+    o.detail += (o.detail.empty() ? "" : "; ") + what;
     return o;
   }
   if (o.poses.empty() && o.status == "ok") {

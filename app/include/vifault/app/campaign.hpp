@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "vifault/app/estimator.hpp"
 #include "vifault/core/config.hpp"
 
 namespace vifault::app {
@@ -22,6 +23,7 @@ struct CampaignRun {
   Json params;             ///< the parameters that vary within the family (for tables)
   Json plan;               ///< the fault plan ({"seed": .., "faults": [...]}); empty faults for baseline
   std::uint64_t seed = 0;  ///< repeat seed (stochastic faults), 0 when not repeated
+  std::size_t estimator = 0;  ///< index into CampaignSpec::estimators
 };
 
 struct CampaignSpec {
@@ -35,7 +37,12 @@ struct CampaignSpec {
   std::vector<std::uint64_t> seeds{1};  ///< repeats of stochastic runs
   Json choices;              ///< documented choices the paper leaves open (copied to results)
   Json paper;                ///< optional path or object with the paper's numbers
-  std::vector<CampaignRun> runs;  ///< baseline first, then every family run in file order
+  /// Every fault plan runs on every estimator (key `estimators`: names or files; default our
+  /// MSCKF in process, "internal"); each is scored against its own fault-free baseline.
+  std::vector<EstimatorSpec> estimators;
+  bool estimators_given = false;  ///< the key was given: run ids start with the estimator name
+  /// Per estimator: baseline first, then every family run in file order.
+  std::vector<CampaignRun> runs;
 };
 
 /// Parses and validates a campaign file (strict: unknown keys are errors naming the key).
@@ -66,6 +73,10 @@ void collect_results(const CampaignSpec& spec, const std::filesystem::path& out,
 
 /// Parses "i/N" (0 <= i < N).
 std::pair<int, int> parse_shard(const std::string& s);
+
+/// The id of an estimator's fault-free run ("baseline", or "<estimator>/baseline" when the
+/// campaign names its estimators).
+std::string baseline_id(const CampaignSpec& spec, std::size_t estimator);
 
 /// Folder name of a run inside DIR/runs/.
 std::string run_dir_name(const CampaignRun& r);
