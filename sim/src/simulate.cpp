@@ -52,7 +52,7 @@ std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
     return make_static(Pose(R, tc.static_position_m), dur);
   }
   if (tc.type == "file") {
-    auto t = make_file_trajectory(tc.file);
+    auto t = make_file_trajectory(tc.file, tc.fit);
     const TimeNs need =
         static_cast<TimeNs>(imu_sample_count(cfg) - 1) * imu_period_ns(cfg.imu.rate_hz);
     const TimeNs have = t->t_end_ns() - t->t_begin_ns();
@@ -276,6 +276,28 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
   meta["imu_samples"] = seq.imu.size();
   meta["camera_frames"] = nf;
   meta["config"] = cfg.to_json();
+  if (cfg.trajectory.type == "file") {
+    // The fit is deterministic: refitting gives the trajectory the sequence was sampled from.
+    const auto traj = make_trajectory(cfg);
+    const auto* spline = dynamic_cast<const SplineTrajectory*>(traj.get());
+    if (spline != nullptr) {
+      const SplineFitReport& r = spline->fit_report();
+      meta["trajectory_fit"] = {{"method", r.method},
+                                {"samples", r.samples},
+                                {"sample_rate_hz", r.sample_rate_hz},
+                                {"position_noise_mm", r.position_noise_m * 1e3},
+                                {"rotation_noise_deg", r.rotation_noise_deg},
+                                {"knot_spacing_position_s", r.knot_spacing_position_s},
+                                {"knot_spacing_rotation_s", r.knot_spacing_rotation_s},
+                                {"cutoff_position_hz", r.cutoff_position_hz},
+                                {"cutoff_rotation_hz", r.cutoff_rotation_hz},
+                                {"rms_position_mm", r.rms_position_m * 1e3},
+                                {"max_position_mm", r.max_position_m * 1e3},
+                                {"rms_rotation_deg", r.rms_rotation_deg},
+                                {"max_rotation_deg", r.max_rotation_deg},
+                                {"rotation_iterations", r.rotation_iterations}};
+    }
+  }
   meta["content_hash"] = {{"algorithm", "fnv1a64"},
                           {"covers", "mav0/**/*.csv and *.yaml, sorted by path"},
                           {"value", content_hash(dir)}};

@@ -80,6 +80,14 @@ SimulateConfig SimulateConfig::from_json(const Json& j, const std::string& sourc
     t.get("file", tc.file);
     if (!tc.file.empty() && !base_dir.empty() && std::filesystem::path(tc.file).is_relative())
       tc.file = (base_dir / tc.file).string();
+    {
+      JsonReader x = t.child("fit");
+      x.get_enum("method", tc.fit.method, {"smooth", "interpolate"});
+      x.get_in("position_noise_m", tc.fit.position_noise_m, 0.0, 1.0);
+      x.get_in("rotation_noise_deg", tc.fit.rotation_noise_deg, 0.0, 10.0);
+      x.get_in("knot_spacing_s", tc.fit.knot_spacing_s, 0.0, 60.0);
+      x.finish();
+    }
     unsigned long long s = tc.seed;
     t.get("seed", s);
     tc.seed = s;
@@ -166,6 +174,10 @@ Json SimulateConfig::to_json() const {
   Json t;
   t["type"] = tc.type;
   t["file"] = tc.file;
+  t["fit"] = {{"method", tc.fit.method},
+              {"position_noise_m", tc.fit.position_noise_m},
+              {"rotation_noise_deg", tc.fit.rotation_noise_deg},
+              {"knot_spacing_s", tc.fit.knot_spacing_s}};
   t["seed"] = tc.seed;
   t["box_min_m"] = vec3_json(w.box_min_m);
   t["box_max_m"] = vec3_json(w.box_max_m);

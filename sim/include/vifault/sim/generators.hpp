@@ -1,10 +1,11 @@
 #pragma once
-// Trajectory generators: xr_walk (a person wearing a headset), a C2 spline through recorded
-// poses (TUM / EuRoC ground truth), and analytic circle / static ones for tests.
+// Trajectory generators: xr_walk (a person wearing a headset), a C2 smoothing spline fitted to
+// recorded poses (TUM / EuRoC ground truth), and analytic circle / static ones for tests.
 #include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "vifault/core/sequence.hpp"
@@ -44,32 +45,71 @@ struct XrWalkParams {
 /// with head bob and sway while walking. Piecewise polynomial plus sinusoids: C2, exact.
 std::unique_ptr<Trajectory> make_xr_walk(const XrWalkParams& p);
 
-/// Uniform-knot cumulative cubic B-spline on SO(3) x R3 (C2), with analytic derivatives.
-/// Control poses are the input poses resampled to a uniform grid (the spline approximates
-/// them, smoothing at the scale of the knot spacing).
+/// How a recorded trajectory is fitted. "smooth" (default): least squares over every sample
+/// with a penalty on the integrated squared second derivative (a cubic smoothing spline), its
+/// weight chosen from the sample rate and the motion-capture noise level so that white noise of
+/// that level adds at most kFitAccelNoise to the accelerometer and kFitGyroNoise to the gyro
+/// (std). The default levels, 1 mm and 0.02 deg, bring the accelerometer of a replayed
+/// 200 Hz Vicon recording at rest to within 15 % of the IMU noise model (docs/sim.md).
+/// "interpolate": control poses are the samples resampled at their median spacing, so the curve
+/// follows every sample, jitter included (for inputs that are exact).
+struct SplineFitOptions {
+  std::string method = "smooth";      ///< smooth | interpolate
+  double position_noise_m = 1e-3;     ///< white position noise of the recording [m]; 0 = none
+  double rotation_noise_deg = 0.005;  ///< white rotation noise of the recording [deg]; 0 = none
+  double knot_spacing_s = 0.0;        ///< knot spacing [s] (smooth); 0 = chosen from the fit
+};
+inline constexpr double kFitAccelNoise = 0.01;  ///< [m/s^2] std that the noise may add
+inline constexpr double kFitGyroNoise = 0.001;  ///< [rad/s] std that the noise may add
+
+/// What a fit did, and its residual over every input sample.
+struct SplineFitReport {
+  std::string method;
+  std::size_t samples = 0;
+  double sample_rate_hz = 0;                            ///< (samples - 1) / span
+  double position_noise_m = 0, rotation_noise_deg = 0;  ///< the levels used (smooth)
+  double knot_spacing_position_s = 0, knot_spacing_rotation_s = 0;
+  double cutoff_position_hz = 0, cutoff_rotation_hz = 0;  ///< -3 dB-ish corner; 0 = none
+  double rms_position_m = 0, max_position_m = 0;
+  double rms_rotation_deg = 0, max_rotation_deg = 0;
+  int rotation_iterations = 0;  ///< Gauss-Newton iterations of the rotation fit
+};
+
+/// Uniform-knot cumulative cubic B-spline on SO(3) x R3 (C2), with analytic derivatives;
+/// position and rotation have knot grids of their own. Control poses come from a fit of the
+/// input poses (SplineFitOptions).
 class SplineTrajectory final : public Trajectory {
  public:
-  /// `poses` must be increasing in time, at least 4 of them. `knot_dt_ns` 0 = median spacing.
-  explicit SplineTrajectory(const std::vector<StampedPose>& poses, TimeNs knot_dt_ns = 0,
+  /// `poses` must be increasing in time, at least 4 of them.
+  explicit SplineTrajectory(const std::vector<StampedPose>& poses, const SplineFitOptions& fit = {},
                             std::string source = "poses");
   Kinematics at(TimeNs t_ns) const override;
   TimeNs t_begin_ns() const override { return t0_ns_; }
-  TimeNs t_end_ns() const override;
+  TimeNs t_end_ns() const override { return t1_ns_; }
   std::string name() const override { return "file:" + source_; }
-  TimeNs knot_dt_ns() const { return dt_ns_; }
+  TimeNs knot_dt_ns() const { return dtp_ns_; }  ///< position knot spacing
+  const SplineFitReport& fit_report() const { return report_; }
 
  private:
-  TimeNs t0_ns_ = 0;   ///< time of control point 1 (index 0 is a padding point)
-  TimeNs dt_ns_ = 0;
+  TimeNs t0_ns_ = 0;                ///< time of the first grid point (control 1; control 0 pads)
+  TimeNs t1_ns_ = 0;                ///< end of the covered span
+  TimeNs dtp_ns_ = 0, dtq_ns_ = 0;  ///< knot spacing of position, rotation
   std::vector<Quat> q_;     ///< control rotations R_W_B
   std::vector<Vec3> p_;     ///< control positions p_W_B
   std::vector<Vec3> dq_;    ///< Log(R_{i-1}^-1 R_i), dq_[0] unused
   std::string source_;
+  SplineFitReport report_;
+
+  void fit_position(const std::vector<StampedPose>& poses, double lambda);
+  int fit_rotation(const std::vector<StampedPose>& poses, double lambda);
+  void rotation_at(TimeNs t_ns, Kinematics& K) const;
+  void position_at(TimeNs t_ns, Kinematics& K) const;
 };
 
 /// Reads a TUM file or EuRoC ground-truth CSV and fits a SplineTrajectory; InputError on a
 /// missing, malformed, non-finite or too short file.
-std::unique_ptr<Trajectory> make_file_trajectory(const std::filesystem::path& file);
+std::unique_ptr<Trajectory> make_file_trajectory(const std::filesystem::path& file,
+                                                 const SplineFitOptions& fit = {});
 
 /// Horizontal circle of radius r around `center` at constant speed, headset looking along the
 /// tangent, with a pitch oscillation so every derivative is exercised.

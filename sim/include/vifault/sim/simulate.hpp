@@ -17,7 +17,7 @@
 namespace vifault::sim {
 
 /// Version of the simulator's output (bump when the same config gives different bytes).
-inline constexpr const char* kSimGeneratorVersion = "vifault-sim 1";
+inline constexpr const char* kSimGeneratorVersion = "vifault-sim 2";  // 2: smoothing fit of trajectory files
 /// EuRoC-like start time of simulated sequences (V1_01_easy starts at 1403715273.26 s).
 inline constexpr TimeNs kDefaultStartTimeNs = 1403715273000000000LL;
 
@@ -26,6 +26,7 @@ inline constexpr TimeNs kDefaultStartTimeNs = 1403715273000000000LL;
 struct TrajectoryConfig {
   std::string type = "xr_walk";  ///< xr_walk | file | circle | static
   std::string file;              ///< TUM file or EuRoC ground-truth CSV (type "file")
+  SplineFitOptions fit;          ///< how the file's poses are fitted (type "file")
   std::uint64_t seed = 7;        ///< trajectory seed (xr_walk), stream "trajectory.xr_walk"
   XrWalkParams xr_walk;          ///< box, rest, speeds, look-around (duration/seed set from here)
   CircleParams circle;
@@ -90,7 +91,8 @@ struct WriteOptions {
 /// mav0/... via write_euroc_metadata, PNGs into mav0/camN/data/<t_ns>.png when an image
 /// callback is given (16-bit depth PNGs into mav0/depthN/data/ with a data.csv when it gives
 /// depth maps; encoding runs on a writer thread while the next frame renders), and vifault.json (generator, version, seeds, effective config,
-/// has_images, FNV-1a 64 content hash over the CSV/YAML files in sorted path order).
+/// has_images, FNV-1a 64 content hash over the CSV/YAML files in sorted path order; for a
+/// trajectory file, the fit's knots and residual as "trajectory_fit").
 void write_sequence(const std::filesystem::path& dir, const Sequence& seq,
                     const SimulateConfig& cfg, const WriteOptions& opt = {});
 
