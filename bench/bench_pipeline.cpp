@@ -15,11 +15,11 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "vifault/core/allocator.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/io.hpp"
+#include "vifault/core/png_io.hpp"
 #include "vifault/faults/injector.hpp"
 #include "vifault/faults/plan.hpp"
 #include "vifault/metrics/evaluate.hpp"
@@ -202,12 +202,10 @@ int main(int argc, char** argv) {
     r_warp.push_back(renderer.last_timings().warp_ms);
     r_noise.push_back(renderer.last_timings().noise_ms);
     const double e0 = cpu_ms();
-    std::vector<uchar> b0, b1;
-    cv::imencode(".png", im.left, b0, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});  // as simulate
-    cv::imencode(".png", im.right, b1, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
+    const std::vector<std::uint8_t> b0 = encode_png(im.left), b1 = encode_png(im.right);  // as simulate
     e_c.push_back(cpu_ms() - e0);
     const double d0 = cpu_ms();
-    cv::Mat l = cv::imdecode(b0, cv::IMREAD_UNCHANGED), r = cv::imdecode(b1, cv::IMREAD_UNCHANGED);
+    cv::Mat l = decode_png(b0, "left"), r = decode_png(b1, "right");  // as Sequence::load_image
     d_c.push_back(cpu_ms() - d0);
     frames.push_back({t, static_cast<std::int64_t>(fi), l, r});
   }

@@ -15,9 +15,9 @@
 
 #include <sys/resource.h>
 
-#include <opencv2/imgcodecs.hpp>
 
 #include "../tests/render/render_test_util.hpp"
+#include "vifault/core/png_io.hpp"
 #include "vifault/render/stereo_renderer.hpp"
 #include "vifault/sim/simulate.hpp"
 
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
     double sum_render = 0, sum_warp = 0, sum_noise = 0, sum_png = 0, sum_total = 0;
     std::vector<double> totals;
     int tex_fail = 0, min_corners = 1 << 30, min_cells = 16, max_dark = 0;
-    std::vector<uchar> buf;
+    std::vector<std::uint8_t> buf;
     // Process CPU time (all threads, llvmpipe's included): on a shared machine a steadier
     // figure than wall time, and on 2 cores the bound on what a frame can take.
     auto cpu_ms = [] {
@@ -84,8 +84,8 @@ int main(int argc, char** argv) {
       const auto t0 = std::chrono::steady_clock::now();
       const auto img = r.render(T_W_B, t_ns, static_cast<std::uint64_t>(i));
       const auto t1 = std::chrono::steady_clock::now();
-      cv::imencode(".png", img.left, buf, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});  // as simulate
-      cv::imencode(".png", img.right, buf, {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
+      buf = encode_png(img.left);  // as simulate
+      buf = encode_png(img.right);
       const auto t2 = std::chrono::steady_clock::now();
       const auto& tm = r.last_timings();
       const double png = std::chrono::duration<double, std::milli>(t2 - t1).count();

@@ -7,7 +7,7 @@ PKGS=(
   build-essential cmake pkg-config
   libeigen3-dev nlohmann-json3-dev libyaml-cpp-dev libcli11-dev doctest-dev libbenchmark-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-features2d-dev
-  libopencv-video-dev libopencv-calib3d-dev
+  libopencv-video-dev libopencv-calib3d-dev libspng-dev
   libassimp-dev libosmesa6-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
   python3 python3-matplotlib python3-numpy ffmpeg parallel
   clang libclang-rt-dev

@@ -307,7 +307,7 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
   const bool images = spec.frontend != "simulated";
   // kSequenceCacheVersion changes whenever the defaults that shape a simulated sequence change
   // (trajectory, IMU, renderer), so that an older cached sequence is not reused for a new one.
-  constexpr const char* kSequenceCacheVersion = "2";  // 2: MSAA 4 by default
+  constexpr const char* kSequenceCacheVersion = "3";  // 2: MSAA 4 by default; 3: stored PNGs
   const std::string text = cfg.dump() + (images ? "" : "|no-images") + "|cache " + kSequenceCacheVersion;
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx",

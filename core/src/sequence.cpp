@@ -7,12 +7,12 @@
 #include <fstream>
 #include <sstream>
 
-#include <opencv2/imgcodecs.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
+#include "vifault/core/png_io.hpp"
 
 namespace fs = std::filesystem;
 
@@ -154,8 +154,7 @@ fs::path Sequence::image_path(int cam, std::size_t i) const {
 
 cv::Mat Sequence::load_image(int cam, std::size_t i) const {
   const fs::path p = image_path(cam, i);
-  cv::Mat img = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
-  if (img.empty()) throw InputError(p.string() + ": missing or unreadable image");
+  const cv::Mat img = read_image(p);  // PNG through libspng (core/png_io.hpp)
   if (img.type() != CV_8UC1)
     throw InputError(p.string() + ": expected an 8-bit single-channel image");
   const CameraModel& m = (cam == 0 ? cam0 : cam1).calib.model;

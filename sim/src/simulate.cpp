@@ -12,10 +12,9 @@
 #include <numbers>
 #include <thread>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
+#include "vifault/core/png_io.hpp"
 #include "vifault/core/rng.hpp"
 
 namespace vifault::sim {
@@ -216,21 +215,16 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
   const std::size_t nf = seq.cam0.t_ns.size();
   bool with_depth = false;
   if (opt.images) {
-    // zlib's run-length strategy: on noisy sensor images 3x faster than level 3 and smaller than
-    // level 1 with the default strategy (3.6 ms and 233 kB per image against 11.4 ms / 240 kB).
-    const std::vector<int> png = {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE};
+    // Camera images as stored (uncompressed) PNGs: sensor noise leaves deflate little to gain
+    // (64 % of the size at best) at 5x the decode time; depth maps, smooth, are compressed.
     const fs::path d0 = dir / "mav0" / "depth0" / "data";
     const fs::path d1 = dir / "mav0" / "depth1" / "data";
     FrameWriter writer([&](std::size_t i, const StereoFrame& f) {
-      const fs::path f0 = dir / "mav0" / "cam0" / "data" / seq.cam0.filenames[i];
-      const fs::path f1 = dir / "mav0" / "cam1" / "data" / seq.cam1.filenames[i];
-      if (!cv::imwrite(f0.string(), f.left, png) || !cv::imwrite(f1.string(), f.right, png))
-        throw RuntimeFailure(f0.parent_path().string() + ": cannot write PNG of frame " +
-                             std::to_string(i));
+      write_png_gray(dir / "mav0" / "cam0" / "data" / seq.cam0.filenames[i], f.left);
+      write_png_gray(dir / "mav0" / "cam1" / "data" / seq.cam1.filenames[i], f.right);
       if (!f.depth0.empty()) {
-        if (!cv::imwrite((d0 / seq.cam0.filenames[i]).string(), f.depth0, png) ||
-            !cv::imwrite((d1 / seq.cam1.filenames[i]).string(), f.depth1, png))
-          throw RuntimeFailure(d0.string() + ": cannot write depth PNG of frame " + std::to_string(i));
+        write_png_gray(d0 / seq.cam0.filenames[i], f.depth0, PngCompression::small);
+        write_png_gray(d1 / seq.cam1.filenames[i], f.depth1, PngCompression::small);
       }
       if (opt.progress) opt.progress(i + 1, nf);
     });
