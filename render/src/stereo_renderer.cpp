@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "gl_context.hpp"
+#include "lens_warp.hpp"
 #include "photometric.hpp"
 #include "vifault/core/error.hpp"
 
@@ -111,7 +112,7 @@ struct CameraRig {
   CameraCalib calib;
   PinholeView pin;
   Eigen::Matrix4f proj;  ///< camera frame -> clip space of the pinhole image
-  cv::Mat map_fixed1, map_fixed2;  ///< CV_16SC2 + CV_16UC1 maps for bilinear remap
+  detail::LensWarp warp;           ///< bilinear warp, warp_samples^2 samples per pixel
   cv::Mat map_x, map_y;            ///< CV_32FC1, for nearest-neighbour depth remap
   cv::Mat vignette;                ///< CV_32FC1 factor per output pixel
   Fbo msaa;     ///< multisampled colour + depth (msaa_samples > 0)
@@ -267,37 +268,14 @@ struct StereoRenderer::Impl {
       }
     }
     // Warp maps: output pixel -> pinhole pixel through core's unproject (exact to the model).
-    // With s warp samples per axis, sub-pixel (i, j) of pixel (u, v) sits at
-    // u + (i + 0.5) / s - 0.5; the s x s samples are area-averaged afterwards.
-    auto build = [&](int s, cv::Mat& mx_out, cv::Mat& my_out) {
-      mx_out.create(H * s, W * s, CV_32FC1);
-      my_out.create(H * s, W * s, CV_32FC1);
-      for (int v2 = 0; v2 < H * s; ++v2) {
-        auto* mx = mx_out.ptr<float>(v2);
-        auto* my = my_out.ptr<float>(v2);
-        const double v = (v2 + 0.5) / s - 0.5;
-        for (int u2 = 0; u2 < W * s; ++u2) {
-          const double u = (u2 + 0.5) / s - 0.5;
-          Vec2 m;
-          if (!model.unproject(Vec2(u, v), m)) {
-            throw InputError("render: camera '" + cam.calib.comment + "': pixel (" +
-                             std::to_string(u) + ", " + std::to_string(v) +
-                             ") cannot be unprojected");
-          }
-          mx[u2] = static_cast<float>(p.fx * m.x() + p.cx);
-          my[u2] = static_cast<float>(p.fy * m.y() + p.cy);
-        }
-      }
-    };
-    build(1, cam.map_x, cam.map_y);  // depth: nearest neighbour at the pixel centres
-    cv::Mat sx, sy;
+    detail::build_warp_maps(model, p, 1, cam.calib.comment, cam.map_x, cam.map_y);  // depth: nearest
     if (cfg.warp_samples > 1) {
-      build(cfg.warp_samples, sx, sy);
+      cv::Mat sx, sy;
+      detail::build_warp_maps(model, p, cfg.warp_samples, cam.calib.comment, sx, sy);
+      cam.warp = detail::LensWarp(sx, sy, cfg.warp_samples, cv::Size(p.width, p.height));
     } else {
-      sx = cam.map_x;
-      sy = cam.map_y;
+      cam.warp = detail::LensWarp(cam.map_x, cam.map_y, 1, cv::Size(p.width, p.height));
     }
-    cv::convertMaps(sx, sy, cam.map_fixed1, cam.map_fixed2, CV_16SC2, false);
   }
 
   Program make_program(const char* vs, const char* fs, const std::vector<std::string>& uniforms) {
@@ -578,13 +556,7 @@ struct StereoRenderer::Impl {
       timings.render_ms += ms_since(t0);
 
       t0 = Clock::now();
-      cv::Mat warped;
-      cv::remap(pinhole, warped, cam.map_fixed1, cam.map_fixed2, cv::INTER_LINEAR,
-                cv::BORDER_CONSTANT, cv::Scalar(0));
-      if (cfg.warp_samples > 1) {
-        cv::Mat fine = warped;
-        cv::resize(fine, warped, cam.vignette.size(), 0, 0, cv::INTER_AREA);
-      }
+      const cv::Mat warped = cam.warp.apply(pinhole);
       cv::Mat depth_mm;
       if (cfg.depth) {
         cv::Mat z;
