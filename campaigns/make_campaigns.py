@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes campaigns/paper_table1.json and campaigns/quick.json (run once; the JSON is committed).
+"""Writes campaigns/paper_table1*.json and the other campaigns here (run once; the JSON is committed).
 
 Every row of the paper's Table 1 (data/paper/table1.json) becomes a family of runs here,
 with the choices the paper leaves open written into the file's "choices"."""
@@ -101,6 +101,15 @@ base = {
     "choices": CHOICES,
 }
 write("paper_table1.json", dict({"name": "paper_table1"}, **base, families=paper_families()))
+# Both estimators on the same rendered sequence and faults: our MSCKF (in process, static
+# start) and OpenVINS (estimators/openvins, built by its build.sh), one seed per stochastic run.
+ov = dict(base)
+ov["description"] = ("The paper's Table 1 on the default rendered sequence with our MSCKF and "
+                     "with OpenVINS (the paper's estimator), side by side.")
+ov["estimators"] = ["internal", "openvins"]
+ov["seeds"] = [1]
+write("paper_table1_openvins.json", dict({"name": "paper_table1_openvins"}, **ov,
+                                         families=paper_families()))
 v101 = dict(base)
 v101["description"] = ("The paper's Table 1 on the EuRoC V1_01 trajectory replayed in the simulated "
                        "room (data/trajectories).")

@@ -38,8 +38,8 @@ std::string camera_block(const char* name, const CameraCalib& c, const Pose& T_C
   const bool radtan = c.model.model() == DistortionModel::kRadTan;
   std::ostringstream s;
   s << name << ":\n"
-    << "  T_cam_imu:\n" << matrix_rows(T_C_S, "  ");
-  if (T_cn_cnm1) s << "  T_cn_cnm1:\n" << matrix_rows(*T_cn_cnm1, "  ");
+    << "  T_cam_imu:\n" << matrix_rows(T_C_S, "    ");
+  if (T_cn_cnm1) s << "  T_cn_cnm1:\n" << matrix_rows(*T_cn_cnm1, "    ");
   s << "  cam_overlaps: [" << (T_cn_cnm1 ? "0" : "1") << "]\n"
     << "  camera_model: pinhole\n"
     << "  distortion_coeffs: [" << num(d[0]) << ", " << num(d[1]) << ", " << num(d[2]) << ", "
@@ -130,7 +130,7 @@ void write_kalibr(const Sequence& seq, const fs::path& dir) {
   std::ostringstream s;
   s << "# Kalibr IMU model written by vifault export kalibr (continuous-time densities)\n"
     << "imu0:\n"
-    << "  T_i_b:\n" << matrix_rows(Pose(), "  ")
+    << "  T_i_b:\n" << matrix_rows(Pose(), "    ")
     << "  accelerometer_noise_density: " << num(n.accel_noise_density) << "\n"
     << "  accelerometer_random_walk: " << num(n.accel_random_walk) << "\n"
     << "  gyroscope_noise_density: " << num(n.gyro_noise_density) << "\n"

@@ -138,15 +138,28 @@ void write_config(const fs::path& in, const fs::path& out,
   if (!o) throw Failure(out.string() + ": cannot write");
 }
 
-// OpenCV's YAML reader wants its directive line; Kalibr's files do not have it.
-void copy_kalibr(const fs::path& in, const fs::path& out) {
+// OpenCV's YAML reader wants its directive line; Kalibr's files do not have it. `extra` is
+// appended (OpenVINS's IMU intrinsics, which Kalibr's imu.yaml does not hold).
+void copy_kalibr(const fs::path& in, const fs::path& out, const std::string& extra = "") {
   std::ifstream f(in);
   if (!f) throw Failure(in.string() + ": cannot open (run vifault export kalibr)");
   std::stringstream ss;
   ss << f.rdbuf();
   std::ofstream o(out);
-  o << "%YAML:1.0\n" << ss.str();
+  o << "%YAML:1.0\n" << ss.str() << extra;
   if (!o) throw Failure(out.string() + ": cannot write");
+}
+
+// The IMU is calibrated (scale, misalignment and g-sensitivity are not modelled by the
+// simulator): identity intrinsics and no gravity sensitivity, as OpenVINS's imu0 block names
+// them.
+std::string ideal_imu_intrinsics() {
+  const char* eye = "    - [1.0, 0.0, 0.0]\n    - [0.0, 1.0, 0.0]\n    - [0.0, 0.0, 1.0]\n";
+  const char* zero = "    - [0.0, 0.0, 0.0]\n    - [0.0, 0.0, 0.0]\n    - [0.0, 0.0, 0.0]\n";
+  std::string s;
+  for (const char* k : {"Tw", "R_IMUtoGYRO", "Ta", "R_IMUtoACC"}) s += std::string("  ") + k + ":\n" + eye;
+  s += std::string("  Tg:\n") + zero;
+  return s;
 }
 
 // The value of `key: "value"` (or unquoted) in a YAML text; empty if absent.
@@ -208,7 +221,7 @@ int run(int argc, char** argv) {
   const std::string imucam_name = yaml_value(cfg, "relative_config_imucam");
   if (imu_name.empty() || imucam_name.empty())
     throw Failure(config.string() + ": needs relative_config_imu and relative_config_imucam");
-  copy_kalibr(calib / "imu.yaml", cfg_dir / imu_name);
+  copy_kalibr(calib / "imu.yaml", cfg_dir / imu_name, ideal_imu_intrinsics());
   copy_kalibr(calib / "camchain-imucam.yaml", cfg_dir / imucam_name);
 
   auto parser = std::make_shared<ov_core::YamlParser>(cfg.string());
