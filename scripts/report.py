@@ -4,9 +4,15 @@
 Usage: report.py CAMPAIGN_DIR [--paper results.json]
 
 Reads what the campaign wrote: results.json (the numbers, computed by vifault's metrics
-library), runs/<id>/estimate.tum and plans/<id>.json (per run), sequence.txt (the sequence, for
-the ground truth). Figures are drawn from those files only; every number in the tables comes
-from results.json. Deterministic: the same campaign folder gives the same page.
+library), runs/<id>/estimate.tum, runs/<id>/estimator.json (an external estimator's status
+detail) and plans/<id>.json (per run), sequence.txt (the sequence, for the ground truth).
+Figures are drawn from those files only; every number in the tables comes from results.json.
+Deterministic: the same campaign folder gives the same page.
+
+A campaign with several estimators (results.json `estimators`, each row's `estimator`) gets
+them side by side: one column group per estimator in the results table, grouped bars, one
+panel per estimator in the per-family figures, the findings per estimator, and a table of the
+runs that did not end ok. With one estimator the page is laid out as it always was.
 """
 import argparse
 import base64
@@ -27,6 +33,9 @@ import numpy as np  # noqa: E402
 CAM_RATE_HZ = 20.0
 IMU_RATE_HZ = 200.0
 COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+# One colour per estimator in the grouped bar charts; the paper keeps its orange.
+EST_COLORS = ["#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22"]
+PAPER_COLOR = "#ff7f0e"
 
 
 def die(msg):
@@ -92,7 +101,10 @@ class Run:
         self.id = row["id"]
         self.family = row["family"]
         self.label = row["label"]
+        self.estimator = row.get("estimator") or "internal"
+        self.status = row.get("status") or "ok"
         name = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in self.id)
+        self.dir = os.path.join(camp, "runs", name)
         self.t, self.p = read_tum(os.path.join(camp, "runs", name, "estimate.tum"))
         plan_path = os.path.join(camp, "plans", name + ".json")
         self.plan = load_json(plan_path) if os.path.exists(plan_path) else {"faults": []}
@@ -108,6 +120,20 @@ class Run:
         else:
             self.pa = self.p
             self.err = np.zeros(0)
+
+    def has_poses(self):
+        return bool(np.any(np.all(np.isfinite(self.pa), axis=1))) if len(self.pa) else False
+
+    def detail(self):
+        """Why an external estimator's run did not end ok (runs/<dir>/estimator.json)."""
+        path = os.path.join(self.dir, "estimator.json")
+        if not os.path.exists(path):
+            return ""
+        try:
+            with open(path) as f:
+                return str(json.load(f).get("detail") or "")
+        except (OSError, ValueError):
+            return ""
 
 
 def fault_window(f, t0_s, t_end_s):
@@ -180,8 +206,11 @@ def main():
         paper = load_json(args.paper)
 
     runs = [Run(r, camp, t0_s, gt_t_s, gt_p) for r in res["runs"]]
-    base = next((r for r in runs if r.family == "baseline"), None)
-    if base is None:
+    ests = estimator_names(res, runs)
+    multi = len(ests) > 1
+    by_est = {e: [r for r in runs if r.estimator == e] for e in ests}
+    bases = {e: next((r for r in by_est[e] if r.family == "baseline"), None) for e in ests}
+    if all(b is None for b in bases.values()):
         die(f"{camp}/results.json: no baseline run")
     fams = []
     for r in runs:
@@ -192,116 +221,225 @@ def main():
     os.makedirs(out, exist_ok=True)
     figures = []  # (title, png path, caption)
 
-    # Per family: trajectory (top view) and error over time.
+    # Per family: trajectory (top view) and error over time; with several estimators one panel
+    # per estimator that wrote poses, the same colour for the same run in every panel.
     for fam in fams:
         fr = [r for r in runs if r.family == fam]
         labels = []
         for r in fr:
             if r.label not in labels:
                 labels.append(r.label)
-        first = {lab: next(r for r in fr if r.label == lab) for lab in labels}
-
-        fig, ax = plt.subplots(figsize=(6.4, 5.2))
-        ax.plot(base.pa[:, 0], base.pa[:, 1], color="black", lw=1.4, label="baseline")
-        ax.plot(gt_p[:, 0], gt_p[:, 1], color="grey", lw=0.8, ls="--", label="ground truth")
-        for i, lab in enumerate(labels):
-            r = first[lab]
-            c = COLORS[i % len(COLORS)]
-            fin = np.all(np.isfinite(r.pa), axis=1)
-            ax.plot(r.pa[fin, 0], r.pa[fin, 1], color=c, lw=1.0, label=lab)
-            for a, b in r.windows:
-                m = fin & (r.t - t0_s >= a) & (r.t - t0_s <= b)
-                ax.plot(r.pa[m, 0], r.pa[m, 1], color=c, lw=3.0, alpha=0.5)
-        lim_lo = gt_p[:, :2].min(0) - 1.0
-        lim_hi = gt_p[:, :2].max(0) + 1.0
-        ax.set_xlim(lim_lo[0], lim_hi[0])
-        ax.set_ylim(lim_lo[1], lim_hi[1])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_title(f"{fam}: trajectories (SE(3)-aligned to truth; thick = fault window)")
-        ax.legend(fontsize=7, loc="best")
+        if not multi:
+            e = ests[0]
+            base = bases[e]
+            first = {lab: next(r for r in fr if r.label == lab) for lab in labels}
+            fig, ax = plt.subplots(figsize=(6.4, 5.2))
+            traj_panel(ax, base, labels, first, gt_p, t0_s,
+                       f"{fam}: trajectories (SE(3)-aligned to truth; thick = fault window)")
+            figures.append((f"{fam}: trajectory", save(fig, out, f"traj_{fam}"),
+                            "Top view. Baseline black, faulted runs in colour (first seed); thick segments are inside the fault window. Axes clipped to 1 m around the truth."))
+            fig, ax = plt.subplots(figsize=(7.5, 4.0))
+            error_panel(ax, base, labels, first, f"{fam}: error against ground truth over time (shaded = fault window)")
+            fig.tight_layout()
+            figures.append((f"{fam}: error over time", save(fig, out, f"error_{fam}"),
+                            "Translation error after SE(3) alignment on the whole run, log scale, fault windows shaded."))
+            continue
+        drawn, empty = [], []
+        for e in ests:
+            fe = [r for r in fr if r.estimator == e]
+            first = {}
+            for lab in labels:
+                r = next((r for r in fe if r.label == lab), None)
+                if r is not None:
+                    first[lab] = r
+            b = bases[e]
+            if any(r.has_poses() for r in first.values()) or (b is not None and b.has_poses()):
+                drawn.append((e, b, first))
+            else:
+                empty.append(e)
+        none_note = (f" No poses from {', '.join(empty)} (see the runs that did not end ok)." if empty else "")
+        if not drawn:
+            continue
+        n = len(drawn)
+        ncol = min(n, 3)
+        nrow = (n + ncol - 1) // ncol
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 4.3 * nrow), squeeze=False)
+        for k, (e, b, first) in enumerate(drawn):
+            traj_panel(axes[k // ncol][k % ncol], b, labels, first, gt_p, t0_s, e, legend=(k == 0))
+        for k in range(n, nrow * ncol):
+            axes[k // ncol][k % ncol].set_visible(False)
+        fig.suptitle(f"{fam}: trajectories per estimator (SE(3)-aligned to truth; thick = fault window)", fontsize=10)
+        fig.tight_layout()
         figures.append((f"{fam}: trajectory", save(fig, out, f"traj_{fam}"),
-                        "Top view. Baseline black, faulted runs in colour (first seed); thick segments are inside the fault window. Axes clipped to 1 m around the truth."))
-
-        fig, ax = plt.subplots(figsize=(7.5, 4.0))
-        if len(base.err):
-            ax.semilogy(base.err_t, np.maximum(base.err, 1e-5), color="black", lw=1.2, label="baseline")
-        for i, lab in enumerate(labels):
-            r = first[lab]
-            c = COLORS[i % len(COLORS)]
-            if len(r.err):
-                ax.semilogy(r.err_t, np.maximum(r.err, 1e-5), color=c, lw=1.0, label=lab)
-            for a, b in r.windows:
-                ax.axvspan(a, b, color=c, alpha=0.12)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("position error [m] (log)")
-        ax.set_title(f"{fam}: error against ground truth over time (shaded = fault window)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+                        "Top view, one panel per estimator. Its own baseline black, faulted runs in colour (first seed), "
+                        "the same colour for the same run in every panel; thick segments are inside the fault window. "
+                        "Axes clipped to 1 m around the truth." + none_note))
+        fig, axes = plt.subplots(n, 1, figsize=(7.5, 0.6 + 2.6 * n), squeeze=False, sharex=True, sharey=True)
+        for k, (e, b, first) in enumerate(drawn):
+            error_panel(axes[k][0], b, labels, first, e, legend=(k == 0), xlabel=(k == n - 1))
+        fig.suptitle(f"{fam}: error against ground truth over time per estimator (shaded = fault window)", fontsize=10)
         fig.tight_layout()
         figures.append((f"{fam}: error over time", save(fig, out, f"error_{fam}"),
-                        "Translation error after SE(3) alignment on the whole run, log scale, fault windows shaded."))
+                        "Translation error after SE(3) alignment on the whole run, log scale, fault windows shaded; "
+                        "one panel per estimator, the same scales." + none_note))
 
-    # Bar charts: ATE and RPE per family against the baseline (log scale), beside the paper.
+    # Bar charts: ATE and RPE per family against the baseline (log scale), beside the paper;
+    # with several estimators one bar per estimator (each against its own baseline).
     paper_by_family = {}
     if paper:
         for f in paper.get("families", []):
             paper_by_family[f["family"]] = f
     for key, pkey, title in [("ate_vs_baseline_m", "ate_m", "ATE"), ("rpe_vs_baseline_m", "rpe_m", "RPE")]:
-        fig, ax = plt.subplots(figsize=(max(8, 0.35 * len(runs)), 4.5))
-        names, ours, spread_lo, spread_hi, theirs = [], [], [], [], []
-        for fam, lab, (med, lo, hi), pv in family_rows(runs, fams, paper_by_family, key, pkey):
-            names.append(f"{fam}\n{lab}")
-            ours.append(med)
-            spread_lo.append(med - lo if not math.isnan(med) else 0)
-            spread_hi.append(hi - med if not math.isnan(med) else 0)
-            theirs.append(float("nan") if pv is None else pv)
+        groups = list(label_groups(runs, fams, paper_by_family))
+        n_bars = len(runs) if not multi else len(groups) * (len(ests) + 1)
+        fig, ax = plt.subplots(figsize=(max(8, 0.35 * n_bars), 4.5))
+        names = [f"{fam}\n{lab}" for fam, lab, _, _ in groups]
+        theirs = [float("nan") if prow is None or prow.get(pkey) is None else float(prow[pkey])
+                  for _, _, _, prow in groups]
         x = np.arange(len(names))
-        ours_a = np.array(ours)
-        ax.bar(x - 0.2, np.where(np.isnan(ours_a), 0, np.maximum(ours_a, 1e-5)), 0.4,
-               yerr=[spread_lo, spread_hi], label="vifault (median over seeds, min-max)", color="#1f77b4")
+        slots = len(ests) + 1
+        width = 0.8 / slots
+        for k, e in enumerate(ests):
+            ours, spread_lo, spread_hi = [], [], []
+            for _, _, rr, _ in groups:
+                med, lo, hi = median_over_seeds([r for r in rr if r.estimator == e], key)
+                ours.append(med)
+                spread_lo.append(med - lo if not math.isnan(med) else 0)
+                spread_hi.append(hi - med if not math.isnan(med) else 0)
+            ours_a = np.array(ours)
+            label = f"{'vifault' if e == 'internal' else e} (median over seeds, min-max)" if not multi else e
+            xk = x + (-0.4 + width * (k + 0.5))
+            color = EST_COLORS[k % len(EST_COLORS)]
+            ax.bar(xk, np.where(np.isnan(ours_a), 0, np.maximum(ours_a, 1e-5)), width,
+                   yerr=[spread_lo, spread_hi], label=label, color=color)
+            if multi and np.any(np.isnan(ours_a)):
+                # No number (the run did not end ok): a cross at the foot of its slot.
+                ax.plot(xk[np.isnan(ours_a)], np.full(int(np.isnan(ours_a).sum()), 0.03), "x", color=color,
+                        ms=5, transform=ax.get_xaxis_transform(), clip_on=False)
         th = np.array(theirs)
-        ax.bar(x + 0.2, np.where(np.isnan(th), 0, th), 0.4, label="paper (OpenVINS, EuRoC V1_01)", color="#ff7f0e")
+        ax.bar(x + (0.4 - width / 2), np.where(np.isnan(th), 0, th), width, label="paper (OpenVINS, EuRoC V1_01)",
+               color=PAPER_COLOR)
         ax.set_yscale("log")
         ax.set_xticks(x)
         ax.set_xticklabels(names, rotation=90, fontsize=6)
         ax.set_ylabel(f"{title} against the baseline [m] (log)")
-        ax.set_title(f"{title} per run, against the fault-free baseline")
-        ax.legend(fontsize=7)
+        ax.set_title(f"{title} per run, against the fault-free baseline" +
+                     (" of each estimator" if multi else ""))
+        if multi:
+            ax.legend(fontsize=7, title="median over seeds, min-max", title_fontsize=7)
+        else:
+            ax.legend(fontsize=7)
         ax.grid(True, axis="y", which="both", alpha=0.3)
         fig.tight_layout()
-        figures.append((f"{title} per family", save(fig, out, f"bars_{title.lower()}"),
-                        f"{title} of each faulted run against the fault-free baseline run, ours beside the paper's Table 1 where it gives a number."))
+        cap = (f"{title} of each faulted run against the fault-free baseline run, ours beside the paper's Table 1 where it gives a number."
+               if not multi else
+               f"{title} of each faulted run against the fault-free baseline run of the same estimator, one bar per "
+               "estimator, beside the paper's Table 1 where it gives a number. An estimator without a number (the run "
+               "did not end ok, or shares no time with its baseline) is a cross at the foot of its slot.")
+        figures.append((f"{title} per family", save(fig, out, f"bars_{title.lower()}"), cap))
 
-    # Growth rate for bias drift: derivative of the error, smoothed over 2 s.
-    drift = [r for r in runs if "drift" in r.family]
-    growth = {}
-    if drift:
-        fig, ax = plt.subplots(figsize=(7.5, 4.0))
-        for i, r in enumerate(drift):
-            if len(r.err) < 50:
-                continue
-            w = int(2.0 * CAM_RATE_HZ)
-            e = np.convolve(r.err, np.ones(w) / w, mode="same")
-            g = np.gradient(e, r.err_t)
-            ax.plot(r.err_t, g, color=COLORS[i % len(COLORS)], lw=1.0, label=r.label)
-            n = len(g)
-            growth[r.id] = (float(np.mean(g[: n // 3])), float(np.mean(g[2 * n // 3:])))
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("error growth rate [m/s]")
-        ax.set_title("IMU bias drift: growth rate of the error (2 s moving average)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+    # Growth rate for bias drift: derivative of the error, smoothed over 2 s (per estimator).
+    growth = {e: {} for e in ests}
+    drift_by_est = [(e, [r for r in by_est[e] if "drift" in r.family]) for e in ests]
+    drift_by_est = [(e, d) for e, d in drift_by_est if any(len(r.err) >= 50 for r in d)]
+    if drift_by_est:
+        n = len(drift_by_est)
+        fig, axes = plt.subplots(n, 1, figsize=(7.5, 4.0 if not multi else 0.6 + 2.6 * n), squeeze=False,
+                                 sharex=True)
+        for k, (e, drift) in enumerate(drift_by_est):
+            ax = axes[k][0]
+            for i, r in enumerate(drift):
+                if len(r.err) < 50:
+                    continue
+                w = int(2.0 * CAM_RATE_HZ)
+                ev = np.convolve(r.err, np.ones(w) / w, mode="same")
+                g = np.gradient(ev, r.err_t)
+                ax.plot(r.err_t, g, color=COLORS[i % len(COLORS)], lw=1.0, label=r.label)
+                m = len(g)
+                growth[e][r.id] = (float(np.mean(g[: m // 3])), float(np.mean(g[2 * m // 3:])))
+            if k == n - 1:
+                ax.set_xlabel("time [s]")
+            ax.set_ylabel("error growth rate [m/s]")
+            ax.set_title("IMU bias drift: growth rate of the error (2 s moving average)" if not multi else e)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+        if multi:
+            fig.suptitle("IMU bias drift: growth rate of the error per estimator (2 s moving average)", fontsize=10)
         fig.tight_layout()
         figures.append(("bias drift growth rate", save(fig, out, "growth_bias_drift"),
-                        "Derivative of the position error over time for the gyro bias ramps."))
+                        "Derivative of the position error over time for the gyro bias ramps." +
+                        (" One panel per estimator." if multi else "")))
 
     camp_cfg = load_json(os.path.join(camp, "campaign.json")) if os.path.exists(os.path.join(camp, "campaign.json")) else {}
-    findings = evaluate_findings(runs, fams, growth, paper, camp_cfg.get("frontend", "images"))
-    write_html(out, res, runs, fams, figures, findings, paper_by_family)
-    write_summary(out, runs, fams, findings, paper_by_family)
+    setup = {"init": res.get("init") or camp_cfg.get("init", "static"),
+             "frontend": res.get("frontend") or camp_cfg.get("frontend", "images")}
+    findings = {e: evaluate_findings(by_est[e], fams, growth[e], paper, setup["frontend"]) for e in ests}
+    write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup)
+    write_summary(out, runs, ests, fams, findings, paper_by_family, setup)
     print(os.path.join(out, "index.html"))
+
+
+def estimator_names(res, runs):
+    """The campaign's estimators in its order (results.json `estimators`), those with runs."""
+    names = []
+    for e in res.get("estimators") or []:
+        n = e.get("name") if isinstance(e, dict) else e
+        if isinstance(n, str) and n not in names:
+            names.append(n)
+    for r in runs:
+        if r.estimator not in names:
+            names.append(r.estimator)
+    return [n for n in names if any(r.estimator == n for r in runs)]
+
+
+def traj_panel(ax, base, labels, first, gt_p, t0_s, title, legend=True):
+    """Top view of one estimator's runs of a family: its baseline black, the truth dashed, each
+    run label in its colour, thick inside the fault windows."""
+    if base is not None:
+        ax.plot(base.pa[:, 0], base.pa[:, 1], color="black", lw=1.4, label="baseline")
+    ax.plot(gt_p[:, 0], gt_p[:, 1], color="grey", lw=0.8, ls="--", label="ground truth")
+    for i, lab in enumerate(labels):
+        r = first.get(lab)
+        if r is None:
+            continue
+        c = COLORS[i % len(COLORS)]
+        fin = np.all(np.isfinite(r.pa), axis=1)
+        ax.plot(r.pa[fin, 0], r.pa[fin, 1], color=c, lw=1.0, label=lab)
+        for a, b in r.windows:
+            m = fin & (r.t - t0_s >= a) & (r.t - t0_s <= b)
+            ax.plot(r.pa[m, 0], r.pa[m, 1], color=c, lw=3.0, alpha=0.5)
+    lim_lo = gt_p[:, :2].min(0) - 1.0
+    lim_hi = gt_p[:, :2].max(0) + 1.0
+    ax.set_xlim(lim_lo[0], lim_hi[0])
+    ax.set_ylim(lim_lo[1], lim_hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    if legend:
+        ax.legend(fontsize=7, loc="best")
+
+
+def error_panel(ax, base, labels, first, title, legend=True, xlabel=True):
+    """Error against the truth over time of one estimator's runs of a family (log scale)."""
+    if base is not None and len(base.err):
+        ax.semilogy(base.err_t, np.maximum(base.err, 1e-5), color="black", lw=1.2, label="baseline")
+    for i, lab in enumerate(labels):
+        r = first.get(lab)
+        if r is None:
+            continue
+        c = COLORS[i % len(COLORS)]
+        if len(r.err):
+            ax.semilogy(r.err_t, np.maximum(r.err, 1e-5), color=c, lw=1.0, label=lab)
+        for a, b in r.windows:
+            ax.axvspan(a, b, color=c, alpha=0.12)
+    if xlabel:
+        ax.set_xlabel("time [s]")
+    ax.set_ylabel("position error [m] (log)")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    if legend:
+        ax.legend(fontsize=7, loc="best")
 
 
 def fam_runs(runs, prefix):
@@ -381,10 +519,12 @@ def evaluate_findings(runs, fams, growth, paper, frontend="images"):
 
 
 def label_groups(runs, fams, paper_by_family):
-    """Per family and run label, in order: (family, label, its runs over seeds, the paper's row
-    for it or None)."""
+    """Per family and run label, in order: (family, label, its runs over seeds (of every
+    estimator), the paper's row for it or None)."""
     for fam in fams:
         fr = [r for r in runs if r.family == fam]
+        if not fr:
+            continue
         labels = []
         for r in fr:
             if r.label not in labels:
@@ -403,19 +543,56 @@ def family_rows(runs, fams, paper_by_family, key, pkey):
         yield fam, lab, median_over_seeds(rr, key), pv
 
 
-def write_summary(out, runs, fams, findings, paper_by_family):
-    """report/summary.json: per family and run label our ATE against the baseline (median, min,
-    max over seeds) beside the paper's, and the findings' verdicts (scripts/results.py reads it)."""
+def status_text(rr):
+    """How a run label's seeds ended: "ok", or the other statuses with their counts over the
+    seeds ("crashed", "1/2 timeout")."""
+    counts = {}
+    for r in rr:
+        counts[r.status] = counts.get(r.status, 0) + 1
+    bad = [(s, n) for s, n in counts.items() if s != "ok"]
+    if not bad:
+        return "ok"
+    if len(rr) == 1:
+        return bad[0][0]
+    return ", ".join(f"{n}/{len(rr)} {s}" for s, n in bad)
+
+
+def fmt_frac(v):
+    v = num(v)
+    return "–" if math.isnan(v) else f"{100 * v:.1f}%"
+
+
+def fmt_s(v):
+    v = num(v)
+    return "–" if math.isnan(v) else f"{v:.2f} s"
+
+
+def nan_none(v):
+    return None if math.isnan(v) else v
+
+
+def write_summary(out, runs, ests, fams, findings, paper_by_family, setup):
+    """report/summary.json: per estimator, family and run label our ATE against the estimator's
+    own baseline (median, min, max over seeds) beside the paper's, how the runs ended, and each
+    estimator's findings' verdicts (scripts/results.py reads it)."""
     rows = []
-    for fam, lab, (med, lo, hi), paper_ate in family_rows(runs, fams, paper_by_family,
-                                                          "ate_vs_baseline_m", "ate_m"):
-        rows.append({"family": fam, "label": lab,
-                     "ate_vs_baseline_m": None if math.isnan(med) else med,
-                     "min_m": None if math.isnan(lo) else lo,
-                     "max_m": None if math.isnan(hi) else hi,
-                     "paper_ate_m": paper_ate})
-    doc = {"families": rows,
-           "findings": [{"finding": f, "verdict": v, "why": w} for f, v, w in findings]}
+    for e in ests:
+        er = [r for r in runs if r.estimator == e]
+        for fam, lab, rr, prow in label_groups(er, fams, paper_by_family):
+            med, lo, hi = median_over_seeds(rr, "ate_vs_baseline_m")
+            paper_ate = float(prow["ate_m"]) if prow and prow.get("ate_m") is not None else None
+            rows.append({"estimator": e, "family": fam, "label": lab,
+                         "ate_vs_baseline_m": nan_none(med),
+                         "min_m": nan_none(lo),
+                         "max_m": nan_none(hi),
+                         "paper_ate_m": paper_ate,
+                         "status": status_text(rr),
+                         "pose_coverage": nan_none(median_over_seeds(rr, "pose_coverage")[0]),
+                         "first_pose_s": nan_none(median_over_seeds(rr, "first_pose_s")[0])})
+    doc = {"estimators": ests, "init": setup["init"], "frontend": setup["frontend"],
+           "families": rows,
+           "findings": [{"estimator": e, "finding": f, "verdict": v, "why": w}
+                        for e in ests for f, v, w in findings[e]]}
     with open(os.path.join(out, "summary.json"), "w") as fh:
         json.dump(doc, fh, indent=1)
         fh.write("\n")
@@ -427,36 +604,133 @@ def img_tag(png):
     return f'<img alt="{html.escape(os.path.basename(png))}" src="data:image/png;base64,{b64}">'
 
 
-def write_html(out, res, runs, fams, figures, findings, paper_by_family):
+VERDICT_CLASS = {"reproduced": "ok", "not reproduced": "no", "not testable": "part"}
+
+
+def estimator_how(spec):
+    """How an estimator of results.json `estimators` runs, for the page."""
+    if spec.get("internal"):
+        return "vifault's MSCKF, with the campaign's initialization and frontend"
+    cmd = " ".join(str(c) for c in spec.get("command") or [])
+    where = f" ({spec['file']})" if spec.get("file") else ""
+    return f"{cmd}{where}, timeout {spec.get('timeout_s', '–')} s"
+
+
+def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup):
+    multi = len(ests) > 1
+    specs = {e.get("name"): e for e in res.get("estimators") or [] if isinstance(e, dict)}
+    external = [e for e in ests if not specs.get(e, {"internal": e == "internal"}).get("internal")]
     h = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
          f"<title>vifault campaign {html.escape(res.get('campaign', ''))}</title>",
          "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
          "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}"
-         "img{max-width:100%}.ok{color:#080}.no{color:#a00}.part{color:#a60}</style></head><body>",
+         "img{max-width:100%}.ok{color:#080}.no{color:#a00}.part{color:#a60}.na{color:#888}"
+         ".why{color:#444;font-size:11px}</style></head><body>",
          f"<h1>vifault campaign: {html.escape(res.get('campaign', ''))}</h1>",
          f"<p>{html.escape(res.get('description', ''))}</p>",
-         "<h2>The paper's findings, on our data</h2><table><tr><th>finding</th><th>verdict</th><th>why</th></tr>"]
-    for f, v, why in findings:
-        cls = {"reproduced": "ok", "not reproduced": "no", "not testable": "part"}.get(v, "part")
-        h.append(f"<tr><td>{html.escape(f)}</td><td class='{cls}'>{v}</td><td>{html.escape(why)}</td></tr>")
-    h.append("</table>")
-    h.append("<h2>Results beside the paper</h2><table><tr><th>family</th><th>run</th><th>seeds</th>"
-             "<th>ATE vs baseline (median)</th><th>RPE vs baseline</th><th>ATE vs truth</th>"
-             "<th>paper ATE</th><th>paper RPE</th><th>diverged</th></tr>")
+         f"<p id='setup'>Initialization <b>{html.escape(str(setup['init']))}</b>, frontend "
+         f"<b>{html.escape(str(setup['frontend']))}</b>"
+         + (" (those of the internal estimator; an external estimator reads the sequence folder and "
+            "starts as its own command says)" if external else "") + ".</p>"]
+    if multi or external:
+        h.append("<h2>Estimators</h2><table><tr><th>estimator</th><th>runs ok</th><th>how it runs</th></tr>")
+        for e in ests:
+            er = [r for r in runs if r.estimator == e]
+            n_ok = sum(1 for r in er if r.status == "ok")
+            spec = specs.get(e, {"internal": e == "internal"})
+            h.append(f"<tr><td>{html.escape(e)}</td><td>{n_ok}/{len(er)}</td>"
+                     f"<td>{html.escape(estimator_how(spec))}</td></tr>")
+        h.append("</table>")
+    h.append("<h2>The paper's findings, on our data</h2>")
+    if not multi:
+        h.append("<table><tr><th>finding</th><th>verdict</th><th>why</th></tr>")
+        for f, v, why in findings[ests[0]]:
+            cls = VERDICT_CLASS.get(v, "part")
+            h.append(f"<tr><td>{html.escape(f)}</td><td class='{cls}'>{v}</td><td>{html.escape(why)}</td></tr>")
+        h.append("</table>")
+    else:
+        h.append("<p>Each estimator's verdicts on its own runs, each run against that estimator's own "
+                 "baseline. No data: the runs the finding needs gave that estimator no numbers.</p>")
+        h.append("<table id='findings'><tr><th>finding</th>" +
+                 "".join(f"<th>{html.escape(e)}</th>" for e in ests) + "</tr>")
+        order = []
+        for e in ests:
+            for f, _, _ in findings[e]:
+                if f not in order:
+                    order.append(f)
+        if not order:
+            h.append("<tr><td colspan='%d' class='na'>none of the findings can be checked on these "
+                     "families</td></tr>" % (1 + len(ests)))
+        for f in order:
+            cells = []
+            for e in ests:
+                got = next(((v, why) for ff, v, why in findings[e] if ff == f), None)
+                if got is None:
+                    cells.append("<td class='na'>no data</td>")
+                else:
+                    v, why = got
+                    cells.append(f"<td class='{VERDICT_CLASS.get(v, 'part')}'>{v}"
+                                 f"<div class='why'>{html.escape(why)}</div></td>")
+            h.append(f"<tr><td>{html.escape(f)}</td>{''.join(cells)}</tr>")
+        h.append("</table>")
+    if not multi:
+        h.append("<h2>Results beside the paper</h2><table><tr><th>family</th><th>run</th><th>seeds</th>"
+                 "<th>ATE vs baseline (median)</th><th>RPE vs baseline</th><th>ATE vs truth</th>"
+                 "<th>paper ATE</th><th>paper RPE</th><th>diverged</th></tr>")
+    else:
+        h.append("<h2>Results beside the paper</h2>"
+                 "<p>One column group per estimator: ATE against that estimator's own fault-free baseline "
+                 "(median over seeds, min-max), how its runs ended, its pose coverage (the fraction of camera "
+                 "times with a pose within one frame period) and the time from the first camera frame to its "
+                 "first pose (medians over seeds).</p>"
+                 "<div style='overflow-x:auto'><table><tr><th rowspan='2'>family</th><th rowspan='2'>run</th><th rowspan='2'>seeds</th>" +
+                 "".join(f"<th colspan='4'>{html.escape(e)}</th>" for e in ests) +
+                 "<th rowspan='2'>paper ATE</th><th rowspan='2'>paper RPE</th></tr><tr>" +
+                 "<th>ATE vs baseline</th><th>status</th><th>coverage</th><th>first pose</th>" * len(ests) +
+                 "</tr>")
     for fam, lab, rr, prow in label_groups(runs, ["baseline"] + fams, paper_by_family):
-        a = median_over_seeds(rr, "ate_vs_baseline_m")
-        rp = median_over_seeds(rr, "rpe_vs_baseline_m")[0]
-        at = median_over_seeds(rr, "ate_m")[0]
         pa = pr = "–"
         if prow is not None:
             pa = fmt_m(prow.get("ate_m"))
             pr = fmt_m(prow.get("rpe_m"))
-        spread = f" ({fmt_m(a[1])}–{fmt_m(a[2])})" if len(rr) > 1 else ""
-        div = sum(1 for r in rr if r.row.get("diverged"))
-        h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{len(rr)}</td>"
-                 f"<td>{fmt_m(a[0])}{spread}</td><td>{fmt_m(rp)}</td><td>{fmt_m(at)}</td>"
-                 f"<td>{pa}</td><td>{pr}</td><td>{div}/{len(rr)}</td></tr>")
-    h.append("</table>")
+        if not multi:
+            a = median_over_seeds(rr, "ate_vs_baseline_m")
+            rp = median_over_seeds(rr, "rpe_vs_baseline_m")[0]
+            at = median_over_seeds(rr, "ate_m")[0]
+            spread = f" ({fmt_m(a[1])}–{fmt_m(a[2])})" if len(rr) > 1 else ""
+            div = sum(1 for r in rr if r.row.get("diverged"))
+            h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{len(rr)}</td>"
+                     f"<td>{fmt_m(a[0])}{spread}</td><td>{fmt_m(rp)}</td><td>{fmt_m(at)}</td>"
+                     f"<td>{pa}</td><td>{pr}</td><td>{div}/{len(rr)}</td></tr>")
+            continue
+        cells = []
+        n_seeds = 0
+        for e in ests:
+            er = [r for r in rr if r.estimator == e]
+            n_seeds = max(n_seeds, len(er))
+            a = median_over_seeds(er, "ate_vs_baseline_m")
+            spread = f" ({fmt_m(a[1])}–{fmt_m(a[2])})" if len(er) > 1 and not math.isnan(a[0]) else ""
+            st = status_text(er) if er else "–"
+            cells.append(f"<td>{fmt_m(a[0])}{spread}</td><td class='{'ok' if st == 'ok' else 'no'}'>"
+                         f"{html.escape(st)}</td>"
+                         f"<td>{fmt_frac(median_over_seeds(er, 'pose_coverage')[0])}</td>"
+                         f"<td>{fmt_s(median_over_seeds(er, 'first_pose_s')[0])}</td>")
+        h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{n_seeds}</td>"
+                 f"{''.join(cells)}<td>{pa}</td><td>{pr}</td></tr>")
+    h.append("</table></div>" if multi else "</table>")
+    bad = [r for r in runs if r.status != "ok"]
+    if bad or multi:
+        h.append("<h2>Runs that did not end ok</h2>")
+        if not bad:
+            h.append("<p>Every run ended ok.</p>")
+        else:
+            h.append("<p>Their metrics are empty; the detail is the estimator runner's "
+                     "(runs/&lt;run&gt;/estimator.json, its output in estimator.log).</p>"
+                     "<table id='status'><tr><th>estimator</th><th>run</th><th>status</th><th>detail</th></tr>")
+            for r in bad:
+                h.append(f"<tr><td>{html.escape(r.estimator)}</td><td>{html.escape(r.id)}</td>"
+                         f"<td class='no'>{html.escape(r.status)}</td><td>{html.escape(r.detail())}</td></tr>")
+            h.append("</table>")
     ch = res.get("choices") or {}
     if ch:
         h.append("<h2>Choices the paper leaves open</h2><ul>")
