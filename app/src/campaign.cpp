@@ -210,7 +210,8 @@ CampaignSpec load_campaign(const fs::path& file) {
       if (!v.is_string()) r.fail("estimators", "every element must be a string, got " + v.dump());
       std::string ref = v.get<std::string>();
       // A file path is relative to the campaign file; a bare name is a shipped estimator.
-      if (ref.find('/') != std::string::npos && !fs::path(ref).is_absolute())
+      const bool is_file = ref.find('/') != std::string::npos || fs::path(ref).extension() == ".json";
+      if (is_file && !fs::path(ref).is_absolute())
         ref = (file.parent_path() / ref).lexically_normal().string();
       EstimatorSpec est;
       try {

@@ -187,10 +187,13 @@ EstimatorSpec load_estimator(const std::string& file_or_name) {
       }
     }
   }
-  if (!fs::exists(file))
-    throw InputError("--estimator: '" + file_or_name +
-                     "' is neither a file nor a shipped estimator (estimators/" + file_or_name +
-                     ".json), nor 'internal'");
+  if (!fs::exists(file)) {
+    if (file.extension() == ".json" || file_or_name.find('/') != std::string::npos)
+      throw InputError(file_or_name + ": no such estimator file");
+    throw InputError("estimator '" + file_or_name + "': neither 'internal' nor a shipped one (estimators/" +
+                     file_or_name + ".json or estimators/" + file_or_name + "/" + file_or_name +
+                     ".json), nor a file");
+  }
   EstimatorSpec e = parse_estimator(load_json_file(file), file.string());
   e.file = fs::absolute(file).lexically_normal();
   return e;
