@@ -204,10 +204,13 @@ int main(int argc, char** argv) {
     const double e0 = cpu_ms();
     const std::vector<std::uint8_t> b0 = encode_png(im.left), b1 = encode_png(im.right);  // as simulate
     e_c.push_back(cpu_ms() - e0);
+    // Decoded as Sequence::load_image does; kept as copies made outside the timing, so that
+    // the decoder writes into reused memory as in a run (which frees frames as it goes)
+    // instead of paying the page faults of fresh memory for every frame.
     const double d0 = cpu_ms();
-    cv::Mat l = decode_png(b0, "left"), r = decode_png(b1, "right");  // as Sequence::load_image
+    cv::Mat l = decode_png(b0, "left"), r = decode_png(b1, "right");
     d_c.push_back(cpu_ms() - d0);
-    frames.push_back({t, static_cast<std::int64_t>(fi), l, r});
+    frames.push_back({t, static_cast<std::int64_t>(fi), l.clone(), r.clone()});
   }
   // The render stage uses GL worker threads (llvmpipe): report wall time too.
   rows.push_back({"render: GL draw + read-back (both cameras)", "stereo frame", stats(r_render), stats(r_render), 0});
