@@ -263,12 +263,12 @@ def main():
         n = len(drawn)
         ncol = min(n, 3)
         nrow = (n + ncol - 1) // ncol
-        fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 4.3 * nrow), squeeze=False)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(max(6.4, 4.6 * ncol), 4.3 * nrow), squeeze=False)
         for k, (e, b, first) in enumerate(drawn):
             traj_panel(axes[k // ncol][k % ncol], b, labels, first, gt_p, t0_s, e, legend=(k == 0))
         for k in range(n, nrow * ncol):
             axes[k // ncol][k % ncol].set_visible(False)
-        fig.suptitle(f"{fam}: trajectories per estimator (SE(3)-aligned to truth; thick = fault window)", fontsize=10)
+        fig.suptitle(f"{fam}: trajectories (SE(3)-aligned to truth; thick = fault window)", fontsize=10)
         fig.tight_layout()
         figures.append((f"{fam}: trajectory", save(fig, out, f"traj_{fam}"),
                         "Top view, one panel per estimator. Its own baseline black, faulted runs in colour (first seed), "
@@ -277,7 +277,7 @@ def main():
         fig, axes = plt.subplots(n, 1, figsize=(7.5, 0.6 + 2.6 * n), squeeze=False, sharex=True, sharey=True)
         for k, (e, b, first) in enumerate(drawn):
             error_panel(axes[k][0], b, labels, first, e, legend=(k == 0), xlabel=(k == n - 1))
-        fig.suptitle(f"{fam}: error against ground truth over time per estimator (shaded = fault window)", fontsize=10)
+        fig.suptitle(f"{fam}: error against ground truth over time (shaded = fault window)", fontsize=10)
         fig.tight_layout()
         figures.append((f"{fam}: error over time", save(fig, out, f"error_{fam}"),
                         "Translation error after SE(3) alignment on the whole run, log scale, fault windows shaded; "
