@@ -12,9 +12,9 @@
 
 namespace vifault {
 
-/// How hard the encoder compresses. Camera images carry sensor noise, which deflate hardly
-/// shrinks (to 64 % of the raw size at best) while its Huffman decoding costs about 5x the rest
-/// of the decode, so they are stored: 1 % larger than raw and the cheapest PNG to read.
+/// How hard the encoder compresses. Camera images carry sensor noise, which deflate shrinks
+/// only to about 60 % of the raw size while its Huffman coding costs about 10x the rest of the
+/// encode or decode, so they are stored: 0.3 % larger than raw and the cheapest PNG to read.
 enum class PngCompression {
   stored,  ///< deflate "stored" blocks (level 0), no filter: fastest to write and to read
   small,   ///< "up" filter, zlib run-length strategy: ~64 % of stored on noisy images
