@@ -5,7 +5,7 @@ BUILD_SAN  ?= build-san
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps configure build test test-asan demo bench results clean
+.PHONY: all deps configure build test test-asan test-openvins demo bench results clean
 
 all: build
 
@@ -21,7 +21,15 @@ build: deps configure
 	cmake --build $(BUILD) -j $(JOBS)
 
 test: build
-	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) -LE openvins
+
+# Opt-in: builds the OpenVINS runner from a checkout (estimators/openvins/build.sh) and runs the
+# CTest entry `openvins` (docs/estimators.md). Not part of `make test`: CI cannot fetch OpenVINS.
+test-openvins: build
+	@test -n "$(OPENVINS_DIR)" || { echo "make test-openvins: set OPENVINS_DIR to an OpenVINS checkout" >&2; exit 2; }
+	OPENVINS_DIR="$(OPENVINS_DIR)" ./estimators/openvins/build.sh
+	cmake -S . -B $(BUILD) -DVIFAULT_OPENVINS_TEST=ON
+	ctest --test-dir $(BUILD) --output-on-failure -L openvins
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (clang, -O1, folder
 # build-san, shared with scripts/fuzz.sh; the long "slow:" accuracy cases are skipped).

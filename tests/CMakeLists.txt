@@ -6,3 +6,13 @@ foreach(mod core sim render faults metrics vio app e2e hardening fuzz)
     add_subdirectory(${mod})
   endif()
 endforeach()
+
+# The opt-in OpenVINS check (make test-openvins OPENVINS_DIR=...; docs/estimators.md): needs
+# the runner that estimators/openvins/build.sh builds, so never part of `make test`.
+option(VIFAULT_OPENVINS_TEST "register the CTest entry 'openvins' (label openvins)" OFF)
+if(VIFAULT_OPENVINS_TEST)
+  add_test(NAME openvins
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/openvins/test_openvins.sh $<TARGET_FILE:vifault>
+                   ${PROJECT_SOURCE_DIR}/estimators/openvins/openvins.json)
+  set_tests_properties(openvins PROPERTIES LABELS openvins TIMEOUT 900)
+endif()
