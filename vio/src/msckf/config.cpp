@@ -51,8 +51,7 @@ std::vector<std::string> MsckfConfig::validate() const {
   pos(static_window_s, "static_window_s");
   if (!(static_init_timeout_s >= 0.0 && std::isfinite(static_init_timeout_s)))
     e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
-  pos(static_max_accel_std, "static_max_accel_std");
-  pos(static_max_gyro_std, "static_max_gyro_std");
+  pos(static_rest_multiple, "static_rest_multiple");
   for_each_init_sigma(init_sigma, "init_sigma_",
                       [&](double v, const std::string& k) { pos(v, k.c_str()); });
   for_each_init_sigma(given_init_sigma, "given_init_sigma_",
@@ -86,8 +85,7 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("max_imu_abs_accel", c.max_imu_abs_accel);
   r.get("static_window_s", c.static_window_s);
   r.get("static_init_timeout_s", c.static_init_timeout_s);
-  r.get("static_max_accel_std", c.static_max_accel_std);
-  r.get("static_max_gyro_std", c.static_max_gyro_std);
+  r.get("static_rest_multiple", c.static_rest_multiple);
   for_each_init_sigma(c.init_sigma, "init_sigma_",
                       [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
   for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
@@ -128,8 +126,7 @@ Json to_json(const MsckfConfig& c) {
   j["max_imu_abs_accel"] = c.max_imu_abs_accel;
   j["static_window_s"] = c.static_window_s;
   j["static_init_timeout_s"] = c.static_init_timeout_s;
-  j["static_max_accel_std"] = c.static_max_accel_std;
-  j["static_max_gyro_std"] = c.static_max_gyro_std;
+  j["static_rest_multiple"] = c.static_rest_multiple;
   for_each_init_sigma(c.init_sigma, "init_sigma_",
                       [&](double v, const std::string& k) { j[k] = v; });
   for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",

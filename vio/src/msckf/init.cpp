@@ -1,52 +1,94 @@
 #include "init.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 namespace vifault::vio {
 
-std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
-                                          const MsckfConfig& cfg, double imu_rate_hz) {
+namespace {
+
+/// 99.9 % quantile of chi-square with k degrees of freedom (Wilson-Hilferty; relative error
+/// below 1e-3 for k >= 30).
+double chi2_quantile_999(double k) {
+  const double z = 3.090232306167813;  // normal 99.9 % quantile
+  const double c = 2.0 / (9.0 * k);
+  const double t = 1.0 - c + z * std::sqrt(c);
+  return k * t * t * t;
+}
+
+}  // namespace
+
+RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const MsckfConfig& cfg,
+                   const ImuCalib& calib, double multiple) {
+  RestTest r;
   const TimeNs t_begin = t_end_ns - s_to_ns(cfg.static_window_s);
-  Vec3 sa = Vec3::Zero(), sw = Vec3::Zero(), saa = Vec3::Zero(), sww = Vec3::Zero();
-  int n = 0;
+  Vec3 sa = Vec3::Zero(), sw = Vec3::Zero();
   for (const ImuSample& s : imu) {
     if (s.t_ns < t_begin || s.t_ns > t_end_ns) continue;
     sa += s.a_B;
     sw += s.omega_B;
-    saa += s.a_B.cwiseProduct(s.a_B);
-    sww += s.omega_B.cwiseProduct(s.omega_B);
-    ++n;
+    ++r.n;
   }
-  const double n_min = 0.8 * cfg.static_window_s * imu_rate_hz;
-  if (n < 3 || n < n_min) return std::nullopt;
-  const Vec3 ma = sa / n, mw = sw / n;
-  const Vec3 va = (saa / n - ma.cwiseProduct(ma)).cwiseMax(0.0);
-  const Vec3 vw = (sww / n - mw.cwiseProduct(mw)).cwiseMax(0.0);
-  if (std::sqrt(va.sum()) > cfg.static_max_accel_std) return std::nullopt;
-  if (std::sqrt(vw.sum()) > cfg.static_max_gyro_std) return std::nullopt;
-  if (!(ma.norm() > 0.5 * kGravity && ma.norm() < 1.5 * kGravity)) return std::nullopt;
+  r.enough_samples = r.n >= 3 && r.n >= 0.8 * cfg.static_window_s * calib.rate_hz;
+  if (!r.enough_samples) return r;
+  r.mean_a_B = sa / r.n;
+  r.mean_omega_B = sw / r.n;
+  double va = 0.0, vw = 0.0;  // two passes: exact zero for constant samples
+  for (const ImuSample& s : imu) {
+    if (s.t_ns < t_begin || s.t_ns > t_end_ns) continue;
+    va += (s.a_B - r.mean_a_B).squaredNorm();
+    vw += (s.omega_B - r.mean_omega_B).squaredNorm();
+  }
+  // White std per sample of the noise model, floored for noise-free models.
+  const double rate_sqrt = std::sqrt(calib.rate_hz);
+  const double sig_a =
+      std::max(calib.noise.accel_noise_density * cfg.imu_noise_scale * rate_sqrt, 1e-4);
+  const double sig_w =
+      std::max(calib.noise.gyro_noise_density * cfg.imu_noise_scale * rate_sqrt, 1e-5);
+  // (n - 1) sum s^2 = sum of squared deviations; bound: sigma^2 m^2 q(3 (n - 1)).
+  const double q = chi2_quantile_999(3.0 * (r.n - 1));
+  const double m2 = std::isfinite(multiple) ? multiple * multiple : 0.0;
+  r.accel_ratio = m2 > 0.0 ? va / (sig_a * sig_a * m2 * q) : 0.0;
+  r.gyro_ratio = m2 > 0.0 ? vw / (sig_w * sig_w * m2 * q) : 0.0;
+  r.gravity_error = std::abs(r.mean_a_B.norm() - kGravity) / kGravity;
+  r.at_rest = r.accel_ratio <= 1.0 && r.gyro_ratio <= 1.0 && r.gravity_error <= 0.05;
+  return r;
+}
+
+namespace {
+
+std::optional<ImuState> initialize_if_at_rest(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
+                                              const MsckfConfig& cfg, const ImuCalib& calib,
+                                              double multiple) {
+  const RestTest r = rest_test(imu, t_end_ns, cfg, calib, multiple);
+  if (!r.at_rest) return std::nullopt;
   ImuState x;
   x.t_ns = t_end_ns;
   // At rest the specific force is R_W_B^T (0, 0, g): rotate its direction onto +z.
-  x.q_W_B = Quat::FromTwoVectors(ma.normalized(), Vec3::UnitZ()).normalized();
-  x.bg = mw;
+  x.q_W_B = Quat::FromTwoVectors(r.mean_a_B.normalized(), Vec3::UnitZ()).normalized();
+  x.bg = r.mean_omega_B;
   return x;
+}
+
+}  // namespace
+
+std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
+                                          const MsckfConfig& cfg, const ImuCalib& calib) {
+  return initialize_if_at_rest(imu, t_end_ns, cfg, calib, cfg.static_rest_multiple);
 }
 
 std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
                                       TimeNs t_first_frame_ns, const MsckfConfig& cfg,
-                                      double imu_rate_hz, bool& forced) {
+                                      const ImuCalib& calib, bool& forced) {
   forced = false;
-  if (auto x = static_initialize(imu, t_frame_ns, cfg, imu_rate_hz)) return x;
+  if (auto x = static_initialize(imu, t_frame_ns, cfg, calib)) return x;
   if (!(cfg.static_init_timeout_s > 0.0) ||
       t_frame_ns - t_first_frame_ns < s_to_ns(cfg.static_init_timeout_s))
     return std::nullopt;
-  // No rest period (e.g. a gyro fault from the start).
-  MsckfConfig relaxed = cfg;
-  relaxed.static_max_accel_std = std::numeric_limits<double>::infinity();
-  relaxed.static_max_gyro_std = std::numeric_limits<double>::infinity();
-  auto x = static_initialize(imu, t_frame_ns, relaxed, imu_rate_hz);
+  // Opt-in blind start (e.g. a gyro fault from the start): the variance tests lifted.
+  auto x =
+      initialize_if_at_rest(imu, t_frame_ns, cfg, calib, std::numeric_limits<double>::infinity());
   forced = x.has_value();
   return x;
 }

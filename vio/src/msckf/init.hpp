@@ -9,19 +9,39 @@
 
 namespace vifault::vio {
 
-/// Detects rest in the IMU samples ending at t_end_ns (window cfg.static_window_s): the accel
-/// and gyro standard deviations over the window below the thresholds. Then aligns gravity
+/// Statistics of the IMU window ending at t_end_ns and the rest test on them.
+struct RestTest {
+  int n = 0;                         ///< samples in the window
+  Vec3 mean_a_B = Vec3::Zero();      ///< mean specific force [m/s^2]
+  Vec3 mean_omega_B = Vec3::Zero();  ///< mean rate [rad/s]
+  double accel_ratio = 0.0;          ///< summed sample variance / its bound (<= 1 passes)
+  double gyro_ratio = 0.0;
+  double gravity_error = 0.0;  ///< | |mean_a_B| - g | / g
+  bool enough_samples = false;
+  bool at_rest = false;
+};
+
+/// The rest test of MsckfConfig::static_rest_multiple on the samples in
+/// [t_end_ns - static_window_s, t_end_ns]. Under rest with white noise of std sigma per axis,
+/// (n - 1) * sum_axes s^2 / sigma^2 is chi-square with 3 (n - 1) degrees of freedom; the bound is
+/// its 99.9 % quantile (Wilson-Hilferty) with sigma scaled by the multiple. `multiple` infinite
+/// lifts the variance tests.
+RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const MsckfConfig& cfg,
+                   const ImuCalib& calib, double multiple);
+
+/// Detects rest in the IMU samples ending at t_end_ns (rest_test). Then aligns gravity
 /// (roll, pitch from the mean specific force, yaw 0), sets the gyro bias to the mean rate,
 /// v = 0, p = 0, ba = 0. Returns nothing if not at rest or too few samples.
 std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
-                                          const MsckfConfig& cfg, double imu_rate_hz);
+                                          const MsckfConfig& cfg, const ImuCalib& calib);
 
-/// The filter's initialization policy at a frame at t_frame_ns: static_initialize(); if the IMU
-/// shows no rest static_init_timeout_s after the first frame (t_first_frame_ns), the same with
-/// the rest thresholds lifted (`forced` set): a real device must start anyway.
+/// The filter's initialization policy at a frame at t_frame_ns: static_initialize(); if
+/// static_init_timeout_s > 0 and the IMU shows no rest that long after the first frame
+/// (t_first_frame_ns), the same with the variance tests lifted (`forced` set). With the
+/// default timeout 0 it waits for rest.
 std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
                                       TimeNs t_first_frame_ns, const MsckfConfig& cfg,
-                                      double imu_rate_hz, bool& forced);
+                                      const ImuCalib& calib, bool& forced);
 
 /// The diagonal initial IMU covariance of the sigmas (yaw about world z).
 Mat15 initial_covariance(const InitSigmas& s);

@@ -49,10 +49,12 @@ bool Msckf::add_imu(const ImuSample& s) {
 
 bool Msckf::try_initialize(TimeNs t_ns, FrameHealth& h) {
   bool forced = false;
-  if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, cfg_,
-                             imu_calib_.rate_hz, forced)) {
+  if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, cfg_, imu_calib_,
+                             forced)) {
     initialize(*x, initial_covariance(cfg_.init_sigma));
     if (forced) h.flags |= kFlagForcedInit;
+  } else {
+    h.flags |= kFlagWaitingForRest;
   }
   return initialized_;
 }

@@ -55,12 +55,21 @@ struct MsckfConfig {
   double max_imu_abs_accel = 160.0;   ///< samples beyond are rejected [m/s^2]
 
   // Initialization.
-  double static_window_s = 1.0;       ///< rest-detection window [s]
-  /// No rest detected this long after the first frame: initialize anyway (gravity from the mean
-  /// specific force, gyro bias from the mean rate, flagged kFlagForcedInit); 0 waits forever.
-  double static_init_timeout_s = 5.0;
-  double static_max_accel_std = 0.08; ///< accel std over the window below which at rest [m/s^2]
-  double static_max_gyro_std = 0.02;  ///< gyro std [rad/s]
+  /// Rest-detection window [s]: the filter initializes at the first frame whose preceding
+  /// window of IMU samples passes the rest test (static_initialize), so within a window and a
+  /// frame of the start of rest.
+  double static_window_s = 0.8;
+  /// Rest test, from the rig's noise model (sensor.yaml densities times imu_noise_scale, white
+  /// std sigma_c * sqrt(rate)): the window's sample variance summed over the three axes stays
+  /// under the 99.9 % chi-square bound of that noise with its std scaled by this multiple, for
+  /// the accelerometer and for the gyro, and the mean specific force is within 5 % of g. 3
+  /// accepts vibration up to three times the noise model.
+  double static_rest_multiple = 3.0;
+  /// No rest this long after the first frame: initialize anyway ("blind": gravity from the mean
+  /// specific force, gyro bias from the mean rate, v = 0, flagged kFlagForcedInit). 0 (the
+  /// default) waits for rest, flagging every frame kFlagWaitingForRest: a blind start while
+  /// moving sets a wrong velocity that the filter may never recover from.
+  double static_init_timeout_s = 0.0;
   /// After static initialization (keys init_sigma_rollpitch, ..., init_sigma_ba): roll and
   /// pitch from the mean specific force, yaw and position 0 by convention, biases unknown.
   InitSigmas init_sigma{0.01, 1e-3, 1e-3, 0.02, 2e-3, 0.05};

@@ -28,6 +28,7 @@ enum HealthFlag : std::uint32_t {
   kFlagDiverged = 1u << 7,          ///< position sigma above the configured limit
   kFlagNoImu = 1u << 8,             ///< no IMU sample at all before this frame
   kFlagForcedInit = 1u << 9,        ///< no rest found within static_init_timeout_s: initialized anyway
+  kFlagWaitingForRest = 1u << 10,   ///< not initialized: the IMU window is not at rest (static init)
 };
 
 struct FrameHealth {
