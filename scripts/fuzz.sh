@@ -15,7 +15,7 @@ seconds="${FUZZ_SECONDS:-60}"
 jobs="${FUZZ_JOBS:-2}"
 max_len="${FUZZ_MAX_LEN:-4096}"
 all=(imu_csv groundtruth_csv tum camera_yaml imu_yaml simulate_config fault_plan campaign
-     eval_options fault_log)
+     eval_options fault_log png estimator)
 if [ $# -gt 0 ]; then harnesses=("$@"); else harnesses=("${all[@]}"); fi
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }

@@ -17,7 +17,7 @@ namespace vifault {
 namespace {
 
 constexpr int kZlibRle = 3;  // Z_RLE of zlib.h: run-length matches only
-constexpr std::size_t kMaxDecodedBytes = std::size_t{1} << 30;
+constexpr std::size_t kMaxDecodedBytes = std::size_t{1} << 28;  // 256 MiB: 8192 x 8192, grey + alpha, 16 bits
 
 struct CtxFree {
   void operator()(spng_ctx* c) const { spng_ctx_free(c); }

@@ -18,7 +18,7 @@ function(vifault_fuzzer name)
   add_dependencies(fuzz_all fuzz_${name})
 endfunction()
 
-foreach(h imu_csv groundtruth_csv tum camera_yaml imu_yaml)
+foreach(h imu_csv groundtruth_csv tum camera_yaml imu_yaml png)
   vifault_fuzzer(${h} DEPS vifault::core)
 endforeach()
 vifault_fuzzer(fault_plan DEPS vifault::faults)
@@ -28,7 +28,13 @@ vifault_fuzzer(simulate_config DEPS vifault::sim)
 # The campaign parser alone (app/src/campaign.cpp, util.cpp and progress.cpp need only core, CLI11 and the version
 # header), so the harness does not pull in the renderer and the VIO.
 vifault_fuzzer(campaign SOURCES ${PROJECT_SOURCE_DIR}/app/src/campaign.cpp ${PROJECT_SOURCE_DIR}/app/src/util.cpp
-                       ${PROJECT_SOURCE_DIR}/app/progress.cpp
+                       ${PROJECT_SOURCE_DIR}/app/progress.cpp ${PROJECT_SOURCE_DIR}/app/src/estimator_spec.cpp
                DEPS vifault::core CLI11::CLI11 Threads::Threads)
 target_include_directories(fuzz_campaign PRIVATE ${PROJECT_SOURCE_DIR}/app/include
                                                  ${PROJECT_BINARY_DIR}/app/gen)
+target_compile_definitions(fuzz_campaign PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Estimator files (app::parse_estimator), with the same few sources.
+vifault_fuzzer(estimator SOURCES ${PROJECT_SOURCE_DIR}/app/src/estimator_spec.cpp
+               DEPS vifault::core)
+target_include_directories(fuzz_estimator PRIVATE ${PROJECT_SOURCE_DIR}/app/include)
+target_compile_definitions(fuzz_estimator PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
