@@ -291,8 +291,8 @@ def main():
             paper_by_family[f["family"]] = f
     for key, pkey, title in [("ate_vs_baseline_m", "ate_m", "ATE"), ("rpe_vs_baseline_m", "rpe_m", "RPE")]:
         groups = list(label_groups(runs, fams, paper_by_family))
-        n_bars = len(runs) if not multi else len(groups) * (len(ests) + 1)
-        fig, ax = plt.subplots(figsize=(max(8, 0.35 * n_bars), 4.5))
+        width_in = 0.35 * len(runs) if not multi else min(30.0, len(groups) * (0.25 + 0.1 * (len(ests) + 1)))
+        fig, ax = plt.subplots(figsize=(max(8, width_in), 4.5))
         names = [f"{fam}\n{lab}" for fam, lab, _, _ in groups]
         theirs = [float("nan") if prow is None or prow.get(pkey) is None else float(prow[pkey])
                   for _, _, _, prow in groups]
@@ -625,7 +625,7 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
          "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
          "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}"
          "img{max-width:100%}.ok{color:#080}.no{color:#a00}.part{color:#a60}.na{color:#888}"
-         ".why{color:#444;font-size:11px}</style></head><body>",
+         ".why{color:#444;font-size:11px}table.est td{white-space:nowrap}</style></head><body>",
          f"<h1>vifault campaign: {html.escape(res.get('campaign', ''))}</h1>",
          f"<p>{html.escape(res.get('description', ''))}</p>",
          f"<p id='setup'>Initialization <b>{html.escape(str(setup['init']))}</b>, frontend "
@@ -683,7 +683,7 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
                  "(median over seeds, min-max), how its runs ended, its pose coverage (the fraction of camera "
                  "times with a pose within one frame period) and the time from the first camera frame to its "
                  "first pose (medians over seeds).</p>"
-                 "<div style='overflow-x:auto'><table><tr><th rowspan='2'>family</th><th rowspan='2'>run</th><th rowspan='2'>seeds</th>" +
+                 "<div style='overflow-x:auto'><table class='est'><tr><th rowspan='2'>family</th><th rowspan='2'>run</th><th rowspan='2'>seeds</th>" +
                  "".join(f"<th colspan='4'>{html.escape(e)}</th>" for e in ests) +
                  "<th rowspan='2'>paper ATE</th><th rowspan='2'>paper RPE</th></tr><tr>" +
                  "<th>ATE vs baseline</th><th>status</th><th>coverage</th><th>first pose</th>" * len(ests) +
