@@ -466,10 +466,9 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
     const double dt = now_s() - it->second.second;
     running.erase(it);
     const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    // Exit 3: an external estimator failed (crashed, hung, wrote nothing or garbage); the run
-    // is complete, with its status in metrics.json.
-    const bool external = !spec.estimators[r.estimator].internal;
-    const bool ok = (rc == 0 || (external && rc == 3)) &&
+    // Exit 3: the estimator failed (an external one crashed, hung, wrote nothing or garbage;
+    // ours never initialized); the run is complete, with its status in metrics.json.
+    const bool ok = (rc == 0 || rc == 3) &&
                     fs::exists(opt.out / "runs" / run_dir_name(r) / "metrics.json");
     if (!ok && !g_stop_signal) {
       ++failed;
@@ -552,8 +551,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     const std::string name = run_dir_name(r);
     const EstimatorSpec& est = spec.estimators[r.estimator];
     const Json m = load_json_file(runs / name / "metrics.json");
-    const std::string status =
-        est.internal ? "ok" : m.value("/estimator/status"_json_pointer, std::string("ok"));
+    const std::string status = m.value("/estimator/status"_json_pointer, std::string("ok"));
     const fs::path base_est = runs / safe_file_name(baseline_id(spec, r.estimator)) / "estimate.tum";
     const std::vector<StampedPose> poses = read_tum(runs / name / "estimate.tum");
     const std::vector<StampedPose> base_poses = read_tum(base_est);

@@ -315,6 +315,27 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
                                    : s_to_ns(0.05);
   const PoseCoverage cov = pose_coverage(o.poses, nominal.cam0.t_ns, period);
   write_tum(dir.path() / "estimate.tum", o.poses);
+  // What else it wrote (its timing, its config, its own logs) is kept in DIR/estimator_out/,
+  // except files over 16 MiB or beyond 64 MiB in all, which are listed instead.
+  Json skipped = Json::array();
+  {
+    std::uintmax_t total = 0;
+    std::error_code ec;
+    for (auto it = fs::recursive_directory_iterator(est_out, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+      if (!it->is_regular_file()) continue;
+      const fs::path rel = fs::relative(it->path(), est_out);
+      const std::uintmax_t size = it->file_size();
+      if (size > (16u << 20) || total + size > (64u << 20)) {
+        skipped.push_back(rel.string());
+        continue;
+      }
+      total += size;
+      const fs::path dst = dir.path() / "estimator_out" / rel;
+      fs::create_directories(dst.parent_path());
+      fs::copy_file(it->path(), dst);
+    }
+  }
   Json ej;
   ej["estimator"] = to_json(e);
   ej["status"] = o.status;
@@ -328,6 +349,7 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   ej["time_to_first_pose_s"] =
       std::isfinite(cov.time_to_first_pose_s) ? Json(cov.time_to_first_pose_s) : Json(nullptr);
   ej["log_tail"] = o.log_tail;
+  ej["outputs_skipped"] = skipped;
   ej["input"] = in.string();
   ej["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());
   write_text_file(dir.path() / "estimator.json", ej.dump(2) + "\n");

@@ -273,7 +273,22 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
       eo.fault_windows = metrics::parse_fault_windows(run.fault_events_csv, "fault_events.csv");
     // Scored as written to estimate.tum, so that `vifault eval` of that file, and the same
     // trajectory from an external estimator, give these numbers to the last digit.
-    const metrics::Evaluation ev = metrics::evaluate(read_tum(dir.path() / "estimate.tum"), ref, eo);
+    const std::vector<StampedPose> est = read_tum(dir.path() / "estimate.tum");
+    if (est.size() < 2 && !ref.empty()) {
+      // Never initialized (e.g. no rest to start from): a complete run with nothing to score,
+      // recorded as an external estimator's would be (exit 3, status no_output).
+      Json mj;
+      mj["error"] = "the filter gave " + std::to_string(est.size()) +
+                    " poses: it did not initialize (see health.csv)";
+      mj["estimator"] = {{"name", "internal"}, {"status", "no_output"}, {"coverage", 0.0},
+                         {"time_to_first_pose_s", nullptr}};
+      write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
+      dir.commit();
+      std::fprintf(stderr, "vifault: run: no pose to score: the filter did not initialize (%s)\n",
+                   (out / "health.csv").c_str());
+      return 3;
+    }
+    const metrics::Evaluation ev = metrics::evaluate(est, ref, eo);
     Json mj = metrics::to_json(ev);
     const Nees ne = compute_nees(run.results, seq.groundtruth);
     mj["nees"] = {{"position_mean", ne.position}, {"orientation_mean", ne.orientation},

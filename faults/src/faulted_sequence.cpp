@@ -64,7 +64,7 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
   }
   for (int c = 0; c < 2; ++c) fs::create_directories(mav / (c == 0 ? "cam0" : "cam1") / "data");
 
-  // Frames no pixel fault touches are not decoded: they go through the injector as 1x1
+  // Frames no pixel fault touches are checked but not kept: they go through the injector as 1x1
   // placeholders (one per frame and camera, kept alive so that their addresses stay distinct),
   // and whatever placeholder comes out (the frame itself, or a held or delayed earlier one) is
   // a link to that frame's file. Only changed images are encoded.
@@ -82,6 +82,9 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
       if (pixels) {
         in[c] = seq.load_image(c, i);
       } else {
+        // Still read (as every image the VIOs will read must be a valid one, and a damaged file
+        // is an error naming it), but not kept.
+        if (images) (void)seq.load_image(c, i);
         placeholders.emplace_back(1, 1, CV_8UC1, cv::Scalar(0));
         in[c] = placeholders.back();
       }

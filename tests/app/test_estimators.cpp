@@ -144,6 +144,9 @@ TEST_CASE("vifault through estimators/vifault.json gives the internal path's met
         file_text(d.path / "ext" / "fault_events.csv"));
   const Json e = load_json_file(d.path / "ext" / "estimator.json");
   CHECK(e["status"] == "ok");
+  // The rest of what it wrote is kept (our run's own timing, health, ...).
+  CHECK(fs::exists(d.path / "ext" / "estimator_out" / "run" / "timing.json"));
+  CHECK(e["outputs_skipped"].empty());
   CHECK(e["coverage"].get<double>() > 0.5);
   // The scores are not trivially equal: the plan moved the estimate.
   const Json m = load_json_file(d.path / "ext" / "metrics.json");
@@ -296,4 +299,23 @@ TEST_CASE("vifault export kalibr round-trips through our own reader") {
     CHECK(std::string(e.what()).find("imu.yaml") != std::string::npos);
     CHECK(std::string(e.what()).find("accelerometer_noise_density") != std::string::npos);
   }
+}
+
+TEST_CASE("our filter without a start (no rest) completes its run with status no_output") {
+  test::TempDir d("est_noinit");
+  // A gyro bias ramp from the first sample: the IMU never looks at rest, and a static start
+  // waits for rest (docs/vio.md).
+  REQUIRE(sh(kExe + " simulate --duration 6 --no-images --out " + (d.path / "seq").string() +
+             " > /dev/null 2>&1") == 0);
+  write(d.path / "drift.json", R"({"seed": 1, "faults": [{"id": "d", "type": "imu_bias_drift",
+      "start": {"sample": 0}, "duration": "end", "gyro_rate": 0.1}]})");
+  const std::string args = " --in " + (d.path / "seq").string() + " --eval --init static";
+  CHECK(sh(kExe + " run" + args + " --faults " + (d.path / "drift.json").string() + " --out " +
+           (d.path / "o").string() + " > /dev/null 2>&1") == 3);
+  const Json m = load_json_file(d.path / "o" / "metrics.json");
+  CHECK(m["estimator"]["status"] == "no_output");
+  CHECK(fs::exists(d.path / "o" / "health.csv"));
+  // Control: the same sequence without the fault starts and is scored.
+  CHECK(sh(kExe + " run" + args + " --out " + (d.path / "ok").string() + " > /dev/null 2>&1") == 0);
+  CHECK(load_json_file(d.path / "ok" / "metrics.json").contains("ate"));
 }
