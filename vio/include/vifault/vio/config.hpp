@@ -58,7 +58,7 @@ struct MsckfConfig {
   /// Rest-detection window [s]: the filter initializes at the first frame whose preceding
   /// window of IMU samples passes the rest test (static_initialize), so within a window and a
   /// frame of the start of rest.
-  double static_window_s = 0.8;
+  double static_window_s = 1.0;
   /// Rest test, from the rig's noise model (sensor.yaml densities times imu_noise_scale, white
   /// std sigma_c * sqrt(rate)): the window's sample variance summed over the three axes stays
   /// under the 99.9 % chi-square bound of that noise with its std scaled by this multiple, for
