@@ -314,7 +314,14 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
                                          static_cast<TimeNs>(nominal.cam0.t_ns.size() - 1)
                                    : s_to_ns(0.05);
   const PoseCoverage cov = pose_coverage(o.poses, nominal.cam0.t_ns, period);
-  write_tum(dir.path() / "estimate.tum", o.poses);
+  // A TUM trajectory of the body frame is kept as the estimator wrote it (read back, it gives
+  // the same poses); anything else is written from the converted poses.
+  const fs::path traj = est_out / e.trajectory;
+  if (e.format == "tum" && e.frame == "body" && !o.poses.empty()) {
+    fs::copy_file(traj, dir.path() / "estimate.tum");
+  } else {
+    write_tum(dir.path() / "estimate.tum", o.poses);
+  }
   // What else it wrote (its timing, its config, its own logs) is kept in DIR/estimator_out/,
   // except files over 16 MiB or beyond 64 MiB in all, which are listed instead.
   Json skipped = Json::array();

@@ -219,7 +219,12 @@ TEST_CASE("failing estimators: each run gets its status, the process group goes,
   std::string bg = file_text(pid_file);
   while (!bg.empty() && (bg.back() == '\n' || bg.back() == ' ')) bg.pop_back();
   REQUIRE_FALSE(bg.empty());
-  CHECK(sh("kill -0 " + bg + " 2> /dev/null") != 0);  // gone with its group
+  // Gone with its group: no such process, or a zombie (killed; the reaper here may be slow).
+  const std::string stat = file_text("/proc/" + bg + "/stat");
+  const auto paren = stat.rfind(')');
+  const bool alive = !stat.empty() && paren != std::string::npos && paren + 2 < stat.size() &&
+                     stat[paren + 2] != 'Z';
+  CHECK_MESSAGE(!alive, "background child " << bg << ": " << stat);
   for (const auto& f : fs::directory_iterator(d.path))
     CHECK_MESSAGE(f.path().filename().string().find(".partial") == std::string::npos, f.path());
 }
