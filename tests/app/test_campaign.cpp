@@ -19,6 +19,7 @@
 #include <sstream>
 #include <thread>
 
+#include "results_util.hpp"
 #include "test_util.hpp"
 #include "vifault/app/campaign.hpp"
 #include "vifault/core/config.hpp"
@@ -27,6 +28,7 @@
 
 namespace fs = std::filesystem;
 using namespace vifault;
+using namespace vifault::test;
 
 namespace {
 
@@ -58,49 +60,6 @@ std::string small_campaign(const fs::path& cache) {
 }
 
 std::string exe() { return VIFAULT_EXE; }
-
-// One CSV record, with RFC 4180 quoting (results.csv quotes its params field).
-std::vector<std::string> csv_record(const std::string& line) {
-  std::vector<std::string> out(1);
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-        out.back() += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        out.back() += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.emplace_back();
-    } else {
-      out.back() += c;
-    }
-  }
-  return out;
-}
-
-// results.csv as rows of named fields.
-std::vector<std::map<std::string, std::string>> read_results_csv(const fs::path& file) {
-  std::istringstream in(read_text_file(file));
-  std::string line;
-  std::getline(in, line);
-  const auto header = csv_record(line);
-  std::vector<std::map<std::string, std::string>> rows;
-  while (std::getline(in, line)) {
-    const auto f = csv_record(line);
-    REQUIRE_MESSAGE(f.size() == header.size(), "results.csv: " << line);
-    std::map<std::string, std::string> row;
-    for (std::size_t i = 0; i < f.size(); ++i) row[header[i]] = f[i];
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 // A number as results.csv prints it (6 significant digits; empty when not a number).
 std::string printed(const Json& v) {
@@ -149,37 +108,6 @@ const std::vector<Column> kBaselineColumns = {
 double half_last_digit(double v) {
   if (v == 0 || !std::isfinite(v)) return 0;
   return 0.5 * std::pow(10.0, std::floor(std::log10(std::fabs(v))) - 5);
-}
-
-const std::string kDash = "\xE2\x80\x93";  // the en dash the report prints for "no number"
-
-// A length as the report prints it (scripts/report.py fmt_m).
-std::string report_length(double v) {
-  if (std::isnan(v)) return kDash;
-  char buf[48];
-  if (std::fabs(v) < 1.0)
-    std::snprintf(buf, sizeof buf, "%.2f cm", 100 * v);
-  else
-    std::snprintf(buf, sizeof buf, "%.2f m", v);
-  return buf;
-}
-
-double median(std::vector<double> v) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-}
-
-double csv_number(const std::string& s) { return s.empty() ? std::nan("") : std::stod(s); }
-
-std::string html_unescape(std::string s) {
-  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
-           {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&#x27;", "'"}, {"&amp;", "&"}})
-    for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
-      s.replace(p, from.size(), to);
-  return s;
 }
 
 // The cells of the report's results table ("Results beside the paper"), one row per run label.

@@ -15,12 +15,14 @@
 #include <string>
 #include <vector>
 
+#include "results_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/io.hpp"
 
 namespace fs = std::filesystem;
 using namespace vifault;
+using namespace vifault::test;
 
 namespace {
 
@@ -54,73 +56,9 @@ std::string two_estimator_campaign(const fs::path& crash_file) {
 })";
 }
 
-// One CSV record, with RFC 4180 quoting (results.csv quotes its params field).
-std::vector<std::string> csv_record(const std::string& line) {
-  std::vector<std::string> out(1);
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-        out.back() += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        out.back() += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.emplace_back();
-    } else {
-      out.back() += c;
-    }
-  }
-  return out;
-}
-
-using CsvRow = std::map<std::string, std::string>;
-
-std::vector<CsvRow> read_results_csv(const fs::path& file) {
-  std::istringstream in(read_text_file(file));
-  std::string line;
-  std::getline(in, line);
-  const auto header = csv_record(line);
-  std::vector<CsvRow> rows;
-  while (std::getline(in, line)) {
-    const auto f = csv_record(line);
-    REQUIRE_MESSAGE(f.size() == header.size(), "results.csv: " << line);
-    CsvRow row;
-    for (std::size_t i = 0; i < f.size(); ++i) row[header[i]] = f[i];
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-const std::string kDash = "\xE2\x80\x93";  // the en dash the report prints for "no number"
-
-double csv_number(const std::string& s) { return s.empty() ? std::nan("") : std::stod(s); }
-
-double median(std::vector<double> v) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-}
-
 // How the report prints a length, a fraction and a time (scripts/report.py fmt_m, fmt_frac,
 // fmt_s).
-std::string length(double v) {
-  if (std::isnan(v)) return kDash;
-  char buf[48];
-  if (std::fabs(v) < 1.0)
-    std::snprintf(buf, sizeof buf, "%.2f cm", 100 * v);
-  else
-    std::snprintf(buf, sizeof buf, "%.2f m", v);
-  return buf;
-}
+std::string length(double v) { return report_length(v); }
 std::string percent(double v) {
   if (std::isnan(v)) return kDash;
   char buf[32];
@@ -134,13 +72,6 @@ std::string seconds(double v) {
   return buf;
 }
 
-std::string html_unescape(std::string s) {
-  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
-           {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&#x27;", "'"}, {"&amp;", "&"}})
-    for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
-      s.replace(p, from.size(), to);
-  return s;
-}
 
 struct Table {
   std::vector<std::string> header;             // the <th> cells, in order, over all header rows
