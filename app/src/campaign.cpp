@@ -513,9 +513,6 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     while (!p.empty() && (p.back() == '\n' || p.back() == '\r')) p.pop_back();
     if (fs::is_directory(fs::path(p) / "mav0")) cam_t = read_euroc(p).cam0.t_ns;
   }
-  const TimeNs period = cam_t.size() > 1 ? (cam_t.back() - cam_t.front()) /
-                                               static_cast<TimeNs>(cam_t.size() - 1)
-                                         : s_to_ns(0.05);
   // A run's poses are compared with its estimator's baseline at the same camera frame. Time
   // faults (camera_time_offset, camera_jitter) move a frame's stamp, so the association
   // tolerance is half the nominal frame spacing, not eval's default 10 ms (which the 20 ms
@@ -601,19 +598,18 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     const bool diverged = div && div->is_boolean() && div->get<bool>();
     row["diverged"] = diverged;
     const double cov = put("coverage", number_at(m, "/association/coverage"));
-    const PoseCoverage pc = pose_coverage(poses, cam_t, period);
+    const PoseCoverage pc = pose_coverage(poses, cam_t);
     row["estimator"] = est.name;
     row["status"] = status;
-    put("pose_coverage", cam_t.empty() ? std::nan("") : pc.coverage);
-    put("first_pose_s", cam_t.empty() ? std::nan("") : pc.time_to_first_pose_s);
+    const double pose_cov = put("pose_coverage", cam_t.empty() ? std::nan("") : pc.coverage);
+    const double first = put("first_pose_s", cam_t.empty() ? std::nan("") : pc.time_to_first_pose_s);
     row["run_time_s"] = timing.contains(r.id) ? timing[r.id] : Json(nullptr);
     rows.push_back(row);
     csv += csv_field(r.id) + "," + csv_field(r.family) + "," + csv_field(r.label) + "," +
            std::to_string(r.seed) + "," + csv_field(r.params.dump());
     for (double x : v) csv += "," + csv_num(x);
     csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
-           csv_field(est.name) + "," + status + "," + csv_num(row["pose_coverage"].is_null() ? std::nan("") : pc.coverage) +
-           "," + csv_num(row["first_pose_s"].is_null() ? std::nan("") : pc.time_to_first_pose_s) + "\n";
+           csv_field(est.name) + "," + status + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.

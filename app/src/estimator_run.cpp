@@ -292,28 +292,22 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   scratch_dir.emplace(dir.path() / ".work");
   const TempDir& scratch = *scratch_dir;
   fs::path seq_dir = in;
-  Json fault_summary;
   if (plan) {
     seq_dir = scratch.path / "sequence";
-    fault_summary =
-        faults::write_faulted_sequence(nominal, *plan, seq_dir, false, opt.faults.string()).summary;
+    faults::write_faulted_sequence(nominal, *plan, seq_dir, false, opt.faults.string());
   }
   const fs::path calib = scratch.path / "calib";
   const fs::path est_out = scratch.path / "out";
   fs::create_directories(est_out);
   write_kalibr(nominal, calib);
-  const Sequence faulted = plan ? read_euroc(seq_dir) : Sequence();
-  const Sequence& fed = plan ? faulted : nominal;
-
-  EstimatorOutcome o = run_estimator(e, seq_dir, est_out, calib, dir.path() / "estimator.log", fed);
+  // Faults leave the calibration as it is: the nominal sequence's extrinsic converts a cam0
+  // trajectory.
+  EstimatorOutcome o =
+      run_estimator(e, seq_dir, est_out, calib, dir.path() / "estimator.log", nominal);
   // The log keeps its last 200 lines (an estimator may print megabytes).
   write_text_file(dir.path() / "estimator.log", tail_lines(dir.path() / "estimator.log", 200));
 
-  const TimeNs period =
-      nominal.cam0.t_ns.size() > 1 ? (nominal.cam0.t_ns.back() - nominal.cam0.t_ns.front()) /
-                                         static_cast<TimeNs>(nominal.cam0.t_ns.size() - 1)
-                                   : s_to_ns(0.05);
-  const PoseCoverage cov = pose_coverage(o.poses, nominal.cam0.t_ns, period);
+  const PoseCoverage cov = pose_coverage(o.poses, nominal.cam0.t_ns);
   // A TUM trajectory of the body frame is kept as the estimator wrote it (read back, it gives
   // the same poses); anything else is written from the converted poses.
   const fs::path traj = est_out / e.trajectory;

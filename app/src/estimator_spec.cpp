@@ -116,7 +116,11 @@ Json to_json(const EstimatorSpec& e) {
 }
 
 PoseCoverage pose_coverage(const std::vector<StampedPose>& poses,
-                           const std::vector<TimeNs>& cam_t_ns, TimeNs period_ns) {
+                           const std::vector<TimeNs>& cam_t_ns) {
+  // One frame period: the mean spacing of the nominal camera times.
+  const TimeNs period_ns = cam_t_ns.size() > 1 ? (cam_t_ns.back() - cam_t_ns.front()) /
+                                                     static_cast<TimeNs>(cam_t_ns.size() - 1)
+                                               : s_to_ns(0.05);
   PoseCoverage c;
   c.poses = poses.size();
   if (poses.empty() || cam_t_ns.empty()) {

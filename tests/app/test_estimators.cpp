@@ -120,10 +120,10 @@ TEST_CASE("estimator files: the documented example parses; bad keys are errors n
 TEST_CASE("pose coverage counts camera times with a pose within one frame period") {
   const std::vector<TimeNs> cam = {0, 50, 100, 150, 200};
   std::vector<StampedPose> poses = {{100, Pose()}, {150, Pose()}, {210, Pose()}};
-  const app::PoseCoverage c = app::pose_coverage(poses, cam, 50);
+  const app::PoseCoverage c = app::pose_coverage(poses, cam);
   CHECK(c.coverage == doctest::Approx(3.0 / 5.0));  // 100, 150, 200 (10 from 210); not 0, 50
   CHECK(c.time_to_first_pose_s == doctest::Approx(1e-7));
-  CHECK(app::pose_coverage({}, cam, 50).coverage == 0.0);
+  CHECK(app::pose_coverage({}, cam).coverage == 0.0);
 }
 
 TEST_CASE("vifault through estimators/vifault.json gives the internal path's metrics byte for byte") {

@@ -58,15 +58,15 @@ EstimatorOutcome run_estimator(const EstimatorSpec& e, const std::filesystem::pa
                                const std::filesystem::path& calib,
                                const std::filesystem::path& log, const Sequence& seq);
 
-/// Fraction of `cam_t_ns` with a pose within `period_ns` (nearest pose), and the time from the
-/// first camera time to the first pose [s] (NaN without poses).
+/// Fraction of `cam_t_ns` with a pose within one frame period (their mean spacing; nearest
+/// pose), and the time from the first camera time to the first pose [s] (NaN without poses).
 struct PoseCoverage {
   double coverage = 0.0;
   double time_to_first_pose_s = 0.0;
   std::size_t poses = 0;
 };
 PoseCoverage pose_coverage(const std::vector<StampedPose>& poses,
-                           const std::vector<TimeNs>& cam_t_ns, TimeNs period_ns);
+                           const std::vector<TimeNs>& cam_t_ns);
 
 struct ExternalRunOptions {
   std::filesystem::path faults;  ///< fault plan (empty: the sequence as it is)
