@@ -13,7 +13,7 @@ namespace vifault::app {
 
 void add_run_command(CLI::App& app, Action& action) {
   struct Args {
-    std::string in, out, vio, faults, frontend = "auto", init = "truth", frame_store;
+    std::string in, out, vio, faults, frontend = "auto", init = "truth", frame_store, resilience;
     std::string estimator = kInternalEstimator;
     std::uint64_t seed = 1;
     bool eval = false, force = false, no_gyro_prior = false;
@@ -42,6 +42,10 @@ void add_run_command(CLI::App& app, Action& action) {
                 "name (estimators/NAME.json) or an estimator file (docs/estimators.md); an "
                 "external one gets the faulted sequence as a EuRoC folder, and --frontend, "
                 "--init, --vio, --seed and --frame-store do not apply to it");
+  c->add_option("--resilience", a->resilience,
+                "fault mitigation of our filter: on or off (default: the --vio config's "
+                "msckf.resilience.mitigation, off); the fault monitors run either way")
+      ->check(CLI::IsMember({"on", "off"}));
   c->add_flag("--eval", a->eval, "score against the ground truth, write metrics.json");
   c->add_flag("--force", a->force, "replace an existing output folder");
   c->callback([a, &action] {
@@ -64,6 +68,7 @@ void add_run_command(CLI::App& app, Action& action) {
       o.gyro_prior = !a->no_gyro_prior;
       o.faults = a->faults;
       o.frame_store = a->frame_store;
+      o.resilience = a->resilience;
       return run_command(a->in, a->out, a->vio, o, a->force);
     };
   });

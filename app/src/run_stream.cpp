@@ -182,6 +182,19 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
   return out;
 }
 
+std::string run_detections_csv(const RunOutput& run) {
+  std::vector<TimeNs> t;
+  std::vector<vio::Verdicts> v;
+  t.reserve(run.results.size());
+  v.reserve(run.results.size());
+  for (const auto& r : run.results) {
+    if (r.health.mode == vio::Mode::kRejected) continue;
+    t.push_back(r.t_ns);
+    v.push_back(r.health.verdicts);
+  }
+  return vio::detections_csv(t, v);
+}
+
 std::string run_health_csv(const RunOutput& run) {
   std::string h = vio::health_csv_header();
   const bool fe = !run.frontend_stats.empty();
@@ -222,7 +235,8 @@ Json run_timing_json(const RunOutput& run) {
 
 int run_command(const std::filesystem::path& in, const std::filesystem::path& out,
                 const std::filesystem::path& vio_config, const RunOptions& opt, bool force) {
-  const RunConfig cfg = vio_config.empty() ? RunConfig() : load_run_config(vio_config);
+  RunConfig cfg = vio_config.empty() ? RunConfig() : load_run_config(vio_config);
+  if (!opt.resilience.empty()) cfg.msckf.resilience.mitigation = opt.resilience == "on";
   std::optional<faults::FaultPlan> plan;
   if (!opt.faults.empty()) plan = faults::load_fault_plan(opt.faults);
   AtomicOutputDir dir(out, force);
@@ -244,11 +258,13 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   write_tum(dir.path() / "estimate.tum", poses);
   write_text_file(dir.path() / "estimate.csv", estimate_csv(run.results));
   write_text_file(dir.path() / "health.csv", run_health_csv(run));
+  write_text_file(dir.path() / "detections.csv", run_detections_csv(run));
   Json eff;
   eff["input"] = in.string();
   eff["frontend"] = run.frontend;
   eff["frontend_requested"] = opt.frontend;
   eff["init"] = opt.init == InitMode::kTruth ? "truth" : "static";
+  eff["resilience"] = cfg.msckf.resilience.mitigation ? "on" : "off";
   eff["seed"] = opt.seed;
   eff["gyro_prior"] = opt.gyro_prior;
   eff["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());

@@ -57,6 +57,7 @@ std::vector<std::string> MsckfConfig::validate() const {
   for_each_init_sigma(given_init_sigma, "given_init_sigma_",
                       [&](double v, const std::string& k) { pos(v, k.c_str()); });
   pos(max_position_sigma_m, "max_position_sigma_m");
+  for (const auto& p : resilience.validate()) e.push_back("resilience." + p);
   return e;
 }
 
@@ -91,6 +92,10 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
                       [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
   r.get("max_position_sigma_m", c.max_position_sigma_m);
+  if (const Json* res = r.raw("resilience")) {
+    if (!res->is_object()) r.fail("resilience", "not an object, expected an object");
+    c.resilience = parse_resilience_config(*res, source);
+  }
   r.finish();
   const auto errs = c.validate();
   if (!errs.empty()) {
@@ -132,6 +137,7 @@ Json to_json(const MsckfConfig& c) {
   for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
                       [&](double v, const std::string& k) { j[k] = v; });
   j["max_position_sigma_m"] = c.max_position_sigma_m;
+  j["resilience"] = to_json(c.resilience);
   return j;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace vifault::vio {
 
@@ -56,6 +57,61 @@ RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const Msck
   return r;
 }
 
+std::optional<ImuState> drifting_gyro_initialize(const std::deque<ImuSample>& imu,
+                                                 TimeNs t_end_ns, const MsckfConfig& cfg,
+                                                 const ImuCalib& calib, Vec3& drift) {
+  drift.setZero();
+  const TimeNs t_begin = t_end_ns - s_to_ns(cfg.static_window_s);
+  std::vector<const ImuSample*> w;
+  for (const ImuSample& s : imu)
+    if (s.t_ns >= t_begin && s.t_ns <= t_end_ns) w.push_back(&s);
+  const double n = static_cast<double>(w.size());
+  if (w.size() < 3 || n < 0.8 * cfg.static_window_s * calib.rate_hz) return std::nullopt;
+  double tm = 0.0;
+  Vec3 am = Vec3::Zero(), wm = Vec3::Zero();
+  for (const ImuSample* s : w) {
+    tm += ns_to_s(s->t_ns - t_begin);
+    am += s->a_B;
+    wm += s->omega_B;
+  }
+  tm /= n;
+  am /= n;
+  wm /= n;
+  double stt = 0.0;
+  Vec3 stw = Vec3::Zero();
+  for (const ImuSample* s : w) {
+    const double dt = ns_to_s(s->t_ns - t_begin) - tm;
+    stt += dt * dt;
+    stw += dt * (s->omega_B - wm);
+  }
+  if (!(stt > 0.0)) return std::nullopt;
+  const Vec3 slope = stw / stt;
+  double va = 0.0, vw = 0.0;
+  for (const ImuSample* s : w) {
+    const double dt = ns_to_s(s->t_ns - t_begin) - tm;
+    va += (s->a_B - am).squaredNorm();
+    vw += (s->omega_B - wm - slope * dt).squaredNorm();
+  }
+  const double rate_sqrt = std::sqrt(calib.rate_hz);
+  const double sig_a =
+      std::max(calib.noise.accel_noise_density * cfg.imu_noise_scale * rate_sqrt, 1e-4);
+  const double sig_w =
+      std::max(calib.noise.gyro_noise_density * cfg.imu_noise_scale * rate_sqrt, 1e-5);
+  const double m2 = cfg.static_rest_multiple * cfg.static_rest_multiple;
+  const bool at_rest = va <= sig_a * sig_a * m2 * chi2_quantile_999(3.0 * (n - 1)) &&
+                       vw <= sig_w * sig_w * m2 * chi2_quantile_999(3.0 * (n - 2)) &&
+                       std::abs(am.norm() - kGravity) <= 0.05 * kGravity;
+  // The slope's sigma from the residual spread (at least the noise model's).
+  const double sig_res = std::max(std::sqrt(vw / (3.0 * (n - 2))), sig_w);
+  if (!at_rest || !(slope.norm() > 4.0 * sig_res / std::sqrt(stt))) return std::nullopt;
+  ImuState x;
+  x.t_ns = t_end_ns;
+  x.q_W_B = Quat::FromTwoVectors(am.normalized(), Vec3::UnitZ()).normalized();
+  x.bg = wm + slope * (ns_to_s(t_end_ns - t_begin) - tm);
+  drift = slope;
+  return x;
+}
+
 namespace {
 
 std::optional<ImuState> initialize_if_at_rest(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
@@ -80,8 +136,11 @@ std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, Time
 
 std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
                                       TimeNs t_first_frame_ns, const MsckfConfig& cfg,
-                                      const ImuCalib& calib, bool& forced) {
+                                      const ImuCalib& calib, bool& forced, Vec3* gyro_drift) {
   forced = false;
+  if (gyro_drift) {
+    if (auto x = drifting_gyro_initialize(imu, t_frame_ns, cfg, calib, *gyro_drift)) return x;
+  }
   if (auto x = static_initialize(imu, t_frame_ns, cfg, calib)) return x;
   if (!(cfg.static_init_timeout_s > 0.0) ||
       t_frame_ns - t_first_frame_ns < s_to_ns(cfg.static_init_timeout_s))

@@ -29,6 +29,14 @@ struct RestTest {
 RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const MsckfConfig& cfg,
                    const ImuCalib& calib, double multiple);
 
+/// A rest window in which the gyro ramps: the rest test with the gyro variance taken about a
+/// fitted line (3 (n - 2) degrees of freedom). Returns the state as static_initialize does, with
+/// the gyro bias the line's value at t_end_ns, and the slope [rad/s^2] in `drift`, if the
+/// window passes that test and the slope differs from zero by more than 4 of its sigmas.
+std::optional<ImuState> drifting_gyro_initialize(const std::deque<ImuSample>& imu,
+                                                 TimeNs t_end_ns, const MsckfConfig& cfg,
+                                                 const ImuCalib& calib, Vec3& drift);
+
 /// Detects rest in the IMU samples ending at t_end_ns (rest_test). Then aligns gravity
 /// (roll, pitch from the mean specific force, yaw 0), sets the gyro bias to the mean rate,
 /// v = 0, p = 0, ba = 0. Returns nothing if not at rest or too few samples.
@@ -38,10 +46,12 @@ std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, Time
 /// The filter's initialization policy at a frame at t_frame_ns: static_initialize(); if
 /// static_init_timeout_s > 0 and the IMU shows no rest that long after the first frame
 /// (t_first_frame_ns), the same with the variance tests lifted (`forced` set). With the
-/// default timeout 0 it waits for rest.
+/// default timeout 0 it waits for rest. With `gyro_drift` (the fault monitors' mitigation),
+/// drifting_gyro_initialize() comes first and sets it (zero without a significant drift).
 std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
                                       TimeNs t_first_frame_ns, const MsckfConfig& cfg,
-                                      const ImuCalib& calib, bool& forced);
+                                      const ImuCalib& calib, bool& forced,
+                                      Vec3* gyro_drift = nullptr);
 
 /// The diagonal initial IMU covariance of the sigmas (yaw about world z).
 Mat15 initial_covariance(const InitSigmas& s);

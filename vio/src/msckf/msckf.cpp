@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "fault_monitor.hpp"
 #include "feature_model.hpp"
 #include "init.hpp"
 #include "propagator.hpp"
@@ -24,7 +25,8 @@ Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib&
       propagator_(std::make_unique<ImuPropagator>(cfg, imu.noise)),
       tracks_(std::make_unique<TrackDatabase>()),
       slam_updater_(std::make_unique<UpdaterSlam>(cfg, *rig_)),
-      msckf_updater_(std::make_unique<UpdaterMsckf>(cfg, *rig_)) {
+      msckf_updater_(std::make_unique<UpdaterMsckf>(cfg, *rig_)),
+      monitor_(std::make_unique<FaultMonitor>(cfg.resilience, imu, cfg.imu_noise_scale)) {
   reset_state(s_, ImuState(), initial_covariance(cfg_.init_sigma));
 }
 
@@ -43,16 +45,30 @@ void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
 }
 
 bool Msckf::add_imu(const ImuSample& s) {
+  if (!propagator_->acceptable(s, pending_flags_)) return false;
+  double gain = 1.0;
+  const auto use = monitor_->on_imu(s, gain);
+  if (cfg_.resilience.mitigation && use != FaultMonitor::SampleUse::kKeep) {
+    pending_flags_ |= kFlagImuSuspect;
+    if (use == FaultMonitor::SampleUse::kDrop) return false;
+    ImuSample x = s;
+    x.omega_B /= gain;
+    x.a_B /= gain;
+    return propagator_->add(x, initialized_ ? std::optional<TimeNs>(s_.imu.t_ns) : std::nullopt,
+                            pending_flags_);
+  }
   return propagator_->add(s, initialized_ ? std::optional<TimeNs>(s_.imu.t_ns) : std::nullopt,
                           pending_flags_);
 }
 
 bool Msckf::try_initialize(TimeNs t_ns, FrameHealth& h) {
   bool forced = false;
+  Vec3 drift = Vec3::Zero();
   if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, cfg_, imu_calib_,
-                             forced)) {
+                             forced, cfg_.resilience.mitigation ? &drift : nullptr)) {
     initialize(*x, initial_covariance(cfg_.init_sigma));
     if (forced) h.flags |= kFlagForcedInit;
+    monitor_->set_initial_gyro_drift(drift);
   } else {
     h.flags |= kFlagWaitingForRest;
   }
@@ -128,6 +144,7 @@ FrameResult Msckf::make_result(const FrameHealth& h) const {
   r.P_diag = s_.P.diagonal().head<kImuDim>();
   r.P_pose = s_.P.topLeftCorner<6, 6>();
   r.health = h;
+  r.health.verdicts = monitor_->verdicts();
   r.health.n_tracks = static_cast<int>(tracks_->size());
   return r;
 }
@@ -145,19 +162,41 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
     h.mode = Mode::kRejected;
     return make_result(h);
   }
+  const double dt_s = have_frame_ ? ns_to_s(f.t_ns - last_frame_t_ns_) : 0.0;
   if (!have_frame_) first_frame_t_ns_ = f.t_ns;
   have_frame_ = true;
   last_frame_t_ns_ = f.t_ns;
+  monitor_->begin_frame(f.t_ns);
+  const bool mitigate = cfg_.resilience.mitigation;
+  if (mitigate)
+    propagator_->set_noise_inflation(monitor_->gyro_noise_inflation(),
+                                     monitor_->accel_noise_inflation());
   if (!initialized_ && !try_initialize(f.t_ns, h)) {
     h.mode = Mode::kUninitialized;
+    monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false);
     return make_result(h);
   }
   save_state(s_, before_);
+  const Mat3 R_prev = s_.imu.q_W_B.toRotationMatrix();
   propagator_->propagate(s_, f.t_ns, h);
+  monitor_->frame_propagated();
   h.mode = (h.flags & kFlagImuGap) ? Mode::kImuFallback : Mode::kImuOnly;
+  const Mat3 R_prop = s_.imu.q_W_B.toRotationMatrix();
+  const Vec3 v_prop = s_.imu.v_W_B;
   if (update_with_frame(f, h) && h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   guard(h);
   h.n_slam = s_.n_landmarks();
+  // The monitors see the updates' corrections and how far the rotation moved the view.
+  const Mat3 R_upd = s_.imu.q_W_B.toRotationMatrix();
+  const Vec3 dtheta_B = so3_log(R_prop.transpose() * R_upd);
+  const Vec3 dv_B = R_upd.transpose() * (s_.imu.v_W_B - v_prop);
+  const double expected_px =
+      so3_log(R_prev.transpose() * R_prop).norm() * rig_->cam[0].model.intrinsics()[0];
+  const bool clean_imu = !(h.flags & (kFlagImuGap | kFlagImuSuspect | kFlagNoImu));
+  monitor_->end_frame(f, true, dtheta_B, dv_B, dt_s, expected_px,
+                      clean_imu && h.mode == Mode::kVisualInertial);
+  if (mitigate)
+    inflate_bias(s_, monitor_->gyro_bias_variance(dt_s), monitor_->accel_bias_variance(dt_s));
   FrameResult res = make_result(h);
   res.update_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();

@@ -24,10 +24,16 @@ ImuPropagator::ImuPropagator(const MsckfConfig& cfg, const ImuNoise& noise)
   noise_.gyro_random_walk *= cfg.imu_noise_scale;
   noise_.accel_noise_density *= cfg.imu_noise_scale;
   noise_.accel_random_walk *= cfg.imu_noise_scale;
+  base_ = noise_;
 }
 
-bool ImuPropagator::add(const ImuSample& s, std::optional<TimeNs> t_state_ns,
-                        std::uint32_t& flags) {
+void ImuPropagator::set_noise_inflation(double gyro, double accel) {
+  noise_ = base_;
+  noise_.gyro_noise_density *= std::max(1.0, gyro);
+  noise_.accel_noise_density *= std::max(1.0, accel);
+}
+
+bool ImuPropagator::acceptable(const ImuSample& s, std::uint32_t& flags) const {
   if (!finite_sample(s, cfg_)) {
     flags |= kFlagImuNonFinite;
     return false;
@@ -36,6 +42,12 @@ bool ImuPropagator::add(const ImuSample& s, std::optional<TimeNs> t_state_ns,
     flags |= kFlagImuOutOfOrder;
     return false;
   }
+  return true;
+}
+
+bool ImuPropagator::add(const ImuSample& s, std::optional<TimeNs> t_state_ns,
+                        std::uint32_t& flags) {
+  if (!acceptable(s, flags)) return false;
   imu_.push_back(s);
   // Bound memory whatever the input (no frames, no initialization).
   const TimeNs keep = s_to_ns(cfg_.static_window_s + 2.0);

@@ -23,6 +23,8 @@ class ImuPropagator {
   /// flag set in `flags`). `t_state_ns`: the state's time once initialized (samples it no
   /// longer needs are dropped); nothing before (the buffer keeps the static-init window).
   bool add(const ImuSample& s, std::optional<TimeNs> t_state_ns, std::uint32_t& flags);
+  /// The checks of add() alone (nothing buffered).
+  bool acceptable(const ImuSample& s, std::uint32_t& flags) const;
 
   /// Propagates the IMU state, its first estimates and the covariance to t_ns (nothing if t_ns
   /// is not after the state time); records the IMU gaps and the fallback in h.
@@ -30,9 +32,14 @@ class ImuPropagator {
 
   const std::deque<ImuSample>& samples() const { return imu_; }
 
+  /// Multiplies the white-noise densities of the next propagations (>= 1; the fault
+  /// monitors' measured noise ratio).
+  void set_noise_inflation(double gyro, double accel);
+
  private:
   MsckfConfig cfg_;
-  ImuNoise noise_;
+  ImuNoise base_;   ///< the rig's densities times imu_noise_scale
+  ImuNoise noise_;  ///< base_ with the inflation
   std::deque<ImuSample> imu_;
 };
 

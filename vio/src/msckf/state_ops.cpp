@@ -46,6 +46,13 @@ void propagate_covariance(FilterState& s, const Mat15& Phi_tot, const Mat15& Q_t
   }
 }
 
+void inflate_bias(FilterState& s, double var_bg, double var_ba) {
+  if (var_bg > 0.0 && std::isfinite(var_bg))
+    s.P.diagonal().segment<3>(9).array() += var_bg;
+  if (var_ba > 0.0 && std::isfinite(var_ba))
+    s.P.diagonal().segment<3>(12).array() += var_ba;
+}
+
 void augment_clone(FilterState& s) {
   Clone c;
   c.t_ns = s.imu.t_ns;

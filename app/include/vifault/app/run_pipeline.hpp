@@ -44,6 +44,8 @@ struct RunOptions {
   std::filesystem::path faults;  ///< fault plan JSON (empty: none)
   /// Decoded images of the sequence (core/frame_store.hpp) instead of its PNGs (empty: PNGs).
   std::filesystem::path frame_store;
+  /// Overrides msckf.resilience.mitigation of the --vio config ("on" / "off"; empty: keep).
+  std::string resilience;
 };
 
 struct FilterRun {
@@ -110,6 +112,8 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
 
 /// health.csv: the filter's health per frame, then (images) the frontend's stats columns.
 std::string run_health_csv(const RunOutput& run);
+/// detections.csv of the run (vio::detections_csv over the frames not rejected).
+std::string run_detections_csv(const RunOutput& run);
 /// timing.json: per stage and `total` (frontend + backend per stereo frame) count, mean,
 /// median, p90, p99, max [ms].
 Json run_timing_json(const RunOutput& run);

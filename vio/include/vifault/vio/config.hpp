@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "vifault/core/config.hpp"
+#include "vifault/vio/monitor.hpp"
 
 namespace vifault::vio {
 
@@ -81,6 +82,9 @@ struct MsckfConfig {
 
   // Guards.
   double max_position_sigma_m = 50.0;  ///< above this the filter reports divergence
+
+  /// Fault monitors and mitigation (key `resilience`, vifault/vio/monitor.hpp).
+  ResilienceConfig resilience;
 
   /// All problems, empty if valid.
   std::vector<std::string> validate() const;

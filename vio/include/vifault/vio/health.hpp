@@ -4,6 +4,7 @@
 #include <string>
 
 #include "vifault/core/time.hpp"
+#include "vifault/vio/monitor.hpp"
 
 namespace vifault::vio {
 
@@ -29,6 +30,7 @@ enum HealthFlag : std::uint32_t {
   kFlagNoImu = 1u << 8,             ///< no IMU sample at all before this frame
   kFlagForcedInit = 1u << 9,        ///< no rest found within static_init_timeout_s: initialized anyway
   kFlagWaitingForRest = 1u << 10,   ///< not initialized: the IMU window is not at rest (static init)
+  kFlagImuSuspect = 1u << 11,       ///< IMU samples left out by the fault monitors (mitigation)
 };
 
 struct FrameHealth {
@@ -52,6 +54,7 @@ struct FrameHealth {
   double chi2_mean = 0.0;          ///< mean of chi2 / dof over the used features
   double imu_gap_s = 0.0;          ///< largest IMU spacing in the propagation interval [s]
   double pos_sigma_m = 0.0;        ///< sqrt of the trace of the position covariance [m]
+  Verdicts verdicts{};             ///< fault monitors: p and suspected kind per stream
 };
 
 std::string health_csv_header();

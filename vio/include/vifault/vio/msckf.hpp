@@ -23,6 +23,7 @@ class ImuPropagator;
 class TrackDatabase;
 class UpdaterMsckf;
 class UpdaterSlam;
+class FaultMonitor;
 
 struct FrameResult {
   TimeNs t_ns = 0;
@@ -83,6 +84,7 @@ class Msckf {
   std::unique_ptr<TrackDatabase> tracks_;
   std::unique_ptr<UpdaterSlam> slam_updater_;
   std::unique_ptr<UpdaterMsckf> msckf_updater_;
+  std::unique_ptr<FaultMonitor> monitor_;
   bool initialized_ = false;
   TimeNs last_frame_t_ns_ = 0;
   bool have_frame_ = false;

@@ -1,0 +1,105 @@
+#pragma once
+// Online fault monitors and their mitigation (docs/vio.md, "Fault monitors").
+//
+// The monitors see only what a device has: the IMU samples, the frames' feature observations
+// and the filter's own corrections; never the ground truth nor the fault log. Per frame and per
+// stream (cam0, cam1, gyro, accel) they give a fault probability in [0, 1] and a suspected
+// fault kind, written into FrameHealth (health.csv) and, as detection intervals, into
+// detections.csv. With `mitigation` on, the filter acts on them gradually: implausible,
+// frozen, clipped and spiking IMU samples are left out (the propagator bridges the gap with its
+// constant-velocity fallback), the IMU noise is inflated by the measured noise ratio, the bias
+// covariance is inflated while the vision corrections show the bias moving, and a rest window
+// whose gyro ramps linearly starts the filter with that drift known.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vifault/core/config.hpp"
+#include "vifault/core/time.hpp"
+
+namespace vifault::vio {
+
+struct ResilienceConfig {
+  /// Act on the detections (see the header comment). The monitors run either way.
+  bool mitigation = false;
+  // IMU plausibility (per sample). Head motion: specific force within g +- this.
+  double max_dynamic_accel = 6.0;  ///< | |a| - g | above is implausible [m/s^2]
+  double max_gyro_rate = 10.0;     ///< |omega| above is implausible [rad/s]
+  double spike_gyro = 0.4;         ///< jump from the last accepted sample [rad/s]
+  double spike_accel = 4.0;        ///< jump from the last accepted sample [m/s^2]
+  /// A value repeated exactly on an axis at or above these magnitudes counts as clipped.
+  double clip_min_gyro = 0.5;    ///< [rad/s]
+  double clip_min_accel = 5.0;   ///< [m/s^2]
+  /// Noise level: rms of the second difference over this window against the noise model.
+  double noise_window_s = 0.25;
+  double noise_alarm_ratio = 2.0;  ///< measured / model std at which p = 0.5
+  /// Time stamps: a spacing beyond gap_periods nominal periods is a dropout; one off the
+  /// nominal period by more than timestamp_tolerance (fraction) is irregular, and a frame
+  /// interval with more than jitter_alarm_fraction irregular spacings is jitter.
+  double gap_periods = 2.5;
+  double timestamp_tolerance = 0.2;
+  double jitter_alarm_fraction = 0.1;
+  /// Bias monitor: the mean rate of the updates' orientation (velocity) corrections over
+  /// bias_window_s, an estimate of the bias error left after propagation; p = 0.5 at these.
+  double bias_window_s = 1.0;
+  /// Seconds after initialization before the bias monitor judges (the filter converging makes
+  /// corrections of its own).
+  double bias_warmup_s = 5.0;
+  double gyro_bias_alarm = 0.006;   ///< [rad/s]
+  double accel_bias_alarm = 0.15;   ///< [m/s^2]
+  /// Mitigation: bias random walk added per frame = (gain x estimated bias rate error)^2 dt.
+  double bias_inflation_gain = 3.0;
+  /// Camera: a frame with fewer observations of a camera than this fraction of the running
+  /// median is suspect (blackout, occlusion); none at all is a drop.
+  double min_obs_fraction = 0.3;
+  /// A camera whose tracks did not move (median displacement below this) while the gyro turned
+  /// the view by more than freeze_min_motion_px is frozen.
+  double freeze_max_motion_px = 0.05;
+  double freeze_min_motion_px = 2.0;
+  /// Probability kept from the previous frame (per frame); an interval closes below 0.5.
+  double decay = 0.5;
+
+  std::vector<std::string> validate() const;
+};
+ResilienceConfig parse_resilience_config(const Json& j, const std::string& source);
+Json to_json(const ResilienceConfig& c);
+
+/// The monitored streams, in the order of FrameHealth::p_fault.
+enum class Stream : std::uint8_t { kCam0 = 0, kCam1 = 1, kGyro = 2, kAccel = 3 };
+inline constexpr int kNumStreams = 4;
+const char* stream_name(int stream);
+
+/// Suspected kinds, named as the fault types they point at (docs/faults.md).
+enum class FaultKind : std::uint8_t {
+  kNone = 0,
+  kUnknown,
+  kImuDropout,
+  kImuJitter,
+  kImuFreeze,
+  kImuSaturation,
+  kImuScale,
+  kImuSpike,
+  kImuNoise,
+  kImuBiasDrift,
+  kCameraDrop,
+  kCameraFreeze,
+  kCameraOcclusion,
+  kCameraNoise,
+};
+const char* fault_kind_name(FaultKind k);
+
+/// One stream's verdict at a frame.
+struct StreamVerdict {
+  double p = 0.0;
+  FaultKind kind = FaultKind::kNone;
+};
+using Verdicts = std::array<StreamVerdict, kNumStreams>;
+
+/// detections.csv from the per-frame verdicts (times t_ns, one per processed frame):
+/// `t_ns,stream,event,kind,confidence`; a `start` and an `end` row (stream `all`) at the first
+/// and last frame, an `onset` where a stream's p reaches 0.5 (kind and p at onset), an
+/// `offset` where it falls below (p then); intervals still open close at the end time.
+std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Verdicts>& v);
+
+}  // namespace vifault::vio

@@ -1,0 +1,287 @@
+#include "fault_monitor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace vifault::vio {
+
+namespace {
+
+constexpr int kGyro = static_cast<int>(Stream::kGyro);
+constexpr int kAccel = static_cast<int>(Stream::kAccel);
+
+/// p = 0.5 where value reaches alarm, rising linearly from 0 at `base`, capped at 1.
+double ramp(double value, double base, double alarm) {
+  if (!(value > base) || !(alarm > base)) return 0.0;
+  return std::min(1.0, 0.5 * (value - base) / (alarm - base));
+}
+
+double median_of(std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+FaultMonitor::FaultMonitor(const ResilienceConfig& cfg, const ImuCalib& imu,
+                           double imu_noise_scale)
+    : cfg_(cfg), period_s_(1.0 / imu.rate_hz) {
+  const double r = std::sqrt(imu.rate_hz);
+  gyro_.sigma = std::max(imu.noise.gyro_noise_density * imu_noise_scale * r, 1e-6);
+  accel_.sigma = std::max(imu.noise.accel_noise_density * imu_noise_scale * r, 1e-5);
+  noise_n_ = static_cast<std::size_t>(std::max(8.0, std::round(cfg.noise_window_s * imu.rate_hz)));
+}
+
+void FaultMonitor::push_noise(Sensor& s, const Vec3& x) {
+  s.ok.push_back(x);
+  if (s.ok.size() > 3) s.ok.pop_front();
+  if (s.ok.size() < 3) return;
+  const double d2 = (s.ok[2] - 2.0 * s.ok[1] + s.ok[0]).squaredNorm() / 3.0;
+  s.d2.push_back(d2);
+  s.d2_sum += d2;
+  if (s.d2.size() > noise_n_) {
+    s.d2_sum -= s.d2.front();
+    s.d2.pop_front();
+  }
+}
+
+void FaultMonitor::judge_sensor(Sensor& s, const Vec3& x, bool implausible, double spike_thr,
+                                double clip_min, bool& drop) {
+  // Frozen: the same vector as the previous sample (noise makes that impossible for a live
+  // sensor); clipped: one axis repeating a large magnitude exactly.
+  bool frozen = false, clipped = false;
+  if (s.have_raw) {
+    frozen = x == s.last_raw;
+    if (!frozen)
+      for (int i = 0; i < 3; ++i)
+        clipped = clipped || (std::abs(x[i]) >= clip_min && std::abs(x[i]) == std::abs(s.last_raw[i]));
+  }
+  s.frozen_run = frozen ? s.frozen_run + 1 : 0;
+  s.last_raw = x;
+  s.have_raw = true;
+  if (frozen) ++s.n_frozen;
+  if (clipped) ++s.n_clipped;
+  if (implausible) ++s.n_implausible;
+  // Spike: far from the last accepted sample; three in a row is a new level, not a spike.
+  bool spike = false;
+  if (s.have_ok && !implausible && (x - s.last_ok).cwiseAbs().maxCoeff() > spike_thr) {
+    if (++s.jumps < 3) spike = true;
+  } else if (!implausible) {
+    s.jumps = 0;
+  }
+  if (spike) ++s.n_spike;
+  if (implausible || spike || frozen || clipped) {
+    drop = true;
+    return;
+  }
+  s.last_ok = x;
+  s.have_ok = true;
+  s.jumps = 0;
+}
+
+FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain) {
+  if (have_t_) {
+    const double dt = ns_to_s(smp.t_ns - last_t_);
+    max_spacing_s_ = std::max(max_spacing_s_, dt);
+    if (std::abs(dt - period_s_) > cfg_.timestamp_tolerance * period_s_) ++n_irregular_;
+  }
+  last_t_ = smp.t_ns;
+  have_t_ = true;
+  ++n_samples_;
+  const double r = smp.a_B.norm() / kGravity;
+  const bool bad_a = std::abs(smp.a_B.norm() - kGravity) > cfg_.max_dynamic_accel;
+  implausible_run_ = bad_a ? implausible_run_ + 1 : 0;
+  if (!gain_active_ && implausible_run_ >= 2 && r > 1.0) {
+    gain_active_ = true;
+    gain_sum_ = gain_n_ = 0;
+    gain_normal_run_ = 0;
+  }
+  if (gain_active_) {
+    // Which explains the sample better: gain 1 or the episode's gain?
+    const double g_est = gain_n_ > 0 ? gain_sum_ / gain_n_ : r;
+    if (std::abs(r - 1.0) < std::abs(r / g_est - 1.0)) {
+      if (++gain_normal_run_ >= 10) gain_active_ = false;
+    } else {
+      gain_normal_run_ = 0;
+      gain_sum_ += r;
+      ++gain_n_;
+      gain = gain_sum_ / gain_n_;
+      ++n_gain_;
+      gain_in_frame_ = true;
+      return SampleUse::kRescale;
+    }
+  }
+  const bool bad_w = smp.omega_B.norm() > cfg_.max_gyro_rate;
+  bool drop_w = false, drop_a = false;
+  judge_sensor(gyro_, smp.omega_B, bad_w, cfg_.spike_gyro, cfg_.clip_min_gyro, drop_w);
+  judge_sensor(accel_, smp.a_B, bad_a, cfg_.spike_accel, cfg_.clip_min_accel, drop_a);
+  const bool keep = !drop_w && !drop_a;
+  if (keep) {
+    push_noise(gyro_, smp.omega_B);
+    push_noise(accel_, smp.a_B);
+  } else {
+    // The second differences need evenly spaced accepted samples.
+    gyro_.ok.clear();
+    accel_.ok.clear();
+  }
+  return keep ? SampleUse::kKeep : SampleUse::kDrop;
+}
+
+void FaultMonitor::set(int stream, double p, FaultKind kind, Verdicts& inst) const {
+  if (p > inst[static_cast<std::size_t>(stream)].p)
+    inst[static_cast<std::size_t>(stream)] = StreamVerdict{p, kind};
+}
+
+void FaultMonitor::begin_frame(TimeNs t_ns) {
+  Verdicts inst{};
+  // Time stamps: the interval since the previous frame, including its end.
+  double spacing = max_spacing_s_;
+  if (have_t_ && have_frame_) spacing = std::max(spacing, ns_to_s(t_ns - last_t_));
+  if (have_frame_ && !have_t_) spacing = ns_to_s(t_ns - last_frame_t_);
+  if (spacing > cfg_.gap_periods * period_s_) {
+    set(kGyro, 1.0, FaultKind::kImuDropout, inst);
+    set(kAccel, 1.0, FaultKind::kImuDropout, inst);
+  }
+  if (n_samples_ > 1) {
+    const double frac = static_cast<double>(n_irregular_) / (n_samples_ - 1);
+    const double p = ramp(frac, 0.0, cfg_.jitter_alarm_fraction);
+    set(kGyro, p, FaultKind::kImuJitter, inst);
+    set(kAccel, p, FaultKind::kImuJitter, inst);
+  }
+  if (n_gain_ > 0) {
+    set(kGyro, 1.0, FaultKind::kImuScale, inst);
+    set(kAccel, 1.0, FaultKind::kImuScale, inst);
+  }
+  n_gain_ = 0;
+  for (int k : {kGyro, kAccel}) {
+    Sensor& s = k == kGyro ? gyro_ : accel_;
+    const double n = std::max(1, n_samples_);
+    if (s.n_frozen >= 2 || s.frozen_run >= 2) set(k, 1.0, FaultKind::kImuFreeze, inst);
+    if (s.n_clipped > 0) set(k, 1.0, FaultKind::kImuSaturation, inst);
+    if (s.n_implausible > 0)
+      set(k, s.n_implausible >= 2 ? 1.0 : 0.75,
+          s.n_implausible >= 2 ? FaultKind::kImuScale : FaultKind::kImuSpike, inst);
+    if (s.n_spike > 0) set(k, std::min(1.0, 0.5 + s.n_spike / n), FaultKind::kImuSpike, inst);
+    s.noise_ratio = s.d2.size() >= noise_n_ / 2
+                        ? std::sqrt(s.d2_sum / s.d2.size() / (6.0 * s.sigma * s.sigma))
+                        : 1.0;
+    set(k, ramp(s.noise_ratio, 1.0, cfg_.noise_alarm_ratio), FaultKind::kImuNoise, inst);
+    s.n_frozen = s.n_clipped = s.n_implausible = s.n_spike = 0;
+  }
+  n_samples_ = n_irregular_ = 0;
+  max_spacing_s_ = 0.0;
+  imu_inst_ = inst;
+}
+
+void FaultMonitor::frame_propagated() {
+  gain_in_frame_ = gain_active_;
+}
+
+// A rescaled sample keeps the gain's error: about 5 % of the signal, far above the white noise.
+// The measured noise ratio counts once it is halfway to the alarm (p >= 0.25): the ratio of a
+// clean window scatters by about 20 % around 1.
+double FaultMonitor::gyro_noise_inflation() const {
+  const double r = gyro_.noise_ratio >= 0.5 * (1.0 + cfg_.noise_alarm_ratio) ? gyro_.noise_ratio : 1.0;
+  return std::max(gain_in_frame_ ? 10.0 : 1.0, r);
+}
+double FaultMonitor::accel_noise_inflation() const {
+  const double r = accel_.noise_ratio >= 0.5 * (1.0 + cfg_.noise_alarm_ratio) ? accel_.noise_ratio : 1.0;
+  return std::max(gain_in_frame_ ? 20.0 : 1.0, r);
+}
+
+void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
+                             const Vec3& dv_B, double dt_s, double expected_px,
+                             bool clean_imu) {
+  Verdicts inst = imu_inst_;
+  // Bias: the updates' corrections over the window (only frames propagated on clean IMU).
+  if (initialized && !have_init_t_) {
+    init_t_ = f.t_ns;
+    have_init_t_ = true;
+  }
+  const bool warm = initialized && ns_to_s(f.t_ns - init_t_) >= cfg_.bias_warmup_s;
+  if (warm && clean_imu && dt_s > 0.0) {
+    corr_.push_back({dtheta_B, dv_B, dt_s});
+    double T = 0.0;
+    for (const auto& c : corr_) T += c.dt;
+    while (corr_.size() > 1 && T - corr_.front().dt >= cfg_.bias_window_s) {
+      T -= corr_.front().dt;
+      corr_.pop_front();
+    }
+    if (T >= 0.5 * cfg_.bias_window_s) {
+      Vec3 sth = Vec3::Zero(), sdv = Vec3::Zero();
+      for (const auto& c : corr_) {
+        sth += c.dtheta;
+        sdv += c.dv;
+      }
+      gyro_rate_err_ = sth / T;
+      accel_err_ = sdv / T;
+    }
+  }
+  const double gyro_err = std::max(gyro_rate_err_.norm(), init_drift_.norm() * cfg_.bias_window_s);
+  set(kGyro, ramp(gyro_err, 0.0, cfg_.gyro_bias_alarm), FaultKind::kImuBiasDrift, inst);
+  set(kAccel, ramp(accel_err_.norm(), 0.0, cfg_.accel_bias_alarm), FaultKind::kImuBiasDrift, inst);
+
+  // Cameras: observation counts against their running level, and motion of the tracks.
+  std::array<int, 2> n{0, 0};
+  std::array<std::vector<double>, 2> moved;
+  std::array<std::unordered_map<std::uint64_t, Vec2>, 2> uv;
+  for (const auto& o : f.obs) {
+    if (o.cam != 0 && o.cam != 1) continue;
+    const auto c = static_cast<std::size_t>(o.cam);
+    ++n[c];
+    uv[c][o.id] = o.uv;
+    const auto it = prev_uv_[c].find(o.id);
+    if (it != prev_uv_[c].end()) moved[c].push_back((o.uv - it->second).norm());
+  }
+  for (std::size_t c = 0; c < 2; ++c) {
+    const int stream = static_cast<int>(c);
+    const double level = obs_level_[c];
+    bool suspect = false;
+    if (level >= 10.0 && n[c] == 0) {
+      set(stream, 1.0, FaultKind::kCameraDrop, inst);
+      suspect = true;
+    } else if (level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
+      set(stream, 1.0, FaultKind::kCameraOcclusion, inst);
+      suspect = true;
+    }
+    if (moved[c].size() >= 5 && expected_px > cfg_.freeze_min_motion_px &&
+        median_of(moved[c]) < cfg_.freeze_max_motion_px) {
+      set(stream, 1.0, FaultKind::kCameraFreeze, inst);
+      suspect = true;
+    }
+    if (!suspect) obs_level_[c] = level > 0.0 ? 0.9 * level + 0.1 * n[c] : n[c];
+    if (n[c] > 0) prev_uv_[c] = std::move(uv[c]);
+  }
+
+  // Smoothing: a verdict decays unless renewed; the kind follows the stronger evidence.
+  for (std::size_t k = 0; k < v_.size(); ++k) {
+    const double kept = cfg_.decay * v_[k].p;
+    if (inst[k].p >= kept) {
+      v_[k] = inst[k];
+    } else {
+      v_[k].p = kept;
+    }
+    if (v_[k].p < 1e-3) v_[k] = StreamVerdict{};
+  }
+  last_frame_t_ = f.t_ns;
+  have_frame_ = true;
+}
+
+double FaultMonitor::gyro_bias_variance(double dt_s) const {
+  // Only once detected (p >= 0.5): a clean run's corrections leave the filter as it is.
+  const double p = v_[kGyro].kind == FaultKind::kImuBiasDrift && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
+  const double rate = std::max(gyro_rate_err_.norm(), init_drift_.norm());
+  const double s = cfg_.bias_inflation_gain * rate * p;
+  return s * s * dt_s;
+}
+
+double FaultMonitor::accel_bias_variance(double dt_s) const {
+  const double p = v_[kAccel].kind == FaultKind::kImuBiasDrift && v_[kAccel].p >= 0.5 ? v_[kAccel].p : 0.0;
+  const double s = cfg_.bias_inflation_gain * accel_err_.norm() * p;
+  return s * s * dt_s;
+}
+
+}  // namespace vifault::vio

@@ -1,0 +1,96 @@
+#pragma once
+// The fault monitors (vifault/vio/monitor.hpp): per IMU sample a plausibility judgement, per
+// frame the streams' verdicts from the samples since the previous frame, the frame's
+// observations and the filter's corrections, and the mitigation's inputs.
+#include <deque>
+#include <unordered_map>
+
+#include "vifault/core/imu.hpp"
+#include "vifault/core/measurements.hpp"
+#include "vifault/vio/monitor.hpp"
+
+namespace vifault::vio {
+
+class FaultMonitor {
+ public:
+  FaultMonitor(const ResilienceConfig& cfg, const ImuCalib& imu, double imu_noise_scale);
+
+  enum class SampleUse { kKeep, kDrop, kRescale };
+  /// Judges one sample (finite, in range and in order): keep it, leave it out, or (a gain
+  /// fault: the specific force a consistent multiple of gravity's) divide it by `gain`.
+  SampleUse on_imu(const ImuSample& s, double& gain);
+
+  /// The IMU verdicts of the interval ending at the frame time (before propagation).
+  void begin_frame(TimeNs t_ns);
+  /// Multipliers (>= 1) of the IMU white-noise densities for this frame's propagation.
+  double gyro_noise_inflation() const;
+  double accel_noise_inflation() const;
+  /// After the frame's propagation (the inflation for a gain episode is per frame).
+  void frame_propagated();
+
+  /// After the frame's updates: the camera verdicts from the observations, the bias verdicts
+  /// from the updates' corrections in the body frame (dtheta_B [rad], dv_B [m/s]) over dt_s;
+  /// `expected_px`: how far the filter's rotation since the previous frame moved the view [px];
+  /// `clean_imu`: the interval was propagated on IMU samples alone (no fallback, none left out).
+  void end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
+                 const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu);
+  /// Extra variances for the gyro / accel bias blocks at this frame (mitigation).
+  double gyro_bias_variance(double dt_s) const;
+  double accel_bias_variance(double dt_s) const;
+
+  const Verdicts& verdicts() const { return v_; }
+  /// A drift of the gyro bias seen during a rest window at initialization [rad/s^2].
+  void set_initial_gyro_drift(const Vec3& rate) { init_drift_ = rate; }
+
+ private:
+  struct Sensor {  ///< per-sensor state (gyro, accel)
+    Vec3 last_raw = Vec3::Zero();
+    Vec3 last_ok = Vec3::Zero();
+    bool have_raw = false, have_ok = false;
+    int jumps = 0;                 ///< consecutive samples far from last_ok
+    int frozen_run = 0;            ///< consecutive samples equal to the previous one
+    std::deque<Vec3> ok;           ///< last two accepted samples (second differences)
+    std::deque<double> d2;         ///< squared second differences (mean over axes) in the window
+    double d2_sum = 0.0;
+    double sigma = 0.0;            ///< white std per sample of the noise model
+    // Counts since the previous frame.
+    int n_implausible = 0, n_spike = 0, n_frozen = 0, n_clipped = 0;
+    double noise_ratio = 1.0;
+  };
+  struct Correction {
+    Vec3 dtheta, dv;
+    double dt;
+  };
+  void judge_sensor(Sensor& s, const Vec3& x, bool implausible, double spike_thr,
+                    double clip_min, bool& drop);
+  void push_noise(Sensor& s, const Vec3& x);
+  void set(int stream, double p, FaultKind kind, Verdicts& inst) const;
+
+  ResilienceConfig cfg_;
+  double period_s_;
+  Sensor gyro_, accel_;
+  TimeNs last_t_ = 0;
+  bool have_t_ = false;
+  int n_samples_ = 0, n_irregular_ = 0;
+  double max_spacing_s_ = 0.0;
+  TimeNs last_frame_t_ = 0;
+  bool have_frame_ = false;
+  std::size_t noise_n_;
+  std::deque<Correction> corr_;
+  Vec3 gyro_rate_err_ = Vec3::Zero(), accel_err_ = Vec3::Zero();
+  Vec3 init_drift_ = Vec3::Zero();
+  TimeNs init_t_ = 0;
+  bool have_init_t_ = false;
+  // Gain episode: consecutive implausible samples start it; the gain is the mean |a| / g of
+  // its scaled samples; it ends after kGainEndRun samples closer to gain 1.
+  int implausible_run_ = 0;
+  bool gain_active_ = false, gain_in_frame_ = false;
+  double gain_sum_ = 0.0;
+  int gain_n_ = 0, gain_normal_run_ = 0, n_gain_ = 0;
+  std::array<double, 2> obs_level_{0.0, 0.0};
+  std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
+  Verdicts imu_inst_{};
+  Verdicts v_{};
+};
+
+}  // namespace vifault::vio
