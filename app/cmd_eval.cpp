@@ -60,7 +60,7 @@ metrics::EvalOptions build_options(const EvalArgs& a) {
   }
   if (!a.faults.empty())
     for (const auto& w : metrics::read_fault_windows(a.faults)) o.fault_windows.push_back(w);
-  o.validate("vifault eval");
+  metrics::require_valid(o, "vifault eval");
   return o;
 }
 

@@ -142,9 +142,8 @@ std::pair<int, int> parse_shard(const std::string& s) {
   return {static_cast<int>(i), static_cast<int>(n)};
 }
 
-CampaignSpec load_campaign(const fs::path& file) {
-  const Json j = load_json_file(file);
-  const std::string src = file.string();
+CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::path& base_dir) {
+  const std::string& src = source;
   JsonReader r(j, src);
   CampaignSpec spec;
   r.get("name", spec.name);
@@ -160,7 +159,7 @@ CampaignSpec load_campaign(const fs::path& file) {
     sr.finish();
     spec.sequence = *s;
     if (s->contains("path") && !fs::path(path).is_absolute())
-      spec.sequence["path"] = (file.parent_path() / path).lexically_normal().string();
+      spec.sequence["path"] = (base_dir / path).lexically_normal().string();
     // A trajectory file in a simulate config is relative to the campaign file.
     if (s->contains("simulate") && (*s)["simulate"].is_object() &&
         (*s)["simulate"].contains("trajectory") && (*s)["simulate"]["trajectory"].is_object() &&
@@ -169,7 +168,7 @@ CampaignSpec load_campaign(const fs::path& file) {
       const fs::path tf = (*s)["simulate"]["trajectory"]["file"].get<std::string>();
       if (!tf.empty() && !tf.is_absolute())
         spec.sequence["simulate"]["trajectory"]["file"] =
-            fs::absolute(file.parent_path() / tf).lexically_normal().string();
+            fs::absolute(base_dir / tf).lexically_normal().string();
     }
   } else {
     spec.sequence = Json{{"simulate", Json::object()}};
@@ -212,7 +211,7 @@ CampaignSpec load_campaign(const fs::path& file) {
       // A file path is relative to the campaign file; a bare name is a shipped estimator.
       const bool is_file = ref.find('/') != std::string::npos || fs::path(ref).extension() == ".json";
       if (is_file && !fs::path(ref).is_absolute())
-        ref = (file.parent_path() / ref).lexically_normal().string();
+        ref = (base_dir / ref).lexically_normal().string();
       EstimatorSpec est;
       try {
         est = load_estimator(ref);
@@ -287,6 +286,10 @@ CampaignSpec load_campaign(const fs::path& file) {
     spec.runs = std::move(all);
   }
   return spec;
+}
+
+CampaignSpec load_campaign(const fs::path& file) {
+  return parse_campaign(load_json_file(file), file.string(), file.parent_path());
 }
 
 std::string baseline_id(const CampaignSpec& spec, std::size_t estimator) {

@@ -41,7 +41,7 @@ std::vector<std::string> string_list(JsonReader& r, const std::string& key,
 
 }  // namespace
 
-std::vector<std::string> EvalOptions::problems() const {
+std::vector<std::string> EvalOptions::validate() const {
   std::vector<std::string> p;
   auto finite_ge0 = [&](double x, const char* key) {
     if (!std::isfinite(x) || x < 0.0) p.push_back(std::string(key) + " must be a finite number >= 0");
@@ -98,8 +98,8 @@ std::vector<std::string> EvalOptions::problems() const {
   return p;
 }
 
-void EvalOptions::validate(const std::string& source) const {
-  const auto p = problems();
+void require_valid(const EvalOptions& o, const std::string& source) {
+  const auto p = o.validate();
   if (p.empty()) return;
   std::string msg = source + ": invalid evaluation options:";
   for (const auto& s : p) msg += "\n  " + s;
@@ -153,7 +153,7 @@ EvalOptions parse_eval_options(const Json& j, const std::string& source) {
   }
   r.get_enum("convention", o.convention, {"vifault", "evo"});
   r.finish();
-  o.validate(source);
+  require_valid(o, source);
   return o;
 }
 
@@ -185,7 +185,7 @@ Json to_json(const EvalOptions& o) {
 
 Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<StampedPose>& ref,
                     const EvalOptions& opts) {
-  opts.validate("evaluation options");
+  require_valid(opts, "evaluation options");
   if (est.empty()) throw InputError("estimate trajectory is empty");
   if (ref.empty()) throw InputError("reference trajectory is empty");
   Evaluation ev;

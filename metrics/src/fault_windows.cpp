@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <utility>
 
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
@@ -72,6 +73,75 @@ std::vector<FaultWindow> parse_fault_windows(const std::string& text, const std:
 
 std::vector<FaultWindow> read_fault_windows(const std::filesystem::path& file) {
   return parse_fault_windows(read_text_file(file), file.string());
+}
+
+std::vector<StreamFaultWindow> parse_stream_fault_windows(const std::string& text,
+                                                          const std::string& source) {
+  std::istringstream in(text);
+  std::string line;
+  std::size_t lineno = 0;
+  long t_col = -1, stream_col = -1, id_col = -1, type_col = -1;
+  std::size_t min_fields = 0;
+  bool have_header = false;
+  std::map<std::pair<std::string, std::string>, StreamFaultWindow> by_key;
+  while (std::getline(in, line)) {
+    ++lineno;
+    const std::string_view t = trim(line);
+    if (t.empty() || t.front() == '#') continue;
+    const auto f = split_fields(t, ',');
+    const std::string where = source + ":" + std::to_string(lineno);
+    if (!have_header) {
+      for (std::size_t c = 0; c < f.size(); ++c) {
+        if (f[c] == "t_ns") t_col = static_cast<long>(c);
+        if (f[c] == "stream") stream_col = static_cast<long>(c);
+        if (f[c] == "fault_id") id_col = static_cast<long>(c);
+        if (f[c] == "type") type_col = static_cast<long>(c);
+      }
+      if (t_col < 0 || stream_col < 0 || id_col < 0 || type_col < 0)
+        throw InputError(where + ": fault event log header '" + std::string(t) +
+                         "' lacks the column(s)" + (t_col < 0 ? " t_ns" : "") +
+                         (stream_col < 0 ? " stream" : "") + (id_col < 0 ? " fault_id" : "") +
+                         (type_col < 0 ? " type" : "") +
+                         "; expected t_ns,stream,index,fault_id,type,action");
+      min_fields = static_cast<std::size_t>(std::max({t_col, stream_col, id_col, type_col})) + 1;
+      have_header = true;
+      continue;
+    }
+    if (f.size() < min_fields)
+      throw InputError(where + ": expected at least " + std::to_string(min_fields) +
+                       " fields, got " + std::to_string(f.size()));
+    const TimeNs t_ns = parse_int64(f[static_cast<std::size_t>(t_col)], where);
+    const std::string stream(f[static_cast<std::size_t>(stream_col)]);
+    if (stream != "cam0" && stream != "cam1" && stream != "imu")
+      throw InputError(where + ": stream '" + stream + "' is not valid, expected cam0|cam1|imu");
+    const std::string id(f[static_cast<std::size_t>(id_col)]);
+    if (id.empty()) throw InputError(where + ": empty fault_id");
+    const std::string type(f[static_cast<std::size_t>(type_col)]);
+    if (type.empty()) throw InputError(where + ": empty type");
+    auto [it, inserted] = by_key.try_emplace({id, stream});
+    StreamFaultWindow& w = it->second;
+    if (inserted) {
+      w.id = id;
+      w.type = type;
+      w.stream = stream;
+      w.t0_ns = w.t1_ns = t_ns;
+    } else {
+      w.t0_ns = std::min(w.t0_ns, t_ns);
+      w.t1_ns = std::max(w.t1_ns, t_ns);
+    }
+  }
+  if (!have_header)
+    throw InputError(source + ": empty fault event log (expected the header "
+                              "t_ns,stream,index,fault_id,type,action)");
+  std::vector<StreamFaultWindow> out;
+  for (auto& [key, w] : by_key) out.push_back(w);
+  std::stable_sort(out.begin(), out.end(), [](const StreamFaultWindow& a,
+                                              const StreamFaultWindow& b) { return a.t0_ns < b.t0_ns; });
+  return out;
+}
+
+std::vector<StreamFaultWindow> read_stream_fault_windows(const std::filesystem::path& file) {
+  return parse_stream_fault_windows(read_text_file(file), file.string());
 }
 
 std::vector<FaultWindowResult> fault_window_metrics(const std::vector<TimeNs>& t_ns,

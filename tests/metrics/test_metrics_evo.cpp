@@ -322,7 +322,7 @@ TEST_CASE("evo convention: option parsing and the default layout") {
   CHECK(to_json(o).at("convention") == "evo");
   CHECK(parse_eval_options(to_json(o), "t").convention == "evo");
   o.convention = "evo3";
-  CHECK_THROWS_AS(o.validate("t"), InputError);
+  CHECK_THROWS_AS(require_valid(o, "t"), InputError);
   CHECK(parse_align_method("origin", "t") == AlignMethod::origin);
 }
 

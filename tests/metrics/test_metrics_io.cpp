@@ -98,7 +98,7 @@ TEST_CASE("evaluation options: strict JSON, validation lists problems, round tri
   bad.max_dt_s = -1.0;
   bad.rpe_deltas = {"1q"};
   bad.align = {"se3", "se3"};
-  CHECK(bad.problems().size() == 3);
+  CHECK(bad.validate().size() == 3);
   CHECK_THROWS_AS(evaluate({}, make_trajectory(10, 10.0), kDefaults), InputError);
   CHECK_THROWS_AS(evaluate(make_trajectory(10, 10.0), make_trajectory(10, 10.0), bad), InputError);
 }

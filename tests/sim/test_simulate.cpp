@@ -37,7 +37,7 @@ std::map<std::string, std::string> files_of(const fs::path& dir) {
 
 std::string error_of(const Json& j) {
   try {
-    SimulateConfig::from_json(j, "cfg.json");
+    parse_simulate_config(j, "cfg.json");
   } catch (const InputError& e) {
     return e.what();
   }
@@ -73,17 +73,17 @@ TEST_CASE("config: to_json round-trips, defaults fill missing keys") {
   c.trajectory.type = "circle";
   c.imu.gyro.scale = Vec3(1e-3, 0, 0);
   c.render = Json{{"anything", {1, 2, 3}}};
-  const SimulateConfig d = SimulateConfig::from_json(c.to_json(), "rt");
-  CHECK(d.to_json().dump() == c.to_json().dump());
+  const SimulateConfig d = parse_simulate_config(to_json(c), "rt");
+  CHECK(to_json(d).dump() == to_json(c).dump());
   CHECK(d.render["anything"][2] == 3);
-  const SimulateConfig e = SimulateConfig::from_json(Json::object(), "empty");
-  CHECK(e.to_json().dump() == SimulateConfig().to_json().dump());
+  const SimulateConfig e = parse_simulate_config(Json::object(), "empty");
+  CHECK(to_json(e).dump() == to_json(SimulateConfig()).dump());
 }
 
 TEST_CASE("configs/simulate_default.json is the built-in default") {
   const fs::path f = fs::path(VIFAULT_SOURCE_DIR) / "configs" / "simulate_default.json";
   REQUIRE(fs::exists(f));
-  CHECK(SimulateConfig::load(f).to_json().dump() == SimulateConfig().to_json().dump());
+  CHECK(to_json(load_simulate_config(f)).dump() == to_json(SimulateConfig()).dump());
 }
 
 TEST_CASE("config errors name the key") {
@@ -111,7 +111,7 @@ TEST_CASE("config errors name the key") {
   TempDir d("simcfg");
   write_text_file(d.path / "nan.json", "{\n  \"duration_s\": NaN\n}\n");
   try {
-    SimulateConfig::load(d.path / "nan.json");
+    load_simulate_config(d.path / "nan.json");
     FAIL("NaN accepted");
   } catch (const InputError& e) {
     CHECK(std::string(e.what()).find("nan.json:2:") != std::string::npos);
@@ -223,7 +223,7 @@ TEST_CASE("write then read: values round-trip, vifault.json describes the sequen
   CHECK(meta["seed"] == c.seed);
   CHECK(meta["trajectory_seed"] == c.trajectory.seed);
   CHECK(meta["generator_version"] == kSimGeneratorVersion);
-  CHECK(meta["config"].dump() == c.to_json().dump());
+  CHECK(meta["config"].dump() == to_json(c).dump());
   CHECK(meta["content_hash"]["value"] == content_hash(d.path));
   CHECK(fs::is_empty(d.path / "mav0" / "cam0" / "data"));
   // The hash sees any change to the CSVs.

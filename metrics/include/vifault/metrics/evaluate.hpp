@@ -38,10 +38,12 @@ struct EvalOptions {
   std::string convention = "vifault";
 
   /// Lists every problem (empty when valid).
-  std::vector<std::string> problems() const;
-  /// Throws InputError with all problems, prefixed by `source`.
-  void validate(const std::string& source) const;
+  std::vector<std::string> validate() const;
 };
+
+/// Throws InputError with all problems of validate(), prefixed by `source` (the error of
+/// parse_eval_options), for options built in code.
+void require_valid(const EvalOptions& o, const std::string& source);
 
 /// Strict parsing: unknown keys are errors. Keys as the member names; "align_fit" and "fault"
 /// are objects; "fault_windows" is a list of {"id", "type", "t0_ns", "t1_ns"}.

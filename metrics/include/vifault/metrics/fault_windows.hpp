@@ -25,6 +25,25 @@ std::vector<FaultWindow> read_fault_windows(const std::filesystem::path& file);
 /// The same from text; `source` names it in errors.
 std::vector<FaultWindow> parse_fault_windows(const std::string& text, const std::string& source);
 
+/// One fault's activity on one stream of the event log: [first, last] t_ns of that fault's
+/// rows for that stream (inclusive).
+struct StreamFaultWindow {
+  std::string id;
+  std::string type;
+  std::string stream;  ///< cam0 | cam1 | imu
+  TimeNs t0_ns = 0;
+  TimeNs t1_ns = 0;
+};
+
+/// Reads a fault event log as read_fault_windows does, but returns one window per
+/// (fault_id, stream), ordered by start time (ties by id, then stream). The header must hold
+/// `t_ns`, `stream`, `fault_id` and `type`; a stream other than cam0, cam1 or imu, an empty
+/// fault_id or type, a short row or a bad number throws InputError naming file:line.
+std::vector<StreamFaultWindow> read_stream_fault_windows(const std::filesystem::path& file);
+/// The same from text; `source` names it in errors.
+std::vector<StreamFaultWindow> parse_stream_fault_windows(const std::string& text,
+                                                          const std::string& source);
+
 struct FaultWindowOptions {
   double pre_window_s = 5.0;    ///< "before" = mean error over [t0 - pre, t0)
   double post_window_s = 10.0;  ///< "after" = mean error over (t1, t1 + post]
