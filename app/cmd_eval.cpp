@@ -1,10 +1,14 @@
 // vifault eval --est EST --ref REF [--align M ...] [--align-first N | --align-window t0:t1]
 //              [--rpe-delta 1f|0.5s|1m ...] [--all-pairs] [--max-dt S] [--offset S]
 //              [--convention vifault|evo] [--faults EVENTS.csv] [--config OPTIONS.json]
+//              [--detections DETECTIONS.csv [--detection-grace S]]
 //              --out metrics.json [--series errors.csv] [--force]
+// With --detections (and --faults) the --est/--ref pair is optional: without it only the
+// detection section is scored.
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -13,6 +17,7 @@
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/sequence.hpp"
+#include "vifault/metrics/detection.hpp"
 #include "vifault/metrics/evaluate.hpp"
 
 namespace fs = std::filesystem;
@@ -22,12 +27,13 @@ namespace vifault::app {
 namespace {
 
 struct EvalArgs {
-  std::string est, ref, out, series, faults, config, align_window, convention;
+  std::string est, ref, out, series, faults, config, align_window, convention, detections;
   std::vector<std::string> align, rpe_deltas;
   int align_first = 0;
   bool all_pairs = false, force = false;
   double max_dt_s = std::nan(""), offset_s = std::nan(""), growth_window_s = std::nan("");
   double divergence_threshold_m = std::nan("");
+  double detection_grace_s = std::nan("");
 };
 
 void refuse_existing(const std::string& path, bool force, const char* flag) {
@@ -42,6 +48,7 @@ metrics::EvalOptions build_options(const EvalArgs& a) {
   if (!std::isnan(a.offset_s)) o.offset_s = a.offset_s;
   if (!std::isnan(a.growth_window_s)) o.growth_window_s = a.growth_window_s;
   if (!std::isnan(a.divergence_threshold_m)) o.divergence_threshold_m = a.divergence_threshold_m;
+  if (!std::isnan(a.detection_grace_s)) o.detection.grace_s = a.detection_grace_s;
   if (!a.align.empty()) o.align = a.align;
   if (!a.rpe_deltas.empty()) o.rpe_deltas = a.rpe_deltas;
   if (a.all_pairs) o.rpe_all_pairs = true;
@@ -105,13 +112,25 @@ void print_table(const metrics::Evaluation& ev) {
               d.threshold_m);
 }
 
+void print_detection(const metrics::DetectionScore& s) {
+  const auto& o = s.overall;
+  std::printf("detection: %zu of %zu fault windows detected (grace %.3g s), latency median %.1f ms, "
+              "p90 %.1f ms, kind accuracy %.2f\n",
+              o.detected, o.windows, s.options.grace_s, o.latency_ms_median, o.latency_ms_p90,
+              o.kind_accuracy);
+  std::printf("detection: %zu intervals, %zu false alarms (%.2f s) in %.2f s fault-free, "
+              "%.3g per min, precision %.3f\n",
+              s.intervals, s.false_alarms, s.false_alarm_s, s.fault_free_s,
+              s.false_alarms_per_min, s.precision);
+}
+
 }  // namespace
 
 void add_eval_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("eval", "Score an estimated trajectory against a reference (ATE, RPE, fault windows)");
   auto a = std::make_shared<EvalArgs>();
-  cmd->add_option("--est", a->est, "Estimated trajectory (TUM, or EuRoC ground-truth CSV)")->required();
-  cmd->add_option("--ref", a->ref, "Reference trajectory (TUM, or EuRoC ground-truth CSV)")->required();
+  cmd->add_option("--est", a->est, "Estimated trajectory (TUM, or EuRoC ground-truth CSV); required unless --detections");
+  cmd->add_option("--ref", a->ref, "Reference trajectory (TUM, or EuRoC ground-truth CSV); required unless --detections");
   cmd->add_option("--align", a->align, "Alignment(s): none|origin|se3|sim3|posyaw (repeatable; the first drives growth and fault windows; default se3; origin = evo's --align_origin)");
   auto* first = cmd->add_option("--align-first", a->align_first, "Fit the alignment on the first N matched poses only");
   auto* win = cmd->add_option("--align-window", a->align_window, "Fit the alignment on poses in t0:t1 [s after the first reference stamp]");
@@ -128,27 +147,61 @@ void add_eval_command(CLI::App& app, Action& action) {
   cmd->add_option("--growth-window", a->growth_window_s, "Error growth regression window [s] (default 2)");
   cmd->add_option("--divergence-threshold", a->divergence_threshold_m, "Error that counts as divergence [m] (default 10)");
   cmd->add_option("--faults", a->faults, "Fault event log CSV (columns t_ns, fault_id by header)");
+  cmd->add_option("--detections", a->detections,
+                  "Fault monitor output detections.csv to score against --faults (adds the "
+                  "detection section; docs/metrics.md)");
+  cmd->add_option("--detection-grace", a->detection_grace_s,
+                  "Detections up to this long after a fault window still count [s] (default 0.5)");
   cmd->add_option("--config", a->config, "Evaluation options JSON (flags given here override it)");
   cmd->add_option("--out", a->out, "Metrics JSON to write")->required();
   cmd->add_option("--series", a->series, "Per-pose error series CSV to write");
   cmd->add_flag("--force", a->force, "Overwrite existing outputs");
   cmd->callback([a, &action] {
+    if (a->detections.empty()) {
+      if (a->est.empty()) throw CLI::RequiredError("--est");
+      if (a->ref.empty()) throw CLI::RequiredError("--ref");
+    }
     action = [a] {
+      const bool trajectories = !a->est.empty() || !a->ref.empty();
+      if (!a->detections.empty() && a->faults.empty())
+        throw InputError("--detections needs --faults EVENTS.csv (the fault event log it is scored against)");
+      if (trajectories && (a->est.empty() || a->ref.empty()))
+        throw InputError(a->est.empty() ? "--ref needs --est" : "--est needs --ref");
+      if (!trajectories && !a->series.empty())
+        throw InputError("--series needs --est and --ref (detection-only scoring has no error series)");
       refuse_existing(a->out, a->force, "--out");
       refuse_existing(a->series, a->force, "--series");
       const metrics::EvalOptions opts = build_options(*a);
-      const auto est = read_trajectory(a->est);
-      const auto ref = read_trajectory(a->ref);
-      if (est.empty()) throw InputError(a->est + ": no poses");
-      if (ref.empty()) throw InputError(a->ref + ": no poses");
-      const metrics::Evaluation ev = metrics::evaluate(est, ref, opts);
-      Json j = metrics::to_json(ev);
+      std::optional<metrics::DetectionScore> det;
+      if (!a->detections.empty())
+        det = metrics::score_detections(metrics::read_detections(a->detections),
+                                        metrics::read_stream_fault_windows(a->faults),
+                                        opts.detection);
+      std::optional<metrics::Evaluation> ev;
+      Json j;
+      if (trajectories) {
+        const auto est = read_trajectory(a->est);
+        const auto ref = read_trajectory(a->ref);
+        if (est.empty()) throw InputError(a->est + ": no poses");
+        if (ref.empty()) throw InputError(a->ref + ": no poses");
+        ev = metrics::evaluate(est, ref, opts);
+        j = metrics::to_json(*ev);
+      } else {
+        j = Json::object();
+        j["schema"] = "vifault.metrics/1";
+        j["options"] = metrics::to_json(opts);
+      }
       j["inputs"] = {{"est", a->est}, {"ref", a->ref}, {"faults", a->faults}};
+      if (det) {
+        j["inputs"]["detections"] = a->detections;
+        j["detection"] = metrics::to_json(*det);
+      }
       // --out and --series are one output: both or neither.
       std::vector<std::pair<fs::path, std::string>> files{{a->out, j.dump(2) + "\n"}};
-      if (!a->series.empty()) files.emplace_back(a->series, metrics::error_series_csv(ev));
+      if (!a->series.empty()) files.emplace_back(a->series, metrics::error_series_csv(*ev));
       write_text_files(files);
-      print_table(ev);
+      if (ev) print_table(*ev);
+      if (det) print_detection(*det);
       return 0;
     };
   });
