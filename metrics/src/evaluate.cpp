@@ -95,6 +95,7 @@ std::vector<std::string> EvalOptions::validate() const {
   } catch (const InputError& e) {
     p.push_back(e.what());
   }
+  for (const auto& s : detection.validate()) p.push_back("detection." + s);
   return p;
 }
 
@@ -152,6 +153,7 @@ EvalOptions parse_eval_options(const Json& j, const std::string& source) {
     }
   }
   r.get_enum("convention", o.convention, {"vifault", "evo"});
+  if (const Json* d = r.raw("detection")) o.detection = parse_detection_score_options(*d, source, "detection");
   r.finish();
   require_valid(o, source);
   return o;
@@ -180,6 +182,7 @@ Json to_json(const EvalOptions& o) {
     w.push_back({{"id", f.id}, {"type", f.type}, {"t0_ns", f.t0_ns}, {"t1_ns", f.t1_ns}});
   j["fault_windows"] = w;
   if (o.convention != "vifault") j["convention"] = o.convention;
+  if (to_json(o.detection) != to_json(DetectionScoreOptions{})) j["detection"] = to_json(o.detection);
   return j;
 }
 

@@ -8,6 +8,7 @@
 #include "vifault/core/sequence.hpp"
 #include "vifault/metrics/alignment.hpp"
 #include "vifault/metrics/association.hpp"
+#include "vifault/metrics/detection.hpp"
 #include "vifault/metrics/errors.hpp"
 #include "vifault/metrics/fault_windows.hpp"
 #include "vifault/metrics/stats.hpp"
@@ -36,6 +37,8 @@ struct EvalOptions {
   /// "vifault" (default) | "evo": see Convention. Under "evo" the RPE is taken on the estimate
   /// aligned by align[0], as `evo_rpe` with the matching alignment flag.
   std::string convention = "vifault";
+  /// Scoring of a detections.csv against the fault log (used only when one is given).
+  DetectionScoreOptions detection;
 
   /// Lists every problem (empty when valid).
   std::vector<std::string> validate() const;
@@ -49,7 +52,7 @@ void require_valid(const EvalOptions& o, const std::string& source);
 /// are objects; "fault_windows" is a list of {"id", "type", "t0_ns", "t1_ns"}.
 EvalOptions parse_eval_options(const Json& j, const std::string& source);
 /// "convention" is written only when it is not the default, so that default outputs keep the
-/// layout they always had.
+/// layout they always had; so is "detection", only when it differs from the defaults.
 Json to_json(const EvalOptions& o);
 
 struct AteResult {
