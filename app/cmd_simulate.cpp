@@ -82,7 +82,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
         if (!j["render"].is_object()) throw InputError(source + ": key 'render': expected an object");
         j["render"]["depth"] = true;
       }
-      const sim::SimulateConfig cfg = sim::SimulateConfig::from_json(j, source, base);
+      const sim::SimulateConfig cfg = sim::parse_simulate_config(j, source, base);
 
       // Everything that can fail on the input fails here, before the output folder exists.
       const auto traj = sim::make_trajectory(cfg);
@@ -95,7 +95,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
       wo.progress = [&progress](std::size_t done, std::size_t) { progress.update(done); };
       sim::write_sequence(out.path(), seq, cfg, wo);
       progress.finish();
-      write_text_file(out.path() / "simulate_config.json", cfg.to_json().dump(2) + "\n");
+      write_text_file(out.path() / "simulate_config.json", to_json(cfg).dump(2) + "\n");
       out.commit();
       std::printf("simulate: %s: %zu IMU samples, %zu stereo frames (%s), %.1f s of %s\n",
                   a->out.c_str(), seq.imu.size(), seq.cam0.t_ns.size(),

@@ -14,7 +14,7 @@ RunConfig parse_run_config(const Json& j, const std::string& source) {
   RunConfig c;
   JsonReader r(j, source);
   if (const Json* fe = r.raw("frontend"))
-    c.frontend = vio::frontend_config_from_json(*fe, source + " frontend");
+    c.frontend = vio::parse_frontend_config(*fe, source + " frontend");
   if (const Json* m = r.raw("msckf")) c.msckf = vio::parse_msckf_config(*m, source + " msckf");
   if (const Json* f = r.raw("feature_sim"))
     c.feature_sim = sim::parse_feature_sim_config(*f, source + " feature_sim");

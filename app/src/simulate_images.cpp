@@ -16,7 +16,7 @@ sim::ImageCallback simulate_image_source(const sim::SimulateConfig& cfg, const S
 sim::ImageCallback simulate_image_source(const sim::SimulateConfig& cfg, const Sequence& seq,
                                          bool want_images) {
   if (!want_images) return {};
-  const auto rcfg = render::RenderConfig::from_json(cfg.render, "simulate config: key 'render'");
+  const auto rcfg = render::parse_render_config(cfg.render, "simulate config: key 'render'");
   auto renderer = std::make_shared<render::StereoRenderer>(rcfg, seq.cam0.calib, seq.cam1.calib);
   const std::uint64_t seed = cfg.seed;
   return [renderer, seed](std::size_t i, TimeNs t_ns, const Pose& T_W_B, sim::StereoFrame& out) {

@@ -53,7 +53,7 @@ std::vector<std::string> RenderConfig::validate() const {
   return p;
 }
 
-RenderConfig RenderConfig::from_json(const Json& j, const std::string& source) {
+RenderConfig parse_render_config(const Json& j, const std::string& source) {
   RenderConfig c;
   JsonReader r(j, source);
   r.get_enum("backend", c.backend, {"osmesa", "egl"});
@@ -81,23 +81,23 @@ RenderConfig RenderConfig::from_json(const Json& j, const std::string& source) {
   return c;
 }
 
-Json RenderConfig::to_json() const {
+Json to_json(const RenderConfig& c) {
   Json j;
-  j["backend"] = backend;
-  j["scene"] = scene;
-  j["pinhole_scale"] = pinhole_scale;
-  j["msaa_samples"] = msaa_samples;
-  j["warp_samples"] = warp_samples;
-  j["exposure_s"] = exposure_s;
-  j["gain"] = gain;
-  j["vignetting"] = vignetting;
-  j["noise"] = noise;
-  j["electrons_per_dn"] = electrons_per_dn;
-  j["read_noise_dn"] = read_noise_dn;
-  j["motion_blur_subframes"] = motion_blur_subframes;
-  j["depth"] = depth;
-  j["near_m"] = near_m;
-  j["far_m"] = far_m;
+  j["backend"] = c.backend;
+  j["scene"] = c.scene;
+  j["pinhole_scale"] = c.pinhole_scale;
+  j["msaa_samples"] = c.msaa_samples;
+  j["warp_samples"] = c.warp_samples;
+  j["exposure_s"] = c.exposure_s;
+  j["gain"] = c.gain;
+  j["vignetting"] = c.vignetting;
+  j["noise"] = c.noise;
+  j["electrons_per_dn"] = c.electrons_per_dn;
+  j["read_noise_dn"] = c.read_noise_dn;
+  j["motion_blur_subframes"] = c.motion_blur_subframes;
+  j["depth"] = c.depth;
+  j["near_m"] = c.near_m;
+  j["far_m"] = c.far_m;
   return j;
 }
 

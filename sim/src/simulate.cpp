@@ -66,7 +66,7 @@ std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
 }
 
 Sequence simulate_sequence(const SimulateConfig& cfg) {
-  cfg.validate();
+  require_valid(cfg);
   const auto traj = make_trajectory(cfg);
   return simulate_sequence(cfg, *traj);
 }
@@ -269,7 +269,7 @@ void write_sequence(const fs::path& dir, const Sequence& seq, const SimulateConf
   meta["has_depth"] = with_depth;
   meta["imu_samples"] = seq.imu.size();
   meta["camera_frames"] = nf;
-  meta["config"] = cfg.to_json();
+  meta["config"] = to_json(cfg);
   if (cfg.trajectory.type == "file") {
     // The fit is deterministic: refitting gives the trajectory the sequence was sampled from.
     const auto traj = make_trajectory(cfg);

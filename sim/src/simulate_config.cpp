@@ -57,8 +57,8 @@ Json triad_json(const TriadModel& t) {
 
 }  // namespace
 
-SimulateConfig SimulateConfig::from_json(const Json& j, const std::string& source,
-                                         const std::filesystem::path& base_dir) {
+SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
+                                     const std::filesystem::path& base_dir) {
   SimulateConfig c;
   JsonReader r(j, source);
   r.get_in("duration_s", c.duration_s, 1e-3, 7.0 * 86400.0);
@@ -156,20 +156,20 @@ SimulateConfig SimulateConfig::from_json(const Json& j, const std::string& sourc
     c.render = *rj;
   }
   r.finish();
-  c.validate(source);
+  require_valid(c, source);
   return c;
 }
 
-SimulateConfig SimulateConfig::load(const std::filesystem::path& file) {
-  return from_json(load_json_file(file), file.string(), file.parent_path());
+SimulateConfig load_simulate_config(const std::filesystem::path& file) {
+  return parse_simulate_config(load_json_file(file), file.string(), file.parent_path());
 }
 
-Json SimulateConfig::to_json() const {
+Json to_json(const SimulateConfig& c) {
   Json j;
-  j["duration_s"] = duration_s;
-  j["seed"] = seed;
-  j["start_time_ns"] = start_time_ns;
-  const TrajectoryConfig& tc = trajectory;
+  j["duration_s"] = c.duration_s;
+  j["seed"] = c.seed;
+  j["start_time_ns"] = c.start_time_ns;
+  const TrajectoryConfig& tc = c.trajectory;
   const XrWalkParams& w = tc.xr_walk;
   Json t;
   t["type"] = tc.type;
@@ -203,24 +203,24 @@ Json SimulateConfig::to_json() const {
   t["static"] = {{"position_m", vec3_json(tc.static_position_m)}, {"yaw_deg", tc.static_yaw_deg}};
   j["trajectory"] = t;
   Json m;
-  m["rate_hz"] = imu.rate_hz;
-  m["noise"] = {{"gyro_noise_density", imu.noise.gyro_noise_density},
-                {"gyro_random_walk", imu.noise.gyro_random_walk},
-                {"accel_noise_density", imu.noise.accel_noise_density},
-                {"accel_random_walk", imu.noise.accel_random_walk}};
-  m["white_noise"] = imu.white_noise;
-  m["bias_walk"] = imu.bias_walk;
-  m["gyro"] = triad_json(imu.gyro);
-  m["accel"] = triad_json(imu.accel);
+  m["rate_hz"] = c.imu.rate_hz;
+  m["noise"] = {{"gyro_noise_density", c.imu.noise.gyro_noise_density},
+                {"gyro_random_walk", c.imu.noise.gyro_random_walk},
+                {"accel_noise_density", c.imu.noise.accel_noise_density},
+                {"accel_random_walk", c.imu.noise.accel_random_walk}};
+  m["white_noise"] = c.imu.white_noise;
+  m["bias_walk"] = c.imu.bias_walk;
+  m["gyro"] = triad_json(c.imu.gyro);
+  m["accel"] = triad_json(c.imu.accel);
   j["imu"] = m;
-  j["camera"] = {{"rate_hz", camera_rate_hz}};
-  j["render"] = render;
+  j["camera"] = {{"rate_hz", c.camera_rate_hz}};
+  j["render"] = c.render;
   return j;
 }
 
-void SimulateConfig::validate(const std::string& source) const {
-  std::string problems;
-  auto add = [&](const std::string& s) { problems += "\n  " + s; };
+std::vector<std::string> SimulateConfig::validate() const {
+  std::vector<std::string> problems;
+  auto add = [&](const std::string& s) { problems.push_back(s); };
   const XrWalkParams& w = trajectory.xr_walk;
   for (int i = 0; i < 3; ++i)
     if (!(w.box_min_m[i] < w.box_max_m[i]))
@@ -249,7 +249,15 @@ void SimulateConfig::validate(const std::string& source) const {
       add("key 'camera.rate_hz' must divide 'imu.rate_hz' (camera times are IMU times)");
   }
   if (!(duration_s > 0.0)) add("key 'duration_s' must be > 0");
-  if (!problems.empty()) throw InputError(source + ": invalid simulate config:" + problems);
+  return problems;
+}
+
+void require_valid(const SimulateConfig& c, const std::string& source) {
+  const auto problems = c.validate();
+  if (problems.empty()) return;
+  std::string msg = source + ": invalid simulate config:";
+  for (const auto& s : problems) msg += "\n  " + s;
+  throw InputError(msg);
 }
 
 }  // namespace vifault::sim

@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
       cfg.trajectory.type = "file";
       cfg.trajectory.file = argv[4];
     }
-    cfg.validate("e2e_box_sequence");
+    vifault::sim::require_valid(cfg, "e2e_box_sequence");
     const auto seq = vifault::e2e::write_box_room_sequence(argv[1], cfg);
     std::printf("%zu frames\n", seq.cam0.t_ns.size());
   } catch (const std::exception& e) {

@@ -1,4 +1,4 @@
-// libFuzzer harness: JSON text -> parse_json_text -> SimulateConfig::from_json (the strict
+// libFuzzer harness: JSON text -> parse_json_text -> sim::parse_simulate_config (the strict
 // JsonReader). An accepted config must round-trip through to_json().
 #include <cstdlib>
 
@@ -9,9 +9,9 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   vifault::fuzz::expect_input_error_only([&] {
     const vifault::Json j = vifault::parse_json_text(vifault::fuzz::as_text(data, size), "fuzz.json");
-    const auto c = vifault::sim::SimulateConfig::from_json(j, "fuzz.json");
+    const auto c = vifault::sim::parse_simulate_config(j, "fuzz.json");
     try {
-      (void)vifault::sim::SimulateConfig::from_json(c.to_json(), "effective config");
+      (void)vifault::sim::parse_simulate_config(to_json(c), "effective config");
     } catch (const vifault::InputError&) {
       std::abort();  // the effective config of an accepted config must parse again
     }

@@ -69,9 +69,9 @@ TEST_CASE("scene errors are InputError naming the file") {
   cfg.msaa_samples = 3;
   CHECK_THROWS_AS(render::StereoRenderer(cfg, test::marker_scene(), euroc_cam0(), euroc_cam1()),
                   InputError);
-  CHECK_THROWS_AS(render::RenderConfig::from_json(parse_json_text("{\"backend\": \"vulkan\"}", "t"),
-                                                  "t"),
-                  InputError);
-  CHECK_THROWS_AS(render::RenderConfig::from_json(parse_json_text("{\"nosie\": true}", "t"), "t"),
+  CHECK_THROWS_AS(
+      render::parse_render_config(parse_json_text("{\"backend\": \"vulkan\"}", "t"), "t"),
+      InputError);
+  CHECK_THROWS_AS(render::parse_render_config(parse_json_text("{\"nosie\": true}", "t"), "t"),
                   InputError);
 }

@@ -454,13 +454,13 @@ TEST_CASE("file trajectory: vifault.json reports the fit and its residual") {
   CHECK(f["max_rotation_deg"] == doctest::Approx(r.max_rotation_deg));
   CHECK(meta["config"]["trajectory"]["fit"]["rotation_noise_deg"] == doctest::Approx(0.01));
   // The effective config round-trips, fit options included.
-  CHECK(SimulateConfig::from_json(meta["config"], "meta").to_json().dump() == c.to_json().dump());
+  CHECK(to_json(parse_simulate_config(meta["config"], "meta")).dump() == to_json(c).dump());
 }
 
 TEST_CASE("file trajectory: bad fit options name the key") {
   auto error_of = [](const Json& fit) {
     try {
-      SimulateConfig::from_json(Json{{"trajectory", {{"fit", fit}}}}, "cfg.json");
+      parse_simulate_config(Json{{"trajectory", {{"fit", fit}}}}, "cfg.json");
     } catch (const InputError& e) {
       return std::string(e.what());
     }

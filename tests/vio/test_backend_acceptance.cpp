@@ -224,7 +224,7 @@ TEST_CASE("diag: acceptance with overrides from the environment") {
   const char* vary_env = std::getenv("VIFAULT_ACCEPTANCE_VARY_IMU");
   p.vary_imu = vary_env && std::string(vary_env) == "1";
   if (const char* sim_env = std::getenv("VIFAULT_ACCEPTANCE_SIM"))
-    p.sim = sim::SimulateConfig::from_json(parse_json_text(sim_env, "VIFAULT_ACCEPTANCE_SIM"),
+    p.sim = sim::parse_simulate_config(parse_json_text(sim_env, "VIFAULT_ACCEPTANCE_SIM"),
                                            "VIFAULT_ACCEPTANCE_SIM");
   p.features = env_config<sim::FeatureSimConfig>("VIFAULT_ACCEPTANCE_FEATURES",
                                                  sim::parse_feature_sim_config);

@@ -12,9 +12,9 @@ using vifault::vio::FrontendConfig;
 
 TEST_CASE("frontend config: defaults are valid and round-trip through JSON") {
   const FrontendConfig d;
-  CHECK(d.problems().empty());
+  CHECK(d.validate().empty());
   const Json j = vio::to_json(d);
-  const FrontendConfig c = vio::frontend_config_from_json(j, "t.json");
+  const FrontendConfig c = vio::parse_frontend_config(j, "t.json");
   CHECK(vio::to_json(c) == j);
   CHECK(c.max_features == 200);
   CHECK(c.pyramid_levels == 3);
@@ -22,7 +22,7 @@ TEST_CASE("frontend config: defaults are valid and round-trip through JSON") {
 
 TEST_CASE("frontend config: strict parsing names the key") {
   auto parse = [](const std::string& text) {
-    return vio::frontend_config_from_json(parse_json_text(text, "f.json"), "f.json");
+    return vio::parse_frontend_config(parse_json_text(text, "f.json"), "f.json");
   };
   CHECK(parse(R"({"max_features": 150, "equalize": "clahe"})").max_features == 150);
   auto msg = [&](const std::string& text) {

@@ -6,7 +6,7 @@
 
 namespace vifault::vio {
 
-std::vector<std::string> FrontendConfig::problems() const {
+std::vector<std::string> FrontendConfig::validate() const {
   std::vector<std::string> p;
   auto need = [&p](bool ok, const std::string& what) {
     if (!ok) p.push_back(what);
@@ -46,15 +46,16 @@ std::vector<std::string> FrontendConfig::problems() const {
   return p;
 }
 
-void FrontendConfig::validate(const std::string& source) const {
-  const auto p = problems();
+void require_valid(const FrontendConfig& c, const std::string& source) {
+  const auto p = c.validate();
   if (p.empty()) return;
   std::string msg = source + ": invalid frontend config:";
   for (const auto& s : p) msg += "\n  " + s;
   throw InputError(msg);
 }
 
-FrontendConfig read_frontend_config(JsonReader& r) {
+FrontendConfig parse_frontend_config(const Json& j, const std::string& source) {
+  JsonReader r(j, source);
   FrontendConfig c;
   r.get_enum("detector", c.detector, {"fast", "gftt"});
   r.get_in("max_features", c.max_features, 1, 5000);
@@ -88,18 +89,8 @@ FrontendConfig read_frontend_config(JsonReader& r) {
   r.get("blank_as_missing", c.blank_as_missing);
   r.get("frozen_as_missing", c.frozen_as_missing);
   r.finish();
-  const auto p = c.problems();
-  if (!p.empty()) {
-    std::string msg = r.source() + ": invalid frontend config:";
-    for (const auto& s : p) msg += "\n  " + s;
-    throw InputError(msg);
-  }
+  require_valid(c, source);
   return c;
-}
-
-FrontendConfig frontend_config_from_json(const Json& j, const std::string& source) {
-  JsonReader r(j, source);
-  return read_frontend_config(r);
 }
 
 Json to_json(const FrontendConfig& c) {

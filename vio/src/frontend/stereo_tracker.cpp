@@ -31,7 +31,7 @@ Mat3 camera_rotation_from_body(const Mat3& R_Bk_Br, const Pose& T_B_C) {
 StereoTracker::StereoTracker(const FrontendConfig& config, const CameraCalib& cam0,
                              const CameraCalib& cam1)
     : cfg_(config) {
-  cfg_.validate();
+  require_valid(cfg_);
   cam_[0] = cam0;
   cam_[1] = cam1;
   for (int c = 0; c < 2; ++c) {

@@ -45,7 +45,12 @@ struct CampaignSpec {
   std::vector<CampaignRun> runs;
 };
 
-/// Parses and validates a campaign file (strict: unknown keys are errors naming the key).
+/// Parses and validates a campaign (strict: unknown keys are errors naming `source` and the
+/// key). Relative sequence paths, trajectory files and estimator files are resolved against
+/// `base_dir`.
+CampaignSpec parse_campaign(const Json& j, const std::string& source,
+                            const std::filesystem::path& base_dir);
+/// parse_campaign of a campaign file, relative paths resolved against its folder.
 CampaignSpec load_campaign(const std::filesystem::path& file);
 
 struct CampaignOptions {

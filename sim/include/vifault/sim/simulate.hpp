@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -43,16 +44,22 @@ struct SimulateConfig {
   double camera_rate_hz = 20.0;  ///< must divide the IMU rate (camera times are IMU times)
   Json render = Json::object();  ///< passed through to the renderer untouched
 
-  /// Strict parse: unknown keys, wrong types and bad values throw InputError naming `source`
-  /// and the key. Relative trajectory files are resolved against `base_dir` when given.
-  static SimulateConfig from_json(const Json& j, const std::string& source,
-                                  const std::filesystem::path& base_dir = {});
-  static SimulateConfig load(const std::filesystem::path& file);
-  /// The effective config (every key, defaults included); from_json(to_json()) round-trips.
-  Json to_json() const;
-  /// Throws InputError listing every problem (prefixed with `source`).
-  void validate(const std::string& source = "config") const;
+  /// Every problem of the values (cross-field checks included), empty if valid.
+  std::vector<std::string> validate() const;
 };
+
+/// Strict parse: unknown keys, wrong types and bad values throw InputError naming `source`
+/// and the key; then validates (InputError listing every problem). Relative trajectory files
+/// are resolved against `base_dir` when given.
+SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
+                                     const std::filesystem::path& base_dir = {});
+/// parse_simulate_config of a file, relative trajectory files resolved against its folder.
+SimulateConfig load_simulate_config(const std::filesystem::path& file);
+/// The effective config (every key, defaults included); parse_simulate_config round-trips it.
+Json to_json(const SimulateConfig& c);
+/// Throws the InputError of parse_simulate_config (prefixed with `source`) for a config built
+/// in code that validate() finds problems with.
+void require_valid(const SimulateConfig& c, const std::string& source = "config");
 
 /// The trajectory of a config (duration from cfg.duration_s). InputError for a missing or
 /// malformed trajectory file, or one shorter than duration_s.

@@ -57,15 +57,16 @@ struct FrontendConfig {
   bool frozen_as_missing = true;   ///< treat a frozen (repeated) frame like a missing one
 
   /// Every problem with the values (empty if valid); cross-field checks included.
-  std::vector<std::string> problems() const;
-  /// Throws InputError naming `source` and listing every problem.
-  void validate(const std::string& source = "frontend config") const;
+  std::vector<std::string> validate() const;
 };
 
-/// Reads a FrontendConfig from `r` (keys as the members), calls r.finish() and validates.
-FrontendConfig read_frontend_config(JsonReader& r);
-FrontendConfig frontend_config_from_json(const Json& j, const std::string& source);
+/// Parses `j` strictly (keys as the members; unknown keys throw InputError naming `source` and
+/// the key), then validates; throws InputError naming `source` and listing every problem.
+FrontendConfig parse_frontend_config(const Json& j, const std::string& source);
 Json to_json(const FrontendConfig& c);
+/// Throws the InputError of parse_frontend_config for a config built in code that validate()
+/// finds problems with.
+void require_valid(const FrontendConfig& c, const std::string& source = "frontend config");
 
 /// What the frontend saw at one stereo frame (for the health output).
 struct FrontendStats {
