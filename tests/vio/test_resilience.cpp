@@ -1,0 +1,405 @@
+// The fault monitors (vifault/vio/monitor.hpp) on synthetic streams with a fixed seed: each
+// fires on its fault and stays silent on the same stream without it; the detections file; and
+// end to end, an imu_scale x5 burst detected and, with mitigation, kept to centimetres.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "sequence_util.hpp"
+#include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/faults/plan.hpp"
+#include "vifault/metrics/evaluate.hpp"
+#include "vifault/vio/config.hpp"
+#include "vifault/vio/monitor.hpp"
+#include "../../vio/src/msckf/fault_monitor.hpp"
+#include "../../vio/src/msckf/init.hpp"
+
+using namespace vifault;
+using vio::FaultKind;
+using Use = vio::FaultMonitor::SampleUse;
+
+namespace {
+
+constexpr int kGyro = 2, kAccel = 3;
+constexpr TimeNs kT0 = 1'000'000'000'000LL;
+
+/// A moving IMU stream at 200 Hz with the default noise model (fixed seed).
+struct Stream {
+  std::vector<ImuSample> s;
+  explicit Stream(double duration_s, unsigned seed = 3) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0.0, 1.0);
+    const ImuNoise noise;
+    const double sw = noise.gyro_noise_density * std::sqrt(200.0);
+    const double sa = noise.accel_noise_density * std::sqrt(200.0);
+    for (int i = 0; i < static_cast<int>(duration_s * 200.0); ++i) {
+      const double t = i / 200.0;
+      ImuSample x;
+      x.t_ns = kT0 + static_cast<TimeNs>(i) * 5'000'000LL;
+      x.omega_B = Vec3(0.4 * std::sin(2.0 * t), 0.3 * std::cos(1.5 * t), 0.5 * std::sin(t));
+      x.a_B = Vec3(1.5 * std::sin(3.0 * t), 1.0 * std::cos(2.0 * t), kGravity + 0.5 * std::sin(t));
+      for (int k = 0; k < 3; ++k) {
+        x.omega_B[k] += sw * n(rng);
+        x.a_B[k] += sa * n(rng);
+      }
+      s.push_back(x);
+    }
+  }
+  /// Samples with t in [t0, t1) [s from the start].
+  void each(double t0, double t1, const std::function<void(ImuSample&)>& f) {
+    for (auto& x : s) {
+      const double t = ns_to_s(x.t_ns - kT0);
+      if (t >= t0 && t < t1) f(x);
+    }
+  }
+};
+
+struct Trace {
+  std::vector<double> t;            ///< frame times [s from the start]
+  std::vector<vio::Verdicts> v;
+  std::vector<Use> use;             ///< per sample fed
+  std::vector<double> gain;
+  /// First frame time at or after t0 where `stream` has p >= 0.5 with `kind`; NaN if none.
+  double first(int stream, FaultKind kind, double t0 = 0.0) const {
+    for (std::size_t i = 0; i < t.size(); ++i)
+      if (t[i] >= t0 && v[i][stream].p >= 0.5 && v[i][stream].kind == kind) return t[i];
+    return NAN;
+  }
+  double max_p(int stream) const {
+    double m = 0.0;
+    for (const auto& x : v) m = std::max(m, x[stream].p);
+    return m;
+  }
+};
+
+/// Feeds the samples and 20 Hz frames without observations through a monitor.
+Trace run_imu(const std::vector<ImuSample>& samples, double duration_s,
+              const vio::ResilienceConfig& cfg = {}) {
+  vio::FaultMonitor m(cfg, ImuCalib{}, 1.0);
+  Trace tr;
+  std::size_t k = 0;
+  for (int i = 1; i <= static_cast<int>(duration_s * 20.0); ++i) {
+    const TimeNs tf = kT0 + static_cast<TimeNs>(i) * 50'000'000LL;
+    for (; k < samples.size() && samples[k].t_ns <= tf; ++k) {
+      double g = 1.0;
+      tr.use.push_back(m.on_imu(samples[k], g));
+      tr.gain.push_back(g);
+    }
+    m.begin_frame(tf);
+    m.frame_propagated();
+    FrameObservations f;
+    f.t_ns = tf;
+    m.end_frame(f, false, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true);
+    tr.t.push_back(ns_to_s(tf - kT0));
+    tr.v.push_back(m.verdicts());
+  }
+  return tr;
+}
+
+}  // namespace
+
+TEST_CASE("monitor: a clean moving IMU stream raises nothing") {
+  Stream st(8.0);
+  const Trace tr = run_imu(st.s, 8.0);
+  CHECK(tr.max_p(kGyro) < 0.5);
+  CHECK(tr.max_p(kAccel) < 0.5);
+  for (const Use u : tr.use) REQUIRE(u == Use::kKeep);
+}
+
+TEST_CASE("monitor: imu_scale x5 is a gain episode: detected within a frame, divided out") {
+  Stream st(6.0);
+  st.each(2.0, 3.0, [](ImuSample& x) {
+    x.omega_B *= 5.0;
+    x.a_B *= 5.0;
+  });
+  const Trace tr = run_imu(st.s, 6.0);
+  const double t = tr.first(kAccel, FaultKind::kImuScale, 1.9);
+  REQUIRE(std::isfinite(t));
+  CHECK(t - 2.0 <= 0.05 + 1e-9);
+  CHECK(tr.first(kAccel, FaultKind::kImuScale) >= 2.0);  // nothing before the fault
+  // Samples 400..599 are the scaled ones: the first two are left out (the episode needs two
+  // implausible samples), the rest rescaled with a gain near 5.
+  int rescaled = 0;
+  for (std::size_t i = 402; i < 600; ++i) {
+    if (tr.use[i] == Use::kRescale) {
+      ++rescaled;
+      CHECK(std::abs(tr.gain[i] - 5.0) < 0.5);
+    }
+  }
+  CHECK(rescaled >= 190);
+  for (std::size_t i = 650; i < tr.use.size(); ++i) REQUIRE(tr.use[i] == Use::kKeep);
+  // Cleared within half a second of the end.
+  CHECK(tr.v[static_cast<std::size_t>(3.5 * 20) - 1][kAccel].p < 0.5);
+}
+
+TEST_CASE("monitor: freeze, dropout, spike, clipping, noise and jitter each named right") {
+  SUBCASE("imu_freeze") {
+    Stream st(4.0);
+    const ImuSample held = st.s[400];
+    st.each(2.0, 2.5, [&](ImuSample& x) {
+      x.omega_B = held.omega_B;
+      x.a_B = held.a_B;
+    });
+    const Trace tr = run_imu(st.s, 4.0);
+    CHECK(tr.first(kGyro, FaultKind::kImuFreeze) == doctest::Approx(2.05));
+    CHECK(tr.first(kAccel, FaultKind::kImuFreeze) == doctest::Approx(2.05));
+  }
+  SUBCASE("imu_dropout") {
+    Stream st(4.0);
+    std::vector<ImuSample> kept;
+    for (const auto& x : st.s)
+      if (!(x.t_ns >= kT0 + s_to_ns(2.0) && x.t_ns < kT0 + s_to_ns(2.5))) kept.push_back(x);
+    const Trace tr = run_imu(kept, 4.0);
+    CHECK(tr.first(kGyro, FaultKind::kImuDropout) == doctest::Approx(2.05));
+    CHECK(tr.first(kAccel, FaultKind::kImuDropout) <= 2.05 + 1e-9);
+  }
+  SUBCASE("imu_spike: one sample out, left out") {
+    Stream st(4.0);
+    st.s[410].omega_B += Vec3(1.0, 0.0, 0.0);
+    const Trace tr = run_imu(st.s, 4.0);
+    CHECK(tr.first(kGyro, FaultKind::kImuSpike) == doctest::Approx(2.05));  // sample at 2.05 s
+    CHECK(tr.use[410] == Use::kDrop);
+    CHECK(tr.use[411] == Use::kKeep);
+    CHECK(tr.max_p(kAccel) < 0.5);
+  }
+  SUBCASE("imu_saturation") {
+    // A faster turn about x (noise unchanged), clipped at 0.6 rad/s, against the same unclipped.
+    auto turn = [](ImuSample& x) {
+      x.omega_B.x() += 0.8 * std::sin(2.0 * ns_to_s(x.t_ns - kT0));
+    };
+    Stream st(4.0), clean(4.0);
+    st.each(0.0, 4.0, [&](ImuSample& x) {
+      turn(x);
+      x.omega_B.x() = std::clamp(x.omega_B.x(), -0.6, 0.6);
+    });
+    clean.each(0.0, 4.0, turn);
+    const Trace tr = run_imu(st.s, 4.0);
+    CHECK(std::isfinite(tr.first(kGyro, FaultKind::kImuSaturation)));
+    CHECK(run_imu(clean.s, 4.0).max_p(kGyro) < 0.5);
+  }
+  SUBCASE("imu_noise x5 within 200 ms") {
+    Stream st(5.0);
+    std::mt19937 rng(9);
+    std::normal_distribution<double> n(0.0, 1.0);
+    const ImuNoise noise;
+    const double extra = std::sqrt(24.0);  // total std 5x
+    st.each(2.0, 3.0, [&](ImuSample& x) {
+      for (int k = 0; k < 3; ++k) {
+        x.omega_B[k] += extra * noise.gyro_noise_density * std::sqrt(200.0) * n(rng);
+        x.a_B[k] += extra * noise.accel_noise_density * std::sqrt(200.0) * n(rng);
+      }
+    });
+    const Trace tr = run_imu(st.s, 5.0);
+    const double t = tr.first(kGyro, FaultKind::kImuNoise);
+    REQUIRE(std::isfinite(t));
+    CHECK(t >= 2.0);
+    CHECK(t - 2.0 <= 0.2);
+    CHECK(tr.first(kAccel, FaultKind::kImuNoise) - 2.0 <= 0.2);
+    CHECK(tr.v[static_cast<std::size_t>(3.6 * 20) - 1][kGyro].p < 0.5);  // cleared after 0.6 s
+  }
+  SUBCASE("imu_jitter") {
+    Stream st(4.0);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n(0.0, 0.5e-3);
+    TimeNs last = 0;
+    for (auto& x : st.s) {
+      if (x.t_ns >= kT0 + s_to_ns(2.0)) x.t_ns += static_cast<TimeNs>(n(rng) * 1e9);
+      x.t_ns = std::max(x.t_ns, last + 1);
+      last = x.t_ns;
+    }
+    const Trace tr = run_imu(st.s, 4.0);
+    CHECK(tr.first(kGyro, FaultKind::kImuJitter) <= 2.1);
+    CHECK(tr.first(kGyro, FaultKind::kImuJitter) >= 2.0);
+  }
+}
+
+TEST_CASE("monitor: cameras: a drop, an occlusion and a freeze on one camera; rest hides a freeze") {
+  vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
+  auto frame = [&](int i, int n0, int n1, bool frozen1, double expected_px) {
+    FrameObservations f;
+    f.t_ns = kT0 + i * 50'000'000LL;
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < (c == 0 ? n0 : n1); ++j) {
+        FeatureObservation o;
+        o.id = static_cast<std::uint64_t>(j);
+        o.cam = c;
+        const double shift = (c == 1 && frozen1) ? 0.0 : 3.0 * i;
+        o.uv = Vec2(100.0 + 5.0 * j + shift, 200.0);
+        f.obs.push_back(o);
+      }
+    m.begin_frame(f.t_ns);
+    m.frame_propagated();
+    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, expected_px, true);
+    return m.verdicts();
+  };
+  for (int i = 1; i <= 20; ++i) {
+    const auto v = frame(i, 60, 60, false, 3.0);
+    REQUIRE(v[0].p < 0.5);
+    REQUIRE(v[1].p < 0.5);
+  }
+  auto v = frame(21, 60, 0, false, 3.0);
+  CHECK(v[1].kind == FaultKind::kCameraDrop);
+  CHECK(v[1].p >= 0.5);
+  CHECK(v[0].p < 0.5);
+  for (int i = 22; i < 26; ++i) frame(i, 60, 60, false, 3.0);
+  v = frame(26, 5, 60, false, 3.0);
+  CHECK(v[0].kind == FaultKind::kCameraOcclusion);
+  for (int i = 27; i < 31; ++i) frame(i, 60, 60, false, 3.0);
+  frame(31, 60, 60, true, 3.0);  // this frame's cam1 positions become the frozen ones
+  v = frame(32, 60, 60, true, 3.0);
+  CHECK(v[1].kind == FaultKind::kCameraFreeze);
+  CHECK(v[1].p >= 0.5);
+  CHECK(v[0].p < 0.5);
+  for (int i = 33; i < 40; ++i) frame(i, 60, 60, false, 3.0);
+  frame(40, 60, 60, true, 0.0);
+  v = frame(41, 60, 60, true, 0.0);  // nothing moves the view: a freeze cannot be told
+  CHECK(v[1].p < 0.5);
+}
+
+TEST_CASE("monitor: bias: steady orientation corrections after the warm-up are a drift") {
+  vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
+  Stream st(20.0);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n(0.0, 2e-4);
+  double first = NAN, max_clean = 0.0;
+  std::size_t k = 0;
+  for (int i = 1; i <= 400; ++i) {
+    FrameObservations f;
+    f.t_ns = kT0 + i * 50'000'000LL;
+    const double t = i * 0.05;
+    double g = 1.0;
+    for (; k < st.s.size() && st.s[k].t_ns <= f.t_ns; ++k) REQUIRE(m.on_imu(st.s[k], g) == Use::kKeep);
+    // Zero-mean corrections until 12 s, then a residual bias error of 0.02 rad/s.
+    Vec3 dth(n(rng), n(rng), n(rng));
+    if (t >= 12.0) dth += Vec3(0.02, 0.0, 0.0) * 0.05;
+    m.begin_frame(f.t_ns);
+    m.frame_propagated();
+    m.end_frame(f, true, dth, Vec3::Zero(), 0.05, 0.0, true);
+    const auto& v = m.verdicts()[kGyro];
+    if (t < 12.0) {
+      max_clean = std::max(max_clean, v.p);
+      REQUIRE(m.gyro_bias_variance(0.05) == 0.0);  // no inflation without a detection
+    }
+    if (t >= 12.0 && std::isnan(first) && v.p >= 0.5 && v.kind == FaultKind::kImuBiasDrift)
+      first = t;
+  }
+  CHECK(max_clean < 0.5);
+  REQUIRE(std::isfinite(first));
+  CHECK(first - 12.0 <= 0.5);
+  CHECK(m.gyro_bias_variance(0.05) > 0.0);
+}
+
+TEST_CASE("init: a rest window with a ramping gyro is rest with a drift; a clean one is not") {
+  vio::MsckfConfig cfg;
+  const ImuCalib calib;
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double sw = calib.noise.gyro_noise_density * std::sqrt(200.0);
+  const double sa = calib.noise.accel_noise_density * std::sqrt(200.0);
+  auto window = [&](double slope) {
+    std::deque<ImuSample> w;
+    for (int i = 0; i <= 240; ++i) {
+      ImuSample x;
+      x.t_ns = kT0 + i * 5'000'000LL;
+      const double t = i / 200.0;
+      x.omega_B = Vec3::Constant(0.01 + slope * t) + sw * Vec3(n(rng), n(rng), n(rng));
+      x.a_B = Vec3(0.0, 0.0, kGravity) + sa * Vec3(n(rng), n(rng), n(rng));
+      w.push_back(x);
+    }
+    return w;
+  };
+  const TimeNs t_end = kT0 + 240 * 5'000'000LL;
+  Vec3 drift;
+  const auto ramp = window(0.05);
+  CHECK_FALSE(vio::static_initialize(ramp, t_end, cfg, calib).has_value());
+  const auto x = vio::drifting_gyro_initialize(ramp, t_end, cfg, calib, drift);
+  REQUIRE(x.has_value());
+  CHECK((drift - Vec3::Constant(0.05)).norm() < 0.005);
+  CHECK((x->bg - Vec3::Constant(0.01 + 0.05 * 1.2)).norm() < 0.002);
+  const auto flat = window(0.0);
+  CHECK(vio::static_initialize(flat, t_end, cfg, calib).has_value());
+  CHECK_FALSE(vio::drifting_gyro_initialize(flat, t_end, cfg, calib, drift).has_value());
+  CHECK(drift.norm() == 0.0);
+}
+
+TEST_CASE("detections.csv: onsets at p >= 0.5, offsets below, open intervals closed at the end") {
+  std::vector<TimeNs> t{100, 200, 300, 400};
+  std::vector<vio::Verdicts> v(4);
+  v[1][2] = {1.0, FaultKind::kImuScale};
+  v[2][2] = {0.4, FaultKind::kImuScale};
+  v[2][0] = {0.75, FaultKind::kCameraDrop};
+  v[3][0] = {0.6, FaultKind::kCameraDrop};
+  CHECK(vio::detections_csv(t, v) ==
+        "t_ns,stream,event,kind,confidence\n"
+        "100,all,start,,0.000\n"
+        "200,gyro,onset,imu_scale,1.000\n"
+        "300,cam0,onset,camera_drop,0.750\n"
+        "300,gyro,offset,imu_scale,0.400\n"
+        "400,cam0,offset,camera_drop,0.600\n"
+        "400,all,end,,0.000\n");
+}
+
+TEST_CASE("resilience config: strict keys, every problem listed, round trip") {
+  const vio::ResilienceConfig c = vio::parse_resilience_config(
+      Json::parse(R"({"mitigation": true, "max_dynamic_accel": 5})"), "vio.json");
+  CHECK(c.mitigation);
+  CHECK(c.max_dynamic_accel == 5.0);
+  CHECK(vio::to_json(vio::parse_resilience_config(vio::to_json(c), "x")) == vio::to_json(c));
+  CHECK_THROWS_AS(vio::parse_resilience_config(Json::parse(R"({"mitigaton": true})"), "v"),
+                  InputError);
+  vio::ResilienceConfig bad;
+  bad.decay = 1.5;
+  bad.noise_alarm_ratio = 0.5;
+  CHECK(bad.validate().size() == 2);
+}
+
+TEST_CASE("run: an imu_scale x5 burst detected within 200 ms; protected it stays under 0.5 m; "
+          "the clean sequence raises no alarm") {
+  const Sequence seq = test::short_sequence(14.0, 7, 3.0);
+  const faults::FaultPlan plan = faults::parse_fault_plan(Json::parse(R"({"seed": 1, "faults": [
+      {"id": "x5", "type": "imu_scale", "start": {"time_s": 8}, "duration": {"samples": 200},
+       "factor": 5}]})"), "plan.json");
+  app::RunOptions opt;
+  opt.frontend = "simulated";
+  opt.init = app::InitMode::kStatic;
+  std::vector<StampedPose> ref;
+  for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
+  auto ate_max = [&](const app::RunOutput& r) {
+    const metrics::EvalOptions eo;
+    const metrics::Evaluation ev = metrics::evaluate(app::estimate_poses(r.results), ref, eo);
+    return ev.ate.at(0).translation_m.max;
+  };
+  auto alarms = [](const app::RunOutput& r, TimeNs t0, TimeNs t1) {
+    int n = 0;
+    for (const auto& f : r.results)
+      for (int s = 0; s < vio::kNumStreams; ++s)
+        if (f.t_ns >= t0 && f.t_ns <= t1 && f.health.verdicts[s].p >= 0.5) ++n;
+    return n;
+  };
+  const TimeNs t_fault = seq.cam0.t_ns.front() + s_to_ns(8.0);
+  app::RunConfig on;
+  on.msckf.resilience.mitigation = true;
+  const app::RunOutput clean = app::run_sequence(seq, on, opt, nullptr, {}, "");
+  const app::RunOutput prot = app::run_sequence(seq, on, opt, &plan, {}, "plan.json");
+  const app::RunOutput unprot = app::run_sequence(seq, app::RunConfig{}, opt, &plan, {}, "plan.json");
+  CHECK(alarms(clean, 0, seq.cam0.t_ns.back()) == 0);
+  CHECK(alarms(prot, 0, t_fault - 1) == 0);
+  TimeNs first = -1;
+  for (const auto& f : prot.results)
+    if (first < 0 && f.t_ns >= t_fault && f.health.verdicts[kAccel].p >= 0.5 &&
+        f.health.verdicts[kAccel].kind == FaultKind::kImuScale)
+      first = f.t_ns;
+  REQUIRE(first >= 0);
+  CHECK(ns_to_s(first - t_fault) <= 0.2);
+  const double e_prot = ate_max(prot), e_unprot = ate_max(unprot), e_clean = ate_max(clean);
+  MESSAGE("max error: clean " << e_clean << " m, protected " << e_prot << " m, unprotected "
+                              << e_unprot << " m");
+  CHECK(e_prot < 0.5);
+  CHECK(e_unprot > 5.0);  // the control: without mitigation the burst does the damage
+}
