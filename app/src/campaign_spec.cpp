@@ -1,0 +1,178 @@
+// Campaign files: parsing and validation (strict), run ids and folder names, --shard.
+#include <set>
+
+#include "vifault/app/campaign.hpp"
+#include "vifault/app/command.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace vifault::app {
+
+std::string run_dir_name(const CampaignRun& r) { return safe_file_name(r.id); }
+
+std::pair<int, int> parse_shard(const std::string& s) {
+  const auto slash = s.find('/');
+  if (slash == std::string::npos) throw InputError("--shard: '" + s + "' must be i/N");
+  const long long i = parse_int64(s.substr(0, slash), "--shard");
+  const long long n = parse_int64(s.substr(slash + 1), "--shard");
+  if (n < 1 || i < 0 || i >= n) throw InputError("--shard: '" + s + "' needs 0 <= i < N");
+  return {static_cast<int>(i), static_cast<int>(n)};
+}
+
+CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::path& base_dir) {
+  const std::string& src = source;
+  JsonReader r(j, src);
+  CampaignSpec spec;
+  r.get("name", spec.name);
+  if (spec.name.empty()) r.fail("name", "a campaign needs a non-empty name");
+  r.get("description", spec.description);
+  if (const Json* s = r.raw("sequence")) {
+    if (!s->is_object() || (s->contains("path") == s->contains("simulate")))
+      r.fail("sequence", "expected {\"path\": DIR} or {\"simulate\": {...}}");
+    JsonReader sr(*s, src, "sequence");
+    std::string path;
+    sr.get("path", path);
+    sr.raw("simulate");
+    sr.finish();
+    spec.sequence = *s;
+    if (s->contains("path") && !fs::path(path).is_absolute())
+      spec.sequence["path"] = (base_dir / path).lexically_normal().string();
+    // A trajectory file in a simulate config is relative to the campaign file.
+    if (s->contains("simulate") && (*s)["simulate"].is_object() &&
+        (*s)["simulate"].contains("trajectory") && (*s)["simulate"]["trajectory"].is_object() &&
+        (*s)["simulate"]["trajectory"].contains("file") &&
+        (*s)["simulate"]["trajectory"]["file"].is_string()) {
+      const fs::path tf = (*s)["simulate"]["trajectory"]["file"].get<std::string>();
+      if (!tf.empty() && !tf.is_absolute())
+        spec.sequence["simulate"]["trajectory"]["file"] =
+            fs::absolute(base_dir / tf).lexically_normal().string();
+    }
+  } else {
+    spec.sequence = Json{{"simulate", Json::object()}};
+  }
+  r.get_enum("frontend", spec.frontend, {"images", "simulated"});
+  r.get_enum("init", spec.init, {"static", "truth"});
+  if (const Json* v = r.raw("vio")) {
+    if (!v->is_object()) r.fail("vio", "expected an object (a VIO config)");
+    spec.vio = *v;
+  }
+  if (const Json* m = r.raw("metrics")) {
+    if (!m->is_object()) r.fail("metrics", "expected an object");
+    JsonReader mr(*m, src, "metrics");
+    // The results table reads the scores `vifault run --eval` writes (se3; RPE over 1 frame and
+    // 1 s): other settings would leave its columns empty, so they are refused here; score a
+    // campaign's runs with other settings through `vifault eval`.
+    std::string align = "se3", rpe = "1s";
+    mr.get_enum("align", align, {"se3"});
+    mr.get_enum("rpe_delta", rpe, {"1f", "1s"});
+    mr.finish();
+    spec.metrics = *m;
+  }
+  if (!spec.metrics.contains("align")) spec.metrics["align"] = "se3";
+  if (!spec.metrics.contains("rpe_delta")) spec.metrics["rpe_delta"] = "1s";
+  if (const Json* s = r.raw("seeds")) {
+    if (!s->is_array() || s->empty()) r.fail("seeds", "expected a non-empty array of seeds");
+    spec.seeds.clear();
+    for (const auto& e : *s) {
+      if (!e.is_number_unsigned()) r.fail("seeds", "every seed must be a non-negative integer");
+      spec.seeds.push_back(e.get<std::uint64_t>());
+    }
+  }
+  if (const Json* e = r.raw("estimators")) {
+    if (!e->is_array() || e->empty())
+      r.fail("estimators", "expected a non-empty array of estimator names or files");
+    std::set<std::string> names;
+    for (const auto& v : *e) {
+      if (!v.is_string()) r.fail("estimators", "every element must be a string, got " + v.dump());
+      std::string ref = v.get<std::string>();
+      // A file path is relative to the campaign file; a bare name is a shipped estimator.
+      const bool is_file = ref.find('/') != std::string::npos || fs::path(ref).extension() == ".json";
+      if (is_file && !fs::path(ref).is_absolute())
+        ref = (base_dir / ref).lexically_normal().string();
+      EstimatorSpec est;
+      try {
+        est = load_estimator(ref);
+      } catch (const InputError& err) {
+        r.fail("estimators", err.what());
+      }
+      if (!names.insert(est.name).second)
+        r.fail("estimators", "estimator '" + est.name + "' is listed twice");
+      spec.estimators.push_back(std::move(est));
+    }
+    spec.estimators_given = true;
+  } else {
+    spec.estimators.push_back(load_estimator(kInternalEstimator));
+  }
+  if (const Json* c = r.raw("choices")) spec.choices = *c;
+  if (const Json* p = r.raw("paper")) spec.paper = *p;
+
+  spec.runs.push_back({"baseline", "baseline", "fault-free", Json::object(),
+                       Json{{"seed", 0}, {"faults", Json::array()}}, 0});
+  std::set<std::string> ids{"baseline"};
+  const Json* fams = r.raw("families");
+  if (!fams || !fams->is_array()) r.fail("families", "expected an array of fault families");
+  for (std::size_t fi = 0; fi < fams->size(); ++fi) {
+    const std::string fpath = "families[" + std::to_string(fi) + "]";
+    JsonReader fr((*fams)[fi], src, fpath);
+    std::string family, paper_family, note;
+    bool stochastic = false;
+    fr.get("family", family);
+    if (family.empty() || family == "baseline") fr.fail("family", "needs a name other than 'baseline'");
+    fr.get("paper_family", paper_family);
+    fr.get("note", note);
+    fr.get("stochastic", stochastic);
+    const Json* runs = fr.raw("runs");
+    if (!runs || !runs->is_array() || runs->empty()) fr.fail("runs", "expected a non-empty array");
+    for (std::size_t ri = 0; ri < runs->size(); ++ri) {
+      JsonReader rr((*runs)[ri], src, fpath + ".runs[" + std::to_string(ri) + "]");
+      std::string label;
+      rr.get("label", label);
+      if (label.empty()) rr.fail("label", "every run needs a label");
+      Json params = Json::object();
+      if (const Json* p = rr.raw("params")) params = *p;
+      const Json* faults = rr.raw("faults");
+      if (!faults || !faults->is_array()) rr.fail("faults", "expected an array of faults (a fault plan's faults)");
+      rr.finish();
+      const std::vector<std::uint64_t> seeds =
+          stochastic ? spec.seeds : std::vector<std::uint64_t>{spec.seeds.front()};
+      for (std::uint64_t seed : seeds) {
+        CampaignRun run;
+        run.family = family;
+        run.label = label;
+        run.params = params;
+        run.seed = stochastic ? seed : 0;
+        run.id = family + "/" + label + (stochastic ? "-s" + std::to_string(seed) : "");
+        if (!ids.insert(run.id).second) rr.fail("label", "duplicate run '" + run.id + "'");
+        run.plan = Json{{"seed", seed}, {"faults", *faults}};
+        if (!paper_family.empty()) run.params["paper_family"] = paper_family;
+        spec.runs.push_back(std::move(run));
+      }
+    }
+    fr.finish();
+  }
+  r.finish();
+  if (spec.estimators_given) {
+    std::vector<CampaignRun> all;
+    for (std::size_t ei = 0; ei < spec.estimators.size(); ++ei) {
+      for (CampaignRun run : spec.runs) {
+        run.estimator = ei;
+        run.id = spec.estimators[ei].name + "/" + run.id;
+        all.push_back(std::move(run));
+      }
+    }
+    spec.runs = std::move(all);
+  }
+  return spec;
+}
+
+CampaignSpec load_campaign(const fs::path& file) {
+  return parse_campaign(load_json_file(file), file.string(), file.parent_path());
+}
+
+std::string baseline_id(const CampaignSpec& spec, std::size_t estimator) {
+  return spec.estimators_given ? spec.estimators[estimator].name + "/baseline" : "baseline";
+}
+
+}  // namespace vifault::app
