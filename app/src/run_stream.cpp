@@ -12,6 +12,7 @@
 #include "vifault/core/io.hpp"
 #include "vifault/core/lie.hpp"
 #include "vifault/faults/injector.hpp"
+#include "vifault/metrics/detection.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/metrics/fault_windows.hpp"
 
@@ -309,6 +310,14 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
     const Nees ne = compute_nees(run.results, seq.groundtruth);
     mj["nees"] = {{"position_mean", ne.position}, {"orientation_mean", ne.orientation},
                   {"frames", ne.n}};
+    if (run.has_faults && !run.fault_events_csv.empty()) {
+      // The fault monitors' detections scored against the fault log (docs/metrics.md).
+      const metrics::DetectionLog log =
+          metrics::parse_detections(run_detections_csv(run), "detections.csv");
+      const auto windows =
+          metrics::parse_stream_fault_windows(run.fault_events_csv, "fault_events.csv");
+      mj["detection"] = metrics::to_json(metrics::score_detections(log, windows, eo.detection));
+    }
     write_text_file(dir.path() / "errors.csv", metrics::error_series_csv(ev));
     write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
   }

@@ -66,11 +66,12 @@ void write(const fs::path& p, const std::string& s) {
   o << s;
 }
 
-// metrics.json without the sections only one path has (NEES from the filter's covariance;
-// the estimator's status).
+// metrics.json without the sections only one path has (NEES from the filter's covariance and
+// the score of its fault monitors' detections; the estimator's status).
 std::string comparable_metrics(const fs::path& file) {
   Json j = load_json_file(file);
   j.erase("nees");
+  j.erase("detection");
   j.erase("estimator");
   return j.dump(2);
 }

@@ -163,7 +163,8 @@ TEST_CASE("monitor: freeze, dropout, spike, clipping, noise and jitter each name
     Stream st(4.0);
     st.s[410].omega_B += Vec3(1.0, 0.0, 0.0);
     const Trace tr = run_imu(st.s, 4.0);
-    CHECK(tr.first(kGyro, FaultKind::kImuSpike) == doctest::Approx(2.05));  // sample at 2.05 s
+    // The sample at 2.05 s ends that frame; its return (2.055 s) confirms it at the next frame.
+    CHECK(tr.first(kGyro, FaultKind::kImuSpike) == doctest::Approx(2.1));
     CHECK(tr.use[410] == Use::kDrop);
     CHECK(tr.use[411] == Use::kKeep);
     CHECK(tr.max_p(kAccel) < 0.5);

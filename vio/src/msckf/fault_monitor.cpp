@@ -65,14 +65,16 @@ void FaultMonitor::judge_sensor(Sensor& s, const Vec3& x, bool implausible, doub
   if (frozen) ++s.n_frozen;
   if (clipped) ++s.n_clipped;
   if (implausible) ++s.n_implausible;
-  // Spike: far from the last accepted sample; three in a row is a new level, not a spike.
+  // Spike: far from the last accepted sample (left out); three in a row is a new level. It
+  // counts as a spike once the signal comes back after one or two such samples (a step or a
+  // gain onset does not).
   bool spike = false;
   if (s.have_ok && !implausible && (x - s.last_ok).cwiseAbs().maxCoeff() > spike_thr) {
     if (++s.jumps < 3) spike = true;
   } else if (!implausible) {
+    if (s.jumps > 0 && s.jumps < 3) ++s.n_spike;
     s.jumps = 0;
   }
-  if (spike) ++s.n_spike;
   if (implausible || spike || frozen || clipped) {
     drop = true;
     return;
@@ -98,6 +100,7 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
     gain_active_ = true;
     gain_sum_ = gain_n_ = 0;
     gain_normal_run_ = 0;
+    gyro_.jumps = accel_.jumps = 0;  // the onset's jumps were no spikes
   }
   if (gain_active_) {
     // Which explains the sample better: gain 1 or the episode's gain?
@@ -161,8 +164,10 @@ void FaultMonitor::begin_frame(TimeNs t_ns) {
     const double n = std::max(1, n_samples_);
     if (s.n_frozen >= 2 || s.frozen_run >= 2) set(k, 1.0, FaultKind::kImuFreeze, inst);
     if (s.n_clipped > 0) set(k, 1.0, FaultKind::kImuSaturation, inst);
+    // One implausible sample alone opens nothing (a spike is confirmed by its return, a gain
+    // fault by the episode).
     if (s.n_implausible > 0)
-      set(k, s.n_implausible >= 2 ? 1.0 : 0.75,
+      set(k, s.n_implausible >= 2 ? 1.0 : 0.45,
           s.n_implausible >= 2 ? FaultKind::kImuScale : FaultKind::kImuSpike, inst);
     if (s.n_spike > 0) set(k, std::min(1.0, 0.5 + s.n_spike / n), FaultKind::kImuSpike, inst);
     s.noise_ratio = s.d2.size() >= noise_n_ / 2
@@ -180,16 +185,18 @@ void FaultMonitor::frame_propagated() {
   gain_in_frame_ = gain_active_;
 }
 
-// A rescaled sample keeps the gain's error: about 5 % of the signal, far above the white noise.
+// A rescaled sample keeps the gain's error, a few per cent of the signal and systematic over the
+// episode: densities of about 0.4 m/s^2/sqrt(Hz) and 0.03 rad/s/sqrt(Hz) (x200) cover it.
+constexpr double kGainInflation = 200.0;
 // The measured noise ratio counts once it is halfway to the alarm (p >= 0.25): the ratio of a
 // clean window scatters by about 20 % around 1.
 double FaultMonitor::gyro_noise_inflation() const {
   const double r = gyro_.noise_ratio >= 0.5 * (1.0 + cfg_.noise_alarm_ratio) ? gyro_.noise_ratio : 1.0;
-  return std::max(gain_in_frame_ ? 10.0 : 1.0, r);
+  return std::max(gain_in_frame_ ? kGainInflation : 1.0, r);
 }
 double FaultMonitor::accel_noise_inflation() const {
   const double r = accel_.noise_ratio >= 0.5 * (1.0 + cfg_.noise_alarm_ratio) ? accel_.noise_ratio : 1.0;
-  return std::max(gain_in_frame_ ? 20.0 : 1.0, r);
+  return std::max(gain_in_frame_ ? kGainInflation : 1.0, r);
 }
 
 void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
@@ -200,6 +207,14 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
   if (initialized && !have_init_t_) {
     init_t_ = f.t_ns;
     have_init_t_ = true;
+  }
+  // A frame without a clean visual-inertial update (camera outage, IMU left out or bridged)
+  // restarts the warm-up: the corrections after it are the filter catching up, not a bias.
+  if (initialized && !clean_imu) {
+    init_t_ = f.t_ns;
+    corr_.clear();
+    gyro_rate_err_.setZero();
+    accel_err_.setZero();
   }
   const bool warm = initialized && ns_to_s(f.t_ns - init_t_) >= cfg_.bias_warmup_s;
   if (warm && clean_imu && dt_s > 0.0) {
