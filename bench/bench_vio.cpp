@@ -3,7 +3,8 @@
 // the default config (13 clones, up to 20 SLAM landmarks) and with 11 clones.
 //   build-*/bench/bench_vio     (VIFAULT_BENCH_MSCKF='{"max_slam_landmarks": 0}' for others)
 // Counters: per-frame wall median_ms / p90_ms / p99_ms / max_ms and thread CPU cpu_median_ms,
-// mean features used per update.
+// mean features used per update. BM_FaultMonitor: the fault monitors alone (part of every
+// frame above) per stereo frame: its IMU samples and the frame's observations.
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -18,6 +19,7 @@
 #include "vifault/sim/feature_sim.hpp"
 #include "vifault/sim/simulate.hpp"
 #include "vifault/vio/msckf.hpp"
+#include "../vio/src/msckf/fault_monitor.hpp"
 
 using namespace vifault;
 
@@ -91,8 +93,40 @@ void BM_MsckfFrame(benchmark::State& state) {
   state.counters["features_used"] = used / std::max(1, updates);
 }
 
+void BM_FaultMonitor(benchmark::State& state) {
+  sim::SimulateConfig sc;
+  sc.duration_s = 30.0;
+  sc.trajectory.xr_walk.duration_s = 30.0;
+  const Sequence seq = sim::simulate_sequence(sc);
+  sim::FeatureSimConfig fc;
+  fc.target_tracks = static_cast<int>(state.range(0));
+  const auto tracks =
+      sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib, fc, 1);
+  std::vector<double> wall;
+  for (auto _ : state) {
+    vio::FaultMonitor m(vio::ResilienceConfig{}, seq.imu_calib, 1.0);
+    std::size_t k = 0;
+    for (const auto& fr : tracks.frames) {
+      const auto t0 = std::chrono::steady_clock::now();
+      double gain = 1.0;
+      for (; k < seq.imu.size() && seq.imu[k].t_ns <= fr.t_ns; ++k)
+        benchmark::DoNotOptimize(m.on_imu(seq.imu[k], gain));
+      m.begin_frame(fr.t_ns);
+      m.frame_propagated();
+      m.end_frame(fr, true, Vec3::Constant(1e-5), Vec3::Constant(1e-4), 0.05, 3.0, true);
+      benchmark::DoNotOptimize(m.verdicts());
+      wall.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+  }
+  state.counters["median_ms"] = quantile(wall, 0.5);
+  state.counters["p99_ms"] = quantile(wall, 0.99);
+  state.counters["max_ms"] = quantile(wall, 1.0);
+}
+
 }  // namespace
 
+BENCHMARK(BM_FaultMonitor)->Arg(100)->Arg(200)->Iterations(1)->Unit(benchmark::kMillisecond);
 // Args: tracks per frame, clones (0: the config's).
 BENCHMARK(BM_MsckfFrame)
     ->Args({100, 0})
