@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include "numdiff.hpp"
 #include "vifault/core/camera.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/rng.hpp"
@@ -22,16 +23,13 @@ TEST_CASE("project Jacobian matches central differences") {
       Vec2 uv;
       Mat23 J;
       REQUIRE(cam.project(p, uv, &J));
-      Mat23 Jn;
-      const double h = 1e-6;
-      for (int k = 0; k < 3; ++k) {
-        Vec3 d = Vec3::Zero();
-        d[k] = h;
-        Vec2 a, b;
-        cam.project(p + d, a);
-        cam.project(p - d, b);
-        Jn.col(k) = (a - b) / (2 * h);
-      }
+      const Eigen::MatrixXd Jn = test::central_difference(
+          [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+            Vec2 a;
+            cam.project(p + Vec3(d), a);
+            return a;
+          },
+          3, 1e-6);
       CHECK((J - Jn).norm() < 1e-4 * (1.0 + J.norm()));
     }
   }

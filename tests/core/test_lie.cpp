@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include "numdiff.hpp"
 #include "vifault/core/lie.hpp"
 #include "vifault/core/rng.hpp"
 
@@ -23,15 +24,11 @@ TEST_CASE("right Jacobian: Exp(phi + d) ~= Exp(phi) Exp(Jr d), and Jr^-1 inverts
     const Vec3 phi(rng.gaussian(), rng.gaussian(), rng.gaussian());
     const Mat3 Jr = so3_right_jacobian(phi);
     CHECK((Jr * so3_right_jacobian_inv(phi) - Mat3::Identity()).norm() < 1e-9);
-    Mat3 Jnum;
-    const double h = 1e-6;
-    for (int k = 0; k < 3; ++k) {
-      Vec3 d = Vec3::Zero();
-      d[k] = h;
-      const Vec3 dp = so3_log(so3_exp(phi).transpose() * so3_exp(phi + d));
-      const Vec3 dm = so3_log(so3_exp(phi).transpose() * so3_exp(phi - d));
-      Jnum.col(k) = (dp - dm) / (2 * h);
-    }
+    const Eigen::MatrixXd Jnum = test::central_difference(
+        [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+          return so3_log(so3_exp(phi).transpose() * so3_exp(phi + Vec3(d)));
+        },
+        3, 1e-6);
     CHECK((Jnum - Jr).norm() < 1e-6);
   }
 }

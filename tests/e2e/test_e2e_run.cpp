@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_util.hpp"
 #include "e2e/box_room.hpp"
 #include "e2e/run_outputs.hpp"
 #include "test_util.hpp"
@@ -41,12 +42,9 @@ std::string slurp(const fs::path& p) {
 
 /// Runs the vifault executable; returns the exit status, stderr in *err.
 int vifault_exe(const std::string& args, std::string* err = nullptr) {
-  test::TempDir tmp("e2e_log");
-  const fs::path log = tmp.path / "stderr.txt";
-  const std::string cmd = std::string(VIFAULT_EXE) + " " + args + " >/dev/null 2>" + log.string();
-  const int rc = test::shell_status(cmd);
-  if (err) *err = slurp(log);
-  return rc;
+  const test::CliResult r = test::run_cli(VIFAULT_EXE, args);
+  if (err) *err = r.err;
+  return r.rc;
 }
 
 /// The test sequence: 6 s of xr_walk (3 s rest, then walking and looking around), written
@@ -179,11 +177,13 @@ void run_jobs(std::vector<Job>& jobs, int parallel) {
     pool.emplace_back([&] {
       for (std::size_t i = next++; i < jobs.size(); i = next++) {
         Job& j = jobs[i];
-        const fs::path log = j.out.string() + ".stderr.txt";
-        const std::string cmd =
-            std::string(VIFAULT_EXE) + " " + j.args + " >/dev/null 2>" + log.string();
-        j.rc = test::shell_status(cmd);
-        j.err = slurp(log);
+        // Output beside the run's folder (<out>.stderr.txt): no shared temporary folders.
+        test::CliOptions opt;
+        opt.capture = j.out.parent_path();
+        opt.tag = j.out.filename().string();
+        const test::CliResult r = test::run_cli(VIFAULT_EXE, j.args, opt);
+        j.rc = r.rc;
+        j.err = r.err;
       }
     });
   for (auto& t : pool) t.join();

@@ -11,8 +11,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sys/stat.h>
-#include <sys/wait.h>
 
+#include "cli_util.hpp"
 #include "fault_test_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/error.hpp"
@@ -62,12 +62,6 @@ std::vector<Row> read_events(const fs::path& p) {
     rows.push_back({std::stoll(f[0]), f[1], std::stoll(f[2]), f[3], f[4], f[5]});
   }
   return rows;
-}
-
-int run_cli(const std::string& args, const fs::path& log) {
-  const std::string cmd = std::string(VIFAULT_EXE) + " " + args + " > " + log.string() + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
 }  // namespace
@@ -203,13 +197,16 @@ TEST_CASE("inject CLI: exit 0 on success, exit 2 with a clear message for bad pl
   write_euroc_metadata(tmp.path / "seq", s);
   write_text_file(tmp.path / "seq" / "vifault.json", "{\"has_images\": false}\n");
   write_text_file(tmp.path / "good.json", kPlan);
-  const fs::path log = tmp.path / "log.txt";
+  // stdout and stderr together, as a user sees them.
+  test::CliOptions merged;
+  merged.merge = true;
+  auto run_cli = [&](const std::string& args) { return test::run_cli(VIFAULT_EXE, args, merged); };
   const std::string io = " --in " + (tmp.path / "seq").string() + " --out " + (tmp.path / "out").string();
-  CHECK(run_cli("inject" + io + " --faults " + (tmp.path / "good.json").string(), log) == 0);
+  CHECK(run_cli("inject" + io + " --faults " + (tmp.path / "good.json").string()).rc == 0);
   CHECK(fs::exists(tmp.path / "out" / "fault_events.csv"));
   // Existing output without --force: exit 2; with --force: 0.
-  CHECK(run_cli("inject" + io + " --faults " + (tmp.path / "good.json").string(), log) == 2);
-  CHECK(run_cli("inject" + io + " --force --faults " + (tmp.path / "good.json").string(), log) == 0);
+  CHECK(run_cli("inject" + io + " --faults " + (tmp.path / "good.json").string()).rc == 2);
+  CHECK(run_cli("inject" + io + " --force --faults " + (tmp.path / "good.json").string()).rc == 0);
   const std::vector<std::pair<std::string, std::string>> bad = {
       {R"({"faults": [{"id": "x", "type": "camera_dorp", "start": {"frame": 1}, "duration": "end"}]})", "unknown fault type"},
       {R"({"faults": [{"id": "late", "type": "camera_drop", "start": {"frame": 40}, "duration": "end"}]})", "fault 'late': key 'faults[0].start.frame'"},
@@ -222,8 +219,10 @@ TEST_CASE("inject CLI: exit 0 on success, exit 2 with a clear message for bad pl
     const auto& msg = item.second;
     CAPTURE(json);
     write_text_file(tmp.path / "bad.json", json);
-    CHECK(run_cli("inject" + io + "_bad --faults " + (tmp.path / "bad.json").string(), log) == 2);
-    const std::string text = file_bytes(log);
+    const test::CliResult r =
+        run_cli("inject" + io + "_bad --faults " + (tmp.path / "bad.json").string());
+    CHECK(r.rc == 2);
+    const std::string& text = r.out;
     CAPTURE(text);
     CHECK(text.find("vifault: error:") != std::string::npos);
     CHECK(text.find(msg) != std::string::npos);

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/io.hpp"
 
@@ -36,11 +37,7 @@ inline std::string exe() {
 }
 
 /// Single-quotes a shell word.
-inline std::string q(const std::string& s) {
-  std::string r = "'";
-  for (char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return r + "'";
-}
+inline std::string q(const std::string& s) { return test::shell_quote(s); }
 
 struct Result {
   int rc = -1;
@@ -59,24 +56,25 @@ struct RunEnv {
 /// stderr go to `<capture>/<tag>.stdout.txt` and `.stderr.txt`.
 inline Result run_vifault(const std::string& args, const fs::path& capture, int timeout_s,
                           const std::string& tag, const RunEnv& env) {
-  const fs::path e = capture / (tag + ".stderr.txt");
-  const fs::path o = capture / (tag + ".stdout.txt");
-  std::string cmd;
-  if (!env.cwd.empty()) cmd += "cd " + q(env.cwd.string()) + " && ";
-  if (!env.shell.empty()) cmd += env.shell + " && ";
-  cmd += "exec ";
+  std::string prefix;
+  if (!env.cwd.empty()) prefix += "cd " + q(env.cwd.string()) + " && ";
+  if (!env.shell.empty()) prefix += env.shell + " && ";
+  prefix += "exec ";
   // A relative path, the default cache ($VIFAULT_CACHE or ~/.cache/vifault) and temporary
   // files all land inside the working directory, so that the snapshot sees them.
   if (!env.cwd.empty())
-    cmd +=
+    prefix +=
         "env -u VIFAULT_CACHE HOME=" + q(env.cwd.string()) + " TMPDIR=" + q(env.cwd.string()) + " ";
-  if (!env.wrapper.empty()) cmd += env.wrapper + " ";
-  cmd += "timeout " + std::to_string(timeout_s) + " " + q(exe()) + " " + args + " >" +
-         q(o.string()) + " 2>" + q(e.string());
+  if (!env.wrapper.empty()) prefix += env.wrapper + " ";
+  test::CliOptions opt;
+  opt.prefix = prefix + "timeout " + std::to_string(timeout_s) + " ";
+  opt.capture = capture;
+  opt.tag = tag;
+  const test::CliResult c = test::run_cli(exe(), args, opt);
   Result r;
-  r.rc = test::shell_status(cmd);
-  if (fs::exists(e)) r.err = read_text_file(e);
-  if (fs::exists(o)) r.out = read_text_file(o);
+  r.rc = c.rc;
+  r.err = c.err;
+  r.out = c.out;
   return r;
 }
 

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
@@ -327,17 +328,14 @@ TEST_CASE("evo convention: option parsing and the default layout") {
 }
 
 #ifdef VIFAULT_BIN
-namespace {
-int run_eval(const std::string& args, const fs::path& err) {
-  const std::string cmd =
-      std::string(VIFAULT_BIN) + " eval " + args + " >/dev/null 2>" + err.string();
-  return test::shell_status(cmd);
-}
-}  // namespace
-
 TEST_CASE("vifault eval (the binary) reproduces evo_ape and evo_rpe") {
   test::TempDir dir("metrics_evo_cli");
-  const fs::path err = dir.path / "err.txt";
+  const fs::path err = dir.path / "cli.stderr.txt";
+  test::CliOptions cli;
+  cli.capture = dir.path;  // stderr in err
+  auto run_eval = [&](const std::string& args) {
+    return test::run_cli(VIFAULT_BIN, "eval " + args, cli).rc;
+  };
   const Json& c = evo_results().at("cases").at("vio_openvins");
   const std::string io = "--est " + (kEvoDir / c.at("est").get<std::string>()).string() +
                          " --ref " + (kEvoDir / c.at("ref").get<std::string>()).string();
@@ -348,8 +346,7 @@ TEST_CASE("vifault eval (the binary) reproduces evo_ape and evo_rpe") {
   // evo_ape with each alignment, and evo_rpe -as.
   const fs::path evo_json = dir.path / "evo.json";
   REQUIRE(run_eval(io + " --convention evo --align sim3 --align none --align origin --align se3" +
-                       deltas + " --out " + evo_json.string(),
-                   err) == 0);
+                       deltas + " --out " + evo_json.string()) == 0);
   const Json m = load_json_file(evo_json);
   CHECK(m.at("options").at("convention") == "evo");
   for (const char* al : {"none", "origin", "se3", "sim3"})
@@ -365,7 +362,7 @@ TEST_CASE("vifault eval (the binary) reproduces evo_ape and evo_rpe") {
 
   // The default: RPE over frames is evo's unaligned RPE; no convention key, no RPE alignment.
   const fs::path def_json = dir.path / "default.json";
-  REQUIRE(run_eval(io + " --align se3" + deltas + " --out " + def_json.string(), err) == 0);
+  REQUIRE(run_eval(io + " --align se3" + deltas + " --out " + def_json.string()) == 0);
   const Json d = load_json_file(def_json);
   CHECK_FALSE(d.at("options").contains("convention"));
   for (const char* part : {"translation_m", "rotation_deg"})
@@ -379,7 +376,7 @@ TEST_CASE("vifault eval (the binary) reproduces evo_ape and evo_rpe") {
                        std::string("cli default rpe.") + evo_key + "." + part);
   }
 
-  CHECK(run_eval(io + " --convention evo2 --out " + (dir.path / "x.json").string(), err) == 2);
+  CHECK(run_eval(io + " --convention evo2 --out " + (dir.path / "x.json").string()) == 2);
   CHECK(read_text_file(err).find("evo2") != std::string::npos);
   CHECK_FALSE(fs::exists(dir.path / "x.json"));
 }

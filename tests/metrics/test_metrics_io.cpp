@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "cli_util.hpp"
 #include "metrics_test_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/error.hpp"
@@ -135,16 +136,12 @@ TEST_CASE("malformed trajectory files give file:line errors") {
 }
 
 #ifdef VIFAULT_BIN
-namespace {
-int run(const std::string& args, const fs::path& err) {
-  const std::string cmd = std::string(VIFAULT_BIN) + " " + args + " >/dev/null 2>" + err.string();
-  return test::shell_status(cmd);
-}
-}  // namespace
-
 TEST_CASE("vifault eval: writes metrics and series, refuses to overwrite, exit 2 on bad input") {
   test::TempDir dir("metrics_cli");
-  const fs::path d = dir.path, err = d / "err.txt";
+  const fs::path d = dir.path, err = d / "cli.stderr.txt";
+  test::CliOptions cli;
+  cli.capture = d;  // stderr in err
+  auto run = [&](const std::string& args) { return test::run_cli(VIFAULT_BIN, args, cli).rc; };
   const auto traj = make_trajectory(400, 20.0);
   std::vector<GroundTruthState> gt(traj.size());
   for (std::size_t i = 0; i < traj.size(); ++i) {
@@ -162,7 +159,7 @@ TEST_CASE("vifault eval: writes metrics and series, refuses to overwrite, exit 2
   const std::string out = " --out " + (d / "m.json").string() + " --series " + (d / "s.csv").string();
   const std::string opts = " --align none --align se3 --rpe-delta 1f --rpe-delta 0.5s --faults " +
                            (d / "faults.csv").string();
-  REQUIRE(run("eval " + io + out + opts, err) == 0);
+  REQUIRE(run("eval " + io + out + opts) == 0);
   const Json j = load_json_file(d / "m.json");
   CHECK(j["ate"]["none"]["translation_m"]["mean"].get<double>() == doctest::Approx(0.05).epsilon(1e-6));
   CHECK(j["ate"]["se3"]["translation_m"]["max"].get<double>() < 1e-6);
@@ -172,24 +169,24 @@ TEST_CASE("vifault eval: writes metrics and series, refuses to overwrite, exit 2
   CHECK(j["fault_windows"][0]["t1_s"].get<double>() == doctest::Approx(7.5));
   const std::string first = read_text_file(d / "m.json"), series = read_text_file(d / "s.csv");
 
-  CHECK(run("eval " + io + out + opts, err) == 2);  // exists
+  CHECK(run("eval " + io + out + opts) == 2);  // exists
   CHECK(read_text_file(err).find("vifault: error:") != std::string::npos);
   CHECK(read_text_file(err).find("--force") != std::string::npos);
-  REQUIRE(run("eval " + io + out + opts + " --force", err) == 0);
+  REQUIRE(run("eval " + io + out + opts + " --force") == 0);
   CHECK(read_text_file(d / "m.json") == first);  // deterministic
   CHECK(read_text_file(d / "s.csv") == series);
 
   const std::string o2 = " --out " + (d / "m2.json").string();
-  CHECK(run("eval --est " + (d / "missing.txt").string() + " --ref " + (d / "gt.csv").string() + o2, err) == 2);
+  CHECK(run("eval --est " + (d / "missing.txt").string() + " --ref " + (d / "gt.csv").string() + o2) == 2);
   CHECK(read_text_file(err).find("missing.txt") != std::string::npos);
-  CHECK(run("eval " + io + o2 + " --align sim4", err) == 2);
+  CHECK(run("eval " + io + o2 + " --align sim4") == 2);
   CHECK(read_text_file(err).find("sim4") != std::string::npos);
-  CHECK(run("eval " + io + o2 + " --rpe-delta 3x", err) == 2);
-  CHECK(run("eval " + io + o2 + " --max-dt -1", err) == 2);
-  CHECK(run("eval " + io + o2 + " --align-first 10 --align-window 0:5", err) == 2);
-  CHECK(run("eval " + io + o2 + " --offset 100", err) == 2);  // nothing matches
+  CHECK(run("eval " + io + o2 + " --rpe-delta 3x") == 2);
+  CHECK(run("eval " + io + o2 + " --max-dt -1") == 2);
+  CHECK(run("eval " + io + o2 + " --align-first 10 --align-window 0:5") == 2);
+  CHECK(run("eval " + io + o2 + " --offset 100") == 2);  // nothing matches
   write_text_file(d / "bad.txt", "0.0 1 2 3\n");
-  CHECK(run("eval --est " + (d / "bad.txt").string() + " --ref " + (d / "gt.csv").string() + o2, err) == 2);
+  CHECK(run("eval --est " + (d / "bad.txt").string() + " --ref " + (d / "gt.csv").string() + o2) == 2);
   CHECK(read_text_file(err).find("bad.txt:1") != std::string::npos);
   CHECK_FALSE(fs::exists(d / "m2.json"));
 }

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "cli_util.hpp"
 #include "render/render_test_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/error.hpp"
@@ -60,16 +61,18 @@ TEST_CASE("renders are byte-identical with LP_NUM_THREADS=1 and the default thre
   const auto one = dir.path / "one";
   const auto dflt = dir.path / "default";
   const auto four = dir.path / "four";
-  const std::string q = "'";
-  REQUIRE(std::system(("env LP_NUM_THREADS=1 " + q + tool + q + " " + q + scene.string() + q +
-                       " " + q + one.string() + q + " > /dev/null")
-                          .c_str()) == 0);
-  REQUIRE(std::system(("env -u LP_NUM_THREADS " + q + tool + q + " " + q + scene.string() + q +
-                       " " + q + dflt.string() + q + " > /dev/null")
-                          .c_str()) == 0);
-  REQUIRE(std::system(("env LP_NUM_THREADS=4 " + q + tool + q + " " + q + scene.string() + q +
-                       " " + q + four.string() + q + " > /dev/null")
-                          .c_str()) == 0);
+  // The exit status of the tool rendering the scene into `out` under the environment `env`.
+  auto render = [&](const std::string& env, const std::filesystem::path& out) {
+    test::CliOptions opt;
+    opt.prefix = env + " ";
+    return test::run_cli(tool, test::shell_quote(scene.string()) + " " +
+                                   test::shell_quote(out.string()),
+                         opt)
+        .rc;
+  };
+  REQUIRE(render("env LP_NUM_THREADS=1", one) == 0);
+  REQUIRE(render("env -u LP_NUM_THREADS", dflt) == 0);
+  REQUIRE(render("env LP_NUM_THREADS=4", four) == 0);
   for (const char* side : {"_left.png", "_right.png"}) {
     const std::string a = file_bytes(one.string() + side);
     CHECK(a.size() > 10000);

@@ -9,6 +9,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cli_util.hpp"
+#include "sequence_util.hpp"
 #include "test_util.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
@@ -20,12 +22,6 @@ namespace fs = std::filesystem;
 using vifault::test::TempDir;
 
 namespace {
-
-SimulateConfig short_config(double duration_s = 5.0) {
-  SimulateConfig c;
-  c.duration_s = duration_s;
-  return c;
-}
 
 /// Every file under dir (relative path -> bytes).
 std::map<std::string, std::string> files_of(const fs::path& dir) {
@@ -50,7 +46,7 @@ TEST_CASE("default config: 60 s, 200 Hz IMU, 20 Hz cameras on IMU times, EuRoC e
   const SimulateConfig c;
   CHECK(imu_sample_count(c) == 12001);
   CHECK(camera_decimation(c) == 10);
-  const Sequence s = simulate_sequence(short_config(2.0));
+  const Sequence s = simulate_sequence(test::short_config(2.0, 42, 3.0));
   REQUIRE(s.imu.size() == 401);
   REQUIRE(s.groundtruth.size() == 401);
   REQUIRE(s.cam0.t_ns.size() == 41);
@@ -121,7 +117,7 @@ TEST_CASE("config errors name the key") {
 TEST_CASE("trajectory file errors name the file") {
   TempDir d("simtraj");
   auto cfg_for = [&](const fs::path& f) {
-    SimulateConfig c = short_config();
+    SimulateConfig c = test::short_config(5.0, 42, 3.0);
     c.trajectory.type = "file";
     c.trajectory.file = f.string();
     return c;
@@ -157,7 +153,7 @@ TEST_CASE("trajectory file errors name the file") {
 
 TEST_CASE("same seed: byte-identical files; another seed changes only the noise") {
   TempDir d("simdet");
-  const SimulateConfig c = short_config(5.0);
+  const SimulateConfig c = test::short_config(5.0, 42, 3.0);
   SimulateConfig c2 = c;
   c2.seed = c.seed + 1;
   for (const auto& [name, cfg] : {std::pair{"a", c}, std::pair{"b", c}, std::pair{"c", c2}}) {
@@ -190,7 +186,7 @@ TEST_CASE("same seed: byte-identical files; another seed changes only the noise"
 
 TEST_CASE("write then read: values round-trip, vifault.json describes the sequence") {
   TempDir d("simrt");
-  const SimulateConfig c = short_config(3.0);
+  const SimulateConfig c = test::short_config(3.0, 42, 3.0);
   const Sequence s = simulate_sequence(c);
   write_sequence(d.path, s, c);
   const Sequence r = read_euroc(d.path);
@@ -234,7 +230,7 @@ TEST_CASE("write then read: values round-trip, vifault.json describes the sequen
 
 TEST_CASE("image callback: PNGs at every camera time, has_images true") {
   TempDir d("simimg");
-  const SimulateConfig c = short_config(0.5);
+  const SimulateConfig c = test::short_config(0.5, 42, 3.0);
   const Sequence s = simulate_sequence(c);
   std::vector<std::size_t> seen;
   WriteOptions wo;
@@ -263,7 +259,7 @@ TEST_CASE("image callback: PNGs at every camera time, has_images true") {
 
 TEST_CASE("image callback with depth maps: 16-bit PNGs and data.csv in mav0/depthN, has_depth") {
   TempDir d("simdepth");
-  const SimulateConfig c = short_config(0.5);
+  const SimulateConfig c = test::short_config(0.5, 42, 3.0);
   const Sequence s = simulate_sequence(c);
   WriteOptions wo;
   std::size_t progress_calls = 0;
@@ -318,16 +314,13 @@ TEST_CASE("image callback with depth maps: 16-bit PNGs and data.csv in mav0/dept
 
 #ifdef VIFAULT_BIN
 namespace {
+// The exit status; stdout and stderr together in *output.
 int run_cli(const std::string& args, std::string* output = nullptr) {
-  const std::string cmd = std::string("'") + VIFAULT_BIN + "' " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int st = ::pclose(p);
-  if (output) *output = out;
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  test::CliOptions opt;
+  opt.merge = true;
+  const test::CliResult r = test::run_cli(VIFAULT_BIN, args, opt);
+  if (output) *output = r.out;
+  return r.rc;
 }
 }  // namespace
 

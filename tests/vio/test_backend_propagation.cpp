@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "numdiff.hpp"
 #include "test_backend_util.hpp"
 #include "../../vio/src/msckf/imu_step.hpp"
 #include "../../vio/src/msckf/state_ops.hpp"
@@ -26,15 +27,11 @@ TEST_CASE("propagation step Jacobian matches central differences") {
     ImuState y = x;
     Mat15 Phi, Qd;
     imu_step(y, w0, w1, a0, a1, dt, ImuNoise(), &Phi, &Qd);
-    const double eps = 1e-6;
-    Mat15 num;
-    for (int i = 0; i < 15; ++i) {
-      Vec15 d = Vec15::Zero();
-      d[i] = eps;
-      const ImuState yp = imu_step_mean(imu_boxplus(x, d), w0, w1, a0, a1, dt);
-      const ImuState ym = imu_step_mean(imu_boxplus(x, -d), w0, w1, a0, a1, dt);
-      num.col(i) = (imu_boxminus(yp, y) - imu_boxminus(ym, y)) / (2 * eps);
-    }
+    const Eigen::MatrixXd num = test::central_difference(
+        [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+          return imu_boxminus(imu_step_mean(imu_boxplus(x, Vec15(d)), w0, w1, a0, a1, dt), y);
+        },
+        15, 1e-6);
     CHECK((num - Phi).cwiseAbs().maxCoeff() < 1e-7);
     // Qd is symmetric positive definite.
     CHECK((Qd - Qd.transpose()).norm() < 1e-18);

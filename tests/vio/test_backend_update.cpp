@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 
+#include "numdiff.hpp"
 #include "../../vio/src/msckf/feature_model.hpp"
 #include "../../vio/src/msckf/state_ops.hpp"
 #include "../../vio/src/msckf/triangulation.hpp"
@@ -136,42 +137,32 @@ TEST_CASE("feature Jacobians match central differences") {
   REQUIRE(feature_jacobian(clones, rig, obs, p_W, false, ids, Hx, Hf, r0));
   REQUIRE(ids.size() == 4);
   const double eps = 1e-6;
-  // d r / d x = -H.
-  for (int k = 0; k < 4; ++k) {
-    for (int j = 0; j < 6; ++j) {
-      auto plus = clones, minus = clones;
-      Vec3 d = Vec3::Zero();
-      d[j % 3] = eps;
-      if (j < 3) {
-        plus[k].q_W_B = quat_exp(d) * plus[k].q_W_B;
-        minus[k].q_W_B = quat_exp(-d) * minus[k].q_W_B;
-      } else {
-        plus[k].p_W_B += d;
-        minus[k].p_W_B -= d;
-      }
-      plus[k].q_fej = plus[k].q_W_B;
-      plus[k].p_fej = plus[k].p_W_B;
-      minus[k].q_fej = minus[k].q_W_B;
-      minus[k].p_fej = minus[k].p_W_B;
-      std::vector<int> i2;
-      Eigen::MatrixXd a, b;
-      Eigen::VectorXd rp, rm;
-      REQUIRE(feature_jacobian(plus, rig, obs, p_W, false, i2, a, b, rp));
-      REQUIRE(feature_jacobian(minus, rig, obs, p_W, false, i2, a, b, rm));
-      const Eigen::VectorXd num = -(rp - rm) / (2 * eps);
-      CHECK((num - Hx.col(6 * k + j)).cwiseAbs().maxCoeff() < 1e-4);  // pixels per rad / m
-    }
-  }
-  for (int j = 0; j < 3; ++j) {
-    Vec3 d = Vec3::Zero();
-    d[j] = eps;
+  // d r / d x = -H: the numeric Jacobian of -r.
+  auto minus_r = [&](const std::vector<Clone>& c, const Vec3& p) -> Eigen::VectorXd {
     std::vector<int> i2;
     Eigen::MatrixXd a, b;
-    Eigen::VectorXd rp, rm;
-    REQUIRE(feature_jacobian(clones, rig, obs, p_W + d, false, i2, a, b, rp));
-    REQUIRE(feature_jacobian(clones, rig, obs, p_W - d, false, i2, a, b, rm));
-    CHECK((-(rp - rm) / (2 * eps) - Hf.col(j)).cwiseAbs().maxCoeff() < 1e-4);
+    Eigen::VectorXd r;
+    REQUIRE(feature_jacobian(c, rig, obs, p, false, i2, a, b, r));
+    return -r;
+  };
+  for (int k = 0; k < 4; ++k) {
+    // Clone k rotated by d[0..2] (left), moved by d[3..5].
+    const Eigen::MatrixXd num = test::central_difference(
+        [&](const Eigen::VectorXd& d) {
+          auto moved = clones;
+          moved[k].q_W_B = quat_exp(Vec3(d.head<3>())) * moved[k].q_W_B;
+          moved[k].p_W_B += d.tail<3>();
+          moved[k].q_fej = moved[k].q_W_B;
+          moved[k].p_fej = moved[k].p_W_B;
+          return minus_r(moved, p_W);
+        },
+        6, eps);
+    for (int j = 0; j < 6; ++j)
+      CHECK((num.col(j) - Hx.col(6 * k + j)).cwiseAbs().maxCoeff() < 1e-4);  // pixels per rad / m
   }
+  const Eigen::MatrixXd num_f = test::central_difference(
+      [&](const Eigen::VectorXd& d) { return minus_r(clones, p_W + Vec3(d)); }, 3, eps);
+  for (int j = 0; j < 3; ++j) CHECK((num_f.col(j) - Hf.col(j)).cwiseAbs().maxCoeff() < 1e-4);
 }
 
 TEST_CASE("triangulation recovers the landmark") {

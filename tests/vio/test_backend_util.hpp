@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "sequence_util.hpp"
 #include "vifault/core/imu.hpp"
 #include "vifault/core/lie.hpp"
 #include "vifault/core/rng.hpp"
@@ -43,15 +44,5 @@ struct AnalyticMotion {
     return s;
   }
 };
-
-/// A short simulated xr_walk sequence (IMU with EuRoC noise, 200 Hz ground truth).
-inline Sequence short_sequence(double duration_s, std::uint64_t seed = 42) {
-  sim::SimulateConfig cfg;
-  cfg.duration_s = duration_s;
-  cfg.seed = seed;
-  cfg.trajectory.xr_walk.duration_s = duration_s;
-  cfg.trajectory.xr_walk.rest_s = 2.0;
-  return sim::simulate_sequence(cfg);
-}
 
 }  // namespace vifault::test

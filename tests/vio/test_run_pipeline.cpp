@@ -6,6 +6,7 @@
 #include <cmath>
 #include <string>
 
+#include "sequence_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/faults/plan.hpp"
@@ -16,13 +17,9 @@ using namespace vifault;
 
 namespace {
 
+// 8 s, xr_walk's own 3 s rest.
 const Sequence& short_sequence() {
-  static const Sequence seq = [] {
-    sim::SimulateConfig cfg;
-    cfg.duration_s = 8.0;
-    cfg.seed = 2;
-    return sim::simulate_sequence(cfg);
-  }();
+  static const Sequence seq = test::short_sequence(8.0, 2, 3.0);
   return seq;
 }
 
