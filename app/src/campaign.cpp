@@ -84,6 +84,10 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
           args.push_back("--vio");
           args.push_back(vio.string());
         }
+        if (!r.resilience.empty()) {
+          args.push_back("--resilience");
+          args.push_back(r.resilience);
+        }
       } else {
         args.push_back("--estimator");
         args.push_back(est.file.string());

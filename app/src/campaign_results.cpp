@@ -98,16 +98,20 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   }
 
   Json rows = Json::array();
+  // The column `resilience` (after `estimator`) only with the campaign key: without it the
+  // tables keep their columns.
+  const bool with_resilience = !spec.resilience.empty();
   std::string csv =
-      "id,family,label,seed,params,ate_m,ate_rmse_m,ate_rot_deg,rpe_m,rpe_rot_deg,"
-      "ate_vs_baseline_m,rpe_vs_baseline_m,growth_mean_m_s,growth_peak_m_s,final_error_m,"
-      "recovery_s,diverged,coverage,estimator,status,pose_coverage,first_pose_s\n";
+      std::string("id,family,label,seed,params,ate_m,ate_rmse_m,ate_rot_deg,rpe_m,rpe_rot_deg,"
+                  "ate_vs_baseline_m,rpe_vs_baseline_m,growth_mean_m_s,growth_peak_m_s,final_error_m,"
+                  "recovery_s,diverged,coverage,estimator,") +
+      (with_resilience ? "resilience," : "") + "status,pose_coverage,first_pose_s\n";
   for (const auto& r : spec.runs) {
     const std::string name = run_dir_name(r);
     const EstimatorSpec& est = spec.estimators[r.estimator];
     const Json m = load_json_file(runs / name / "metrics.json");
     const std::string status = m.value("/estimator/status"_json_pointer, std::string("ok"));
-    const fs::path base_est = runs / safe_file_name(baseline_id(spec, r.estimator)) / "estimate.tum";
+    const fs::path base_est = runs / safe_file_name(baseline_id(spec, r)) / "estimate.tum";
     const std::vector<StampedPose> poses = read_tum(runs / name / "estimate.tum");
     const std::vector<StampedPose> base_poses = read_tum(base_est);
     const fs::path vs = out / "vs_baseline" / (name + ".json");
@@ -158,6 +162,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     const double cov = put("coverage", number_at(m, "/association/coverage"));
     const PoseCoverage pc = pose_coverage(poses, cam_t);
     row["estimator"] = est.name;
+    if (with_resilience) row["resilience"] = r.resilience;
     row["status"] = status;
     const double pose_cov = put("pose_coverage", cam_t.empty() ? std::nan("") : pc.coverage);
     const double first = put("first_pose_s", cam_t.empty() ? std::nan("") : pc.time_to_first_pose_s);
@@ -167,7 +172,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
            std::to_string(r.seed) + "," + csv_field(r.params.dump());
     for (double x : v) csv += "," + csv_num(x);
     csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
-           csv_field(est.name) + "," + status + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
+           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") + status + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.
@@ -182,6 +187,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   res["frontend"] = spec.frontend;
   res["estimators"] = Json::array();
   for (const auto& e : spec.estimators) res["estimators"].push_back(to_json(e));
+  if (with_resilience) res["resilience"] = spec.resilience;
   res["runs"] = rows;
   write_text_file(out / "results.json", res.dump(2) + "\n");
 }

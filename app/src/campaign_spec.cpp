@@ -1,4 +1,5 @@
 // Campaign files: parsing and validation (strict), run ids and folder names, --shard.
+#include <algorithm>
 #include <set>
 
 #include "vifault/app/campaign.hpp"
@@ -11,6 +12,19 @@ namespace fs = std::filesystem;
 namespace vifault::app {
 
 std::string run_dir_name(const CampaignRun& r) { return safe_file_name(r.id); }
+
+namespace {
+
+// What a run's id starts with: its estimator's name when the campaign names its estimators,
+// then its resilience value when the campaign gives the key.
+std::string id_prefix(const CampaignSpec& spec, std::size_t estimator, const std::string& resilience) {
+  std::string p;
+  if (spec.estimators_given) p += spec.estimators[estimator].name + "/";
+  if (!resilience.empty()) p += "resilience-" + resilience + "/";
+  return p;
+}
+
+}  // namespace
 
 std::pair<int, int> parse_shard(const std::string& s) {
   const auto slash = s.find('/');
@@ -105,11 +119,30 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
   } else {
     spec.estimators.push_back(load_estimator(kInternalEstimator));
   }
+  if (const Json* v = r.raw("resilience")) {
+    const std::string want = "expected a non-empty array of \"off\" and/or \"on\"";
+    if (!v->is_array() || v->empty()) r.fail("resilience", want + ", got " + v->dump());
+    for (const auto& e : *v) {
+      if (!e.is_string() || (e != "off" && e != "on"))
+        r.fail("resilience", want + "; got the element " + e.dump());
+      const std::string s = e.get<std::string>();
+      if (std::find(spec.resilience.begin(), spec.resilience.end(), s) != spec.resilience.end())
+        r.fail("resilience", "'" + s + "' is listed twice");
+      spec.resilience.push_back(s);
+    }
+    // The mitigation is our filter's (msckf.resilience.mitigation): an external estimator has
+    // nothing to turn on or off.
+    for (const auto& est : spec.estimators)
+      if (!est.internal)
+        r.fail("resilience", "applies to the internal estimator only; estimator '" + est.name +
+                                 "' in 'estimators' is external (run it in a campaign without "
+                                 "'resilience')");
+  }
   if (const Json* c = r.raw("choices")) spec.choices = *c;
   if (const Json* p = r.raw("paper")) spec.paper = *p;
 
   spec.runs.push_back({"baseline", "baseline", "fault-free", Json::object(),
-                       Json{{"seed", 0}, {"faults", Json::array()}}, 0});
+                       Json{{"seed", 0}, {"faults", Json::array()}}, 0, 0, ""});
   std::set<std::string> ids{"baseline"};
   const Json* fams = r.raw("families");
   if (!fams || !fams->is_array()) r.fail("families", "expected an array of fault families");
@@ -153,13 +186,18 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
     fr.finish();
   }
   r.finish();
-  if (spec.estimators_given) {
+  if (spec.estimators_given || !spec.resilience.empty()) {
+    const std::vector<std::string> passes =
+        spec.resilience.empty() ? std::vector<std::string>{""} : spec.resilience;
     std::vector<CampaignRun> all;
     for (std::size_t ei = 0; ei < spec.estimators.size(); ++ei) {
-      for (CampaignRun run : spec.runs) {
-        run.estimator = ei;
-        run.id = spec.estimators[ei].name + "/" + run.id;
-        all.push_back(std::move(run));
+      for (const std::string& res : passes) {
+        for (CampaignRun run : spec.runs) {
+          run.estimator = ei;
+          run.resilience = res;
+          run.id = id_prefix(spec, ei, res) + run.id;
+          all.push_back(std::move(run));
+        }
       }
     }
     spec.runs = std::move(all);
@@ -171,8 +209,8 @@ CampaignSpec load_campaign(const fs::path& file) {
   return parse_campaign(load_json_file(file), file.string(), file.parent_path());
 }
 
-std::string baseline_id(const CampaignSpec& spec, std::size_t estimator) {
-  return spec.estimators_given ? spec.estimators[estimator].name + "/baseline" : "baseline";
+std::string baseline_id(const CampaignSpec& spec, const CampaignRun& run) {
+  return id_prefix(spec, run.estimator, run.resilience) + "baseline";
 }
 
 }  // namespace vifault::app

@@ -17,13 +17,15 @@ namespace vifault::app {
 
 /// One run of a campaign: a fault plan applied to the campaign's sequence.
 struct CampaignRun {
-  std::string id;          ///< unique, filesystem-safe: "<family>/<label>[-s<seed>]"
+  std::string id;          ///< unique: "[<estimator>/][resilience-<on|off>/]<family>/<label>[-s<seed>]"
   std::string family;      ///< "baseline" for the fault-free run
   std::string label;       ///< e.g. "start 5 s"
   Json params;             ///< the parameters that vary within the family (for tables)
   Json plan;               ///< the fault plan ({"seed": .., "faults": [...]}); empty faults for baseline
   std::uint64_t seed = 0;  ///< repeat seed (stochastic faults), 0 when not repeated
   std::size_t estimator = 0;  ///< index into CampaignSpec::estimators
+  /// "off" / "on", passed to the run as --resilience; empty: the run's default (no key).
+  std::string resilience;
 };
 
 struct CampaignSpec {
@@ -41,7 +43,13 @@ struct CampaignSpec {
   /// MSCKF in process, "internal"); each is scored against its own fault-free baseline.
   std::vector<EstimatorSpec> estimators;
   bool estimators_given = false;  ///< the key was given: run ids start with the estimator name
-  /// Per estimator: baseline first, then every family run in file order.
+  /// Key `resilience`: every run, the baseline included, runs once per value ("off", "on": the
+  /// fault mitigation of our MSCKF, `vifault run --resilience`), each scored against the baseline
+  /// of its value; run ids then carry "resilience-<value>/" after the estimator's name. Empty
+  /// without the key: one pass with the run's default, ids and outputs as before. The internal
+  /// estimator only: the key with an external estimator is refused.
+  std::vector<std::string> resilience;
+  /// Per estimator and resilience value: baseline first, then every family run in file order.
   std::vector<CampaignRun> runs;
 };
 
@@ -79,9 +87,10 @@ void collect_results(const CampaignSpec& spec, const std::filesystem::path& out,
 /// Parses "i/N" (0 <= i < N).
 std::pair<int, int> parse_shard(const std::string& s);
 
-/// The id of an estimator's fault-free run ("baseline", or "<estimator>/baseline" when the
-/// campaign names its estimators).
-std::string baseline_id(const CampaignSpec& spec, std::size_t estimator);
+/// The id of the fault-free run a run is scored against: the baseline of its estimator and its
+/// resilience value ("baseline", "<estimator>/baseline" when the campaign names its estimators,
+/// "[<estimator>/]resilience-<value>/baseline" with the key `resilience`).
+std::string baseline_id(const CampaignSpec& spec, const CampaignRun& run);
 
 /// Folder name of a run inside DIR/runs/.
 std::string run_dir_name(const CampaignRun& r);
