@@ -147,6 +147,15 @@ tracks["description"] = ("The paper's Table 1 on the default sequence with featu
                          "as no-ops here; use paper_table1.json (the image frontend) for them.")
 tracks["frontend"] = "simulated"
 write("paper_table1_tracks.json", dict({"name": "paper_table1_tracks"}, **tracks, families=paper_families()))
+# The same with our filter's fault mitigation off and on (vifault run --resilience): every run
+# twice, each pass against its own baseline; twice the runtime of paper_table1_tracks.json.
+tracks_res = dict(tracks)
+tracks_res["description"] = ("paper_table1_tracks.json (the paper's Table 1 on simulated feature tracks) "
+                             "run twice, with our MSCKF's fault mitigation off and on, each pass against "
+                             "its own fault-free baseline.")
+tracks_res["resilience"] = ["off", "on"]
+write("paper_table1_tracks_resilience.json", dict({"name": "paper_table1_tracks_resilience"}, **tracks_res,
+                                                  families=paper_families()))
 
 video = {
     "name": "demo_video",

@@ -103,8 +103,8 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   const bool with_resilience = !spec.resilience.empty();
   std::string csv =
       std::string("id,family,label,seed,params,ate_m,ate_rmse_m,ate_rot_deg,rpe_m,rpe_rot_deg,"
-                  "ate_vs_baseline_m,rpe_vs_baseline_m,growth_mean_m_s,growth_peak_m_s,final_error_m,"
-                  "recovery_s,diverged,coverage,estimator,") +
+                  "ate_vs_baseline_m,rpe_vs_baseline_m,growth_mean_m_s,growth_peak_m_s,"
+                  "final_error_m,recovery_s,diverged,coverage,estimator,") +
       (with_resilience ? "resilience," : "") + "status,pose_coverage,first_pose_s\n";
   for (const auto& r : spec.runs) {
     const std::string name = run_dir_name(r);
@@ -172,7 +172,8 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
            std::to_string(r.seed) + "," + csv_field(r.params.dump());
     for (double x : v) csv += "," + csv_num(x);
     csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
-           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") + status + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
+           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") + status + "," +
+           csv_num(pose_cov) + "," + csv_num(first) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.

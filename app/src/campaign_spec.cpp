@@ -17,7 +17,8 @@ namespace {
 
 // What a run's id starts with: its estimator's name when the campaign names its estimators,
 // then its resilience value when the campaign gives the key.
-std::string id_prefix(const CampaignSpec& spec, std::size_t estimator, const std::string& resilience) {
+std::string id_prefix(const CampaignSpec& spec, std::size_t estimator,
+                      const std::string& resilience) {
   std::string p;
   if (spec.estimators_given) p += spec.estimators[estimator].name + "/";
   if (!resilience.empty()) p += "resilience-" + resilience + "/";

@@ -60,8 +60,10 @@ TEST_CASE("campaign key resilience: one pass per value, ids and baselines per va
   j["resilience"] = {"off", "on"};
   const app::CampaignSpec spec = app::parse_campaign(j, "c.json", d.path);
   CHECK(spec.resilience == std::vector<std::string>{"off", "on"});
-  CHECK(ids(spec) == std::vector<std::string>{"resilience-off/baseline", "resilience-off/imu_scale/5x",
-                                              "resilience-on/baseline", "resilience-on/imu_scale/5x"});
+  CHECK(ids(spec) == std::vector<std::string>{"resilience-off/baseline",
+                                              "resilience-off/imu_scale/5x",
+                                              "resilience-on/baseline",
+                                              "resilience-on/imu_scale/5x"});
   for (const auto& r : spec.runs) {
     CAPTURE(r.id);
     CHECK(r.id.rfind("resilience-" + r.resilience + "/", 0) == 0);
@@ -80,7 +82,8 @@ TEST_CASE("campaign key resilience: one pass per value, ids and baselines per va
   CHECK(app::baseline_id(one, one.runs.back()) == "internal/resilience-on/baseline");
 }
 
-TEST_CASE("campaign key resilience: anything but unique \"off\"/\"on\" strings is an error naming it") {
+TEST_CASE("campaign key resilience: anything but unique \"off\"/\"on\" strings is an error "
+          "naming it") {
   test::TempDir d("res_bad");
   auto error_of = [&](const Json& value, const Json& estimators = Json()) {
     Json j = burst_campaign();
@@ -167,7 +170,8 @@ TEST_CASE("campaign with resilience off and on: both passes run, each against it
   }
   const double off = test::csv_number(by_id["resilience-off/imu_scale/5x"].at("ate_vs_baseline_m"));
   const double on = test::csv_number(by_id["resilience-on/imu_scale/5x"].at("ate_vs_baseline_m"));
-  MESSAGE("imu_scale x5, ATE against its baseline: mitigation off " << off << " m, on " << on << " m");
+  MESSAGE("imu_scale x5, ATE against its baseline: mitigation off " << off << " m, on " << on
+                                                                     << " m");
   CHECK(off > 0.5);     // without mitigation the burst gives metres of error
   CHECK(on < 0.5 * off);
   CHECK(on < 0.5);
@@ -179,5 +183,23 @@ TEST_CASE("campaign with resilience off and on: both passes run, each against it
     CAPTURE(r["id"]);
     const std::string v = r["resilience"].get<std::string>();
     CHECK(r["id"].get<std::string>().rfind("resilience-" + v + "/", 0) == 0);
+  }
+}
+
+TEST_CASE("the shipped campaign paper_table1_tracks_resilience is paper_table1_tracks twice") {
+  const fs::path src = VIFAULT_SOURCE_DIR;
+  const app::CampaignSpec tracks = app::load_campaign(src / "campaigns/paper_table1_tracks.json");
+  const app::CampaignSpec both =
+      app::load_campaign(src / "campaigns/paper_table1_tracks_resilience.json");
+  CHECK(tracks.resilience.empty());
+  CHECK(both.resilience == std::vector<std::string>{"off", "on"});
+  REQUIRE(both.runs.size() == 2 * tracks.runs.size());
+  const std::size_t n = tracks.runs.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    CAPTURE(tracks.runs[i].id);
+    CHECK(both.runs[i].id == "resilience-off/" + tracks.runs[i].id);
+    CHECK(both.runs[n + i].id == "resilience-on/" + tracks.runs[i].id);
+    CHECK(both.runs[i].plan == tracks.runs[i].plan);
+    CHECK(both.runs[n + i].plan == tracks.runs[i].plan);
   }
 }

@@ -17,7 +17,9 @@ namespace vifault::app {
 
 /// One run of a campaign: a fault plan applied to the campaign's sequence.
 struct CampaignRun {
-  std::string id;          ///< unique: "[<estimator>/][resilience-<on|off>/]<family>/<label>[-s<seed>]"
+  /// Unique: "[<estimator>/][resilience-<off|on>/]<family>/<label>[-s<seed>]" (the prefixes
+  /// only with the keys `estimators` and `resilience`).
+  std::string id;
   std::string family;      ///< "baseline" for the fault-free run
   std::string label;       ///< e.g. "start 5 s"
   Json params;             ///< the parameters that vary within the family (for tables)
