@@ -12,7 +12,9 @@ Deterministic: the same campaign folder gives the same page.
 A campaign with several estimators (results.json `estimators`, each row's `estimator`) gets
 them side by side: one column group per estimator in the results table, grouped bars, one
 panel per estimator in the per-family figures, the findings per estimator, and a table of the
-runs that did not end ok. With one estimator the page is laid out as it always was.
+runs that did not end ok. With one estimator the page is laid out as it always was. A
+campaign with the key `resilience` (each row's `resilience`) shows each pass the same way, as
+"<estimator> resilience-<value>" beside the others, each against its own baseline.
 """
 import argparse
 import base64
@@ -101,7 +103,11 @@ class Run:
         self.id = row["id"]
         self.family = row["family"]
         self.label = row["label"]
-        self.estimator = row.get("estimator") or "internal"
+        # The estimator file's name; the column group also names the resilience pass, if any.
+        self.estimator_name = row.get("estimator") or "internal"
+        self.estimator = self.estimator_name
+        if row.get("resilience"):
+            self.estimator += " resilience-" + str(row["resilience"])
         self.status = row.get("status") or "ok"
         name = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in self.id)
         self.dir = os.path.join(camp, "runs", name)
@@ -618,8 +624,12 @@ def estimator_how(spec):
 
 def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup):
     multi = len(ests) > 1
-    specs = {e.get("name"): e for e in res.get("estimators") or [] if isinstance(e, dict)}
-    external = [e for e in ests if not specs.get(e, {"internal": e == "internal"}).get("internal")]
+    by_name = {e.get("name"): e for e in res.get("estimators") or [] if isinstance(e, dict)}
+    specs = {}
+    for e in ests:
+        name = next(r.estimator_name for r in runs if r.estimator == e)
+        specs[e] = by_name.get(name, {"internal": name == "internal"})
+    external = [e for e in ests if not specs[e].get("internal")]
     h = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
          f"<title>vifault campaign {html.escape(res.get('campaign', ''))}</title>",
          "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
@@ -637,7 +647,7 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
         for e in ests:
             er = [r for r in runs if r.estimator == e]
             n_ok = sum(1 for r in er if r.status == "ok")
-            spec = specs.get(e, {"internal": e == "internal"})
+            spec = specs[e]
             h.append(f"<tr><td>{html.escape(e)}</td><td>{n_ok}/{len(er)}</td>"
                      f"<td>{html.escape(estimator_how(spec))}</td></tr>")
         h.append("</table>")
