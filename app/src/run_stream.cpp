@@ -173,7 +173,8 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
 
     t = Clock::now();
     for (; k < imu.size() && imu[k].t_ns <= obs.t_ns; ++k) filter.add_imu(imu[k]);
-    out.results.push_back(filter.process_frame(obs));
+    out.results.push_back(
+        filter.process_frame(obs, images ? &out.frontend_stats.back() : nullptr));
     out.times.backend.push_back(ms_since(t));
   }
   if (inj) {

@@ -263,7 +263,7 @@ TEST_CASE("monitor: cameras: a drop, an occlusion and a freeze on one camera; re
   CHECK(v[1].p < 0.5);
 }
 
-TEST_CASE("monitor: bias: steady orientation corrections after the warm-up are a drift") {
+TEST_CASE("monitor: bias: corrections larger and steadier than the filter expects are a drift") {
   vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
   Stream st(20.0);
   std::mt19937 rng(1);
@@ -281,7 +281,8 @@ TEST_CASE("monitor: bias: steady orientation corrections after the warm-up are a
     if (t >= 12.0) dth += Vec3(0.02, 0.0, 0.0) * 0.05;
     m.begin_frame(f.t_ns);
     m.frame_propagated();
-    m.end_frame(f, true, dth, Vec3::Zero(), 0.05, 0.0, true);
+    // The filter's claim: each update removed 3 (2e-4)^2 rad^2 of orientation variance.
+    m.end_frame(f, true, dth, Vec3::Zero(), 0.05, 0.0, true, 3.0 * 4e-8, 0.0);
     const auto& v = m.verdicts()[kGyro];
     if (t < 12.0) {
       max_clean = std::max(max_clean, v.p);

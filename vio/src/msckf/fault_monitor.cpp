@@ -200,44 +200,62 @@ double FaultMonitor::accel_noise_inflation() const {
 }
 
 void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
-                             const Vec3& dv_B, double dt_s, double expected_px,
-                             bool clean_imu) {
+                             const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu,
+                             double dP_theta, double dP_v, const FrontendStats* images,
+                             int n_used, int n_gated) {
   Verdicts inst = imu_inst_;
-  // Bias: the updates' corrections over the window (only frames propagated on clean IMU).
+  // Bias: the updates' corrections over the window (frames propagated on clean IMU only).
   if (initialized && !have_init_t_) {
     init_t_ = f.t_ns;
     have_init_t_ = true;
   }
-  // A frame without a clean visual-inertial update (camera outage, IMU left out or bridged)
-  // restarts the warm-up: the corrections after it are the filter catching up, not a bias.
-  if (initialized && !clean_imu) {
-    init_t_ = f.t_ns;
-    corr_.clear();
-    gyro_rate_err_.setZero();
-    accel_err_.setZero();
-  }
   const bool warm = initialized && ns_to_s(f.t_ns - init_t_) >= cfg_.bias_warmup_s;
+  double z_g = 0.0, z_a = 0.0;
   if (warm && clean_imu && dt_s > 0.0) {
-    corr_.push_back({dtheta_B, dv_B, dt_s});
+    corr_.push_back({dtheta_B, dv_B, dt_s, std::max(0.0, dP_theta), std::max(0.0, dP_v)});
     double T = 0.0;
     for (const auto& c : corr_) T += c.dt;
     while (corr_.size() > 1 && T - corr_.front().dt >= cfg_.bias_window_s) {
       T -= corr_.front().dt;
       corr_.pop_front();
     }
+  }
+  if (!corr_.empty()) {
+    double T = 0.0, pth = 0.0, pv = 0.0;
+    Vec3 sth = Vec3::Zero(), sdv = Vec3::Zero();
+    for (const auto& c : corr_) {
+      T += c.dt;
+      sth += c.dtheta;
+      sdv += c.dv;
+      pth += c.dP_theta;
+      pv += c.dP_v;
+    }
     if (T >= 0.5 * cfg_.bias_window_s) {
-      Vec3 sth = Vec3::Zero(), sdv = Vec3::Zero();
-      for (const auto& c : corr_) {
-        sth += c.dtheta;
-        sdv += c.dv;
-      }
       gyro_rate_err_ = sth / T;
       accel_err_ = sdv / T;
+      z_g = pth > 0.0 ? sth.squaredNorm() / pth : 0.0;
+      z_a = pv > 0.0 ? sdv.squaredNorm() / pv : 0.0;
     }
   }
-  const double gyro_err = std::max(gyro_rate_err_.norm(), init_drift_.norm() * cfg_.bias_window_s);
-  set(kGyro, ramp(gyro_err, 0.0, cfg_.gyro_bias_alarm), FaultKind::kImuBiasDrift, inst);
-  set(kAccel, ramp(accel_err_.norm(), 0.0, cfg_.accel_bias_alarm), FaultKind::kImuBiasDrift, inst);
+  double p_g = gyro_rate_err_.norm() >= cfg_.gyro_bias_floor ? ramp(z_g, 1.0, cfg_.bias_alarm_z) : 0.0;
+  const double p_a =
+      accel_err_.norm() >= cfg_.accel_bias_floor ? ramp(z_a, 1.0, cfg_.bias_alarm_z) : 0.0;
+  if (init_drift_.norm() > 0.0) p_g = 1.0;  // drift seen at rest: known from the start
+  // Consistency: the gates' verdict on the propagation.
+  gate_p_ = 0.0;
+  if (initialized) {
+    gates_.push_back({std::max(0, n_used), std::max(0, n_gated)});
+    if (static_cast<int>(gates_.size()) > cfg_.gate_window) gates_.pop_front();
+    int u = 0, g = 0;
+    for (const auto& [a, b] : gates_) {
+      u += a;
+      g += b;
+    }
+    if (u + g >= 10) gate_p_ = ramp(static_cast<double>(g) / (u + g), 0.1, cfg_.gate_alarm_fraction);
+    p_g = std::max(p_g, gate_p_);
+  }
+  set(kGyro, p_g, FaultKind::kImuBiasDrift, inst);
+  set(kAccel, p_a, FaultKind::kImuBiasDrift, inst);
 
   // Cameras: observation counts against their running level, and motion of the tracks.
   std::array<int, 2> n{0, 0};
@@ -255,14 +273,42 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     const int stream = static_cast<int>(c);
     const double level = obs_level_[c];
     bool suspect = false;
-    if (level >= 10.0 && n[c] == 0) {
-      set(stream, 1.0, FaultKind::kCameraDrop, inst);
+    // The frontend's image health names what the observations alone cannot.
+    if (images) {
+      const int ic = static_cast<int>(c);
+      if (images->frozen[ic]) {
+        set(stream, 1.0, FaultKind::kCameraFreeze, inst);
+        suspect = true;
+      } else if (!images->missing[ic] && (images->black[ic] || images->blank[ic])) {
+        set(stream, 1.0, FaultKind::kCameraExposure, inst);
+        suspect = true;
+      } else if (!images->missing[ic] && mean_level_[c] > 0.0) {
+        const double rel = std::abs(images->mean_intensity[ic] - mean_level_[c]) / mean_level_[c];
+        if (rel > 0.5) {
+          set(stream, 1.0, FaultKind::kCameraExposure, inst);
+          suspect = true;
+        }
+      }
+      if (!suspect && !images->missing[ic])
+        mean_level_[c] = mean_level_[c] > 0.0
+                             ? 0.95 * mean_level_[c] + 0.05 * images->mean_intensity[ic]
+                             : images->mean_intensity[ic];
+    }
+    if (!suspect && level >= 10.0 && n[c] == 0) {
+      // Drops that come back and go again within 2 s are random drops.
+      const bool again = last_drop_t_[c] != 0 && !dropped_prev_[c] &&
+                         ns_to_s(f.t_ns - last_drop_t_[c]) <= 2.0;
+      set(stream, 1.0, again ? FaultKind::kCameraRandomDrop : FaultKind::kCameraDrop, inst);
+      last_drop_t_[c] = f.t_ns;
       suspect = true;
-    } else if (level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
+    } else if (!suspect && level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
       set(stream, 1.0, FaultKind::kCameraOcclusion, inst);
       suspect = true;
     }
-    if (moved[c].size() >= 5 && expected_px > cfg_.freeze_min_motion_px &&
+    dropped_prev_[c] = level >= 10.0 && n[c] == 0;
+    // Without images (simulated tracks) a freeze shows as tracks that did not move while the
+    // filter's rotation moved the view.
+    if (!images && moved[c].size() >= 5 && expected_px > cfg_.freeze_min_motion_px &&
         median_of(moved[c]) < cfg_.freeze_max_motion_px) {
       set(stream, 1.0, FaultKind::kCameraFreeze, inst);
       suspect = true;
@@ -290,7 +336,14 @@ double FaultMonitor::gyro_bias_variance(double dt_s) const {
   const double p = v_[kGyro].kind == FaultKind::kImuBiasDrift && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
   const double rate = std::max(gyro_rate_err_.norm(), init_drift_.norm());
   const double s = cfg_.bias_inflation_gain * rate * p;
-  return s * s * dt_s;
+  const double gs = gate_p_ >= 0.5 ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
+  return s * s * dt_s + gs * gs;
+}
+
+double FaultMonitor::orientation_variance() const {
+  if (gate_p_ < 0.5) return 0.0;
+  const double s = cfg_.gate_inflation_sigma * gate_p_;
+  return s * s;
 }
 
 double FaultMonitor::accel_bias_variance(double dt_s) const {

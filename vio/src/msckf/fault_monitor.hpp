@@ -7,6 +7,7 @@
 
 #include "vifault/core/imu.hpp"
 #include "vifault/core/measurements.hpp"
+#include "vifault/vio/frontend.hpp"
 #include "vifault/vio/monitor.hpp"
 
 namespace vifault::vio {
@@ -31,12 +32,18 @@ class FaultMonitor {
   /// After the frame's updates: the camera verdicts from the observations, the bias verdicts
   /// from the updates' corrections in the body frame (dtheta_B [rad], dv_B [m/s]) over dt_s;
   /// `expected_px`: how far the filter's rotation since the previous frame moved the view [px];
-  /// `clean_imu`: the interval was propagated on IMU samples alone (no fallback, none left out).
+  /// `clean_imu`: the interval was propagated on IMU samples alone (no fallback, none left out);
+  /// dP_theta / dP_v: the traces of the orientation / velocity covariance the updates removed;
+  /// `images`: the frontend's image health of the frame (null on simulated tracks).
   void end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
-                 const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu);
+                 const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu,
+                 double dP_theta = 0.0, double dP_v = 0.0, const FrontendStats* images = nullptr,
+                 int n_used = 0, int n_gated = 0);
   /// Extra variances for the gyro / accel bias blocks at this frame (mitigation).
   double gyro_bias_variance(double dt_s) const;
   double accel_bias_variance(double dt_s) const;
+  /// Extra orientation variance at this frame (mitigation of an inconsistent propagation).
+  double orientation_variance() const;
 
   const Verdicts& verdicts() const { return v_; }
   /// A drift of the gyro bias seen during a rest window at initialization [rad/s^2].
@@ -59,7 +66,7 @@ class FaultMonitor {
   };
   struct Correction {
     Vec3 dtheta, dv;
-    double dt;
+    double dt, dP_theta, dP_v;
   };
   void judge_sensor(Sensor& s, const Vec3& x, bool implausible, double spike_thr,
                     double clip_min, bool& drop);
@@ -87,7 +94,12 @@ class FaultMonitor {
   bool gain_active_ = false, gain_in_frame_ = false;
   double gain_sum_ = 0.0;
   int gain_n_ = 0, gain_normal_run_ = 0, n_gain_ = 0;
+  std::deque<std::pair<int, int>> gates_;  ///< (used, gated) of the last frames
+  double gate_p_ = 0.0;
   std::array<double, 2> obs_level_{0.0, 0.0};
+  std::array<double, 2> mean_level_{0.0, 0.0};     ///< running mean intensity (images)
+  std::array<TimeNs, 2> last_drop_t_{0, 0};
+  std::array<bool, 2> dropped_prev_{false, false};
   std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
   Verdicts imu_inst_{};
   Verdicts v_{};

@@ -26,9 +26,12 @@ void for_each_number(C& c, F f) {
   f(c.jitter_alarm_fraction, "jitter_alarm_fraction");
   f(c.bias_window_s, "bias_window_s");
   f(c.bias_warmup_s, "bias_warmup_s");
-  f(c.gyro_bias_alarm, "gyro_bias_alarm");
-  f(c.accel_bias_alarm, "accel_bias_alarm");
+  f(c.bias_alarm_z, "bias_alarm_z");
+  f(c.gyro_bias_floor, "gyro_bias_floor");
+  f(c.accel_bias_floor, "accel_bias_floor");
   f(c.bias_inflation_gain, "bias_inflation_gain");
+  f(c.gate_alarm_fraction, "gate_alarm_fraction");
+  f(c.gate_inflation_sigma, "gate_inflation_sigma");
   f(c.min_obs_fraction, "min_obs_fraction");
   f(c.freeze_max_motion_px, "freeze_max_motion_px");
   f(c.freeze_min_motion_px, "freeze_min_motion_px");
@@ -43,6 +46,9 @@ std::vector<std::string> ResilienceConfig::validate() const {
     if (!(v > 0.0) || !std::isfinite(v)) e.push_back(std::string(k) + " must be > 0");
   });
   if (!(noise_alarm_ratio > 1.0)) e.push_back("noise_alarm_ratio must be > 1");
+  if (!(bias_alarm_z > 1.0)) e.push_back("bias_alarm_z must be > 1");
+  if (gate_window < 2 || gate_window > 200) e.push_back("gate_window must be in [2, 200]");
+  if (!(gate_alarm_fraction < 1.0)) e.push_back("gate_alarm_fraction must be < 1");
   if (!(gap_periods > 1.0)) e.push_back("gap_periods must be > 1");
   if (!(timestamp_tolerance < 1.0)) e.push_back("timestamp_tolerance must be < 1");
   if (!(jitter_alarm_fraction <= 1.0)) e.push_back("jitter_alarm_fraction must be <= 1");
@@ -57,6 +63,7 @@ ResilienceConfig parse_resilience_config(const Json& j, const std::string& sourc
   ResilienceConfig c;
   JsonReader r(j, source, "resilience");
   r.get("mitigation", c.mitigation);
+  r.get_in("gate_window", c.gate_window, 2, 200);
   for_each_number(c, [&](double& v, const char* k) { r.get(k, v); });
   r.finish();
   const auto errs = c.validate();
@@ -72,6 +79,7 @@ ResilienceConfig parse_resilience_config(const Json& j, const std::string& sourc
 Json to_json(const ResilienceConfig& c) {
   Json j;
   j["mitigation"] = c.mitigation;
+  j["gate_window"] = c.gate_window;
   for_each_number(c, [&](double v, const char* k) { j[k] = v; });
   return j;
 }
@@ -97,6 +105,8 @@ const char* fault_kind_name(FaultKind k) {
     case FaultKind::kCameraFreeze: return "camera_freeze";
     case FaultKind::kCameraOcclusion: return "camera_occlusion";
     case FaultKind::kCameraNoise: return "camera_noise";
+    case FaultKind::kCameraRandomDrop: return "camera_random_drop";
+    case FaultKind::kCameraExposure: return "camera_exposure";
   }
   return "unknown";
 }

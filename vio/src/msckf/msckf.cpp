@@ -149,7 +149,7 @@ FrameResult Msckf::make_result(const FrameHealth& h) const {
   return r;
 }
 
-FrameResult Msckf::process_frame(const FrameObservations& f) {
+FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats* images) {
   const auto t_start = std::chrono::steady_clock::now();
   FrameHealth h;
   h.t_ns = f.t_ns;
@@ -173,7 +173,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
                                      monitor_->accel_noise_inflation());
   if (!initialized_ && !try_initialize(f.t_ns, h)) {
     h.mode = Mode::kUninitialized;
-    monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false);
+    monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false, 0.0, 0.0, images);
     return make_result(h);
   }
   save_state(s_, before_);
@@ -183,6 +183,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
   h.mode = (h.flags & kFlagImuGap) ? Mode::kImuFallback : Mode::kImuOnly;
   const Mat3 R_prop = s_.imu.q_W_B.toRotationMatrix();
   const Vec3 v_prop = s_.imu.v_W_B;
+  const double P_theta = s_.P.block<3, 3>(0, 0).trace(), P_v = s_.P.block<3, 3>(6, 6).trace();
   if (update_with_frame(f, h) && h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   guard(h);
   h.n_slam = s_.n_landmarks();
@@ -194,9 +195,12 @@ FrameResult Msckf::process_frame(const FrameObservations& f) {
       so3_log(R_prev.transpose() * R_prop).norm() * rig_->cam[0].model.intrinsics()[0];
   const bool clean_imu = !(h.flags & (kFlagImuGap | kFlagImuSuspect | kFlagNoImu));
   monitor_->end_frame(f, true, dtheta_B, dv_B, dt_s, expected_px,
-                      clean_imu && h.mode == Mode::kVisualInertial);
+                      clean_imu && h.mode == Mode::kVisualInertial,
+                      P_theta - s_.P.block<3, 3>(0, 0).trace(), P_v - s_.P.block<3, 3>(6, 6).trace(),
+                      images, h.n_used + h.n_slam_used, h.n_gated + h.n_slam_gated);
   if (mitigate)
-    inflate_bias(s_, monitor_->gyro_bias_variance(dt_s), monitor_->accel_bias_variance(dt_s));
+    inflate_bias(s_, monitor_->gyro_bias_variance(dt_s), monitor_->accel_bias_variance(dt_s),
+                 monitor_->orientation_variance());
   FrameResult res = make_result(h);
   res.update_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();

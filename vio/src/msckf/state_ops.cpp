@@ -46,7 +46,9 @@ void propagate_covariance(FilterState& s, const Mat15& Phi_tot, const Mat15& Q_t
   }
 }
 
-void inflate_bias(FilterState& s, double var_bg, double var_ba) {
+void inflate_bias(FilterState& s, double var_bg, double var_ba, double var_theta) {
+  if (var_theta > 0.0 && std::isfinite(var_theta))
+    s.P.diagonal().segment<3>(0).array() += var_theta;
   if (var_bg > 0.0 && std::isfinite(var_bg))
     s.P.diagonal().segment<3>(9).array() += var_bg;
   if (var_ba > 0.0 && std::isfinite(var_ba))

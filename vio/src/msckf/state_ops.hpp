@@ -27,8 +27,9 @@ void propagate_covariance(FilterState& s, const Mat15& Phi, const Mat15& Q);
 /// covariance copies the pose block [dtheta dp] of the IMU state.
 void augment_clone(FilterState& s);
 
-/// Adds var_bg (var_ba) to the diagonal of the gyro (accel) bias block: extra random walk.
-void inflate_bias(FilterState& s, double var_bg, double var_ba);
+/// Adds var_bg (var_ba) to the diagonal of the gyro (accel) bias block: extra random walk;
+/// var_theta to the orientation block.
+void inflate_bias(FilterState& s, double var_bg, double var_ba, double var_theta = 0.0);
 
 /// Removes clone i and its rows and columns (marginalization).
 void marginalize_clone(FilterState& s, int i);

@@ -40,14 +40,25 @@ struct ResilienceConfig {
   double gap_periods = 2.5;
   double timestamp_tolerance = 0.2;
   double jitter_alarm_fraction = 0.1;
-  /// Bias monitor: the mean rate of the updates' orientation (velocity) corrections over
-  /// bias_window_s, an estimate of the bias error left after propagation; p = 0.5 at these.
+  /// Bias monitor: the updates' orientation (velocity) corrections summed over bias_window_s
+  /// against what the filter expects of them: z = |sum of corrections|^2 / sum of the
+  /// covariance traces they removed (about 1 for a consistent filter, whose corrections are
+  /// white); p = 0.5 at z = bias_alarm_z, and only if the mean correction rate is at least
+  /// gyro_bias_floor / accel_bias_floor (the estimate of the bias error left after propagation).
   double bias_window_s = 1.0;
-  /// Seconds after initialization before the bias monitor judges (the filter converging makes
-  /// corrections of its own).
-  double bias_warmup_s = 5.0;
-  double gyro_bias_alarm = 0.006;   ///< [rad/s]
-  double accel_bias_alarm = 0.15;   ///< [m/s^2]
+  /// Seconds after initialization before the bias monitor judges.
+  double bias_warmup_s = 1.0;
+  double bias_alarm_z = 12.0;
+  double gyro_bias_floor = 0.002;   ///< [rad/s]
+  double accel_bias_floor = 0.05;   ///< [m/s^2]
+  /// Consistency: the share of the features the chi-square gates rejected over the last
+  /// gate_window frames (at least 10 features judged); p = 0.5 at gate_alarm_fraction. A
+  /// propagation that vision keeps rejecting, with nothing in the samples to explain it, is
+  /// named a gyro bias drift. Mitigation: orientation and gyro-bias variance +=
+  /// (gate_inflation_sigma)^2 per frame while detected, so the updates are accepted again.
+  int gate_window = 10;
+  double gate_alarm_fraction = 0.5;
+  double gate_inflation_sigma = 0.005;  ///< [rad], [rad/s]
   /// Mitigation: bias random walk added per frame = (gain x estimated bias rate error)^2 dt.
   double bias_inflation_gain = 3.0;
   /// Camera: a frame with fewer observations of a camera than this fraction of the running
@@ -86,6 +97,8 @@ enum class FaultKind : std::uint8_t {
   kCameraFreeze,
   kCameraOcclusion,
   kCameraNoise,
+  kCameraRandomDrop,
+  kCameraExposure,
 };
 const char* fault_kind_name(FaultKind k);
 

@@ -24,6 +24,7 @@ class TrackDatabase;
 class UpdaterMsckf;
 class UpdaterSlam;
 class FaultMonitor;
+struct FrontendStats;
 
 struct FrameResult {
   TimeNs t_ns = 0;
@@ -56,7 +57,9 @@ class Msckf {
   /// Propagates to the frame time, augments a clone, updates the SLAM landmarks seen in the
   /// frame, updates with the tracks that ended or reached the end of the window (moving some
   /// of the latter into the state as landmarks), marginalizes the oldest clone.
-  FrameResult process_frame(const FrameObservations& f);
+  /// `images`: the frontend's image health of this frame (FrontendStats), which the camera
+  /// fault monitors use when given.
+  FrameResult process_frame(const FrameObservations& f, const FrontendStats* images = nullptr);
 
   bool initialized() const { return initialized_; }
   const FilterState& state() const { return s_; }
