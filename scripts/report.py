@@ -5,8 +5,10 @@ Usage: report.py CAMPAIGN_DIR [--paper results.json]
 
 Reads what the campaign wrote: results.json (the numbers, computed by vifault's metrics
 library), runs/<id>/estimate.tum, runs/<id>/estimator.json (an external estimator's status
-detail) and plans/<id>.json (per run), sequence.txt (the sequence, for the ground truth).
-Figures are drawn from those files only; every number in the tables comes from results.json.
+detail), runs/<id>/metrics.json (its `detection` section: the fault monitors' detections scored
+against the fault log) and plans/<id>.json (per run), sequence.txt (the sequence, for the
+ground truth). Figures are drawn from those files only; every number in the tables comes from
+results.json, the fault-detection tables' from the runs' metrics.json.
 Deterministic: the same campaign folder gives the same page.
 
 A campaign with several estimators (results.json `estimators`, each row's `estimator`) gets
@@ -14,7 +16,10 @@ them side by side: one column group per estimator in the results table, grouped 
 panel per estimator in the per-family figures, the findings per estimator, and a table of the
 runs that did not end ok. With one estimator the page is laid out as it always was. A
 campaign with the key `resilience` (each row's `resilience`) shows each pass the same way, as
-"<estimator> resilience-<value>" beside the others, each against its own baseline.
+"<estimator> resilience-<value>" beside the others, each against its own baseline, and gets a
+table of the ATE with the mitigation off beside on. The fault monitors' detections (each run's
+metrics.json `detection`) are pooled per fault type and per family, with the false alarms per
+fault-free minute; runs without the section are left out (a note when none has it).
 """
 import argparse
 import base64
@@ -114,6 +119,7 @@ class Run:
         self.t, self.p = read_tum(os.path.join(camp, "runs", name, "estimate.tum"))
         plan_path = os.path.join(camp, "plans", name + ".json")
         self.plan = load_json(plan_path) if os.path.exists(plan_path) else {"faults": []}
+        self.detection = read_detection(os.path.join(self.dir, "metrics.json"))
         self.windows = [fault_window(f, t0_s, gt_t_s[-1]) for f in self.plan.get("faults", [])]
         # Error over time against truth, after SE(3) alignment on the finite poses.
         idx, ok = associate(self.t, gt_t_s)
@@ -140,6 +146,17 @@ class Run:
                 return str(json.load(f).get("detail") or "")
         except (OSError, ValueError):
             return ""
+
+
+def read_detection(path):
+    """The `detection` section of a run's metrics.json, or None (no file, no section: a run
+    without a fault plan, an external estimator's, a campaign from before the fault monitors)."""
+    try:
+        with open(path) as f:
+            d = json.load(f).get("detection")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return d if isinstance(d, dict) and isinstance(d.get("windows"), list) else None
 
 
 def fault_window(f, t0_s, t_end_s):
@@ -380,8 +397,11 @@ def main():
     setup = {"init": res.get("init") or camp_cfg.get("init", "static"),
              "frontend": res.get("frontend") or camp_cfg.get("frontend", "images")}
     findings = {e: evaluate_findings(by_est[e], fams, growth[e], paper, setup["frontend"]) for e in ests}
-    write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup)
-    write_summary(out, runs, ests, fams, findings, paper_by_family, setup)
+    specs = estimator_specs(res, runs, ests)
+    detection = detection_summary(runs, ests, fams, specs)
+    resilience = resilience_rows(res, runs, fams, paper_by_family)
+    write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup, detection, resilience)
+    write_summary(out, runs, ests, fams, findings, paper_by_family, setup, detection, resilience)
     print(os.path.join(out, "index.html"))
 
 
@@ -577,10 +597,109 @@ def nan_none(v):
     return None if math.isnan(v) else v
 
 
-def write_summary(out, runs, ests, fams, findings, paper_by_family, setup):
+def ratio_or_none(a, b):
+    return a / b if b else None
+
+
+def window_stats(windows):
+    """Fault windows pooled over runs (metrics.json detection.windows[]): how many, how many
+    detected, recall, median and p90 latency (numpy's linear interpolation) and median time to
+    clear over the detected ones, the share of the detected ones whose kind was right."""
+    det = [w for w in windows if w.get("detected") is True]
+    lat = [v for v in (num(w.get("latency_ms")) for w in det) if not math.isnan(v)]
+    ttc = [v for v in (num(w.get("time_to_clear_s")) for w in det) if not math.isnan(v)]
+    return {"windows": len(windows),
+            "detected": len(det),
+            "recall": ratio_or_none(len(det), len(windows)),
+            "latency_ms_median": float(np.median(lat)) if lat else None,
+            "latency_ms_p90": float(np.percentile(lat, 90)) if lat else None,
+            "time_to_clear_s_median": float(np.median(ttc)) if ttc else None,
+            "kind_accuracy": ratio_or_none(sum(1 for w in det if w.get("kind_correct") is True), len(det))}
+
+
+def false_alarm_stats(dets):
+    """False alarms summed over runs' detection sections: intervals, their seconds, the
+    fault-free seconds, and intervals per fault-free minute (sum of counts / sum of fault-free
+    minutes; None without fault-free time)."""
+    def total(d, *keys):
+        for k in keys:
+            d = d.get(k) if isinstance(d, dict) else None
+        v = num(d)
+        return 0.0 if math.isnan(v) else v
+    count = sum(total(d, "false_alarms", "count") for d in dets)
+    secs = sum(total(d, "false_alarms", "total_s") for d in dets)
+    free = sum(total(d, "fault_free_s") for d in dets)
+    return {"false_alarms": int(round(count)), "false_alarm_s": secs, "fault_free_s": free,
+            "false_alarms_per_min": count / (free / 60.0) if free > 0 else None}
+
+
+def detection_summary(runs, ests, fams, specs):
+    """The fault monitors' detections per estimator (each resilience pass its own), over the
+    faulted runs whose metrics.json has a detection section: rows per fault type, per family
+    (with the false alarms) and over all families; and the estimators without such runs, with
+    why (an external estimator has no fault monitors)."""
+    doc = {"estimators": [], "by_type": [], "by_family": [], "overall": []}
+    for e in ests:
+        fr = [r for r in runs if r.estimator == e and r.family != "baseline"]
+        dr = [r for r in fr if r.detection is not None]
+        internal = bool(specs[e].get("internal"))
+        why = None
+        if not internal:
+            why = "no fault monitors"
+        elif not dr:
+            why = "no detection section"
+        doc["estimators"].append({"estimator": e, "monitors": internal, "runs": len(dr), "why": why})
+        if why:
+            continue
+        wins = [(r, w) for r in dr for w in r.detection["windows"] if isinstance(w, dict)]
+        for t in sorted({str(w.get("type", "")) for _, w in wins}):
+            doc["by_type"].append({"estimator": e, "type": t,
+                                   **window_stats([w for _, w in wins if str(w.get("type", "")) == t])})
+        for fam in fams:
+            fd = [r for r in dr if r.family == fam]
+            if not fd:
+                continue
+            doc["by_family"].append({"estimator": e, "family": fam, "runs": len(fd),
+                                     **window_stats([w for r, w in wins if r.family == fam]),
+                                     **false_alarm_stats([r.detection for r in fd])})
+        doc["overall"].append({"estimator": e, "runs": len(dr), **window_stats([w for _, w in wins]),
+                               **false_alarm_stats([r.detection for r in dr])})
+    return doc
+
+
+def resilience_rows(res, runs, fams, paper_by_family):
+    """With the campaign key `resilience`: per estimator, family and run label the ATE against
+    the baseline of each pass (median, min, max over seeds), off beside on, and on / off of the
+    medians. None without the key."""
+    values = [str(r.row["resilience"]) for r in runs if r.row.get("resilience")]
+    if not res.get("resilience") and not values:
+        return None
+    rows = []
+    names = []
+    for r in runs:
+        if r.estimator_name not in names:
+            names.append(r.estimator_name)
+    for name in names:
+        nr = [r for r in runs if r.estimator_name == name]
+        for fam, lab, rr, _ in label_groups(nr, fams, paper_by_family):
+            row = {"estimator": name, "family": fam, "label": lab}
+            for v in ("off", "on"):
+                vr = [r for r in rr if str(r.row.get("resilience") or "") == v]
+                med, lo, hi = median_over_seeds(vr, "ate_vs_baseline_m")
+                row[v] = {"seeds": len(vr), "ate_vs_baseline_m": nan_none(med),
+                          "min_m": nan_none(lo), "max_m": nan_none(hi)}
+            a, b = row["off"]["ate_vs_baseline_m"], row["on"]["ate_vs_baseline_m"]
+            row["on_over_off"] = b / a if a is not None and b is not None and a > 0 else None
+            rows.append(row)
+    return {"values": sorted(set(values)), "rows": rows}
+
+
+def write_summary(out, runs, ests, fams, findings, paper_by_family, setup, detection, resilience):
     """report/summary.json: per estimator, family and run label our ATE against the estimator's
     own baseline (median, min, max over seeds) beside the paper's, how the runs ended, and each
-    estimator's findings' verdicts (scripts/results.py reads it)."""
+    estimator's findings' verdicts (scripts/results.py reads it); the fault monitors'
+    detections (`detection`, see detection_summary) and, with the campaign key `resilience`,
+    the ATE of each run label with the mitigation off beside on (`resilience`)."""
     rows = []
     for e in ests:
         er = [r for r in runs if r.estimator == e]
@@ -598,7 +717,10 @@ def write_summary(out, runs, ests, fams, findings, paper_by_family, setup):
     doc = {"estimators": ests, "init": setup["init"], "frontend": setup["frontend"],
            "families": rows,
            "findings": [{"estimator": e, "finding": f, "verdict": v, "why": w}
-                        for e in ests for f, v, w in findings[e]]}
+                        for e in ests for f, v, w in findings[e]],
+           "detection": detection}
+    if resilience is not None:
+        doc["resilience"] = resilience["rows"]
     with open(os.path.join(out, "summary.json"), "w") as fh:
         json.dump(doc, fh, indent=1)
         fh.write("\n")
@@ -622,13 +744,133 @@ def estimator_how(spec):
     return f"{cmd}{where}, timeout {spec.get('timeout_s', '–')} s"
 
 
-def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup):
-    multi = len(ests) > 1
+def estimator_specs(res, runs, ests):
+    """Each estimator's entry of results.json `estimators` (an internal one if it has none)."""
     by_name = {e.get("name"): e for e in res.get("estimators") or [] if isinstance(e, dict)}
     specs = {}
     for e in ests:
         name = next(r.estimator_name for r in runs if r.estimator == e)
         specs[e] = by_name.get(name, {"internal": name == "internal"})
+    return specs
+
+
+def fmt_ms(v):
+    v = num(v)
+    return "–" if math.isnan(v) else f"{v:.1f} ms"
+
+
+def fmt_ratio(v):
+    v = num(v)
+    return "–" if math.isnan(v) else f"{v:.3g}"
+
+
+def fmt_rate(v):
+    v = num(v)
+    return "–" if math.isnan(v) else f"{v:.2f}"
+
+
+def detection_cells(row):
+    return (f"<td>{row['windows']}</td><td>{row['detected']}</td><td>{fmt_frac(row['recall'])}</td>"
+            f"<td>{fmt_ms(row['latency_ms_median'])}</td><td>{fmt_ms(row['latency_ms_p90'])}</td>"
+            f"<td>{fmt_s(row['time_to_clear_s_median'])}</td><td>{fmt_frac(row['kind_accuracy'])}</td>")
+
+
+def false_alarm_cells(row):
+    return (f"<td>{row['false_alarms']}</td><td>{fmt_s(row['false_alarm_s'])}</td>"
+            f"<td>{fmt_s(row['fault_free_s'])}</td><td>{fmt_rate(row['false_alarms_per_min'])}</td>")
+
+
+DET_HEADER = ("<th>fault windows</th><th>detected</th><th>recall</th><th>latency (median)</th>"
+              "<th>latency (p90)</th><th>time to clear (median)</th><th>kind accuracy</th>")
+
+
+def detection_html(detection, multi):
+    """The fault monitors' detections: a table per fault type, one per family with the false
+    alarms (and a row over all families); with several estimators a first column names the
+    estimator, and one without detections says why in its row. Without any run's detection
+    section, a one-line note instead."""
+    h = ["<h2>Fault detection</h2>"]
+    have = [g for g in detection["estimators"] if not g["why"]]
+    if not have:
+        h.append("<p id='detection-none' class='na'>No fault detections to show: no faulted run's "
+                 "metrics.json has a detection section (a campaign from before the fault monitors, "
+                 "or estimators without them).</p>")
+        return h
+    h.append("<p>The fault monitors' detection intervals scored against the fault log "
+             "(runs/&lt;run&gt;/metrics.json <code>detection</code>, docs/metrics.md), pooled over the "
+             "faulted runs" + (" of each estimator" if multi else "") + ": a fault window per fault and "
+             "stream, recall = detected / windows, latency from the window's start to the first matching "
+             "onset and time to clear from its end to the last offset (over the detected windows), kind "
+             "accuracy = detected windows whose suspected kind is the fault's type / detected. False alarms: "
+             "intervals that match no fault window, their seconds, the fault-free time, and false alarms "
+             "per fault-free minute (sum of intervals / sum of fault-free minutes).</p>")
+    est_th = "<th>estimator</th>" if multi else ""
+    est_td = (lambda e: f"<td>{html.escape(e)}</td>") if multi else (lambda e: "")
+    h.append(f"<table id='detection-type'><tr>{est_th}<th>fault type</th>{DET_HEADER}</tr>")
+    for g in detection["estimators"]:
+        e = g["estimator"]
+        if g["why"]:
+            h.append(f"<tr>{est_td(e)}<td colspan='8' class='na'>{html.escape(g['why'])}</td></tr>")
+            continue
+        for row in detection["by_type"]:
+            if row["estimator"] == e:
+                h.append(f"<tr>{est_td(e)}<td>{html.escape(row['type'])}</td>{detection_cells(row)}</tr>")
+    h.append("</table>")
+    h.append(f"<table id='detection-family'><tr>{est_th}<th>family</th><th>runs</th>{DET_HEADER}"
+             "<th>false alarms</th><th>false-alarm time</th><th>fault-free time</th>"
+             "<th>false alarms per fault-free min</th></tr>")
+    for g in detection["estimators"]:
+        e = g["estimator"]
+        if g["why"]:
+            h.append(f"<tr>{est_td(e)}<td colspan='13' class='na'>{html.escape(g['why'])}</td></tr>")
+            continue
+        for row in detection["by_family"]:
+            if row["estimator"] == e:
+                h.append(f"<tr>{est_td(e)}<td>{html.escape(row['family'])}</td><td>{row['runs']}</td>"
+                         f"{detection_cells(row)}{false_alarm_cells(row)}</tr>")
+        for row in detection["overall"]:
+            if row["estimator"] == e:
+                h.append(f"<tr>{est_td(e)}<td>all families</td><td>{row['runs']}</td>"
+                         f"{detection_cells(row)}{false_alarm_cells(row)}</tr>")
+    h.append("</table>")
+    return h
+
+
+def resilience_html(resilience):
+    """With the campaign key `resilience`: one table, per family and run label the ATE against
+    the baseline of its pass with the mitigation off beside on (median over seeds, min-max)."""
+    h = ["<h2>Mitigation off and on</h2>"]
+    if not ("off" in resilience["values"] and "on" in resilience["values"]):
+        h.append("<p id='resilience-none' class='na'>The campaign ran one resilience pass ("
+                 + html.escape(", ".join(resilience["values"]) or "none") + "): nothing to compare.</p>")
+        return h
+    names = []
+    for row in resilience["rows"]:
+        if row["estimator"] not in names:
+            names.append(row["estimator"])
+    est_th = "<th>estimator</th>" if len(names) > 1 else ""
+    h.append("<p>ATE against the fault-free baseline of the same pass, the unprotected filter "
+             "(resilience off) beside the protected one (on); median over seeds, min-max; on / off of "
+             "the medians.</p>"
+             f"<table id='resilience'><tr>{est_th}<th>family</th><th>run</th><th>seeds</th>"
+             "<th>ATE vs baseline, off</th><th>ATE vs baseline, on</th><th>on / off</th></tr>")
+
+    def cell(c):
+        spread = (f" ({fmt_m(c['min_m'])}–{fmt_m(c['max_m'])})"
+                  if c["seeds"] > 1 and c["ate_vs_baseline_m"] is not None else "")
+        return f"<td>{fmt_m(c['ate_vs_baseline_m'])}{spread}</td>"
+    for row in resilience["rows"]:
+        est_td = f"<td>{html.escape(row['estimator'])}</td>" if len(names) > 1 else ""
+        seeds = max(row["off"]["seeds"], row["on"]["seeds"])
+        h.append(f"<tr>{est_td}<td>{html.escape(row['family'])}</td><td>{html.escape(row['label'])}</td>"
+                 f"<td>{seeds}</td>{cell(row['off'])}{cell(row['on'])}<td>{fmt_ratio(row['on_over_off'])}</td></tr>")
+    h.append("</table>")
+    return h
+
+
+def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup, detection, resilience):
+    multi = len(ests) > 1
+    specs = estimator_specs(res, runs, ests)
     external = [e for e in ests if not specs[e].get("internal")]
     h = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
          f"<title>vifault campaign {html.escape(res.get('campaign', ''))}</title>",
@@ -741,6 +983,9 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
                 h.append(f"<tr><td>{html.escape(r.estimator)}</td><td>{html.escape(r.id)}</td>"
                          f"<td class='no'>{html.escape(r.status)}</td><td>{html.escape(r.detail())}</td></tr>")
             h.append("</table>")
+    if resilience is not None:
+        h.extend(resilience_html(resilience))
+    h.extend(detection_html(detection, multi))
     ch = res.get("choices") or {}
     if ch:
         h.append("<h2>Choices the paper leaves open</h2><ul>")
