@@ -4,6 +4,8 @@ bench.json (bench_pipeline), acceptance_tracks.json and acceptance_rendered.json
 acceptance protocols of tests/vio), paper_tracks/ and paper_images/ (campaigns with their
 report/summary.json) and durations.txt. Usage: results.py OUT
 """
+import csv
+import glob
 import json
 import os
 import statistics
@@ -154,6 +156,66 @@ def paper_section(name, camp_dir, cmd, dur):
     return lines
 
 
+
+def mitigation_section(camp_dir, cmd, dur):
+    """Table 1 with the fault monitors' mitigation off and on, and the detections scored."""
+    path = os.path.join(camp_dir, "results.csv")
+    if not os.path.exists(path):
+        return []
+    rows = list(csv.DictReader(open(path)))
+    order, ate = [], {}
+    for r in rows:
+        key = (r["family"], r["label"])
+        if key not in order:
+            order.append(key)
+        v = r.get("ate_vs_baseline_m", "")
+        if v not in ("", "nan"):
+            ate.setdefault((key, r["resilience"]), []).append(float(v))
+    lines = [
+        "## Fault monitors and mitigation, Table 1 on simulated tracks",
+        f"`{cmd}` ({minutes(dur) if dur else 'time not recorded'}). ATE against the fault-free "
+        "baseline of the same setting (median over seeds; `-` = no pose: the static start found "
+        "no rest):",
+        "",
+        "| family | run | mitigation off | on |",
+        "|---|---|---|---|",
+    ]
+    for key in order:
+        cells = []
+        for res in ("off", "on"):
+            v = ate.get((key, res))
+            cells.append(length(statistics.median(v)) if v else "-")
+        lines.append(f"| {key[0]} | {key[1]} | {cells[0]} | {cells[1]} |")
+    # Detections of the runs with mitigation on (the monitors run the same either way).
+    by_type, fa, fa_min = {}, 0, 0.0
+    for m in sorted(glob.glob(os.path.join(camp_dir, "runs", "*", "metrics.json"))):
+        run = os.path.basename(os.path.dirname(m))
+        if not run.startswith("resilience-on"):
+            continue
+        det = load(m).get("detection")
+        if not det:
+            continue
+        fa += det["false_alarms"]["count"]
+        fa_min += det.get("fault_free_s", 0.0) / 60.0
+        for t, g in det["by_type"].items():
+            a = by_type.setdefault(t, [0, 0, [], []])
+            a[0] += g["windows"]
+            a[1] += g["detected"]
+            for w in det["windows"]:
+                if w["type"] == t and w["detected"]:
+                    a[2].append(w["latency_ms"])
+                    a[3].append(1.0 if w["kind_correct"] else 0.0)
+    if by_type:
+        lines += ["", "Detections (docs/metrics.md), mitigation on, every faulted run and seed:", "",
+                  "| fault type | windows | detected | median latency | kind right |",
+                  "|---|---|---|---|---|"]
+        for t, (w, d, lat, kind) in sorted(by_type.items()):
+            med = f"{statistics.median(lat):.0f} ms" if lat else "-"
+            kr = f"{100 * sum(kind) / len(kind):.0f} %" if kind else "-"
+            lines.append(f"| {t} | {w} | {d} | {med} | {kr} |")
+        lines += ["", f"False alarms: {fa} intervals in {fa_min:.1f} fault-free minutes.", ""]
+    return lines
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: results.py OUT")
@@ -179,6 +241,9 @@ def main():
     lines += paper_section("on simulated feature tracks", os.path.join(out, "paper_tracks"),
                            "vifault campaign campaigns/paper_table1_tracks.json --out OUT",
                            d.get("campaign_tracks"))
+    lines += mitigation_section(os.path.join(out, "paper_tracks_resilience"),
+                                "vifault campaign campaigns/paper_table1_tracks_resilience.json "
+                                "--out OUT", d.get("campaign_tracks_resilience"))
     lines += paper_section("on rendered images", os.path.join(out, "paper_images"),
                            "vifault campaign campaigns/paper_table1.json --out OUT (fresh cache: "
                            "rendering included)", d.get("campaign_images"))

@@ -4,7 +4,7 @@
 # JSON in OUT, then writes the page from it (scripts/results.py). Nothing on the page is typed
 # by hand.
 #   scripts/results.sh [BUILD_DIR] [OUT]      # make results
-# Defaults: build, out/results. Takes about 15 minutes on a 2-core machine (RESULTS_IMAGES=1:
+# Defaults: build, out/results. Takes about 18 minutes on a 2-core machine (RESULTS_IMAGES=1:
 # about 8 more). Env: RESULTS_SEEDS (rendered acceptance seeds, default 1,2,3,4,5).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -45,6 +45,11 @@ rm -rf "$out/paper_tracks"
 timed campaign_tracks "$vf" campaign "$root/campaigns/paper_table1_tracks.json" \
   --out "$out/paper_tracks" --cache "$cache" >"$out/paper_tracks.log" 2>&1
 timed report_tracks "$vf" report "$out/paper_tracks" >>"$out/paper_tracks.log" 2>&1
+echo "results.sh: Table 1 on simulated tracks with the fault mitigation off and on"
+rm -rf "$out/paper_tracks_resilience"
+timed campaign_tracks_resilience "$vf" campaign \
+  "$root/campaigns/paper_table1_tracks_resilience.json" --out "$out/paper_tracks_resilience" \
+  --cache "$cache" >"$out/paper_tracks_resilience.log" 2>&1
 if [ "${RESULTS_IMAGES:-0}" = 1 ]; then
   echo "results.sh: the paper's Table 1 on rendered images (rendering included, fresh cache)"
   rm -rf "$out/paper_images"
