@@ -43,15 +43,23 @@ vio::MsckfConfig msckf_config() {
            : vio::MsckfConfig();
 }
 
-void BM_MsckfFrame(benchmark::State& state) {
+/// The 30 s xr_walk and its simulated stereo tracks (n per frame, seed 1).
+Sequence walk_30s() {
   sim::SimulateConfig sc;
   sc.duration_s = 30.0;
   sc.trajectory.xr_walk.duration_s = 30.0;
-  const Sequence seq = sim::simulate_sequence(sc);
+  return sim::simulate_sequence(sc);
+}
+sim::FeatureSimOutput walk_tracks(const Sequence& seq, int n) {
   sim::FeatureSimConfig fc;
-  fc.target_tracks = static_cast<int>(state.range(0));
-  const auto tracks =
-      sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib, fc, 1);
+  fc.target_tracks = n;
+  return sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib,
+                                fc, 1);
+}
+
+void BM_MsckfFrame(benchmark::State& state) {
+  const Sequence seq = walk_30s();
+  const auto tracks = walk_tracks(seq, static_cast<int>(state.range(0)));
   std::vector<double> wall, cpu;
   double used = 0;
   int updates = 0;
@@ -94,14 +102,8 @@ void BM_MsckfFrame(benchmark::State& state) {
 }
 
 void BM_FaultMonitor(benchmark::State& state) {
-  sim::SimulateConfig sc;
-  sc.duration_s = 30.0;
-  sc.trajectory.xr_walk.duration_s = 30.0;
-  const Sequence seq = sim::simulate_sequence(sc);
-  sim::FeatureSimConfig fc;
-  fc.target_tracks = static_cast<int>(state.range(0));
-  const auto tracks =
-      sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib, fc, 1);
+  const Sequence seq = walk_30s();
+  const auto tracks = walk_tracks(seq, static_cast<int>(state.range(0)));
   std::vector<double> wall;
   for (auto _ : state) {
     vio::FaultMonitor m(vio::ResilienceConfig{}, seq.imu_calib, 1.0);

@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <string_view>
 #include <utility>
 
 #include "vifault/core/error.hpp"
@@ -16,74 +17,27 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }
 
-std::vector<FaultWindow> parse_fault_windows(const std::string& text, const std::string& source) {
-  std::istringstream in(text);
-  std::string line;
-  std::size_t lineno = 0;
-  long t_col = -1, id_col = -1, type_col = -1;
-  std::size_t min_fields = 0;
-  bool have_header = false;
-  std::map<std::string, FaultWindow> by_id;
-  while (std::getline(in, line)) {
-    ++lineno;
-    const std::string_view t = trim(line);
-    if (t.empty() || t.front() == '#') continue;
-    const auto f = split_fields(t, ',');
-    const std::string where = source + ":" + std::to_string(lineno);
-    if (!have_header) {
-      for (std::size_t c = 0; c < f.size(); ++c) {
-        if (f[c] == "t_ns") t_col = static_cast<long>(c);
-        if (f[c] == "fault_id") id_col = static_cast<long>(c);
-        if (f[c] == "type") type_col = static_cast<long>(c);
-      }
-      if (t_col < 0 || id_col < 0)
-        throw InputError(where + ": fault event log header '" + std::string(t) +
-                         "' lacks the column(s)" + (t_col < 0 ? " t_ns" : "") +
-                         (id_col < 0 ? " fault_id" : "") +
-                         "; expected e.g. t_ns,stream,index,fault_id,type,action");
-      min_fields = static_cast<std::size_t>(std::max({t_col, id_col, type_col})) + 1;
-      have_header = true;
-      continue;
-    }
-    if (f.size() < min_fields)
-      throw InputError(where + ": expected at least " + std::to_string(min_fields) +
-                       " fields, got " + std::to_string(f.size()));
-    const TimeNs t_ns = parse_int64(f[static_cast<std::size_t>(t_col)], where);
-    const std::string id(f[static_cast<std::size_t>(id_col)]);
-    if (id.empty()) throw InputError(where + ": empty fault_id");
-    auto [it, inserted] = by_id.try_emplace(id);
-    FaultWindow& w = it->second;
-    if (inserted) {
-      w.id = id;
-      w.t0_ns = w.t1_ns = t_ns;
-      if (type_col >= 0) w.type = std::string(f[static_cast<std::size_t>(type_col)]);
-    } else {
-      w.t0_ns = std::min(w.t0_ns, t_ns);
-      w.t1_ns = std::max(w.t1_ns, t_ns);
-    }
-  }
-  if (!have_header)
-    throw InputError(source + ": empty fault event log (expected a header line with t_ns and fault_id)");
-  std::vector<FaultWindow> out;
-  for (auto& [id, w] : by_id) out.push_back(w);
-  std::stable_sort(out.begin(), out.end(),
-                   [](const FaultWindow& a, const FaultWindow& b) { return a.t0_ns < b.t0_ns; });
-  return out;
-}
+namespace {
 
-std::vector<FaultWindow> read_fault_windows(const std::filesystem::path& file) {
-  return parse_fault_windows(read_text_file(file), file.string());
-}
+/// One data row of the event log: its time, stream, fault id and type (empty views for
+/// columns the header lacks), and "source:line" for errors.
+struct EventRow {
+  TimeNs t_ns = 0;
+  std::string_view stream, id, type;
+  const std::string* where = nullptr;
+};
 
-std::vector<StreamFaultWindow> parse_stream_fault_windows(const std::string& text,
-                                                          const std::string& source) {
+/// Reads the log's header by column name (t_ns and fault_id required; with `strict` also
+/// stream and type, and the exact header named in errors), then calls fn(row) for every data
+/// row with a non-empty fault_id; errors name source:line.
+template <class F>
+void read_event_rows(const std::string& text, const std::string& source, bool strict, F fn) {
   std::istringstream in(text);
   std::string line;
   std::size_t lineno = 0;
   long t_col = -1, stream_col = -1, id_col = -1, type_col = -1;
   std::size_t min_fields = 0;
   bool have_header = false;
-  std::map<std::pair<std::string, std::string>, StreamFaultWindow> by_key;
   while (std::getline(in, line)) {
     ++lineno;
     const std::string_view t = trim(line);
@@ -97,12 +51,15 @@ std::vector<StreamFaultWindow> parse_stream_fault_windows(const std::string& tex
         if (f[c] == "fault_id") id_col = static_cast<long>(c);
         if (f[c] == "type") type_col = static_cast<long>(c);
       }
-      if (t_col < 0 || stream_col < 0 || id_col < 0 || type_col < 0)
+      if (t_col < 0 || id_col < 0 || (strict && (stream_col < 0 || type_col < 0)))
         throw InputError(where + ": fault event log header '" + std::string(t) +
                          "' lacks the column(s)" + (t_col < 0 ? " t_ns" : "") +
-                         (stream_col < 0 ? " stream" : "") + (id_col < 0 ? " fault_id" : "") +
-                         (type_col < 0 ? " type" : "") +
-                         "; expected t_ns,stream,index,fault_id,type,action");
+                         (strict && stream_col < 0 ? " stream" : "") +
+                         (id_col < 0 ? " fault_id" : "") +
+                         (strict && type_col < 0 ? " type" : "") +
+                         (strict ? "; expected t_ns,stream,index,fault_id,type,action"
+                                 : "; expected e.g. t_ns,stream,index,fault_id,type,action"));
+      if (!strict) stream_col = -1;  // the per-fault reader ignores the stream
       min_fields = static_cast<std::size_t>(std::max({t_col, stream_col, id_col, type_col})) + 1;
       have_header = true;
       continue;
@@ -110,29 +67,70 @@ std::vector<StreamFaultWindow> parse_stream_fault_windows(const std::string& tex
     if (f.size() < min_fields)
       throw InputError(where + ": expected at least " + std::to_string(min_fields) +
                        " fields, got " + std::to_string(f.size()));
-    const TimeNs t_ns = parse_int64(f[static_cast<std::size_t>(t_col)], where);
-    const std::string stream(f[static_cast<std::size_t>(stream_col)]);
-    if (stream != "cam0" && stream != "cam1" && stream != "imu")
-      throw InputError(where + ": stream '" + stream + "' is not valid, expected cam0|cam1|imu");
-    const std::string id(f[static_cast<std::size_t>(id_col)]);
-    if (id.empty()) throw InputError(where + ": empty fault_id");
-    const std::string type(f[static_cast<std::size_t>(type_col)]);
-    if (type.empty()) throw InputError(where + ": empty type");
-    auto [it, inserted] = by_key.try_emplace({id, stream});
-    StreamFaultWindow& w = it->second;
-    if (inserted) {
-      w.id = id;
-      w.type = type;
-      w.stream = stream;
-      w.t0_ns = w.t1_ns = t_ns;
-    } else {
-      w.t0_ns = std::min(w.t0_ns, t_ns);
-      w.t1_ns = std::max(w.t1_ns, t_ns);
-    }
+    auto col = [&](long c) { return c >= 0 ? f[static_cast<std::size_t>(c)] : std::string_view(); };
+    EventRow r;
+    r.t_ns = parse_int64(f[static_cast<std::size_t>(t_col)], where);
+    r.stream = col(stream_col);
+    r.id = col(id_col);
+    r.type = col(type_col);
+    r.where = &where;
+    if (r.id.empty()) throw InputError(where + ": empty fault_id");
+    fn(r);
   }
   if (!have_header)
-    throw InputError(source + ": empty fault event log (expected the header "
-                              "t_ns,stream,index,fault_id,type,action)");
+    throw InputError(source + (strict ? ": empty fault event log (expected the header "
+                                        "t_ns,stream,index,fault_id,type,action)"
+                                      : ": empty fault event log (expected a header line with "
+                                        "t_ns and fault_id)"));
+}
+
+}  // namespace
+
+std::vector<FaultWindow> parse_fault_windows(const std::string& text, const std::string& source) {
+  std::map<std::string, FaultWindow> by_id;
+  read_event_rows(text, source, false, [&](const EventRow& r) {
+    auto [it, inserted] = by_id.try_emplace(std::string(r.id));
+    FaultWindow& w = it->second;
+    if (inserted) {
+      w.id = std::string(r.id);
+      w.t0_ns = w.t1_ns = r.t_ns;
+      w.type = std::string(r.type);
+    } else {
+      w.t0_ns = std::min(w.t0_ns, r.t_ns);
+      w.t1_ns = std::max(w.t1_ns, r.t_ns);
+    }
+  });
+  std::vector<FaultWindow> out;
+  for (auto& [id, w] : by_id) out.push_back(w);
+  std::stable_sort(out.begin(), out.end(),
+                   [](const FaultWindow& a, const FaultWindow& b) { return a.t0_ns < b.t0_ns; });
+  return out;
+}
+
+std::vector<FaultWindow> read_fault_windows(const std::filesystem::path& file) {
+  return parse_fault_windows(read_text_file(file), file.string());
+}
+
+std::vector<StreamFaultWindow> parse_stream_fault_windows(const std::string& text,
+                                                          const std::string& source) {
+  std::map<std::pair<std::string, std::string>, StreamFaultWindow> by_key;
+  read_event_rows(text, source, true, [&](const EventRow& r) {
+    const std::string stream(r.stream);
+    if (stream != "cam0" && stream != "cam1" && stream != "imu")
+      throw InputError(*r.where + ": stream '" + stream + "' is not valid, expected cam0|cam1|imu");
+    if (r.type.empty()) throw InputError(*r.where + ": empty type");
+    auto [it, inserted] = by_key.try_emplace({std::string(r.id), stream});
+    StreamFaultWindow& w = it->second;
+    if (inserted) {
+      w.id = std::string(r.id);
+      w.type = std::string(r.type);
+      w.stream = stream;
+      w.t0_ns = w.t1_ns = r.t_ns;
+    } else {
+      w.t0_ns = std::min(w.t0_ns, r.t_ns);
+      w.t1_ns = std::max(w.t1_ns, r.t_ns);
+    }
+  });
   std::vector<StreamFaultWindow> out;
   for (auto& [key, w] : by_key) out.push_back(w);
   std::stable_sort(out.begin(), out.end(), [](const StreamFaultWindow& a,
