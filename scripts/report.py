@@ -583,14 +583,18 @@ def status_text(rr):
     return ", ".join(f"{n}/{len(rr)} {s}" for s, n in bad)
 
 
-def fmt_frac(v):
+def fmt_num(v, spec, scale=1.0):
+    """v times scale in the format spec, or a dash when it is missing or not a number."""
     v = num(v)
-    return "–" if math.isnan(v) else f"{100 * v:.1f}%"
+    return "–" if math.isnan(v) else spec.format(scale * v)
+
+
+def fmt_frac(v):
+    return fmt_num(v, "{:.1f}%", 100.0)
 
 
 def fmt_s(v):
-    v = num(v)
-    return "–" if math.isnan(v) else f"{v:.2f} s"
+    return fmt_num(v, "{:.2f} s", 1.0)
 
 
 def nan_none(v):
@@ -755,18 +759,15 @@ def estimator_specs(res, runs, ests):
 
 
 def fmt_ms(v):
-    v = num(v)
-    return "–" if math.isnan(v) else f"{v:.1f} ms"
+    return fmt_num(v, "{:.1f} ms", 1.0)
 
 
 def fmt_ratio(v):
-    v = num(v)
-    return "–" if math.isnan(v) else f"{v:.3g}"
+    return fmt_num(v, "{:.3g}", 1.0)
 
 
 def fmt_rate(v):
-    v = num(v)
-    return "–" if math.isnan(v) else f"{v:.2f}"
+    return fmt_num(v, "{:.2f}", 1.0)
 
 
 def detection_cells(row):
