@@ -220,7 +220,7 @@ TEST_CASE("monitor: freeze, dropout, spike, clipping, noise and jitter each name
   }
 }
 
-TEST_CASE("monitor: cameras: a drop, an occlusion and a freeze on one camera; rest hides a freeze") {
+TEST_CASE("monitor: cameras: a random drop, a drop, an occlusion and a freeze on one camera; rest hides a freeze") {
   vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
   auto frame = [&](int i, int n0, int n1, bool frozen1, double expected_px) {
     FrameObservations f;
@@ -244,22 +244,31 @@ TEST_CASE("monitor: cameras: a drop, an occlusion and a freeze on one camera; re
     REQUIRE(v[0].p < 0.5);
     REQUIRE(v[1].p < 0.5);
   }
+  // One missing frame: a random drop, named when the camera is back.
   auto v = frame(21, 60, 0, false, 3.0);
-  CHECK(v[1].kind == FaultKind::kCameraDrop);
+  CHECK(v[1].p < 0.5);
+  v = frame(22, 60, 60, false, 3.0);
+  CHECK(v[1].kind == FaultKind::kCameraRandomDrop);
   CHECK(v[1].p >= 0.5);
   CHECK(v[0].p < 0.5);
-  for (int i = 22; i < 26; ++i) frame(i, 60, 60, false, 3.0);
-  v = frame(26, 5, 60, false, 3.0);
+  // Two and more: a drop.
+  for (int i = 23; i < 40; ++i) frame(i, 60, 60, false, 3.0);
+  frame(40, 60, 0, false, 3.0);
+  v = frame(41, 60, 0, false, 3.0);
+  CHECK(v[1].kind == FaultKind::kCameraDrop);
+  CHECK(v[1].p >= 0.5);
+  for (int i = 42; i < 60; ++i) frame(i, 60, 60, false, 3.0);
+  v = frame(60, 5, 60, false, 3.0);
   CHECK(v[0].kind == FaultKind::kCameraOcclusion);
-  for (int i = 27; i < 31; ++i) frame(i, 60, 60, false, 3.0);
-  frame(31, 60, 60, true, 3.0);  // this frame's cam1 positions become the frozen ones
-  v = frame(32, 60, 60, true, 3.0);
+  for (int i = 61; i < 65; ++i) frame(i, 60, 60, false, 3.0);
+  frame(65, 60, 60, true, 3.0);  // this frame's cam1 positions become the frozen ones
+  v = frame(66, 60, 60, true, 3.0);
   CHECK(v[1].kind == FaultKind::kCameraFreeze);
   CHECK(v[1].p >= 0.5);
   CHECK(v[0].p < 0.5);
-  for (int i = 33; i < 40; ++i) frame(i, 60, 60, false, 3.0);
-  frame(40, 60, 60, true, 0.0);
-  v = frame(41, 60, 60, true, 0.0);  // nothing moves the view: a freeze cannot be told
+  for (int i = 67; i < 75; ++i) frame(i, 60, 60, false, 3.0);
+  frame(75, 60, 60, true, 0.0);
+  v = frame(76, 60, 60, true, 0.0);  // nothing moves the view: a freeze cannot be told
   CHECK(v[1].p < 0.5);
 }
 

@@ -294,18 +294,20 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
                              ? 0.95 * mean_level_[c] + 0.05 * images->mean_intensity[ic]
                              : images->mean_intensity[ic];
     }
-    if (!suspect && level >= 10.0 && n[c] == 0) {
-      // Drops that come back and go again within 2 s are random drops.
-      const bool again = last_drop_t_[c] != 0 && !dropped_prev_[c] &&
-                         ns_to_s(f.t_ns - last_drop_t_[c]) <= 2.0;
-      set(stream, 1.0, again ? FaultKind::kCameraRandomDrop : FaultKind::kCameraDrop, inst);
-      last_drop_t_[c] = f.t_ns;
+    // A camera without observations: a drop once it lasts two frames; a single missing frame
+    // is a random drop, named when the camera is back (one frame later either way).
+    const bool dropped = !suspect && level >= 10.0 && n[c] == 0;
+    if (dropped) {
+      if (++drop_run_[c] >= 2) set(stream, 1.0, FaultKind::kCameraDrop, inst);
       suspect = true;
-    } else if (!suspect && level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
+    } else {
+      if (drop_run_[c] == 1) set(stream, 1.0, FaultKind::kCameraRandomDrop, inst);
+      drop_run_[c] = 0;
+    }
+    if (!suspect && level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
       set(stream, 1.0, FaultKind::kCameraOcclusion, inst);
       suspect = true;
     }
-    dropped_prev_[c] = level >= 10.0 && n[c] == 0;
     // Without images (simulated tracks) a freeze shows as tracks that did not move while the
     // filter's rotation moved the view.
     if (!images && moved[c].size() >= 5 && expected_px > cfg_.freeze_min_motion_px &&

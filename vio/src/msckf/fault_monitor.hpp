@@ -98,8 +98,7 @@ class FaultMonitor {
   double gate_p_ = 0.0;
   std::array<double, 2> obs_level_{0.0, 0.0};
   std::array<double, 2> mean_level_{0.0, 0.0};     ///< running mean intensity (images)
-  std::array<TimeNs, 2> last_drop_t_{0, 0};
-  std::array<bool, 2> dropped_prev_{false, false};
+  std::array<int, 2> drop_run_{0, 0};  ///< consecutive frames without observations
   std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
   Verdicts imu_inst_{};
   Verdicts v_{};
