@@ -414,3 +414,49 @@ TEST_CASE("run: an imu_scale x5 burst detected within 200 ms; protected it stays
   CHECK(e_prot < 0.5);
   CHECK(e_unprot > 5.0);  // the control: without mitigation the burst does the damage
 }
+
+TEST_CASE("monitor: image health names frozen, exposure-changed and desynchronized frames") {
+  vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
+  auto frame = [&](int i, const vio::FrontendStats& st) {
+    FrameObservations f;
+    f.t_ns = kT0 + i * 50'000'000LL;
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < 40; ++j) {
+        FeatureObservation o;
+        o.id = static_cast<std::uint64_t>(j);
+        o.cam = c;
+        o.uv = Vec2(100.0 + 5.0 * j + 3.0 * i, 200.0);
+        f.obs.push_back(o);
+      }
+    m.begin_frame(f.t_ns);
+    m.frame_propagated();
+    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
+    return m.verdicts();
+  };
+  vio::FrontendStats clean;
+  clean.mean_intensity[0] = clean.mean_intensity[1] = 100.0;
+  clean.stereo_matched = 60;
+  clean.stereo_rejected = 2;
+  for (int i = 1; i <= 20; ++i) {
+    const auto v = frame(i, clean);
+    REQUIRE(v[0].p < 0.5);
+    REQUIRE(v[1].p < 0.5);
+  }
+  vio::FrontendStats s = clean;
+  s.frozen[0] = true;
+  auto v = frame(21, s);
+  CHECK(v[0].kind == FaultKind::kCameraFreeze);
+  CHECK(v[1].p < 0.5);
+  for (int i = 22; i < 26; ++i) frame(i, clean);
+  s = clean;
+  s.mean_intensity[1] = 250.0;
+  v = frame(26, s);
+  CHECK(v[1].kind == FaultKind::kCameraExposure);
+  for (int i = 27; i < 31; ++i) frame(i, clean);
+  s = clean;
+  s.stereo_matched = 20;
+  s.stereo_rejected = 40;
+  v = frame(31, s);
+  CHECK(v[1].kind == FaultKind::kCameraDesync);
+  CHECK(v[0].p < 0.5);
+}

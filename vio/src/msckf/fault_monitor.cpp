@@ -289,6 +289,14 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
           suspect = true;
         }
       }
+      // Stereo matches the epipolar and depth checks reject: the right image is not of the
+      // left one's time (clean runs: at most 5 % rejected per frame).
+      const int judged = images->stereo_matched + images->stereo_rejected;
+      if (c == 1 && !suspect && judged >= 10 &&
+          images->stereo_rejected > cfg_.desync_rejected_fraction * judged) {
+        set(stream, 1.0, FaultKind::kCameraDesync, inst);
+        suspect = true;
+      }
       if (!suspect && !images->missing[ic])
         mean_level_[c] = mean_level_[c] > 0.0
                              ? 0.95 * mean_level_[c] + 0.05 * images->mean_intensity[ic]

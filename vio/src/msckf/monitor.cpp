@@ -33,6 +33,7 @@ void for_each_number(C& c, F f) {
   f(c.gate_alarm_fraction, "gate_alarm_fraction");
   f(c.gate_inflation_sigma, "gate_inflation_sigma");
   f(c.min_obs_fraction, "min_obs_fraction");
+  f(c.desync_rejected_fraction, "desync_rejected_fraction");
   f(c.freeze_max_motion_px, "freeze_max_motion_px");
   f(c.freeze_min_motion_px, "freeze_min_motion_px");
   f(c.decay, "decay");
@@ -53,6 +54,7 @@ std::vector<std::string> ResilienceConfig::validate() const {
   if (!(timestamp_tolerance < 1.0)) e.push_back("timestamp_tolerance must be < 1");
   if (!(jitter_alarm_fraction <= 1.0)) e.push_back("jitter_alarm_fraction must be <= 1");
   if (!(min_obs_fraction < 1.0)) e.push_back("min_obs_fraction must be < 1");
+  if (!(desync_rejected_fraction < 1.0)) e.push_back("desync_rejected_fraction must be < 1");
   if (!(decay < 1.0)) e.push_back("decay must be < 1");
   if (!(freeze_min_motion_px > freeze_max_motion_px))
     e.push_back("freeze_min_motion_px must be > freeze_max_motion_px");
@@ -107,6 +109,7 @@ const char* fault_kind_name(FaultKind k) {
     case FaultKind::kCameraNoise: return "camera_noise";
     case FaultKind::kCameraRandomDrop: return "camera_random_drop";
     case FaultKind::kCameraExposure: return "camera_exposure";
+    case FaultKind::kCameraDesync: return "camera_desync";
   }
   return "unknown";
 }

@@ -64,6 +64,8 @@ struct ResilienceConfig {
   /// Camera: a frame with fewer observations of a camera than this fraction of the running
   /// median is suspect (blackout, occlusion); none at all is a drop.
   double min_obs_fraction = 0.3;
+  /// Image frontend: more than this share of the stereo matches rejected is a desync (cam1).
+  double desync_rejected_fraction = 0.3;
   /// A camera whose tracks did not move (median displacement below this) while the gyro turned
   /// the view by more than freeze_min_motion_px is frozen.
   double freeze_max_motion_px = 0.05;
@@ -99,6 +101,7 @@ enum class FaultKind : std::uint8_t {
   kCameraNoise,
   kCameraRandomDrop,
   kCameraExposure,
+  kCameraDesync,
 };
 const char* fault_kind_name(FaultKind k);
 
