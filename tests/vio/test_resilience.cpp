@@ -460,3 +460,31 @@ TEST_CASE("monitor: image health names frozen, exposure-changed and desynchroniz
   CHECK(v[1].kind == FaultKind::kCameraDesync);
   CHECK(v[0].p < 0.5);
 }
+
+TEST_CASE("monitor: jittered frame time stamps are camera jitter; regular ones and gaps are not") {
+  auto run = [](double sigma_s, bool gaps) {
+    vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
+    std::mt19937 rng(2);
+    std::normal_distribution<double> n(0.0, 1.0);
+    double max_p = 0.0;
+    FaultKind kind = FaultKind::kNone;
+    for (int i = 1; i <= 100; ++i) {
+      if (gaps && i % 7 == 0) continue;  // whole frames missing from the sequence
+      FrameObservations f;
+      f.t_ns = kT0 + i * 50'000'000LL + static_cast<TimeNs>(sigma_s * n(rng) * 1e9);
+      m.begin_frame(f.t_ns);
+      m.frame_propagated();
+      m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true);
+      if (m.verdicts()[0].p > max_p) {
+        max_p = m.verdicts()[0].p;
+        kind = m.verdicts()[0].kind;
+      }
+    }
+    return std::make_pair(max_p, kind);
+  };
+  CHECK(run(0.0, false).first < 0.5);
+  CHECK(run(0.0, true).first < 0.5);
+  const auto j = run(0.002, false);
+  CHECK(j.first >= 0.5);
+  CHECK(j.second == FaultKind::kCameraJitter);
+}

@@ -327,6 +327,24 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     if (n[c] > 0) prev_uv_[c] = std::move(uv[c]);
   }
 
+  // Camera time stamps: spacings against their recent median.
+  if (have_frame_ && f.t_ns > last_frame_t_) {
+    frame_dt_.push_back(ns_to_s(f.t_ns - last_frame_t_));
+    if (frame_dt_.size() > 20) frame_dt_.pop_front();
+    if (frame_dt_.size() >= 10) {
+      std::vector<double> d(frame_dt_.begin(), frame_dt_.end());
+      const double med = median_of(d);
+      int off = 0;
+      // Spacings of 1.5 periods and more are frames missing from the sequence, not jitter.
+      for (const double x : frame_dt_)
+        if (std::abs(x - med) > cfg_.frame_time_tolerance_s && x < 1.5 * med) ++off;
+      const double frac = static_cast<double>(off) / frame_dt_.size();
+      const double p = ramp(frac, 0.0, cfg_.jitter_alarm_fraction + 0.2);
+      set(0, p, FaultKind::kCameraJitter, inst);
+      set(1, p, FaultKind::kCameraJitter, inst);
+    }
+  }
+
   // Smoothing: a verdict decays unless renewed; the kind follows the stronger evidence.
   for (std::size_t k = 0; k < v_.size(); ++k) {
     const double kept = cfg_.decay * v_[k].p;
@@ -337,6 +355,7 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     }
     if (v_[k].p < 1e-3) v_[k] = StreamVerdict{};
   }
+  camera_suspect_ = v_[0].p >= 0.5 || v_[1].p >= 0.5;
   last_frame_t_ = f.t_ns;
   have_frame_ = true;
 }
@@ -346,12 +365,12 @@ double FaultMonitor::gyro_bias_variance(double dt_s) const {
   const double p = v_[kGyro].kind == FaultKind::kImuBiasDrift && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
   const double rate = std::max(gyro_rate_err_.norm(), init_drift_.norm());
   const double s = cfg_.bias_inflation_gain * rate * p;
-  const double gs = gate_p_ >= 0.5 ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
+  const double gs = gate_p_ >= 0.5 && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
   return s * s * dt_s + gs * gs;
 }
 
 double FaultMonitor::orientation_variance() const {
-  if (gate_p_ < 0.5) return 0.0;
+  if (gate_p_ < 0.5 || camera_suspect_) return 0.0;
   const double s = cfg_.gate_inflation_sigma * gate_p_;
   return s * s;
 }

@@ -24,6 +24,7 @@ void for_each_number(C& c, F f) {
   f(c.gap_periods, "gap_periods");
   f(c.timestamp_tolerance, "timestamp_tolerance");
   f(c.jitter_alarm_fraction, "jitter_alarm_fraction");
+  f(c.frame_time_tolerance_s, "frame_time_tolerance_s");
   f(c.bias_window_s, "bias_window_s");
   f(c.bias_warmup_s, "bias_warmup_s");
   f(c.bias_alarm_z, "bias_alarm_z");
@@ -110,6 +111,7 @@ const char* fault_kind_name(FaultKind k) {
     case FaultKind::kCameraRandomDrop: return "camera_random_drop";
     case FaultKind::kCameraExposure: return "camera_exposure";
     case FaultKind::kCameraDesync: return "camera_desync";
+    case FaultKind::kCameraJitter: return "camera_jitter";
   }
   return "unknown";
 }

@@ -40,6 +40,9 @@ struct ResilienceConfig {
   double gap_periods = 2.5;
   double timestamp_tolerance = 0.2;
   double jitter_alarm_fraction = 0.1;
+  /// Camera time stamps: a frame spacing off the median spacing of the last frames by more than
+  /// this [s] is irregular; more than jitter_alarm_fraction of the last 20 is camera jitter.
+  double frame_time_tolerance_s = 0.001;
   /// Bias monitor: the updates' orientation (velocity) corrections summed over bias_window_s
   /// against what the filter expects of them: z = |sum of corrections|^2 / sum of the
   /// covariance traces they removed (about 1 for a consistent filter, whose corrections are
@@ -55,7 +58,8 @@ struct ResilienceConfig {
   /// gate_window frames (at least 10 features judged); p = 0.5 at gate_alarm_fraction. A
   /// propagation that vision keeps rejecting, with nothing in the samples to explain it, is
   /// named a gyro bias drift. Mitigation: orientation and gyro-bias variance +=
-  /// (gate_inflation_sigma)^2 per frame while detected, so the updates are accepted again.
+  /// (gate_inflation_sigma)^2 per frame while detected and no camera is suspect, so the updates
+  /// are accepted again.
   int gate_window = 10;
   double gate_alarm_fraction = 0.5;
   double gate_inflation_sigma = 0.005;  ///< [rad], [rad/s]
@@ -102,6 +106,7 @@ enum class FaultKind : std::uint8_t {
   kCameraRandomDrop,
   kCameraExposure,
   kCameraDesync,
+  kCameraJitter,
 };
 const char* fault_kind_name(FaultKind k);
 
