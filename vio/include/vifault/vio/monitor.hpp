@@ -51,7 +51,7 @@ struct ResilienceConfig {
   double bias_window_s = 1.0;
   /// Seconds after initialization before the bias monitor judges.
   double bias_warmup_s = 1.0;
-  double bias_alarm_z = 16.0;
+  double bias_alarm_z = 40.0;
   double gyro_bias_floor = 0.002;   ///< [rad/s]
   double accel_bias_floor = 0.05;   ///< [m/s^2]
   /// Consistency: the share of the features the chi-square gates rejected over the last
