@@ -342,7 +342,9 @@ TEST_CASE("detections: strict parsing, each error names file:line") {
       {H + S + "200,all,onset,imu_scale,0.5\n" + E, "d.csv:3: stream 'all' is not valid"},
       {H + S + "900,all,end,,0\n900,all,end,,0\n", "d.csv:4: a row after the end row (line 3)"},
   };
-  for (const auto& [text, expected] : cases) {
+  for (const auto& c : cases) {
+    const std::string& text = c.first;
+    const std::string& expected = c.second;
     CAPTURE(text);
     const std::string msg = error_of([&] { parse_detections(text, "d.csv"); });
     CHECK_MESSAGE(msg.find(expected) != std::string::npos, "got: " << msg);
