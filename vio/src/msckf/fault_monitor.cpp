@@ -103,9 +103,11 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
     gyro_.jumps = accel_.jumps = 0;  // the onset's jumps were no spikes
   }
   if (gain_active_) {
-    // Which explains the sample better: gain 1 or the episode's gain?
+    // Which explains the sample better: gain 1 or the episode's gain? Only samples above g
+    // count as scaled, so the gain stays above 1 and a rescaled sample is never larger than
+    // the raw one that passed the range checks.
     const double g_est = gain_n_ > 0 ? gain_sum_ / gain_n_ : r;
-    if (std::abs(r - 1.0) < std::abs(r / g_est - 1.0)) {
+    if (r <= 1.0 || std::abs(r - 1.0) < std::abs(r / g_est - 1.0)) {
       if (++gain_normal_run_ >= 10) gain_active_ = false;
     } else {
       gain_normal_run_ = 0;
