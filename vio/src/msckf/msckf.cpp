@@ -48,16 +48,14 @@ bool Msckf::add_imu(const ImuSample& s) {
   if (!propagator_->acceptable(s, pending_flags_)) return false;
   double gain = 1.0;
   const auto use = monitor_->on_imu(s, gain);
+  ImuSample x = s;
   if (cfg_.resilience.mitigation && use != FaultMonitor::SampleUse::kKeep) {
     pending_flags_ |= kFlagImuSuspect;
     if (use == FaultMonitor::SampleUse::kDrop) return false;
-    ImuSample x = s;
-    x.omega_B /= gain;
+    x.omega_B /= gain;  // a gain episode: the sample divided by the gain
     x.a_B /= gain;
-    return propagator_->add(x, initialized_ ? std::optional<TimeNs>(s_.imu.t_ns) : std::nullopt,
-                            pending_flags_);
   }
-  return propagator_->add(s, initialized_ ? std::optional<TimeNs>(s_.imu.t_ns) : std::nullopt,
+  return propagator_->add(x, initialized_ ? std::optional<TimeNs>(s_.imu.t_ns) : std::nullopt,
                           pending_flags_);
 }
 
