@@ -97,7 +97,9 @@ TEST_CASE("campaign key resilience: anything but unique \"off\"/\"on\" strings i
     return std::string("no error");
   };
   for (const Json& bad : {Json("on"), Json::array(), Json{"on", "on"}, Json{"off", "maybe"},
-                          Json{1}, Json{"ON"}, Json::object(), Json(true), Json{Json{"on"}}}) {
+                          Json{1}, Json{"ON"}, Json::object(), Json(true),
+                          // Nested array spelt out: a one-element brace list copies on some compilers.
+                          Json::array({Json::array({"on"})})}) {
     CAPTURE(bad.dump());
     const std::string e = error_of(bad);
     CHECK_MESSAGE(e.find("c.json") != std::string::npos, e);
