@@ -27,8 +27,11 @@ void add_run_command(CLI::App& app, Action& action) {
                 "feature source: images (KLT tracker), simulated (tracks from ground truth) or "
                 "auto (images when the sequence has them; default)")
       ->check(CLI::IsMember({"auto", "images", "simulated"}));
-  c->add_option("--init", a->init, "initialization: static (rest detection) or truth")
-      ->check(CLI::IsMember({"static", "truth"}));
+  c->add_option("--init", a->init,
+                "initialization: truth (from the ground truth; default), static (rest "
+                "detection), dynamic (visual-inertial alignment while moving) or auto (static "
+                "at rest, dynamic otherwise)")
+      ->check(CLI::IsMember({"static", "truth", "auto", "dynamic"}));
   c->add_option("--vio", a->vio,
                 "JSON config {\"frontend\": {...}, \"msckf\": {...}, \"feature_sim\": {...}}");
   c->add_option("--seed", a->seed, "seed of the simulated feature tracks");
@@ -62,7 +65,7 @@ void add_run_command(CLI::App& app, Action& action) {
       cv::setNumThreads(0);
       RunOptions o;
       o.frontend = a->frontend;
-      o.init = a->init == "static" ? InitMode::kStatic : InitMode::kTruth;
+      o.init = parse_init_mode(a->init, "--init");
       o.seed = a->seed;
       o.eval = a->eval;
       o.gyro_prior = !a->no_gyro_prior;

@@ -68,7 +68,7 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
     spec.sequence = Json{{"simulate", Json::object()}};
   }
   r.get_enum("frontend", spec.frontend, {"images", "simulated"});
-  r.get_enum("init", spec.init, {"static", "truth"});
+  r.get_enum("init", spec.init, {"static", "truth", "auto", "dynamic"});
   if (const Json* v = r.raw("vio")) {
     if (!v->is_object()) r.fail("vio", "expected an object (a VIO config)");
     spec.vio = *v;

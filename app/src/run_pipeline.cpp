@@ -63,10 +63,32 @@ void initialize_from_truth(vio::Msckf& filter, const Sequence& seq, TimeNs t0) {
   filter.initialize(x);
 }
 
+std::string to_string(InitMode m) {
+  switch (m) {
+    case InitMode::kStatic: return "static";
+    case InitMode::kTruth: return "truth";
+    case InitMode::kAuto: return "auto";
+    case InitMode::kDynamic: return "dynamic";
+  }
+  return "static";
+}
+
+InitMode parse_init_mode(const std::string& s, const std::string& source) {
+  for (InitMode m : {InitMode::kStatic, InitMode::kTruth, InitMode::kAuto, InitMode::kDynamic})
+    if (to_string(m) == s) return m;
+  throw InputError(source + ": init must be static, truth, auto or dynamic, got '" + s + "'");
+}
+
+vio::MsckfConfig with_init_policy(vio::MsckfConfig cfg, InitMode m) {
+  if (m != InitMode::kTruth) cfg.init_policy = to_string(m);
+  return cfg;
+}
+
 FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& frames,
                      const vio::MsckfConfig& cfg, InitMode init) {
   FilterRun run;
-  vio::Msckf filter(cfg, seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
+  vio::Msckf filter(with_init_policy(cfg, init), seq.cam0.calib, seq.cam1.calib,
+                    seq.imu_calib);
   if (init == InitMode::kTruth) {
     if (frames.empty())
       throw InputError("--init truth needs a sequence with ground truth and camera frames");

@@ -124,7 +124,8 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
   std::optional<vio::StereoTracker> tracker;
   if (images) tracker.emplace(cfg.frontend, seq.cam0.calib, seq.cam1.calib);
 
-  vio::Msckf filter(cfg.msckf, seq.cam0.calib, seq.cam1.calib, seq.imu_calib);
+  vio::Msckf filter(with_init_policy(cfg.msckf, opt.init), seq.cam0.calib, seq.cam1.calib,
+                    seq.imu_calib);
   if (opt.init == InitMode::kTruth && n > 0) initialize_from_truth(filter, seq, seq.cam0.t_ns[0]);
 
   const cv::Mat placeholder(1, 1, CV_8UC1, cv::Scalar(0));
@@ -239,6 +240,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
                 const std::filesystem::path& vio_config, const RunOptions& opt, bool force) {
   RunConfig cfg = vio_config.empty() ? RunConfig() : load_run_config(vio_config);
   if (!opt.resilience.empty()) cfg.msckf.resilience.mitigation = opt.resilience == "on";
+  cfg.msckf = with_init_policy(cfg.msckf, opt.init);
   std::optional<faults::FaultPlan> plan;
   if (!opt.faults.empty()) plan = faults::load_fault_plan(opt.faults);
   AtomicOutputDir dir(out, force);
@@ -265,7 +267,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   eff["input"] = in.string();
   eff["frontend"] = run.frontend;
   eff["frontend_requested"] = opt.frontend;
-  eff["init"] = opt.init == InitMode::kTruth ? "truth" : "static";
+  eff["init"] = to_string(opt.init);
   eff["resilience"] = cfg.msckf.resilience.mitigation ? "on" : "off";
   eff["seed"] = opt.seed;
   eff["gyro_prior"] = opt.gyro_prior;

@@ -68,3 +68,35 @@ std::unique_ptr<Trajectory> make_static(const Pose& T_W_B, double duration_s) {
 }
 
 }  // namespace vifault::sim
+
+namespace vifault::sim {
+
+namespace {
+
+class TimeShifted final : public Trajectory {
+ public:
+  TimeShifted(std::unique_ptr<Trajectory> inner, TimeNs shift_ns)
+      : inner_(std::move(inner)), shift_ns_(shift_ns) {}
+  Kinematics at(TimeNs t_ns) const override { return inner_->at(t_ns); }
+  TimeNs t_begin_ns() const override { return inner_->t_begin_ns() + shift_ns_; }
+  TimeNs t_end_ns() const override { return inner_->t_end_ns(); }
+  std::string name() const override { return inner_->name(); }
+
+ private:
+  std::unique_ptr<Trajectory> inner_;
+  TimeNs shift_ns_;
+};
+
+}  // namespace
+
+std::unique_ptr<Trajectory> make_time_shifted(std::unique_ptr<Trajectory> inner, double start_s) {
+  if (!inner) throw InputError("make_time_shifted: no trajectory");
+  const TimeNs shift = s_to_ns(start_s);
+  if (!(start_s >= 0.0) || inner->t_begin_ns() + shift >= inner->t_end_ns())
+    throw InputError("key 'trajectory.start_s' = " + std::to_string(start_s) +
+                     " s is not within the trajectory's " +
+                     std::to_string(ns_to_s(inner->t_end_ns() - inner->t_begin_ns())) + " s");
+  return std::make_unique<TimeShifted>(std::move(inner), shift);
+}
+
+}  // namespace vifault::sim

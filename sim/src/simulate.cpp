@@ -29,10 +29,12 @@ std::size_t camera_decimation(const SimulateConfig& cfg) {
   return static_cast<std::size_t>(std::llround(cfg.imu.rate_hz / cfg.camera_rate_hz));
 }
 
-std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
+namespace {
+
+std::unique_ptr<Trajectory> make_unshifted(const SimulateConfig& cfg) {
   const TrajectoryConfig& tc = cfg.trajectory;
   // Plan slightly past the last IMU sample so the end is always covered.
-  const double dur = cfg.duration_s + 1.0;
+  const double dur = cfg.duration_s + tc.start_s + 1.0;
   if (tc.type == "xr_walk") {
     XrWalkParams p = tc.xr_walk;
     p.duration_s = dur;
@@ -50,19 +52,27 @@ std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
         R_level();
     return make_static(Pose(R, tc.static_position_m), dur);
   }
+  if (tc.type == "file") return make_file_trajectory(tc.file, tc.fit);
+  throw InputError("key 'trajectory.type': '" + tc.type +
+                   "' is not one of: circle, file, static, xr_walk");
+}
+
+}  // namespace
+
+std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
+  const TrajectoryConfig& tc = cfg.trajectory;
+  auto t = make_unshifted(cfg);
+  if (tc.start_s > 0.0) t = make_time_shifted(std::move(t), tc.start_s);
   if (tc.type == "file") {
-    auto t = make_file_trajectory(tc.file, tc.fit);
     const TimeNs need =
         static_cast<TimeNs>(imu_sample_count(cfg) - 1) * imu_period_ns(cfg.imu.rate_hz);
     const TimeNs have = t->t_end_ns() - t->t_begin_ns();
     if (need > have)
       throw InputError(tc.file + ": trajectory lasts " + std::to_string(ns_to_s(have)) +
-                       " s, shorter than key 'duration_s' = " + std::to_string(cfg.duration_s) +
-                       " s");
-    return t;
+                       " s after key 'trajectory.start_s', shorter than key 'duration_s' = " +
+                       std::to_string(cfg.duration_s) + " s");
   }
-  throw InputError("key 'trajectory.type': '" + tc.type +
-                   "' is not one of: circle, file, static, xr_walk");
+  return t;
 }
 
 Sequence simulate_sequence(const SimulateConfig& cfg) {

@@ -91,6 +91,7 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
     unsigned long long s = tc.seed;
     t.get("seed", s);
     tc.seed = s;
+    t.get_in("start_s", tc.start_s, 0.0, 86400.0);
     XrWalkParams& w = tc.xr_walk;
     get_vec3(t, "box_min_m", w.box_min_m);
     get_vec3(t, "box_max_m", w.box_max_m);
@@ -179,6 +180,7 @@ Json to_json(const SimulateConfig& c) {
               {"rotation_noise_deg", tc.fit.rotation_noise_deg},
               {"knot_spacing_s", tc.fit.knot_spacing_s}};
   t["seed"] = tc.seed;
+  t["start_s"] = tc.start_s;
   t["box_min_m"] = vec3_json(w.box_min_m);
   t["box_max_m"] = vec3_json(w.box_max_m);
   t["xr_walk"] = {{"margin_m", w.margin_m},

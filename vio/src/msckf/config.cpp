@@ -52,6 +52,18 @@ std::vector<std::string> MsckfConfig::validate() const {
   if (!(static_init_timeout_s >= 0.0 && std::isfinite(static_init_timeout_s)))
     e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
   pos(static_rest_multiple, "static_rest_multiple");
+  if (init_policy != "static" && init_policy != "dynamic" && init_policy != "auto")
+    e.push_back("init_policy must be \"static\", \"dynamic\" or \"auto\", got \"" + init_policy +
+                "\"");
+  if (dynamic_min_features < 3) e.push_back("dynamic_min_features must be >= 3");
+  if (dynamic_max_features < dynamic_min_features)
+    e.push_back("dynamic_max_features must be >= dynamic_min_features");
+  pos(dynamic_window_s, "dynamic_window_s");
+  pos(dynamic_outlier_px, "dynamic_outlier_px");
+  pos(dynamic_max_residual_px, "dynamic_max_residual_px");
+  pos(dynamic_max_gravity_error, "dynamic_max_gravity_error");
+  pos(dynamic_min_sigma_rollpitch, "dynamic_min_sigma_rollpitch");
+  pos(dynamic_min_sigma_vel, "dynamic_min_sigma_vel");
   for_each_init_sigma(init_sigma, "init_sigma_",
                       [&](double v, const std::string& k) { pos(v, k.c_str()); });
   for_each_init_sigma(given_init_sigma, "given_init_sigma_",
@@ -87,6 +99,15 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("static_window_s", c.static_window_s);
   r.get("static_init_timeout_s", c.static_init_timeout_s);
   r.get("static_rest_multiple", c.static_rest_multiple);
+  r.get_enum("init_policy", c.init_policy, {"static", "dynamic", "auto"});
+  r.get("dynamic_min_features", c.dynamic_min_features);
+  r.get("dynamic_max_features", c.dynamic_max_features);
+  r.get("dynamic_window_s", c.dynamic_window_s);
+  r.get("dynamic_outlier_px", c.dynamic_outlier_px);
+  r.get("dynamic_max_residual_px", c.dynamic_max_residual_px);
+  r.get("dynamic_max_gravity_error", c.dynamic_max_gravity_error);
+  r.get("dynamic_min_sigma_rollpitch", c.dynamic_min_sigma_rollpitch);
+  r.get("dynamic_min_sigma_vel", c.dynamic_min_sigma_vel);
   for_each_init_sigma(c.init_sigma, "init_sigma_",
                       [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
   for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
@@ -131,6 +152,15 @@ Json to_json(const MsckfConfig& c) {
   j["max_imu_abs_accel"] = c.max_imu_abs_accel;
   j["static_window_s"] = c.static_window_s;
   j["static_init_timeout_s"] = c.static_init_timeout_s;
+  j["init_policy"] = c.init_policy;
+  j["dynamic_min_features"] = c.dynamic_min_features;
+  j["dynamic_max_features"] = c.dynamic_max_features;
+  j["dynamic_window_s"] = c.dynamic_window_s;
+  j["dynamic_outlier_px"] = c.dynamic_outlier_px;
+  j["dynamic_max_residual_px"] = c.dynamic_max_residual_px;
+  j["dynamic_max_gravity_error"] = c.dynamic_max_gravity_error;
+  j["dynamic_min_sigma_rollpitch"] = c.dynamic_min_sigma_rollpitch;
+  j["dynamic_min_sigma_vel"] = c.dynamic_min_sigma_vel;
   j["static_rest_multiple"] = c.static_rest_multiple;
   for_each_init_sigma(c.init_sigma, "init_sigma_",
                       [&](double v, const std::string& k) { j[k] = v; });

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <utility>
 #include <vector>
 
+#include "dynamic_init.hpp"
 #include "fault_monitor.hpp"
 #include "feature_model.hpp"
 #include "init.hpp"
@@ -17,6 +19,10 @@
 
 namespace vifault::vio {
 
+struct InitWindow {
+  std::deque<InitFrame> frames;
+};
+
 Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
              const ImuCalib& imu)
     : cfg_(cfg),
@@ -26,7 +32,8 @@ Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib&
       tracks_(std::make_unique<TrackDatabase>()),
       slam_updater_(std::make_unique<UpdaterSlam>(cfg, *rig_)),
       msckf_updater_(std::make_unique<UpdaterMsckf>(cfg, *rig_)),
-      monitor_(std::make_unique<FaultMonitor>(cfg.resilience, imu, cfg.imu_noise_scale)) {
+      monitor_(std::make_unique<FaultMonitor>(cfg.resilience, imu, cfg.imu_noise_scale)),
+      init_window_(std::make_unique<InitWindow>()) {
   reset_state(s_, ImuState(), initial_covariance(cfg_.init_sigma));
 }
 
@@ -41,6 +48,7 @@ void Msckf::initialize(const ImuState& x0) {
 void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
   reset_state(s_, x0, P0);
   tracks_->clear();
+  init_window_->frames.clear();
   initialized_ = true;
 }
 
@@ -59,18 +67,43 @@ bool Msckf::add_imu(const ImuSample& s) {
                           pending_flags_);
 }
 
-bool Msckf::try_initialize(TimeNs t_ns, FrameHealth& h) {
+bool Msckf::try_initialize(const FrameObservations& f, FrameHealth& h) {
+  const TimeNs t_ns = f.t_ns;
   bool forced = false;
   Vec3 drift = Vec3::Zero();
-  if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, cfg_, imu_calib_,
-                             forced, cfg_.resilience.mitigation ? &drift : nullptr)) {
-    initialize(*x, initial_covariance(cfg_.init_sigma));
-    if (forced) h.flags |= kFlagForcedInit;
-    monitor_->set_initial_gyro_drift(drift);
-  } else {
-    h.flags |= kFlagWaitingForRest;
+  if (cfg_.init_policy != "dynamic") {
+    if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, cfg_, imu_calib_,
+                               forced, cfg_.resilience.mitigation ? &drift : nullptr)) {
+      initialize(*x, initial_covariance(cfg_.init_sigma));
+      if (forced) h.flags |= kFlagForcedInit;
+      monitor_->set_initial_gyro_drift(drift);
+      return true;
+    }
   }
-  return initialized_;
+  if (cfg_.init_policy != "static" && try_dynamic_initialize(f, h)) return true;
+  h.flags |= kFlagWaitingForRest;
+  return false;
+}
+
+bool Msckf::try_dynamic_initialize(const FrameObservations& f, FrameHealth& h) {
+  auto& w = init_window_->frames;
+  w.push_back(make_init_frame(f, *rig_, cfg_));
+  // Frames older than the window (and a frame) are not needed.
+  while (w.size() > 2 && ns_to_s(f.t_ns - w[1].t_ns) >= cfg_.dynamic_window_s) w.pop_front();
+  if (cfg_.init_policy == "auto") {
+    // The alignment only once the rest test has a full window and fails it: at rest the
+    // static initializer starts the filter.
+    const RestTest rest = rest_test(propagator_->samples(), f.t_ns, cfg_, imu_calib_,
+                                    cfg_.static_rest_multiple);
+    if (!rest.enough_samples || rest.at_rest) return false;
+  }
+  DynamicInitResult r;
+  if (dynamic_initialize(w, propagator_->samples(), *rig_, cfg_, imu_calib_, r) !=
+      DynamicInitStatus::kOk)
+    return false;
+  initialize(r.state, r.P);
+  h.flags |= kFlagDynamicInit;
+  return true;
 }
 
 bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
@@ -169,7 +202,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   if (mitigate)
     propagator_->set_noise_inflation(monitor_->gyro_noise_inflation(),
                                      monitor_->accel_noise_inflation());
-  if (!initialized_ && !try_initialize(f.t_ns, h)) {
+  if (!initialized_ && !try_initialize(f, h)) {
     h.mode = Mode::kUninitialized;
     monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false, 0.0, 0.0, images);
     return make_result(h);

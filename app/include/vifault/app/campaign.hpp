@@ -35,7 +35,7 @@ struct CampaignSpec {
   std::string description;
   Json sequence;             ///< {"path": ...} or {"simulate": {...simulate config...}}
   std::string frontend = "images";  ///< images | simulated
-  std::string init = "static";      ///< static | truth
+  std::string init = "static";      ///< static | truth | auto | dynamic (vifault run --init)
   Json vio;                  ///< optional VIO config passed as --vio
   Json metrics;              ///< {"align": "se3", "rpe_delta": "1s", ...}
   std::vector<std::uint64_t> seeds{1};  ///< repeats of stochastic runs

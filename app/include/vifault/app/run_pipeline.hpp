@@ -32,7 +32,14 @@ RunConfig parse_run_config(const Json& j, const std::string& source);
 RunConfig load_run_config(const std::filesystem::path& file);
 Json to_json(const RunConfig& c);
 
-enum class InitMode { kStatic, kTruth };
+/// How the filter starts: from rest, by the visual-inertial alignment, whichever applies
+/// first (auto), or from the ground truth (vio::MsckfConfig::init_policy for the first three).
+enum class InitMode { kStatic, kTruth, kAuto, kDynamic };
+std::string to_string(InitMode m);
+/// "static", "truth", "auto" or "dynamic"; InputError naming `source` otherwise.
+InitMode parse_init_mode(const std::string& s, const std::string& source);
+/// The filter's config with the init_policy of `m` (kTruth leaves it as it is).
+vio::MsckfConfig with_init_policy(vio::MsckfConfig cfg, InitMode m);
 
 struct RunOptions {
   /// "images", "simulated", or "auto" (= "images" when the sequence has images).

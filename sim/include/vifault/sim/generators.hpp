@@ -126,4 +126,8 @@ std::unique_ptr<Trajectory> make_circle(const CircleParams& p);
 /// Motionless headset at `T_W_B` for [0, duration_s].
 std::unique_ptr<Trajectory> make_static(const Pose& T_W_B, double duration_s);
 
+/// `inner` from start_s on: the same poses at the same times, its beginning moved start_s later
+/// (InputError if that is past its end).
+std::unique_ptr<Trajectory> make_time_shifted(std::unique_ptr<Trajectory> inner, double start_s);
+
 }  // namespace vifault::sim

@@ -29,6 +29,9 @@ struct TrajectoryConfig {
   std::string file;              ///< TUM file or EuRoC ground-truth CSV (type "file")
   SplineFitOptions fit;          ///< how the file's poses are fitted (type "file")
   std::uint64_t seed = 7;        ///< trajectory seed (xr_walk), stream "trajectory.xr_walk"
+  /// The sequence starts this far into the trajectory [s]: > 0 starts it in motion (e.g. an
+  /// xr_walk mid-walk, a headset switched on while worn).
+  double start_s = 0.0;
   XrWalkParams xr_walk;          ///< box, rest, speeds, look-around (duration/seed set from here)
   CircleParams circle;
   Vec3 static_position_m = Vec3(0.0, 0.0, 1.6);

@@ -71,6 +71,26 @@ struct MsckfConfig {
   /// default) waits for rest, flagging every frame kFlagWaitingForRest: a blind start while
   /// moving sets a wrong velocity that the filter may never recover from.
   double static_init_timeout_s = 0.0;
+  /// Which initializer starts the filter: "static" (rest detection only), "dynamic" (the
+  /// visual-inertial alignment of dynamic_init.hpp only) or "auto" (static while the IMU looks
+  /// at rest, the alignment when it does not).
+  std::string init_policy = "static";
+  /// Dynamic initialization (dynamic_init.hpp): the alignment window [s] (frames at least this
+  /// far apart) ...
+  double dynamic_window_s = 0.6;
+  /// ... the features in it (seen in at least 3 of its frames; the most observed first) ...
+  int dynamic_min_features = 20;
+  int dynamic_max_features = 100;
+  /// ... observations farther than this from the fit's reprojection are left out [px] ...
+  double dynamic_outlier_px = 4.0;
+  /// ... and the fit is accepted if the rms reprojection error of the rest (with |g| held) is
+  /// at most this [px] and the unconstrained gravity's norm within this fraction of g.
+  double dynamic_max_residual_px = 3.0;
+  double dynamic_max_gravity_error = 0.05;
+  /// Floors of the initial sigmas the fit gives (roll/pitch [rad], velocity [m/s]); yaw,
+  /// position and the biases take init_sigma's.
+  double dynamic_min_sigma_rollpitch = 0.003;
+  double dynamic_min_sigma_vel = 0.01;
   /// After static initialization (keys init_sigma_rollpitch, ..., init_sigma_ba): roll and
   /// pitch from the mean specific force, yaw and position 0 by convention, biases unknown.
   InitSigmas init_sigma{0.01, 1e-3, 1e-3, 0.02, 2e-3, 0.05};

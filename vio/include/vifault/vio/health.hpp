@@ -9,7 +9,7 @@
 namespace vifault::vio {
 
 enum class Mode {
-  kUninitialized,  ///< waiting for rest (static init)
+  kUninitialized,  ///< waiting for rest (static init) or an alignment (dynamic init)
   kVisualInertial, ///< propagated and updated with features
   kImuOnly,        ///< no usable frame: propagated on IMU alone
   kImuFallback,    ///< IMU missing in the interval: constant-velocity fallback used
@@ -29,8 +29,9 @@ enum HealthFlag : std::uint32_t {
   kFlagDiverged = 1u << 7,          ///< position sigma above the configured limit
   kFlagNoImu = 1u << 8,             ///< no IMU sample at all before this frame
   kFlagForcedInit = 1u << 9,        ///< no rest found within static_init_timeout_s: initialized anyway
-  kFlagWaitingForRest = 1u << 10,   ///< not initialized: the IMU window is not at rest (static init)
+  kFlagWaitingForRest = 1u << 10,   ///< not initialized: no rest yet (static) nor an alignment (dynamic)
   kFlagImuSuspect = 1u << 11,       ///< IMU samples left out by the fault monitors (mitigation)
+  kFlagDynamicInit = 1u << 12,      ///< initialized at this frame by the visual-inertial alignment
 };
 
 struct FrameHealth {

@@ -25,6 +25,7 @@ class UpdaterMsckf;
 class UpdaterSlam;
 class FaultMonitor;
 struct FrontendStats;
+struct InitWindow;
 
 struct FrameResult {
   TimeNs t_ns = 0;
@@ -66,8 +67,12 @@ class Msckf {
   const MsckfConfig& config() const { return cfg_; }
 
  private:
-  /// The initialization policy (init.hpp) at a frame; true once initialized.
-  bool try_initialize(TimeNs t_ns, FrameHealth& h);
+  /// The initialization policy (init.hpp, dynamic_init.hpp) at a frame; true once
+  /// initialized.
+  bool try_initialize(const FrameObservations& f, FrameHealth& h);
+  /// The visual-inertial alignment over the window ending at f (cfg.init_policy "dynamic" or
+  /// "auto"); true if it initialized the filter.
+  bool try_dynamic_initialize(const FrameObservations& f, FrameHealth& h);
   /// With the frame's valid observations (false if there is none): a clone of the frame, the
   /// observations into the landmarks' and the tracks' lists, the landmarks not seen out of the
   /// state, the SLAM update, the MSCKF update of the tracks that ended or reach the oldest
@@ -88,6 +93,7 @@ class Msckf {
   std::unique_ptr<UpdaterSlam> slam_updater_;
   std::unique_ptr<UpdaterMsckf> msckf_updater_;
   std::unique_ptr<FaultMonitor> monitor_;
+  std::unique_ptr<InitWindow> init_window_;  ///< frames of the dynamic alignment
   bool initialized_ = false;
   TimeNs last_frame_t_ns_ = 0;
   bool have_frame_ = false;
