@@ -255,23 +255,106 @@ DynamicInitStatus dynamic_initialize(const std::deque<InitFrame>& window,
     back_substitute(theta, round == 0 ? 0.0 : gate2, ssr, n_obs);
     if (round == 0) back_substitute(theta, gate2, ssr, n_obs);  // first weights were guesses
   }
-  build(fit, n_features);
-  if (n_features < cfg.dynamic_min_features) return DynamicInitStatus::kFewFeatures;
-  theta = fit.H.ldlt().solve(fit.g);
+  // Gauss-Newton on the reprojection errors from the linear solution: the linear rows carry
+  // the measured coordinates in their design matrix, which biases the scale low (5-8 % at
+  // walking speed on simulated tracks). Features are eliminated per feature as above.
+  struct Block {
+    Eigen::Matrix<double, 6, 3> HAB;
+    Mat3 HBBi;
+    Vec3 bB;
+    bool used = false;
+  };
+  std::vector<Block> blocks(feats.size());
+  auto linearize = [&](const Eigen::Matrix<double, 6, 1>& th, Fit& f_out, double& ssr_out,
+                       int& n_out, int& nf_out) {
+    f_out = Fit();
+    ssr_out = 0.0;
+    n_out = 0;
+    nf_out = 0;
+    for (std::size_t i = 0; i < feats.size(); ++i) {
+      Feature& f = feats[i];
+      Block& bl = blocks[i];
+      bl.used = false;
+      if (f.obs.size() < 3) continue;
+      Eigen::Matrix<double, 6, 6> HAA = Eigen::Matrix<double, 6, 6>::Zero();
+      Eigen::Matrix<double, 6, 3> HAB = Eigen::Matrix<double, 6, 3>::Zero();
+      Mat3 HBB = Mat3::Zero();
+      Eigen::Matrix<double, 6, 1> bA = Eigen::Matrix<double, 6, 1>::Zero();
+      Vec3 bB = Vec3::Zero();
+      int n_f = 0;
+      double ssr_f = 0.0;
+      for (const ObsRows& o : f.obs) {
+        const std::size_t k = static_cast<std::size_t>(o.frame);
+        const double t = ns_to_s(t_frames[k] - t0);
+        const Vec3 p_k = t * th.head<3>() + 0.5 * t * t * th.tail<3>() + pre[k].alpha;
+        const Pose& T_C_B = rig.T_C_B[o.cam];
+        const Mat3 M = T_C_B.R() * pre[k].R.transpose();
+        const Vec3 X = M * (f.P - p_k) + T_C_B.p;
+        if (!(X.z() > cfg.min_depth_m)) continue;
+        const double iz = 1.0 / X.z();
+        Eigen::Matrix<double, 2, 3> Jp;
+        Jp << iz, 0.0, -X.x() * iz * iz, 0.0, iz, -X.y() * iz * iz;
+        const Vec2 e = o.m - X.head<2>() * iz;
+        const Eigen::Matrix<double, 2, 3> JB = Jp * M;
+        Eigen::Matrix<double, 2, 6> JA;
+        JA << -t * JB, -0.5 * t * t * JB;
+        HAA += JA.transpose() * JA;
+        HAB += JA.transpose() * JB;
+        HBB += JB.transpose() * JB;
+        bA += JA.transpose() * e;
+        bB += JB.transpose() * e;
+        ssr_f += e.squaredNorm();
+        ++n_f;
+      }
+      Eigen::SelfAdjointEigenSolver<Mat3> es(HBB);
+      if (n_f < 3 || !(es.eigenvalues()[0] > 1e-9 * es.eigenvalues()[2])) continue;
+      bl.used = true;
+      bl.HAB = HAB;
+      bl.HBBi = HBB.inverse();
+      bl.bB = bB;
+      f_out.H += HAA - HAB * bl.HBBi * HAB.transpose();
+      f_out.g += bA - HAB * bl.HBBi * bB;
+      f_out.rows += 2 * n_f - 3;
+      ssr_out += ssr_f;
+      n_out += n_f;
+      ++nf_out;
+    }
+  };
+  auto step = [&](Eigen::Matrix<double, 6, 1>& th, const Fit& f, bool hold_g) {
+    Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+    if (hold_g)
+      d.head<3>() = f.H.topLeftCorner<3, 3>().ldlt().solve(f.g.head<3>());
+    else
+      d = f.H.ldlt().solve(f.g);
+    th += d;
+    for (std::size_t i = 0; i < feats.size(); ++i)
+      if (blocks[i].used)
+        feats[i].P += blocks[i].HBBi * (blocks[i].bB - blocks[i].HAB.transpose() * d);
+  };
+  for (int it = 0; it < 5; ++it) {
+    linearize(theta, fit, ssr, n_obs, n_features);
+    if (n_features < cfg.dynamic_min_features) return DynamicInitStatus::kFewFeatures;
+    step(theta, fit, false);
+  }
+  linearize(theta, fit, ssr, n_obs, n_features);
+  const Fit fit_free = fit;  // its information gives the covariance
   const Vec3 g_free = theta.tail<3>();
-  // Gravity held at |g|: the velocity conditional on it.
+  // Gravity held at |g|, then the velocity and the features refined with it.
   const Vec3 g0 = kGravity * g_free.normalized();
-  Eigen::Matrix<double, 6, 1> held;
-  held.head<3>() = fit.H.topLeftCorner<3, 3>().ldlt().solve(
-      fit.g.head<3>() - fit.H.topRightCorner<3, 3>() * g0);
+  Eigen::Matrix<double, 6, 1> held = theta;
   held.tail<3>() = g0;
-  back_substitute(held, 0.0, ssr, n_obs);
+  for (int it = 0; it < 3; ++it) {
+    linearize(held, fit, ssr, n_obs, n_features);
+    step(held, fit, true);
+  }
+  linearize(held, fit, ssr, n_obs, n_features);
   out.frames = static_cast<int>(K);
   out.features = n_features;
   out.observations = n_obs;
   out.gravity_norm_error = std::abs(g_free.norm() - kGravity) / kGravity;
   out.residual_rms_px = n_obs > 0 ? fx * std::sqrt(ssr / n_obs) : 0.0;
-  if (!held.allFinite() || !(out.gravity_norm_error <= cfg.dynamic_max_gravity_error) ||
+  if (!held.allFinite() || n_features < cfg.dynamic_min_features ||
+      !(out.gravity_norm_error <= cfg.dynamic_max_gravity_error) ||
       !(out.residual_rms_px <= cfg.dynamic_max_residual_px))
     return DynamicInitStatus::kInconsistent;
 
@@ -289,7 +372,7 @@ DynamicInitStatus dynamic_initialize(const std::deque<InitFrame>& window,
   // gravity's spread across its direction, the velocity carried to the last frame.
   const int dof = std::max(1, fit.rows - 6);
   const double var = ssr / dof;
-  const Eigen::Matrix<double, 6, 6> cov = var * fit.H.inverse();
+  const Eigen::Matrix<double, 6, 6> cov = var * fit_free.H.inverse();
   const Vec3 gh = g0.normalized();
   const Mat3 Pperp = Mat3::Identity() - gh * gh.transpose();
   const Mat3 cov_g = Pperp * cov.bottomRightCorner<3, 3>() * Pperp;

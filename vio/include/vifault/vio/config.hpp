@@ -77,7 +77,7 @@ struct MsckfConfig {
   std::string init_policy = "static";
   /// Dynamic initialization (dynamic_init.hpp): the alignment window [s] (frames at least this
   /// far apart) ...
-  double dynamic_window_s = 0.6;
+  double dynamic_window_s = 0.75;
   /// ... the features in it (seen in at least 3 of its frames; the most observed first) ...
   int dynamic_min_features = 20;
   int dynamic_max_features = 100;

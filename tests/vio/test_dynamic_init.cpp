@@ -1,0 +1,194 @@
+// Dynamic initialization (visual-inertial alignment): from a start in motion at walking and at
+// head-turn speeds it initializes within 1 s with the velocity and gravity right and the run's
+// ATE within twice the truth start's; on a start at rest the automatic policy leaves the static
+// initializer's run byte for byte; the shifted trajectory of `trajectory.start_s` is the
+// original one, later.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+#include "../../vio/src/msckf/dynamic_init.hpp"
+#include "sequence_util.hpp"
+#include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/error.hpp"
+#include "vifault/metrics/evaluate.hpp"
+#include "vifault/sim/feature_sim.hpp"
+#include "vifault/sim/generators.hpp"
+
+using namespace vifault;
+
+namespace {
+
+struct Moving {
+  Sequence seq;
+  std::vector<FrameObservations> frames;
+  /// An xr_walk sequence that starts start_s into its trajectory (its rest is 2 s).
+  Moving(double start_s, double duration_s, std::uint64_t seed) {
+    sim::SimulateConfig cfg = test::short_config(duration_s, seed);
+    cfg.trajectory.start_s = start_s;
+    cfg.trajectory.seed = seed;  // a different walk per seed
+    seq = sim::simulate_sequence(cfg);
+    frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
+                                    seq.cam1.calib, sim::FeatureSimConfig(), seed)
+                 .frames;
+  }
+};
+
+double ate_se3(const std::vector<vio::FrameResult>& res, const Sequence& seq) {
+  std::vector<StampedPose> ref;
+  for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
+  const auto ev = metrics::evaluate(app::estimate_poses(res), ref, metrics::EvalOptions());
+  return ev.ate.at(0).translation_m.rmse;
+}
+
+int first_initialized(const std::vector<vio::FrameResult>& res) {
+  for (std::size_t i = 0; i < res.size(); ++i)
+    if (res[i].initialized) return static_cast<int>(i);
+  return -1;
+}
+
+double speed_at_start(const Sequence& seq) { return seq.groundtruth.front().v_W_B.norm(); }
+
+}  // namespace
+
+TEST_CASE("trajectory.start_s: the same trajectory, start_s later; a start past its end is an "
+          "error") {
+  sim::SimulateConfig a = test::short_config(4.0, 3);
+  sim::SimulateConfig b = a;
+  b.trajectory.start_s = 5.0;
+  a.duration_s = 9.0;
+  const Sequence sa = sim::simulate_sequence(a), sb = sim::simulate_sequence(b);
+  // Sample k of b is sample k + 5 s * 200 Hz of a (same times relative to the start).
+  const std::size_t off = 1000;
+  REQUIRE(sa.groundtruth.size() > off + 100);
+  for (std::size_t k : {std::size_t(0), std::size_t(37), std::size_t(400)}) {
+    const auto& ga = sa.groundtruth[k + off];
+    const auto& gb = sb.groundtruth[k];
+    CHECK((ga.T_W_B.p - gb.T_W_B.p).norm() < 1e-12);
+    CHECK(rotation_angle(ga.T_W_B.q, gb.T_W_B.q) < 1e-12);
+    CHECK((ga.v_W_B - gb.v_W_B).norm() < 1e-12);
+  }
+  CHECK_THROWS_AS(
+      sim::make_time_shifted(sim::make_static(Pose(), 2.0), 5.0), InputError);
+}
+
+TEST_CASE("dynamic alignment: velocity, gravity and pose of a moving start from one window") {
+  for (double start_s : {4.5, 10.0, 17.0}) {
+    CAPTURE(start_s);
+    const Moving m(start_s, 3.0, 11);
+    const vio::MsckfConfig cfg;
+    const vio::Rig rig(m.seq.cam0.calib, m.seq.cam1.calib);
+    std::deque<vio::InitFrame> w;
+    std::deque<ImuSample> imu(m.seq.imu.begin(), m.seq.imu.end());
+    vio::DynamicInitResult r;
+    vio::DynamicInitStatus st = vio::DynamicInitStatus::kShortWindow;
+    std::size_t k = 0;
+    for (; k < m.frames.size() && st != vio::DynamicInitStatus::kOk; ++k) {
+      w.push_back(vio::make_init_frame(m.frames[k], rig, cfg));
+      st = vio::dynamic_initialize(w, imu, rig, cfg, m.seq.imu_calib, r);
+    }
+    REQUIRE(st == vio::DynamicInitStatus::kOk);
+    // The first window long enough is accepted: dynamic_window_s at 20 Hz, and one frame.
+    CHECK(k == static_cast<std::size_t>(std::lround(cfg.dynamic_window_s * 20.0)) + 1);
+    CHECK(r.state.t_ns == m.frames[k - 1].t_ns);
+    const GroundTruthState* g = nullptr;
+    for (const auto& x : m.seq.groundtruth)
+      if (x.t_ns == r.state.t_ns) g = &x;
+    REQUIRE(g != nullptr);
+    // The alignment's world has the first body frame's yaw: compare what it can know. Gravity
+    // in the body, the speed, and the velocity in the body frame.
+    const Vec3 up_est = r.state.q_W_B.conjugate() * Vec3::UnitZ();
+    const Vec3 up_true = g->T_W_B.q.conjugate() * Vec3::UnitZ();
+    const double tilt = std::acos(std::clamp(up_est.dot(up_true), -1.0, 1.0));
+    const Vec3 v_B_est = r.state.q_W_B.conjugate() * r.state.v_W_B;
+    const Vec3 v_B_true = g->T_W_B.q.conjugate() * g->v_W_B;
+    MESSAGE("start " << start_s << " s: speed " << g->v_W_B.norm() << " m/s, rate "
+                     << m.seq.imu[0].omega_B.norm() << " rad/s; tilt error " << tilt
+                     << " rad, velocity error " << (v_B_est - v_B_true).norm() << " m/s, "
+                     << r.features << " features, rms " << r.residual_rms_px << " px");
+    CHECK(tilt < 0.01);
+    CHECK((v_B_est - v_B_true).norm() < 0.03);
+    CHECK(r.gravity_norm_error < 0.02);
+    // The covariance is the fit's: the true errors are within 4 of its sigmas, and the
+    // sigmas are not far above the floors (not a guess that hides the fit).
+    const double sig_rp = std::sqrt(r.P(0, 0)), sig_v = std::sqrt(r.P(6, 6));
+    CHECK(tilt < 4.0 * std::sqrt(2.0) * sig_rp);
+    CHECK((v_B_est - v_B_true).norm() < 4.0 * std::sqrt(3.0) * sig_v);
+    CHECK(sig_rp < 0.02);
+    CHECK(sig_v < 0.05);
+  }
+}
+
+TEST_CASE("init auto: a start in motion initializes within 1 s, ATE within twice the truth "
+          "start's; static never starts") {
+  // Walking (start mid-walk) and head-turn starts, over seeds.
+  int n = 0;
+  for (std::uint64_t seed : {21u, 22u, 23u}) {
+    for (double start_s : {6.0, 8.5, 11.0}) {
+      CAPTURE(seed);
+      CAPTURE(start_s);
+      const Moving m(start_s, 15.0, seed);
+      const auto truth = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+      const auto aut = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+      const auto stat =
+          app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kStatic);
+      const int first = first_initialized(aut.results);
+      REQUIRE(first >= 0);
+      const double t_init = ns_to_s(m.frames[static_cast<std::size_t>(first)].t_ns -
+                                    m.frames.front().t_ns);
+      const double a_truth = ate_se3(truth.results, m.seq), a_auto = ate_se3(aut.results, m.seq);
+      MESSAGE("seed " << seed << ", start " << start_s << " s at " << speed_at_start(m.seq)
+                      << " m/s, " << m.seq.imu.front().omega_B.norm()
+                      << " rad/s: initialized at " << t_init << " s, ATE auto " << a_auto
+                      << " m, truth " << a_truth << " m");
+      CHECK(t_init <= 1.0);
+      CHECK((aut.results[static_cast<std::size_t>(first)].health.flags &
+             vio::kFlagDynamicInit) != 0);
+      CHECK(a_auto <= std::max(2.0 * a_truth, 0.005));
+      CHECK(a_auto < 0.05);
+      if (speed_at_start(m.seq) > 0.2) {
+        ++n;
+        CHECK(first_initialized(stat.results) < 0);  // the control: no rest, no static start
+      }
+    }
+  }
+  CHECK(n >= 3);  // at least three of the starts were at walking speed
+}
+
+TEST_CASE("init auto on a start at rest: the static initializer's run, byte for byte") {
+  const Sequence seq = test::short_sequence(8.0, 6);
+  const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
+                                             seq.cam1.calib, sim::FeatureSimConfig(), 6)
+                          .frames;
+  const auto stat = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kStatic);
+  const auto aut = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kAuto);
+  CHECK(app::health_csv(aut.results) == app::health_csv(stat.results));
+  CHECK(app::estimate_csv(aut.results) == app::estimate_csv(stat.results));
+  // The alignment alone starts at rest too (stereo gives the scale; v = 0 is no degeneracy).
+  const auto dyn = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kDynamic);
+  const int first = first_initialized(dyn.results);
+  REQUIRE(first >= 0);
+  CHECK(first <= std::lround(vio::MsckfConfig().dynamic_window_s * 20.0));
+  CHECK(ate_se3(dyn.results, seq) < 0.05);
+}
+
+TEST_CASE("init_policy and the dynamic keys are validated by name") {
+  vio::MsckfConfig c;
+  c.init_policy = "sometimes";
+  c.dynamic_min_features = 2;
+  c.dynamic_window_s = 0.0;
+  const auto e = c.validate();
+  auto has = [&](const char* k) {
+    return std::any_of(e.begin(), e.end(),
+                       [&](const std::string& s) { return s.find(k) != std::string::npos; });
+  };
+  CHECK(has("init_policy"));
+  CHECK(has("dynamic_min_features"));
+  CHECK(has("dynamic_window_s"));
+  CHECK_THROWS_AS(app::parse_init_mode("sometimes", "--init"), InputError);
+  CHECK(app::parse_init_mode("auto", "--init") == app::InitMode::kAuto);
+  CHECK(app::with_init_policy(vio::MsckfConfig(), app::InitMode::kDynamic).init_policy ==
+        "dynamic");
+}
