@@ -13,7 +13,7 @@ namespace vifault::app {
 
 void add_run_command(CLI::App& app, Action& action) {
   struct Args {
-    std::string in, out, vio, faults, frontend = "auto", init = "truth", frame_store, resilience;
+    std::string in, out, vio, faults, frontend = "auto", init = "auto", frame_store, resilience;
     std::string estimator = kInternalEstimator;
     std::uint64_t seed = 1;
     bool eval = false, force = false, no_gyro_prior = false;
@@ -28,9 +28,9 @@ void add_run_command(CLI::App& app, Action& action) {
                 "auto (images when the sequence has them; default)")
       ->check(CLI::IsMember({"auto", "images", "simulated"}));
   c->add_option("--init", a->init,
-                "initialization: truth (from the ground truth; default), static (rest "
-                "detection), dynamic (visual-inertial alignment while moving) or auto (static "
-                "at rest, dynamic otherwise)")
+                "initialization: auto (rest detection at rest, the visual-inertial alignment "
+                "otherwise; default), static (rest only), dynamic (alignment only) or truth "
+                "(from the ground truth, to isolate a fault from the start)")
       ->check(CLI::IsMember({"static", "truth", "auto", "dynamic"}));
   c->add_option("--vio", a->vio,
                 "JSON config {\"frontend\": {...}, \"msckf\": {...}, \"feature_sim\": {...}}");
