@@ -192,3 +192,100 @@ TEST_CASE("init_policy and the dynamic keys are validated by name") {
   CHECK(app::with_init_policy(vio::MsckfConfig(), app::InitMode::kDynamic).init_policy ==
         "dynamic");
 }
+
+namespace {
+
+struct LossRun {
+  std::vector<vio::FrameResult> results;
+  int lost = -1;    ///< first frame flagged lost
+  int reinit = -1;  ///< first frame flagged re-initialized after it
+};
+
+/// Our filter with init_policy auto on m, started at the first frame from the truth with
+/// `dv` added to its velocity; frames in [blackout_from_s, blackout_to_s) lose every feature.
+LossRun run_with_loss(const Moving& m, const Vec3& dv, bool recover, double blackout_from_s = -1,
+                      double blackout_to_s = -1) {
+  vio::MsckfConfig cfg;
+  cfg.init_policy = "auto";
+  cfg.recover = recover;
+  vio::Msckf filter(cfg, m.seq.cam0.calib, m.seq.cam1.calib, m.seq.imu_calib);
+  const GroundTruthState& g = m.seq.groundtruth.front();
+  vio::ImuState x;
+  x.t_ns = g.t_ns;
+  x.q_W_B = g.T_W_B.q;
+  x.p_W_B = g.T_W_B.p;
+  x.v_W_B = g.v_W_B + dv;
+  filter.initialize(x);
+  LossRun out;
+  std::size_t k = 0;
+  for (FrameObservations f : m.frames) {
+    for (; k < m.seq.imu.size() && m.seq.imu[k].t_ns <= f.t_ns; ++k) filter.add_imu(m.seq.imu[k]);
+    const double t = ns_to_s(f.t_ns - m.frames.front().t_ns);
+    if (t >= blackout_from_s && t < blackout_to_s) f.obs.clear();
+    out.results.push_back(filter.process_frame(f));
+    const auto flags = out.results.back().health.flags;
+    const int i = static_cast<int>(out.results.size()) - 1;
+    if (out.lost < 0 && (flags & vio::kFlagLost)) out.lost = i;
+    if (out.lost >= 0 && out.reinit < 0 && (flags & vio::kFlagReinitialized)) out.reinit = i;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s and the filter "
+          "re-initializes within 2 s; without recovery it stays wrong") {
+  const Moving m(10.0, 12.0, 31);
+  REQUIRE(speed_at_start(m.seq) > 0.2);
+  const double dt = 0.05;  // frame period
+  const LossRun r = run_with_loss(m, Vec3(0.5, 0.0, 0.0), true);
+  REQUIRE(r.lost >= 0);
+  REQUIRE(r.reinit >= 0);
+  MESSAGE("lost at " << r.lost * dt << " s, re-initialized " << (r.reinit - r.lost) * dt
+                     << " s later; ATE " << ate_se3(r.results, m.seq) << " m");
+  CHECK(r.lost * dt <= 0.5 + 1e-9);
+  CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
+  CHECK(r.results[static_cast<std::size_t>(r.lost + 1)].health.mode == vio::Mode::kLost);
+  CHECK_FALSE(r.results[static_cast<std::size_t>(r.lost + 1)].initialized);
+  // Once recovered it stays so, and tracks well: the ATE of the poses from the re-initialization
+  // on (it carries on from the lost position, which the wrong velocity had moved).
+  int lost_again = 0;
+  for (std::size_t i = static_cast<std::size_t>(r.reinit); i < r.results.size(); ++i)
+    lost_again += (r.results[i].health.flags & vio::kFlagLost) != 0;
+  CHECK(lost_again == 0);
+  const std::vector<vio::FrameResult> after(r.results.begin() + r.reinit, r.results.end());
+  MESSAGE("ATE from the re-initialization on " << ate_se3(after, m.seq) << " m");
+  CHECK(ate_se3(after, m.seq) < 0.02);
+  // The control: the same start without recovery.
+  const LossRun c = run_with_loss(m, Vec3(0.5, 0.0, 0.0), false);
+  CHECK(c.lost < 0);
+  MESSAGE("without recovery: ATE " << ate_se3(c.results, m.seq) << " m");
+  const std::vector<vio::FrameResult> c_after(c.results.begin() + r.reinit, c.results.end());
+  MESSAGE("without recovery, over the same frames: ATE " << ate_se3(c_after, m.seq) << " m");
+  CHECK(ate_se3(c_after, m.seq) > 3.0 * ate_se3(after, m.seq));
+}
+
+TEST_CASE("no false loss: fault-free runs from truth and from a moving start never flag lost") {
+  for (std::uint64_t seed : {41u, 42u}) {
+    const Moving m(8.5, 15.0, seed);
+    const LossRun r = run_with_loss(m, Vec3::Zero(), true);
+    CHECK(r.lost < 0);
+    const auto aut = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+    for (const auto& x : aut.results) CHECK((x.health.flags & vio::kFlagLost) == 0);
+  }
+}
+
+TEST_CASE("a 3 s camera blackout while walking: the filter coasts on the IMU and either keeps "
+          "tracking or re-initializes within 2 s of the images' return") {
+  const Moving m(8.5, 15.0, 23);
+  const LossRun r = run_with_loss(m, Vec3::Zero(), true, 4.0, 7.0);
+  const double dt = 0.05;
+  MESSAGE("lost frame " << r.lost << ", re-initialized " << r.reinit << "; ATE "
+                        << ate_se3(r.results, m.seq) << " m");
+  if (r.lost >= 0) {
+    CHECK(r.lost * dt <= 7.0 + 0.5 + 1e-9);
+    REQUIRE(r.reinit >= 0);
+    CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
+  }
+  CHECK(ate_se3(r.results, m.seq) < 0.10);
+}

@@ -59,6 +59,11 @@ std::vector<std::string> MsckfConfig::validate() const {
   if (dynamic_max_features < dynamic_min_features)
     e.push_back("dynamic_max_features must be >= dynamic_min_features");
   pos(dynamic_window_s, "dynamic_window_s");
+  pos(lost_after_s, "lost_after_s");
+  pos(lost_max_speed_m_s, "lost_max_speed_m_s");
+  if (lost_min_tested < 1) e.push_back("lost_min_tested must be >= 1");
+  if (!(lost_gated_share > 0.0 && lost_gated_share <= 1.0))
+    e.push_back("lost_gated_share must be in (0, 1]");
   pos(dynamic_outlier_px, "dynamic_outlier_px");
   pos(dynamic_max_residual_px, "dynamic_max_residual_px");
   pos(dynamic_max_gravity_error, "dynamic_max_gravity_error");
@@ -101,6 +106,11 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("static_rest_multiple", c.static_rest_multiple);
   r.get_enum("init_policy", c.init_policy, {"static", "dynamic", "auto"});
   r.get("dynamic_min_features", c.dynamic_min_features);
+  r.get("recover", c.recover);
+  r.get("lost_after_s", c.lost_after_s);
+  r.get("lost_gated_share", c.lost_gated_share);
+  r.get("lost_min_tested", c.lost_min_tested);
+  r.get("lost_max_speed_m_s", c.lost_max_speed_m_s);
   r.get("dynamic_max_features", c.dynamic_max_features);
   r.get("dynamic_window_s", c.dynamic_window_s);
   r.get("dynamic_outlier_px", c.dynamic_outlier_px);
@@ -154,6 +164,11 @@ Json to_json(const MsckfConfig& c) {
   j["static_init_timeout_s"] = c.static_init_timeout_s;
   j["init_policy"] = c.init_policy;
   j["dynamic_min_features"] = c.dynamic_min_features;
+  j["recover"] = c.recover;
+  j["lost_after_s"] = c.lost_after_s;
+  j["lost_gated_share"] = c.lost_gated_share;
+  j["lost_min_tested"] = c.lost_min_tested;
+  j["lost_max_speed_m_s"] = c.lost_max_speed_m_s;
   j["dynamic_max_features"] = c.dynamic_max_features;
   j["dynamic_window_s"] = c.dynamic_window_s;
   j["dynamic_outlier_px"] = c.dynamic_outlier_px;

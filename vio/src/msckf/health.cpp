@@ -11,6 +11,7 @@ std::string to_string(Mode m) {
     case Mode::kImuOnly: return "imu_only";
     case Mode::kImuFallback: return "imu_fallback";
     case Mode::kRejected: return "rejected";
+    case Mode::kLost: return "lost";
   }
   return "unknown";
 }

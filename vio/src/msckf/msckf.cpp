@@ -46,6 +46,9 @@ void Msckf::initialize(const ImuState& x0) {
 }
 
 void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
+  s_init_t_ns_ = x0.t_ns;
+  gates_.clear();
+  recovering_ = false;
   reset_state(s_, x0, P0);
   tracks_->clear();
   init_window_->frames.clear();
@@ -68,6 +71,28 @@ bool Msckf::add_imu(const ImuSample& s) {
 }
 
 bool Msckf::try_initialize(const FrameObservations& f, FrameHealth& h) {
+  const bool was_lost = recovering_;
+  const ImuState lost = lost_state_;
+  if (!try_initialize_now(f, h)) return false;
+  if (was_lost) {
+    // Carry on from the lost pose: its position and yaw (the alignment's own are arbitrary).
+    const auto yaw = [](const Quat& q) {
+      const Vec3 x = q * Vec3::UnitX();
+      return std::atan2(x.y(), x.x());
+    };
+    ImuState x = s_.imu;
+    const Quat dq(Eigen::AngleAxisd(yaw(lost.q_W_B) - yaw(x.q_W_B), Vec3::UnitZ()));
+    x.q_W_B = (dq * x.q_W_B).normalized();
+    x.v_W_B = dq * x.v_W_B;
+    x.p_W_B = lost.p_W_B;
+    const Mat15 P = s_.P.topLeftCorner<kImuDim, kImuDim>();
+    reset_state(s_, x, P);
+    h.flags |= kFlagReinitialized;
+  }
+  return true;
+}
+
+bool Msckf::try_initialize_now(const FrameObservations& f, FrameHealth& h) {
   const TimeNs t_ns = f.t_ns;
   bool forced = false;
   Vec3 drift = Vec3::Zero();
@@ -104,6 +129,31 @@ bool Msckf::try_dynamic_initialize(const FrameObservations& f, FrameHealth& h) {
   initialize(r.state, r.P);
   h.flags |= kFlagDynamicInit;
   return true;
+}
+
+void Msckf::check_lost(FrameHealth& h) {
+  if (!cfg_.recover || cfg_.init_policy == "static") return;
+  // The share of the gates' rejections over the last lost_after_s (since the start, at most).
+  gates_.push_back({h.t_ns, h.n_gated + h.n_slam_gated,
+                    h.n_used + h.n_gated + h.n_slam_used + h.n_slam_gated});
+  while (!gates_.empty() && ns_to_s(h.t_ns - gates_.front().t_ns) > cfg_.lost_after_s)
+    gates_.pop_front();
+  int gated = 0, tested = 0;
+  for (const GateCount& g : gates_) {
+    gated += g.gated;
+    tested += g.tested;
+  }
+  const bool span = ns_to_s(h.t_ns - s_init_t_ns_) >= cfg_.lost_after_s;
+  const bool no_updates = span && tested >= cfg_.lost_min_tested &&
+                          gated >= cfg_.lost_gated_share * tested;
+  const bool too_fast = !(s_.imu.v_W_B.norm() <= cfg_.lost_max_speed_m_s);
+  if (!no_updates && !too_fast && !(h.flags & kFlagDiverged)) return;
+  h.flags |= kFlagLost;
+  lost_state_ = s_.imu;
+  recovering_ = true;
+  initialized_ = false;
+  tracks_->clear();
+  init_window_->frames.clear();
 }
 
 bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
@@ -203,7 +253,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
     propagator_->set_noise_inflation(monitor_->gyro_noise_inflation(),
                                      monitor_->accel_noise_inflation());
   if (!initialized_ && !try_initialize(f, h)) {
-    h.mode = Mode::kUninitialized;
+    h.mode = recovering_ ? Mode::kLost : Mode::kUninitialized;
     monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false, 0.0, 0.0, images);
     return make_result(h);
   }
@@ -218,6 +268,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   if (update_with_frame(f, h) && h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   guard(h);
   h.n_slam = s_.n_landmarks();
+  check_lost(h);
   // The monitors see the updates' corrections and how far the rotation moved the view.
   const Mat3 R_upd = s_.imu.q_W_B.toRotationMatrix();
   const Vec3 dtheta_B = so3_log(R_prop.transpose() * R_upd);

@@ -91,6 +91,17 @@ struct MsckfConfig {
   /// position and the biases take init_sigma's.
   double dynamic_min_sigma_rollpitch = 0.003;
   double dynamic_min_sigma_vel = 0.01;
+  /// Self-monitoring (init_policy "dynamic" or "auto" only, where the alignment can restart
+  /// the filter while moving): the filter declares itself lost when, over the last
+  /// lost_after_s, the chi-square gates rejected at least lost_gated_share of the at least
+  /// lost_min_tested features and landmarks they judged (fault-free: a few percent), when the
+  /// speed exceeds lost_max_speed_m_s, or when it diverged; it then re-initializes (rest or
+  /// alignment) and carries on from the lost pose's position and yaw.
+  bool recover = true;
+  double lost_after_s = 0.5;
+  double lost_gated_share = 0.6;
+  int lost_min_tested = 20;
+  double lost_max_speed_m_s = 10.0;
   /// After static initialization (keys init_sigma_rollpitch, ..., init_sigma_ba): roll and
   /// pitch from the mean specific force, yaw and position 0 by convention, biases unknown.
   InitSigmas init_sigma{0.01, 1e-3, 1e-3, 0.02, 2e-3, 0.05};

@@ -7,6 +7,7 @@
 // propagator (propagator.hpp), the state operations (state_ops.hpp), the SLAM and MSCKF
 // updaters (updater_slam.hpp, updater_msckf.hpp) and the track database.
 #include <cstdint>
+#include <deque>
 #include <memory>
 
 #include "vifault/core/camera.hpp"
@@ -70,6 +71,8 @@ class Msckf {
   /// The initialization policy (init.hpp, dynamic_init.hpp) at a frame; true once
   /// initialized.
   bool try_initialize(const FrameObservations& f, FrameHealth& h);
+  /// The initializers of cfg.init_policy at this frame.
+  bool try_initialize_now(const FrameObservations& f, FrameHealth& h);
   /// The visual-inertial alignment over the window ending at f (cfg.init_policy "dynamic" or
   /// "auto"); true if it initialized the filter.
   bool try_dynamic_initialize(const FrameObservations& f, FrameHealth& h);
@@ -82,6 +85,9 @@ class Msckf {
   /// divergence.
   void guard(FrameHealth& h);
   FrameResult make_result(const FrameHealth& h) const;
+  /// After a frame's updates: whether the filter is lost (MsckfConfig::recover); if so it
+  /// flags the frame and starts re-initializing.
+  void check_lost(FrameHealth& h);
 
   MsckfConfig cfg_;
   ImuCalib imu_calib_;
@@ -99,6 +105,15 @@ class Msckf {
   bool have_frame_ = false;
   TimeNs first_frame_t_ns_ = 0;  ///< time of the first accepted frame (forced-init timeout)
   std::uint32_t pending_flags_ = 0;
+  // Self-monitoring.
+  struct GateCount {
+    TimeNs t_ns;
+    int gated, tested;
+  };
+  std::deque<GateCount> gates_;    ///< the gates' verdicts of the last lost_after_s
+  TimeNs s_init_t_ns_ = 0;         ///< time of the last (re-)initialization
+  bool recovering_ = false;        ///< lost; the next initialization continues lost_state_
+  ImuState lost_state_;
 };
 
 }  // namespace vifault::vio
