@@ -84,6 +84,43 @@ vio::MsckfConfig with_init_policy(vio::MsckfConfig cfg, InitMode m) {
   return cfg;
 }
 
+Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMode init) {
+  Json j;
+  j["mode"] = to_string(init);
+  std::string started = "none";
+  Json first = nullptr;
+  int losses = 0, reinits = 0;
+  double lost_s = 0.0;  // from each loss to the re-initialization after it (or the end)
+  bool lost = false;
+  TimeNs lost_since = 0;
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const vio::FrameResult& r = results[i];
+    if (r.initialized && first.is_null()) {
+      first = ns_to_s(r.t_ns - results.front().t_ns);
+      started = init == InitMode::kTruth                      ? "truth"
+                : (r.health.flags & vio::kFlagDynamicInit) != 0 ? "dynamic"
+                                                                : "static";
+    }
+    if ((r.health.flags & vio::kFlagReinitialized) && lost) {
+      ++reinits;
+      lost_s += ns_to_s(r.t_ns - lost_since);
+      lost = false;
+    }
+    if (r.health.flags & vio::kFlagLost) {
+      ++losses;
+      lost = true;
+      lost_since = r.t_ns;
+    }
+  }
+  if (lost) lost_s += ns_to_s(results.back().t_ns - lost_since);
+  j["started"] = started;
+  j["time_to_first_pose_s"] = first;
+  j["losses"] = losses;
+  j["reinitializations"] = reinits;
+  j["lost_s"] = lost_s;
+  return j;
+}
+
 FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& frames,
                      const vio::MsckfConfig& cfg, InitMode init) {
   FilterRun run;

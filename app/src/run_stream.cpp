@@ -310,6 +310,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
     }
     const metrics::Evaluation ev = metrics::evaluate(est, ref, eo);
     Json mj = metrics::to_json(ev);
+    mj["initialization"] = initialization_summary(run.results, opt.init);
     const Nees ne = compute_nees(run.results, seq.groundtruth);
     mj["nees"] = {{"position_mean", ne.position}, {"orientation_mean", ne.orientation},
                   {"frames", ne.n}};

@@ -144,6 +144,10 @@ TEST_CASE("init auto: a start in motion initializes within 1 s, ATE within twice
                       << " rad/s: initialized at " << t_init << " s, ATE auto " << a_auto
                       << " m, truth " << a_truth << " m");
       CHECK(t_init <= 1.0);
+      const Json sum = app::initialization_summary(aut.results, app::InitMode::kAuto);
+      CHECK(sum["started"] == "dynamic");
+      CHECK(sum["time_to_first_pose_s"].get<double>() == doctest::Approx(t_init));
+      CHECK(sum["losses"] == 0);
       CHECK((aut.results[static_cast<std::size_t>(first)].health.flags &
              vio::kFlagDynamicInit) != 0);
       CHECK(a_auto <= std::max(2.0 * a_truth, 0.005));
@@ -246,6 +250,11 @@ TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s a
   CHECK(r.lost * dt <= 0.5 + 1e-9);
   CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
   CHECK(r.results[static_cast<std::size_t>(r.lost + 1)].health.mode == vio::Mode::kLost);
+  // metrics.json's summary counts it: one loss, one re-initialization, the frames in between.
+  const Json sum = app::initialization_summary(r.results, app::InitMode::kTruth);
+  CHECK(sum["losses"] == 1);
+  CHECK(sum["reinitializations"] == 1);
+  CHECK(sum["lost_s"].get<double>() == doctest::Approx((r.reinit - r.lost) * dt).epsilon(1e-6));
   CHECK_FALSE(r.results[static_cast<std::size_t>(r.lost + 1)].initialized);
   // Once recovered it stays so, and tracks well: the ATE of the poses from the re-initialization
   // on (it carries on from the lost position, which the wrong velocity had moved).

@@ -59,6 +59,8 @@ std::vector<std::string> MsckfConfig::validate() const {
   if (dynamic_max_features < dynamic_min_features)
     e.push_back("dynamic_max_features must be >= dynamic_min_features");
   pos(dynamic_window_s, "dynamic_window_s");
+  if (!(dynamic_window_s < static_window_s + 2.0))
+    e.push_back("dynamic_window_s must be below static_window_s + 2 s (the IMU kept)");
   pos(lost_after_s, "lost_after_s");
   pos(lost_max_speed_m_s, "lost_max_speed_m_s");
   if (lost_min_tested < 1) e.push_back("lost_min_tested must be >= 1");

@@ -250,7 +250,10 @@ DynamicInitStatus dynamic_initialize(const std::deque<InitFrame>& window,
   for (int round = 0; round < 3; ++round) {
     build(fit, n_features);
     if (n_features < cfg.dynamic_min_features) return DynamicInitStatus::kFewFeatures;
-    theta = fit.H.ldlt().solve(fit.g);
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(fit.H);
+    if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12))
+      return DynamicInitStatus::kInconsistent;  // v0, g0 not determined by this window
+    theta = ldlt.solve(fit.g);
     if (!theta.allFinite()) return DynamicInitStatus::kInconsistent;
     back_substitute(theta, round == 0 ? 0.0 : gate2, ssr, n_obs);
     if (round == 0) back_substitute(theta, gate2, ssr, n_obs);  // first weights were guesses
@@ -368,11 +371,16 @@ DynamicInitStatus dynamic_initialize(const std::deque<InitFrame>& window,
   st.p_W_B = R_W_B0 * (v0 * tn + 0.5 * g0 * tn * tn + pre.back().alpha);
   st.v_W_B = R_W_B0 * (v0 + g0 * tn + pre.back().beta);
   out.state = st;
+  out.t_start_ns = t0;
+  out.v_start_W = R_W_B0 * v0;
   // Sigmas from the fit's covariance (pixel variance from its residuals): roll/pitch from
   // gravity's spread across its direction, the velocity carried to the last frame.
   const int dof = std::max(1, fit.rows - 6);
   const double var = ssr / dof;
-  const Eigen::Matrix<double, 6, 6> cov = var * fit_free.H.inverse();
+  const Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(fit_free.H);
+  if (!lu.isInvertible()) return DynamicInitStatus::kInconsistent;
+  const Eigen::Matrix<double, 6, 6> cov = var * lu.inverse();
+  if (!cov.allFinite()) return DynamicInitStatus::kInconsistent;
   const Vec3 gh = g0.normalized();
   const Mat3 Pperp = Mat3::Identity() - gh * gh.transpose();
   const Mat3 cov_g = Pperp * cov.bottomRightCorner<3, 3>() * Pperp;

@@ -47,6 +47,8 @@ InitFrame make_init_frame(const FrameObservations& f, const Rig& rig, const Msck
 /// The outcome of one alignment attempt.
 struct DynamicInitResult {
   ImuState state;                   ///< at the window's last frame
+  TimeNs t_start_ns = 0;            ///< the window's first frame (B0) ...
+  Vec3 v_start_W = Vec3::Zero();    ///< ... and the velocity there, in the state's world
   Mat15 P = Mat15::Zero();          ///< initial covariance
   double gravity_norm_error = 0.0;  ///< | |g0 free| - g | / g of the unconstrained fit
   double residual_rms_px = 0.0;     ///< reprojection rms of the constrained fit [px]

@@ -75,16 +75,16 @@ bool Msckf::try_initialize(const FrameObservations& f, FrameHealth& h) {
   const ImuState lost = lost_state_;
   if (!try_initialize_now(f, h)) return false;
   if (was_lost) {
-    // Carry on from the lost pose: its position and yaw (the alignment's own are arbitrary).
-    const auto yaw = [](const Quat& q) {
-      const Vec3 x = q * Vec3::UnitX();
-      return std::atan2(x.y(), x.x());
-    };
+    // Carry on from the lost pose: its position and yaw (the new state's own are arbitrary),
+    // plus the motion since: the alignment's displacement over its window and, before the
+    // window, its start velocity times the time from the loss to the window.
+    const Quat qr = lost.q_W_B * s_.imu.q_W_B.conjugate();
+    const double dyaw = 2.0 * std::atan2(qr.z(), qr.w());  // twist of qr about world z
+    const Quat dq(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
     ImuState x = s_.imu;
-    const Quat dq(Eigen::AngleAxisd(yaw(lost.q_W_B) - yaw(x.q_W_B), Vec3::UnitZ()));
     x.q_W_B = (dq * x.q_W_B).normalized();
     x.v_W_B = dq * x.v_W_B;
-    x.p_W_B = lost.p_W_B;
+    x.p_W_B = lost.p_W_B + dq * (x.p_W_B + init_gap_W_);
     const Mat15 P = s_.P.topLeftCorner<kImuDim, kImuDim>();
     reset_state(s_, x, P);
     h.flags |= kFlagReinitialized;
@@ -97,8 +97,12 @@ bool Msckf::try_initialize_now(const FrameObservations& f, FrameHealth& h) {
   bool forced = false;
   Vec3 drift = Vec3::Zero();
   if (cfg_.init_policy != "dynamic") {
-    if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, cfg_, imu_calib_,
+    // After a loss no blind start (static_init_timeout_s): it would set v = 0 while moving.
+    MsckfConfig c = cfg_;
+    if (recovering_) c.static_init_timeout_s = 0.0;
+    if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, c, imu_calib_,
                                forced, cfg_.resilience.mitigation ? &drift : nullptr)) {
+      init_gap_W_.setZero();
       initialize(*x, initial_covariance(cfg_.init_sigma));
       if (forced) h.flags |= kFlagForcedInit;
       monitor_->set_initial_gyro_drift(drift);
@@ -126,6 +130,8 @@ bool Msckf::try_dynamic_initialize(const FrameObservations& f, FrameHealth& h) {
   if (dynamic_initialize(w, propagator_->samples(), *rig_, cfg_, imu_calib_, r) !=
       DynamicInitStatus::kOk)
     return false;
+  init_gap_W_ = recovering_ ? Vec3(r.v_start_W * ns_to_s(r.t_start_ns - lost_state_.t_ns))
+                            : Vec3(Vec3::Zero());
   initialize(r.state, r.P);
   h.flags |= kFlagDynamicInit;
   return true;

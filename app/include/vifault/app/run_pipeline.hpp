@@ -70,6 +70,12 @@ void initialize_from_truth(vio::Msckf& filter, const Sequence& seq, TimeNs t_ns)
 FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& frames,
                      const vio::MsckfConfig& cfg, InitMode init);
 
+/// How the run started and how long it was lost (metrics.json "initialization"): the mode,
+/// the initializer that started it (static, dynamic, truth or none), the time from the first
+/// frame to the first pose, the losses (health flag kFlagLost), the re-initializations and the
+/// time spent lost (from each loss to the re-initialization after it, or the end).
+Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMode init);
+
 /// Average NEES of position and orientation against ground truth over the initialized frames.
 struct Nees {
   double position = 0.0;

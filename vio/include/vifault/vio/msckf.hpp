@@ -114,6 +114,7 @@ class Msckf {
   TimeNs s_init_t_ns_ = 0;         ///< time of the last (re-)initialization
   bool recovering_ = false;        ///< lost; the next initialization continues lost_state_
   ImuState lost_state_;
+  Vec3 init_gap_W_ = Vec3::Zero();  ///< motion from the loss to the alignment's window start
 };
 
 }  // namespace vifault::vio
