@@ -216,6 +216,30 @@ def mitigation_section(camp_dir, cmd, dur):
         lines += ["", f"False alarms: {fa} intervals in {fa_min:.1f} fault-free minutes.", ""]
     return lines
 
+def init_section(path, dur):
+    """The initialization study (scripts/init_study.sh): auto against truth per sequence."""
+    if not os.path.exists(path):
+        return []
+    cases = load(path)["cases"]
+    lines = ["## Initialization at rest and in motion", "",
+             "`scripts/init_study.sh BUILD OUT` (rendered 20 s sequences through the KLT "
+             "frontend, `vifault run --init auto` and `--init truth`"
+             + (f"; {minutes(dur)}" if dur else "") + "). First pose: seconds from the first "
+             "frame; ratio: ATE auto / ATE truth.", "",
+             "| case | speed at start [m/s] | rate [rad/s] | started | first pose [s] | "
+             "ATE auto [mm] | ATE truth [mm] | ratio |", "|---|---|---|---|---|---|---|---|"]
+
+    def f(x, scale=1.0, nd=1):
+        return "-" if x is None else f"{x * scale:.{nd}f}"
+
+    for r in cases:
+        lines.append(f"| {r['case']} | {f(r['speed_m_s'], nd=2)} | {f(r['rate_rad_s'], nd=2)} | "
+                     f"{r['init'] or 'never'} | {f(r['time_to_first_pose_s'], nd=2)} | "
+                     f"{f(r['ate_auto_m'], 1e3)} | {f(r['ate_truth_m'], 1e3)} | "
+                     f"{f(r['ratio'], nd=2)} |")
+    return lines + [""]
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: results.py OUT")
@@ -244,6 +268,8 @@ def main():
     lines += mitigation_section(os.path.join(out, "paper_tracks_resilience"),
                                 "vifault campaign campaigns/paper_table1_tracks_resilience.json "
                                 "--out OUT", d.get("campaign_tracks_resilience"))
+    lines += init_section(os.path.join(out, "init_study", "init_study.json"),
+                          d.get("init_study"))
     lines += paper_section("on rendered images", os.path.join(out, "paper_images"),
                            "vifault campaign campaigns/paper_table1.json --out OUT (fresh cache: "
                            "rendering included)", d.get("campaign_images"))

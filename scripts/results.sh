@@ -4,8 +4,9 @@
 # JSON in OUT, then writes the page from it (scripts/results.py). Nothing on the page is typed
 # by hand.
 #   scripts/results.sh [BUILD_DIR] [OUT]      # make results
-# Defaults: build, out/results. Takes about 18 minutes on a 2-core machine (RESULTS_IMAGES=1:
-# about 8 more). Env: RESULTS_SEEDS (rendered acceptance seeds, default 1,2,3,4,5).
+# Defaults: build, out/results. Takes about 30 minutes on a 2-core machine (RESULTS_IMAGES=1:
+# about 8 more). Env: RESULTS_SEEDS (rendered acceptance seeds, default 1,2,3,4,5),
+# RESULTS_INIT=0 leaves out the initialization study (about 12 minutes).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build=${1:-build}
@@ -50,6 +51,10 @@ rm -rf "$out/paper_tracks_resilience"
 timed campaign_tracks_resilience "$vf" campaign \
   "$root/campaigns/paper_table1_tracks_resilience.json" --out "$out/paper_tracks_resilience" \
   --cache "$cache" >"$out/paper_tracks_resilience.log" 2>&1
+if [ "${RESULTS_INIT:-1}" = 1 ]; then
+  echo "results.sh: the initialization study (rendered sequences at rest and in motion)"
+  timed init_study "$root/scripts/init_study.sh" "$build" "$out/init_study" >"$out/init_study.log"
+fi
 if [ "${RESULTS_IMAGES:-0}" = 1 ]; then
   echo "results.sh: the paper's Table 1 on rendered images (rendering included, fresh cache)"
   rm -rf "$out/paper_images"
