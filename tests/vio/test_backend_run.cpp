@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "test_backend_util.hpp"
+#include "run_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/sim/feature_sim.hpp"
@@ -18,18 +19,10 @@ struct Fixture {
   Sequence seq;
   std::vector<FrameObservations> frames;
   Fixture(double duration_s, std::uint64_t seed) : seq(test::short_sequence(duration_s, seed)) {
-    frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                    seq.cam1.calib, sim::FeatureSimConfig(), seed)
-                 .frames;
+    frames = test::simulated_frames(seq, seed);
   }
 };
 
-double ate_se3(const std::vector<vio::FrameResult>& res, const Sequence& seq) {
-  std::vector<StampedPose> ref;
-  for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
-  const auto ev = metrics::evaluate(app::estimate_poses(res), ref, metrics::EvalOptions());
-  return ev.ate.at(0).translation_m.rmse;
-}
 
 bool all_finite(const std::vector<vio::FrameResult>& res) {
   for (const auto& r : res)
@@ -72,7 +65,7 @@ TEST_CASE("filter from truth: accurate, deterministic") {
   const auto run = app::run_filter(fx.seq, fx.frames, cfg, app::InitMode::kTruth);
   REQUIRE(run.results.size() == fx.frames.size());
   CHECK(all_finite(run.results));
-  const double ate = ate_se3(run.results, fx.seq);
+  const double ate = test::ate_se3(run.results, fx.seq);
   MESSAGE("ATE 12 s: " << ate * 1000 << " mm");
   CHECK(ate < 0.008);
   int used = 0, cand = 0, gated = 0, failed = 0, reproj = 0;
@@ -111,7 +104,7 @@ TEST_CASE("static initialization detects rest and aligns gravity") {
   const Vec3 g_true = T.q.conjugate() * Vec3::UnitZ();
   CHECK(std::acos(std::min(1.0, g_est.dot(g_true))) < 0.02);
   CHECK(all_finite(run.results));
-  CHECK(ate_se3(run.results, fx.seq) < 0.05);
+  CHECK(test::ate_se3(run.results, fx.seq) < 0.05);
 }
 
 TEST_CASE("faults: IMU gap, no frames, NaN sample, out-of-order inputs never break the run") {
@@ -174,7 +167,7 @@ TEST_CASE("faults: IMU gap, no frames, NaN sample, out-of-order inputs never bre
   CHECK(imu_only);
   CHECK(rejected);
   // The gap degrades but vision recovers: centimetre-level, not divergence.
-  const double ate = ate_se3(run.results, s);
+  const double ate = test::ate_se3(run.results, s);
   MESSAGE("ATE with faults: " << ate * 1000 << " mm");
   CHECK(ate < 0.10);
 }

@@ -11,6 +11,7 @@
 
 #include "../../vio/src/msckf/dynamic_init.hpp"
 #include "sequence_util.hpp"
+#include "run_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/metrics/evaluate.hpp"
@@ -30,18 +31,9 @@ struct Moving {
     cfg.trajectory.start_s = start_s;
     cfg.trajectory.seed = seed;  // a different walk per seed
     seq = sim::simulate_sequence(cfg);
-    frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                    seq.cam1.calib, sim::FeatureSimConfig(), seed)
-                 .frames;
+    frames = test::simulated_frames(seq, seed);
   }
 };
-
-double ate_se3(const std::vector<vio::FrameResult>& res, const Sequence& seq) {
-  std::vector<StampedPose> ref;
-  for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
-  const auto ev = metrics::evaluate(app::estimate_poses(res), ref, metrics::EvalOptions());
-  return ev.ate.at(0).translation_m.rmse;
-}
 
 int first_initialized(const std::vector<vio::FrameResult>& res) {
   for (std::size_t i = 0; i < res.size(); ++i)
@@ -130,7 +122,8 @@ TEST_CASE("init auto: a start in motion initializes within 1 s, ATE within twice
       CAPTURE(seed);
       CAPTURE(start_s);
       const Moving m(start_s, 15.0, seed);
-      const auto truth = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+      const auto truth =
+          app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kTruth);
       const auto aut = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
       const auto stat =
           app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kStatic);
@@ -138,7 +131,8 @@ TEST_CASE("init auto: a start in motion initializes within 1 s, ATE within twice
       REQUIRE(first >= 0);
       const double t_init = ns_to_s(m.frames[static_cast<std::size_t>(first)].t_ns -
                                     m.frames.front().t_ns);
-      const double a_truth = ate_se3(truth.results, m.seq), a_auto = ate_se3(aut.results, m.seq);
+      const double a_truth = test::ate_se3(truth.results, m.seq);
+      const double a_auto = test::ate_se3(aut.results, m.seq);
       MESSAGE("seed " << seed << ", start " << start_s << " s at " << speed_at_start(m.seq)
                       << " m/s, " << m.seq.imu.front().omega_B.norm()
                       << " rad/s: initialized at " << t_init << " s, ATE auto " << a_auto
@@ -163,9 +157,7 @@ TEST_CASE("init auto: a start in motion initializes within 1 s, ATE within twice
 
 TEST_CASE("init auto on a start at rest: the static initializer's run, byte for byte") {
   const Sequence seq = test::short_sequence(8.0, 6);
-  const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                             seq.cam1.calib, sim::FeatureSimConfig(), 6)
-                          .frames;
+  const auto frames = test::simulated_frames(seq, 6);
   const auto stat = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kStatic);
   const auto aut = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kAuto);
   CHECK(app::health_csv(aut.results) == app::health_csv(stat.results));
@@ -175,7 +167,7 @@ TEST_CASE("init auto on a start at rest: the static initializer's run, byte for 
   const int first = first_initialized(dyn.results);
   REQUIRE(first >= 0);
   CHECK(first <= std::lround(vio::MsckfConfig().dynamic_window_s * 20.0));
-  CHECK(ate_se3(dyn.results, seq) < 0.05);
+  CHECK(test::ate_se3(dyn.results, seq) < 0.05);
 }
 
 TEST_CASE("init_policy and the dynamic keys are validated by name") {
@@ -246,7 +238,7 @@ TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s a
   REQUIRE(r.lost >= 0);
   REQUIRE(r.reinit >= 0);
   MESSAGE("lost at " << r.lost * dt << " s, re-initialized " << (r.reinit - r.lost) * dt
-                     << " s later; ATE " << ate_se3(r.results, m.seq) << " m");
+                     << " s later; ATE " << test::ate_se3(r.results, m.seq) << " m");
   CHECK(r.lost * dt <= 0.5 + 1e-9);
   CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
   CHECK(r.results[static_cast<std::size_t>(r.lost + 1)].health.mode == vio::Mode::kLost);
@@ -263,15 +255,16 @@ TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s a
     lost_again += (r.results[i].health.flags & vio::kFlagLost) != 0;
   CHECK(lost_again == 0);
   const std::vector<vio::FrameResult> after(r.results.begin() + r.reinit, r.results.end());
-  MESSAGE("ATE from the re-initialization on " << ate_se3(after, m.seq) << " m");
-  CHECK(ate_se3(after, m.seq) < 0.02);
+  MESSAGE("ATE from the re-initialization on " << test::ate_se3(after, m.seq) << " m");
+  CHECK(test::ate_se3(after, m.seq) < 0.02);
   // The control: the same start without recovery.
   const LossRun c = run_with_loss(m, Vec3(0.5, 0.0, 0.0), false);
   CHECK(c.lost < 0);
-  MESSAGE("without recovery: ATE " << ate_se3(c.results, m.seq) << " m");
+  MESSAGE("without recovery: ATE " << test::ate_se3(c.results, m.seq) << " m");
   const std::vector<vio::FrameResult> c_after(c.results.begin() + r.reinit, c.results.end());
-  MESSAGE("without recovery, over the same frames: ATE " << ate_se3(c_after, m.seq) << " m");
-  CHECK(ate_se3(c_after, m.seq) > 3.0 * ate_se3(after, m.seq));
+  MESSAGE("without recovery, over the same frames: ATE " << test::ate_se3(c_after, m.seq)
+                                                          << " m");
+  CHECK(test::ate_se3(c_after, m.seq) > 3.0 * test::ate_se3(after, m.seq));
 }
 
 TEST_CASE("no false loss: fault-free runs from truth and from a moving start never flag lost") {
@@ -290,11 +283,11 @@ TEST_CASE("a 3 s camera blackout while walking: the filter coasts on the IMU and
   const LossRun r = run_with_loss(m, Vec3::Zero(), true, 4.0, 7.0);
   const double dt = 0.05;
   MESSAGE("lost frame " << r.lost << ", re-initialized " << r.reinit << "; ATE "
-                        << ate_se3(r.results, m.seq) << " m");
+                        << test::ate_se3(r.results, m.seq) << " m");
   if (r.lost >= 0) {
     CHECK(r.lost * dt <= 7.0 + 0.5 + 1e-9);
     REQUIRE(r.reinit >= 0);
     CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
   }
-  CHECK(ate_se3(r.results, m.seq) < 0.10);
+  CHECK(test::ate_se3(r.results, m.seq) < 0.10);
 }
