@@ -151,13 +151,15 @@ struct StereoRenderer::Impl {
                           "u_emissive", "u_ambient", "u_scale", "u_eye", "u_n_lights",
                           "u_lights", "u_light_range"});
     depth = make_program(kVertexShader, kDepthFragment, {"u_view_proj", "u_view"});
+    // Tightly packed rows (before the textures go up: a width that is not a multiple of 4
+    // would otherwise shear them).
+    gl.glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     upload_scene();
     for (auto& cam : cams) make_targets(cam);
     gl.glEnable(GL_DEPTH_TEST);
     gl.glDepthFunc(GL_LESS);
     gl.glDisable(GL_CULL_FACE);
-    gl.glPixelStorei(GL_PACK_ALIGNMENT, 1);
-    gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     check_gl("setting up");
   }
 
