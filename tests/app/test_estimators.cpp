@@ -70,7 +70,9 @@ void write(const fs::path& p, const std::string& s) {
 // the score of its fault monitors' detections; the estimator's status).
 std::string comparable_metrics(const fs::path& file) {
   Json j = load_json_file(file);
+  // Our filter's own sections (from its state and health, not from the trajectory).
   j.erase("nees");
+  j.erase("initialization");
   j.erase("detection");
   j.erase("estimator");
   return j.dump(2);
