@@ -113,8 +113,8 @@ TEST_CASE("dynamic alignment: velocity, gravity and pose of a moving start from 
   }
 }
 
-TEST_CASE("init auto: a start in motion initializes within 1 s, ATE within twice the truth "
-          "start's; static never starts") {
+TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within twice the "
+          "truth start's; static never starts") {
   // Walking (start mid-walk) and head-turn starts, over seeds.
   int n = 0;
   for (std::uint64_t seed : {21u, 22u, 23u}) {
@@ -267,7 +267,8 @@ TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s a
   CHECK(test::ate_se3(c_after, m.seq) > 3.0 * test::ate_se3(after, m.seq));
 }
 
-TEST_CASE("no false loss: fault-free runs from truth and from a moving start never flag lost") {
+TEST_CASE("slow: no false loss: fault-free runs from truth and from a moving start never flag "
+          "lost") {
   for (std::uint64_t seed : {41u, 42u}) {
     const Moving m(8.5, 15.0, seed);
     const LossRun r = run_with_loss(m, Vec3::Zero(), true);

@@ -98,7 +98,7 @@ struct MsckfConfig {
   /// speed exceeds lost_max_speed_m_s, or when it diverged; it then re-initializes (rest or
   /// alignment) and carries on from the lost pose's position and yaw.
   bool recover = true;
-  double lost_after_s = 0.5;
+  double lost_after_s = 0.35;
   double lost_gated_share = 0.6;
   int lost_min_tested = 20;
   double lost_max_speed_m_s = 10.0;
