@@ -145,6 +145,15 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
     m.get("bias_walk", c.imu.bias_walk);
     read_triad(m.child("gyro"), c.imu.gyro);
     read_triad(m.child("accel"), c.imu.accel);
+    {
+      JsonReader v = m.child("vibration");
+      ImuModel::Vibration& vib = c.imu.vibration;
+      v.get_in("accel_rms_m_s2", vib.accel_rms, 0.0, kInf);
+      v.get_in("gyro_rms_rad_s", vib.gyro_rms, 0.0, kInf);
+      v.get("frequency_hz", vib.frequency_hz);  // ranges in validate(): they depend on rate_hz
+      v.get("bandwidth_hz", vib.bandwidth_hz);
+      v.finish();
+    }
     m.finish();
   }
   {
@@ -214,6 +223,11 @@ Json to_json(const SimulateConfig& c) {
   m["bias_walk"] = c.imu.bias_walk;
   m["gyro"] = triad_json(c.imu.gyro);
   m["accel"] = triad_json(c.imu.accel);
+  const ImuModel::Vibration& vib = c.imu.vibration;
+  m["vibration"] = {{"accel_rms_m_s2", vib.accel_rms},
+                    {"gyro_rms_rad_s", vib.gyro_rms},
+                    {"frequency_hz", vib.frequency_hz},
+                    {"bandwidth_hz", vib.bandwidth_hz}};
   j["imu"] = m;
   j["camera"] = {{"rate_hz", c.camera_rate_hz}};
   j["render"] = c.render;
@@ -240,6 +254,7 @@ std::vector<std::string> SimulateConfig::validate() const {
   if (trajectory.type == "file" && trajectory.file.empty())
     add("key 'trajectory.file' must name a TUM or EuRoC ground-truth file for type 'file'");
   if (!(imu.rate_hz > 0.0)) add("key 'imu.rate_hz' must be > 0");
+  for (const auto& p : vibration_problems(imu)) add(p);
   if (!(camera_rate_hz > 0.0)) {
     add("key 'camera.rate_hz' must be > 0");
   } else if (imu.rate_hz > 0.0) {
