@@ -19,7 +19,7 @@ def first_pose(run_dir):
                 continue
             t = int(row[0])
             t0 = t if t0 is None else t0
-            if row[2] not in ("uninitialized", "lost", "rejected"):
+            if row[2] not in ("uninitialized", "reinitializing", "rejected"):
                 return (t - t0) * 1e-9, int(row[3])
     return None, None
 

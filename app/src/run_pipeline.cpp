@@ -89,8 +89,8 @@ Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMo
   j["mode"] = to_string(init);
   std::string started = "none";
   Json first = nullptr;
-  int losses = 0, reinits = 0;
-  double lost_s = 0.0;  // from each loss to the re-initialization after it (or the end)
+  int losses = 0, reinits = 0, recoveries = 0;
+  double lost_s = 0.0;  // from each loss to the re-initialization or recovery after it (or the end)
   bool lost = false;
   TimeNs lost_since = 0;
   for (std::size_t i = 0; i < results.size(); ++i) {
@@ -101,8 +101,8 @@ Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMo
                 : (r.health.flags & vio::kFlagDynamicInit) != 0 ? "dynamic"
                                                                 : "static";
     }
-    if ((r.health.flags & vio::kFlagReinitialized) && lost) {
-      ++reinits;
+    if ((r.health.flags & (vio::kFlagReinitialized | vio::kFlagRecovered)) && lost) {
+      ++((r.health.flags & vio::kFlagReinitialized) ? reinits : recoveries);
       lost_s += ns_to_s(r.t_ns - lost_since);
       lost = false;
     }
@@ -117,6 +117,7 @@ Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMo
   j["time_to_first_pose_s"] = first;
   j["losses"] = losses;
   j["reinitializations"] = reinits;
+  j["recoveries"] = recoveries;
   j["lost_s"] = lost_s;
   return j;
 }

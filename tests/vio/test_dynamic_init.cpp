@@ -195,6 +195,7 @@ struct LossRun {
   std::vector<vio::FrameResult> results;
   int lost = -1;    ///< first frame flagged lost
   int reinit = -1;  ///< first frame flagged re-initialized after it
+  int recovered = -1;  ///< first frame flagged recovered (vision back, no re-initialization) after it
 };
 
 /// Our filter with init_policy auto on m, started at the first frame from the truth with
@@ -223,6 +224,7 @@ LossRun run_with_loss(const Moving& m, const Vec3& dv, bool recover, double blac
     const int i = static_cast<int>(out.results.size()) - 1;
     if (out.lost < 0 && (flags & vio::kFlagLost)) out.lost = i;
     if (out.lost >= 0 && out.reinit < 0 && (flags & vio::kFlagReinitialized)) out.reinit = i;
+    if (out.lost >= 0 && out.recovered < 0 && (flags & vio::kFlagRecovered)) out.recovered = i;
   }
   return out;
 }
@@ -241,11 +243,12 @@ TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s a
                      << " s later; ATE " << test::ate_se3(r.results, m.seq) << " m");
   CHECK(r.lost * dt <= 0.5 + 1e-9);
   CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
-  CHECK(r.results[static_cast<std::size_t>(r.lost + 1)].health.mode == vio::Mode::kLost);
+  CHECK(r.results[static_cast<std::size_t>(r.lost + 1)].health.mode == vio::Mode::kReinitializing);
   // metrics.json's summary counts it: one loss, one re-initialization, the frames in between.
   const Json sum = app::initialization_summary(r.results, app::InitMode::kTruth);
   CHECK(sum["losses"] == 1);
   CHECK(sum["reinitializations"] == 1);
+  CHECK(sum["recoveries"] == 0);
   CHECK(sum["lost_s"].get<double>() == doctest::Approx((r.reinit - r.lost) * dt).epsilon(1e-6));
   CHECK_FALSE(r.results[static_cast<std::size_t>(r.lost + 1)].initialized);
   // Once recovered it stays so, and tracks well: the ATE of the poses from the re-initialization
@@ -278,17 +281,33 @@ TEST_CASE("slow: no false loss: fault-free runs from truth and from a moving sta
   }
 }
 
-TEST_CASE("a 3 s camera blackout while walking: the filter coasts on the IMU and either keeps "
-          "tracking or re-initializes within 2 s of the images' return") {
+TEST_CASE("a 3 s camera blackout while walking: lost within 0.5 s (dead reckoning on the IMU), "
+          "recovered within 2 s of the images' return") {
   const Moving m(8.5, 15.0, 23);
-  const LossRun r = run_with_loss(m, Vec3::Zero(), true, 4.0, 7.0);
-  const double dt = 0.05;
-  MESSAGE("lost frame " << r.lost << ", re-initialized " << r.reinit << "; ATE "
-                        << test::ate_se3(r.results, m.seq) << " m");
-  if (r.lost >= 0) {
-    CHECK(r.lost * dt <= 7.0 + 0.5 + 1e-9);
-    REQUIRE(r.reinit >= 0);
-    CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
+  const double dt = 0.05, from = 4.0, to = 7.0;
+  const LossRun r = run_with_loss(m, Vec3::Zero(), true, from, to);
+  REQUIRE(r.lost >= 0);
+  const int back = r.recovered >= 0 ? r.recovered : r.reinit;
+  REQUIRE(back >= 0);
+  MESSAGE("lost " << r.lost * dt - from << " s into the blackout, "
+                  << std::string(r.recovered >= 0 ? "recovered " : "re-initialized ") << back * dt - to
+                  << " s after it; ATE " << test::ate_se3(r.results, m.seq) << " m");
+  CHECK(r.lost * dt >= from);
+  CHECK(r.lost * dt - from <= 0.5 + 1e-9);
+  CHECK(back * dt >= to);
+  CHECK(back * dt - to <= 2.0 + 1e-9);
+  // Meanwhile: mode lost, a pose every frame (dead reckoning); after it, visual-inertial again.
+  for (int i = r.lost; i < back; ++i) {
+    CAPTURE(i);
+    CHECK(r.results[static_cast<std::size_t>(i)].health.mode == vio::Mode::kLost);
+    CHECK(r.results[static_cast<std::size_t>(i)].initialized);
   }
+  int lost_again = 0;
+  for (std::size_t i = static_cast<std::size_t>(back) + 1; i < r.results.size(); ++i)
+    lost_again += (r.results[i].health.flags & vio::kFlagLost) != 0;
+  CHECK(lost_again == 0);
+  const Json sum = app::initialization_summary(r.results, app::InitMode::kTruth);
+  CHECK(sum["losses"] == 1);
+  CHECK(sum["lost_s"].get<double>() == doctest::Approx((back - r.lost) * dt).epsilon(1e-6));
   CHECK(test::ate_se3(r.results, m.seq) < 0.10);
 }

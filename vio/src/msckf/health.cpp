@@ -12,6 +12,7 @@ std::string to_string(Mode m) {
     case Mode::kImuFallback: return "imu_fallback";
     case Mode::kRejected: return "rejected";
     case Mode::kLost: return "lost";
+    case Mode::kReinitializing: return "reinitializing";
   }
   return "unknown";
 }

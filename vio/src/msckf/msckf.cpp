@@ -49,6 +49,8 @@ void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
   s_init_t_ns_ = x0.t_ns;
   gates_.clear();
   recovering_ = false;
+  blind_ = false;
+  vision_seen_ = false;
   reset_state(s_, x0, P0);
   tracks_->clear();
   init_window_->frames.clear();
@@ -140,8 +142,8 @@ bool Msckf::try_dynamic_initialize(const FrameObservations& f, FrameHealth& h) {
 void Msckf::check_lost(FrameHealth& h) {
   if (!cfg_.recover || cfg_.init_policy == "static") return;
   // The share of the gates' rejections over the last lost_after_s (since the start, at most).
-  gates_.push_back({h.t_ns, h.n_gated + h.n_slam_gated,
-                    h.n_used + h.n_gated + h.n_slam_used + h.n_slam_gated});
+  const int judged = h.n_used + h.n_gated + h.n_slam_used + h.n_slam_gated;
+  gates_.push_back({h.t_ns, h.n_gated + h.n_slam_gated, judged});
   while (!gates_.empty() && ns_to_s(h.t_ns - gates_.front().t_ns) > cfg_.lost_after_s)
     gates_.pop_front();
   int gated = 0, tested = 0;
@@ -153,13 +155,39 @@ void Msckf::check_lost(FrameHealth& h) {
   const bool no_updates = span && tested >= cfg_.lost_min_tested &&
                           gated >= cfg_.lost_gated_share * tested;
   const bool too_fast = !(s_.imu.v_W_B.norm() <= cfg_.lost_max_speed_m_s);
-  if (!no_updates && !too_fast && !(h.flags & kFlagDiverged)) return;
-  h.flags |= kFlagLost;
-  lost_state_ = s_.imu;
-  recovering_ = true;
-  initialized_ = false;
-  tracks_->clear();
-  init_window_->frames.clear();
+  if (no_updates || too_fast || (h.flags & kFlagDiverged)) {
+    // Inconsistent: drop the state and re-initialize (a loss already declared blind is the same
+    // loss, not a second one).
+    if (!blind_) h.flags |= kFlagLost;
+    blind_ = false;
+    lost_state_ = s_.imu;
+    recovering_ = true;
+    initialized_ = false;
+    tracks_->clear();
+    init_window_->frames.clear();
+    return;
+  }
+  if (h.n_obs > 0) {
+    last_seen_t_ns_ = h.t_ns;
+    vision_seen_ = true;
+  }
+  if (blind_) {
+    // Back when this frame's gates accept most of what they judge.
+    if (h.n_used + h.n_slam_used > 0 && h.n_gated + h.n_slam_gated < cfg_.lost_gated_share * judged) {
+      blind_ = false;
+      h.flags |= kFlagRecovered;
+    } else {
+      h.mode = Mode::kLost;
+    }
+    return;
+  }
+  // Vision lost: frames had features since the (re-)initialization, none for lost_after_s
+  // (features judged alone would not do: at rest the updates come in batches 0.45 s apart).
+  if (vision_seen_ && ns_to_s(h.t_ns - last_seen_t_ns_) >= cfg_.lost_after_s) {
+    blind_ = true;
+    h.flags |= kFlagLost;
+    h.mode = Mode::kLost;
+  }
 }
 
 bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
@@ -259,7 +287,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
     propagator_->set_noise_inflation(monitor_->gyro_noise_inflation(),
                                      monitor_->accel_noise_inflation());
   if (!initialized_ && !try_initialize(f, h)) {
-    h.mode = recovering_ ? Mode::kLost : Mode::kUninitialized;
+    h.mode = recovering_ ? Mode::kReinitializing : Mode::kUninitialized;
     monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false, 0.0, 0.0, images);
     return make_result(h);
   }

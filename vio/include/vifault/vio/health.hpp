@@ -14,7 +14,8 @@ enum class Mode {
   kImuOnly,        ///< no usable frame: propagated on IMU alone
   kImuFallback,    ///< IMU missing in the interval: constant-velocity fallback used
   kRejected,       ///< frame rejected (out of order / non-finite); pose is the current state
-  kLost,           ///< lost (see kFlagLost); re-initializing, no pose until it has
+  kLost,           ///< vision lost (no features for lost_after_s): dead reckoning on the IMU
+  kReinitializing, ///< lost and re-initializing (state dropped): no pose until it has
 };
 std::string to_string(Mode m);
 
@@ -33,8 +34,9 @@ enum HealthFlag : std::uint32_t {
   kFlagWaitingForRest = 1u << 10,   ///< not initialized: no rest yet (static) nor an alignment (dynamic)
   kFlagImuSuspect = 1u << 11,       ///< IMU samples left out by the fault monitors (mitigation)
   kFlagDynamicInit = 1u << 12,      ///< initialized at this frame by the visual-inertial alignment
-  kFlagLost = 1u << 13,             ///< declared lost at this frame (no accepted update, speed, divergence)
+  kFlagLost = 1u << 13,             ///< declared lost at this frame (no vision, gates rejecting, speed, divergence)
   kFlagReinitialized = 1u << 14,    ///< re-initialized at this frame after a loss
+  kFlagRecovered = 1u << 15,        ///< vision back after a loss, without re-initializing
 };
 
 struct FrameHealth {

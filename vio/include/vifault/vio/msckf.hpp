@@ -85,8 +85,10 @@ class Msckf {
   /// divergence.
   void guard(FrameHealth& h);
   FrameResult make_result(const FrameHealth& h) const;
-  /// After a frame's updates: whether the filter is lost (MsckfConfig::recover); if so it
-  /// flags the frame and starts re-initializing.
+  /// After a frame's updates: whether the filter is lost (MsckfConfig::recover). Inconsistent
+  /// (gates, speed, divergence): it flags the frame and starts re-initializing. Without vision
+  /// (no features for lost_after_s): it flags the frame and dead-reckons on the IMU in
+  /// mode kLost until the gates accept features again (kFlagRecovered).
   void check_lost(FrameHealth& h);
 
   MsckfConfig cfg_;
@@ -113,6 +115,9 @@ class Msckf {
   std::deque<GateCount> gates_;    ///< the gates' verdicts of the last lost_after_s
   TimeNs s_init_t_ns_ = 0;         ///< time of the last (re-)initialization
   bool recovering_ = false;        ///< lost; the next initialization continues lost_state_
+  bool blind_ = false;             ///< vision lost: dead reckoning until features are accepted
+  bool vision_seen_ = false;       ///< a frame had features since the (re-)initialization
+  TimeNs last_seen_t_ns_ = 0;      ///< the last frame with features
   ImuState lost_state_;
   Vec3 init_gap_W_ = Vec3::Zero();  ///< motion from the loss to the alignment's window start
 };
