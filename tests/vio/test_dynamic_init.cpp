@@ -25,11 +25,15 @@ namespace {
 struct Moving {
   Sequence seq;
   std::vector<FrameObservations> frames;
-  /// An xr_walk sequence that starts start_s into its trajectory (its rest is 2 s).
-  Moving(double start_s, double duration_s, std::uint64_t seed) {
+  /// An xr_walk sequence that starts start_s into its trajectory (its rest is 2 s), its IMU
+  /// on a support vibrating with these RMS values per axis (25 Hz).
+  Moving(double start_s, double duration_s, std::uint64_t seed, double vib_accel = 0.0,
+         double vib_gyro = 0.0) {
     sim::SimulateConfig cfg = test::short_config(duration_s, seed);
     cfg.trajectory.start_s = start_s;
     cfg.trajectory.seed = seed;  // a different walk per seed
+    cfg.imu.vibration.accel_rms = vib_accel;
+    cfg.imu.vibration.gyro_rms = vib_gyro;
     seq = sim::simulate_sequence(cfg);
     frames = test::simulated_frames(seq, seed);
   }
@@ -310,4 +314,42 @@ TEST_CASE("a 3 s camera blackout while walking: lost within 0.5 s (dead reckonin
   CHECK(sum["losses"] == 1);
   CHECK(sum["lost_s"].get<double>() == doctest::Approx((back - r.lost) * dt).epsilon(1e-6));
   CHECK(test::ate_se3(r.results, m.seq) < 0.10);
+}
+
+TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest; auto starts "
+          "within 1 s, never while moving") {
+  // 0.15 m/s^2 and 0.015 rad/s per axis: 5.3x and 6.2x the rig's white noise per sample.
+  const double va = 0.15, vg = 0.015, dt = 0.05;
+  const Moving rest(0.0, 12.0, 51, va, vg);  // 2 s of rest, then the walk
+  // The control: the static policy never starts (the IMU never looks at rest).
+  vio::MsckfConfig st;
+  const auto s = app::run_filter(rest.seq, rest.frames, st, app::InitMode::kStatic);
+  CHECK(first_initialized(s.results) < 0);
+  const auto a = app::run_filter(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+  const int i0 = first_initialized(a.results);
+  REQUIRE(i0 >= 0);
+  CHECK((a.results[static_cast<std::size_t>(i0)].health.flags & vio::kFlagStillInit) != 0);
+  const auto t = app::run_filter(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+  const double ate_a = test::ate_se3(a.results, rest.seq), ate_t = test::ate_se3(t.results, rest.seq);
+  MESSAGE("vibration at rest: auto started at " << i0 * dt << " s (rest seen by the cameras), ATE "
+                                                << ate_a << " m against " << ate_t
+                                                << " m from truth");
+  CHECK(i0 * dt <= 1.0 + 1e-9);
+  CHECK(ate_a <= 2.0 * ate_t);
+  for (const auto& r : a.results) CHECK((r.health.flags & vio::kFlagLost) == 0);
+  // Moving from the first frame with the same vibration: the tracks move, so no start at
+  // rest; the alignment starts it.
+  for (const auto& [start_s, seed] : {std::pair{8.5, 52u}, std::pair{10.0, 31u}}) {
+    CAPTURE(start_s);
+    const Moving m(start_s, 6.0, seed, va, vg);
+    REQUIRE(speed_at_start(m.seq) > 0.2);
+    const auto r = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+    for (const auto& x : r.results) CHECK((x.health.flags & vio::kFlagStillInit) == 0);
+    const int k = first_initialized(r.results);
+    REQUIRE(k >= 0);
+    CHECK((r.results[static_cast<std::size_t>(k)].health.flags & vio::kFlagDynamicInit) != 0);
+    MESSAGE("moving with vibration: aligned at " << k * dt << " s, ATE "
+                                                 << test::ate_se3(r.results, m.seq) << " m");
+    CHECK(test::ate_se3(r.results, m.seq) < 0.05);
+  }
 }

@@ -52,6 +52,9 @@ std::vector<std::string> MsckfConfig::validate() const {
   if (!(static_init_timeout_s >= 0.0 && std::isfinite(static_init_timeout_s)))
     e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
   pos(static_rest_multiple, "static_rest_multiple");
+  if (!(static_still_max_px >= 0.0 && std::isfinite(static_still_max_px)))
+    e.push_back("static_still_max_px must be >= 0 (0: off)");
+  if (static_still_min_features < 3) e.push_back("static_still_min_features must be >= 3");
   if (init_policy != "static" && init_policy != "dynamic" && init_policy != "auto")
     e.push_back("init_policy must be \"static\", \"dynamic\" or \"auto\", got \"" + init_policy +
                 "\"");
@@ -106,6 +109,8 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("static_window_s", c.static_window_s);
   r.get("static_init_timeout_s", c.static_init_timeout_s);
   r.get("static_rest_multiple", c.static_rest_multiple);
+  r.get("static_still_max_px", c.static_still_max_px);
+  r.get("static_still_min_features", c.static_still_min_features);
   r.get_enum("init_policy", c.init_policy, {"static", "dynamic", "auto"});
   r.get("dynamic_min_features", c.dynamic_min_features);
   r.get("recover", c.recover);
@@ -179,6 +184,8 @@ Json to_json(const MsckfConfig& c) {
   j["dynamic_min_sigma_rollpitch"] = c.dynamic_min_sigma_rollpitch;
   j["dynamic_min_sigma_vel"] = c.dynamic_min_sigma_vel;
   j["static_rest_multiple"] = c.static_rest_multiple;
+  j["static_still_max_px"] = c.static_still_max_px;
+  j["static_still_min_features"] = c.static_still_min_features;
   for_each_init_sigma(c.init_sigma, "init_sigma_",
                       [&](double v, const std::string& k) { j[k] = v; });
   for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <vector>
 
 namespace vifault::vio {
@@ -150,6 +151,57 @@ std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t
       initialize_if_at_rest(imu, t_frame_ns, cfg, calib, std::numeric_limits<double>::infinity());
   forced = x.has_value();
   return x;
+}
+
+StillFrame make_still_frame(const FrameObservations& f) {
+  StillFrame s;
+  s.t_ns = f.t_ns;
+  for (const FeatureObservation& o : f.obs)
+    if (o.cam == 0 && o.uv.allFinite()) s.uv.emplace_back(o.id, o.uv);
+  std::sort(s.uv.begin(), s.uv.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  return s;
+}
+
+StillTest still_test(const std::deque<StillFrame>& frames, TimeNs t_end_ns,
+                     const MsckfConfig& cfg) {
+  StillTest r;
+  if (!(cfg.static_still_max_px > 0.0)) return r;
+  const TimeNs window = s_to_ns(cfg.dynamic_window_s);
+  const TimeNs t_begin = t_end_ns - window;
+  TimeNs t_first = t_end_ns;
+  for (const StillFrame& f : frames)
+    if (f.t_ns >= t_begin && f.t_ns <= t_end_ns) t_first = std::min(t_first, f.t_ns);
+  if (t_end_ns - t_first < window * 9 / 10) return r;
+  // Mean position of each track in the first and in the last third of the span.
+  const TimeNs third = (t_end_ns - t_first) / 3;
+  struct Sum {
+    Vec2 uv = Vec2::Zero();
+    int n = 0;
+  };
+  std::map<std::uint64_t, Sum> early, late;
+  for (const StillFrame& f : frames) {
+    if (f.t_ns < t_first || f.t_ns > t_end_ns) continue;
+    const bool is_early = f.t_ns <= t_first + third, is_late = f.t_ns >= t_end_ns - third;
+    if (!is_early && !is_late) continue;
+    for (const auto& [id, uv] : f.uv) {
+      Sum& s = (is_early ? early : late)[id];
+      s.uv += uv;
+      ++s.n;
+    }
+  }
+  std::vector<double> d;
+  for (const auto& [id, e] : early) {
+    const auto l = late.find(id);
+    if (l != late.end()) d.push_back((e.uv / e.n - l->second.uv / l->second.n).norm());
+  }
+  r.n = static_cast<int>(d.size());
+  if (r.n < cfg.static_still_min_features) return r;
+  auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+  std::nth_element(d.begin(), mid, d.end());
+  r.median_px = *mid;
+  r.still = r.median_px <= cfg.static_still_max_px;
+  return r;
 }
 
 Mat15 initial_covariance(const InitSigmas& s) {

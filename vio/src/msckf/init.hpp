@@ -1,7 +1,12 @@
 #pragma once
 // Initialization of the filter: static (rest detected from the IMU) or from a given state.
+#include <cstdint>
 #include <deque>
 #include <optional>
+#include <utility>
+#include <vector>
+
+#include "vifault/core/measurements.hpp"
 
 #include "vifault/core/imu.hpp"
 #include "vifault/vio/config.hpp"
@@ -52,6 +57,26 @@ std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t
                                       TimeNs t_first_frame_ns, const MsckfConfig& cfg,
                                       const ImuCalib& calib, bool& forced,
                                       Vec3* gyro_drift = nullptr);
+
+/// The left camera's tracks at one frame (by id, ascending), for the zero-motion test.
+struct StillFrame {
+  TimeNs t_ns = 0;
+  std::vector<std::pair<std::uint64_t, Vec2>> uv;
+};
+StillFrame make_still_frame(const FrameObservations& f);
+
+/// Whether the tracks stand still over the alignment window (dynamic_window_s, so that it is
+/// judged before the alignment could start the filter) ending at t_end_ns: the median, over the tracks seen in both its first and its last third, of the
+/// distance between their mean pixel positions in the two thirds, at most
+/// static_still_max_px over at least static_still_min_features tracks. Needs frames spanning
+/// 90 % of the window.
+struct StillTest {
+  int n = 0;               ///< tracks compared
+  double median_px = 0.0;  ///< their median displacement [px]
+  bool still = false;
+};
+StillTest still_test(const std::deque<StillFrame>& frames, TimeNs t_end_ns,
+                     const MsckfConfig& cfg);
 
 /// The diagonal initial IMU covariance of the sigmas (yaw about world z).
 Mat15 initial_covariance(const InitSigmas& s);

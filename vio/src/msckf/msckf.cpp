@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -21,6 +22,7 @@ namespace vifault::vio {
 
 struct InitWindow {
   std::deque<InitFrame> frames;
+  std::deque<StillFrame> still;  ///< the static window's tracks (init_policy auto)
 };
 
 Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
@@ -54,6 +56,7 @@ void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
   reset_state(s_, x0, P0);
   tracks_->clear();
   init_window_->frames.clear();
+  init_window_->still.clear();
   initialized_ = true;
 }
 
@@ -110,10 +113,28 @@ bool Msckf::try_initialize_now(const FrameObservations& f, FrameHealth& h) {
       monitor_->set_initial_gyro_drift(drift);
       return true;
     }
+    if (cfg_.init_policy == "auto" && still_at_rest(f)) {
+      // The cameras see rest where the IMU did not (vibration): the IMU's means still give
+      // gravity and the gyro bias; only its variance tests are lifted.
+      c.static_rest_multiple = std::numeric_limits<double>::infinity();
+      if (auto x = static_initialize(propagator_->samples(), t_ns, c, imu_calib_)) {
+        init_gap_W_.setZero();
+        initialize(*x, initial_covariance(cfg_.init_sigma));
+        h.flags |= kFlagStillInit;
+        return true;
+      }
+    }
   }
   if (cfg_.init_policy != "static" && try_dynamic_initialize(f, h)) return true;
   h.flags |= kFlagWaitingForRest;
   return false;
+}
+
+bool Msckf::still_at_rest(const FrameObservations& f) {
+  auto& w = init_window_->still;
+  w.push_back(make_still_frame(f));
+  while (w.size() > 1 && f.t_ns - w.front().t_ns > s_to_ns(cfg_.dynamic_window_s)) w.pop_front();
+  return still_test(w, f.t_ns, cfg_).still;
 }
 
 bool Msckf::try_dynamic_initialize(const FrameObservations& f, FrameHealth& h) {
@@ -165,6 +186,7 @@ void Msckf::check_lost(FrameHealth& h) {
     initialized_ = false;
     tracks_->clear();
     init_window_->frames.clear();
+    init_window_->still.clear();
     return;
   }
   if (h.n_obs > 0) {

@@ -37,6 +37,7 @@ enum HealthFlag : std::uint32_t {
   kFlagLost = 1u << 13,             ///< declared lost at this frame (no vision, gates rejecting, speed, divergence)
   kFlagReinitialized = 1u << 14,    ///< re-initialized at this frame after a loss
   kFlagRecovered = 1u << 15,        ///< vision back after a loss, without re-initializing
+  kFlagStillInit = 1u << 16,        ///< started at rest seen by the cameras (the IMU failed the rest test)
 };
 
 struct FrameHealth {

@@ -75,6 +75,8 @@ class Msckf {
   bool try_initialize_now(const FrameObservations& f, FrameHealth& h);
   /// The visual-inertial alignment over the window ending at f (cfg.init_policy "dynamic" or
   /// "auto"); true if it initialized the filter.
+  /// Adds the frame to the static window's tracks; whether they stand still (still_test).
+  bool still_at_rest(const FrameObservations& f);
   bool try_dynamic_initialize(const FrameObservations& f, FrameHealth& h);
   /// With the frame's valid observations (false if there is none): a clone of the frame, the
   /// observations into the landmarks' and the tracks' lists, the landmarks not seen out of the
