@@ -225,15 +225,18 @@ def init_section(path, dur):
              "`scripts/init_study.sh BUILD OUT` (rendered 20 s sequences through the KLT "
              "frontend, `vifault run --init auto` and `--init truth`"
              + (f"; {minutes(dur)}" if dur else "") + "). First pose: seconds from the first "
-             "frame; ratio: ATE auto / ATE truth.", "",
-             "| case | speed at start [m/s] | rate [rad/s] | started | first pose [s] | "
-             "ATE auto [mm] | ATE truth [mm] | ratio |", "|---|---|---|---|---|---|---|---|"]
+             "frame; started: static (IMU at rest), still (rest seen by the cameras) or dynamic "
+             "(alignment); ratio: ATE auto / ATE truth.", "",
+             "| case | speed at start [m/s] | rate [rad/s] | accel std, 1st s [m/s^2] | started | "
+             "first pose [s] | ATE auto [mm] | ATE truth [mm] | ratio |",
+             "|---|---|---|---|---|---|---|---|---|"]
 
     def f(x, scale=1.0, nd=1):
         return "-" if x is None else f"{x * scale:.{nd}f}"
 
     for r in cases:
         lines.append(f"| {r['case']} | {f(r['speed_m_s'], nd=2)} | {f(r['rate_rad_s'], nd=2)} | "
+                     f"{f(r.get('accel_std_first_s_m_s2'), nd=3)} | "
                      f"{r['init'] or 'never'} | {f(r['time_to_first_pose_s'], nd=2)} | "
                      f"{f(r['ate_auto_m'], 1e3)} | {f(r['ate_truth_m'], 1e3)} | "
                      f"{f(r['ratio'], nd=2)} |")

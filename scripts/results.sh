@@ -6,7 +6,7 @@
 #   scripts/results.sh [BUILD_DIR] [OUT]      # make results
 # Defaults: build, out/results. Takes about 30 minutes on a 2-core machine (RESULTS_IMAGES=1:
 # about 8 more). Env: RESULTS_SEEDS (rendered acceptance seeds, default 1,2,3,4,5),
-# RESULTS_INIT=0 leaves out the initialization study (about 12 minutes).
+# RESULTS_INIT=0 leaves out the initialization study (about 30 minutes).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build=${1:-build}
