@@ -339,9 +339,9 @@ TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest;
   for (const auto& r : a.results) CHECK((r.health.flags & vio::kFlagLost) == 0);
   // Moving from the first frame with the same vibration: the tracks move, so no start at
   // rest; the alignment starts it.
-  for (const auto& [start_s, seed] : {std::pair{8.5, 52u}, std::pair{10.0, 31u}}) {
-    CAPTURE(start_s);
-    const Moving m(start_s, 6.0, seed, va, vg);
+  for (const auto& c : {std::pair{8.5, 52u}, std::pair{10.0, 31u}}) {
+    CAPTURE(c.first);
+    const Moving m(c.first, 6.0, c.second, va, vg);
     REQUIRE(speed_at_start(m.seq) > 0.2);
     const auto r = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
     for (const auto& x : r.results) CHECK((x.health.flags & vio::kFlagStillInit) == 0);
