@@ -99,6 +99,7 @@ Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMo
       first = ns_to_s(r.t_ns - results.front().t_ns);
       started = init == InitMode::kTruth                      ? "truth"
                 : (r.health.flags & vio::kFlagDynamicInit) != 0 ? "dynamic"
+                : (r.health.flags & vio::kFlagStillInit) != 0   ? "still"
                                                                 : "static";
     }
     if ((r.health.flags & (vio::kFlagReinitialized | vio::kFlagRecovered)) && lost) {

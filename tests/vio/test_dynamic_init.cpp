@@ -47,6 +47,13 @@ int first_initialized(const std::vector<vio::FrameResult>& res) {
 
 double speed_at_start(const Sequence& seq) { return seq.groundtruth.front().v_W_B.norm(); }
 
+/// The true speed at the first ground-truth sample at or after t_ns.
+double speed_at(const Sequence& seq, TimeNs t_ns) {
+  for (const GroundTruthState& g : seq.groundtruth)
+    if (g.t_ns >= t_ns) return g.v_W_B.norm();
+  return seq.groundtruth.back().v_W_B.norm();
+}
+
 }  // namespace
 
 TEST_CASE("trajectory.start_s: the same trajectory, start_s later; a start past its end is an "
@@ -140,14 +147,21 @@ TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within
       MESSAGE("seed " << seed << ", start " << start_s << " s at " << speed_at_start(m.seq)
                       << " m/s, " << m.seq.imu.front().omega_B.norm()
                       << " rad/s: initialized at " << t_init << " s, ATE auto " << a_auto
-                      << " m, truth " << a_truth << " m");
+                      << " m, truth " << a_truth << " m; started "
+                      << app::initialization_summary(aut.results, app::InitMode::kAuto)["started"]
+                      << ", speed then " << speed_at(m.seq, m.frames[static_cast<std::size_t>(first)].t_ns));
       CHECK(t_init <= 1.0);
       const Json sum = app::initialization_summary(aut.results, app::InitMode::kAuto);
-      CHECK(sum["started"] == "dynamic");
+      // The alignment, or rest seen by the cameras where the walk came to a stop in the window
+      // (then the true speed at that frame is zero).
+      if (sum["started"] == "still")
+        CHECK(speed_at(m.seq, m.frames[static_cast<std::size_t>(first)].t_ns) < 0.02);
+      else
+        CHECK(sum["started"] == "dynamic");
       CHECK(sum["time_to_first_pose_s"].get<double>() == doctest::Approx(t_init));
       CHECK(sum["losses"] == 0);
       CHECK((aut.results[static_cast<std::size_t>(first)].health.flags &
-             vio::kFlagDynamicInit) != 0);
+             (vio::kFlagDynamicInit | vio::kFlagStillInit)) != 0);
       CHECK(a_auto <= std::max(2.0 * a_truth, 0.005));
       CHECK(a_auto < 0.05);
       if (speed_at_start(m.seq) > 0.2) {

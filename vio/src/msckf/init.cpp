@@ -197,10 +197,12 @@ StillTest still_test(const std::deque<StillFrame>& frames, TimeNs t_end_ns,
   }
   r.n = static_cast<int>(d.size());
   if (r.n < cfg.static_still_min_features) return r;
-  auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-  std::nth_element(d.begin(), mid, d.end());
-  r.median_px = *mid;
-  r.still = r.median_px <= cfg.static_still_max_px;
+  // The 90th percentile, not the median: walking towards the scene moves the tracks near the
+  // image centre hardly at all, those near its edges by pixels.
+  auto q = d.begin() + static_cast<std::ptrdiff_t>(d.size() * 9 / 10);
+  std::nth_element(d.begin(), q, d.end());
+  r.p90_px = *q;
+  r.still = r.p90_px <= cfg.static_still_max_px;
   return r;
 }
 

@@ -66,13 +66,13 @@ struct StillFrame {
 StillFrame make_still_frame(const FrameObservations& f);
 
 /// Whether the tracks stand still over the alignment window (dynamic_window_s, so that it is
-/// judged before the alignment could start the filter) ending at t_end_ns: the median, over the tracks seen in both its first and its last third, of the
-/// distance between their mean pixel positions in the two thirds, at most
-/// static_still_max_px over at least static_still_min_features tracks. Needs frames spanning
-/// 90 % of the window.
+/// judged before the alignment could start the filter) ending at t_end_ns: the 90th
+/// percentile, over the tracks seen in both its first and its last third, of the distance
+/// between their mean pixel positions in the two thirds, at most static_still_max_px over at
+/// least static_still_min_features tracks. Needs frames spanning 90 % of the window.
 struct StillTest {
   int n = 0;               ///< tracks compared
-  double median_px = 0.0;  ///< their median displacement [px]
+  double p90_px = 0.0;     ///< the 90th percentile of their displacements [px]
   bool still = false;
 };
 StillTest still_test(const std::deque<StillFrame>& frames, TimeNs t_end_ns,

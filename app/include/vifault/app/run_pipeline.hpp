@@ -71,7 +71,7 @@ FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& 
                      const vio::MsckfConfig& cfg, InitMode init);
 
 /// How the run started and how long it was lost (metrics.json "initialization"): the mode,
-/// the initializer that started it (static, dynamic, truth or none), the time from the first
+/// the initializer that started it (static, still, dynamic, truth or none), the time from the first
 /// frame to the first pose, the losses (health flag kFlagLost), the re-initializations and the
 /// time spent lost (from each loss to the re-initialization after it, or the end).
 Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMode init);

@@ -70,10 +70,10 @@ struct MsckfConfig {
   /// vibrating support) but the left camera's tracks stand still, the filter starts at rest
   /// anyway (gravity from the mean specific force, within 5 % of g; gyro bias from the mean
   /// rate; flag kFlagStillInit). Still: over dynamic_window_s (judged before the alignment
-  /// would start the filter, which takes the gyro bias as zero), the median displacement of
-  /// the tracks between their mean positions in its first and its last third is at most this
-  /// [px] (0 turns the test off), over at least static_still_min_features tracks.
-  double static_still_max_px = 1.0;
+  /// would start the filter, which takes the gyro bias as zero), the 90th percentile of the
+  /// tracks' displacements between their mean positions in its first and its last third is at
+  /// most this [px] (0 turns the test off), over at least static_still_min_features tracks.
+  double static_still_max_px = 2.0;
   int static_still_min_features = 20;
   /// No rest this long after the first frame: initialize anyway ("blind": gravity from the mean
   /// specific force, gyro bias from the mean rate, v = 0, flagged kFlagForcedInit). 0 (the
