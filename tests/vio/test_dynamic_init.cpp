@@ -149,7 +149,8 @@ TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within
                       << " rad/s: initialized at " << t_init << " s, ATE auto " << a_auto
                       << " m, truth " << a_truth << " m; started "
                       << app::initialization_summary(aut.results, app::InitMode::kAuto)["started"]
-                      << ", speed then " << speed_at(m.seq, m.frames[static_cast<std::size_t>(first)].t_ns));
+                      << ", speed then "
+                      << speed_at(m.seq, m.frames[static_cast<std::size_t>(first)].t_ns));
       CHECK(t_init <= 1.0);
       const Json sum = app::initialization_summary(aut.results, app::InitMode::kAuto);
       // The alignment, or rest seen by the cameras where the walk came to a stop in the window
@@ -213,7 +214,7 @@ struct LossRun {
   std::vector<vio::FrameResult> results;
   int lost = -1;    ///< first frame flagged lost
   int reinit = -1;  ///< first frame flagged re-initialized after it
-  int recovered = -1;  ///< first frame flagged recovered (vision back, no re-initialization) after it
+  int recovered = -1;  ///< first frame flagged recovered after it (vision back, no re-init)
 };
 
 /// Our filter with init_policy auto on m, started at the first frame from the truth with
@@ -308,7 +309,8 @@ TEST_CASE("a 3 s camera blackout while walking: lost within 0.5 s (dead reckonin
   const int back = r.recovered >= 0 ? r.recovered : r.reinit;
   REQUIRE(back >= 0);
   MESSAGE("lost " << r.lost * dt - from << " s into the blackout, "
-                  << std::string(r.recovered >= 0 ? "recovered " : "re-initialized ") << back * dt - to
+                  << std::string(r.recovered >= 0 ? "recovered " : "re-initialized ")
+                  << back * dt - to
                   << " s after it; ATE " << test::ate_se3(r.results, m.seq) << " m");
   CHECK(r.lost * dt >= from);
   CHECK(r.lost * dt - from <= 0.5 + 1e-9);
@@ -344,7 +346,8 @@ TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest;
   REQUIRE(i0 >= 0);
   CHECK((a.results[static_cast<std::size_t>(i0)].health.flags & vio::kFlagStillInit) != 0);
   const auto t = app::run_filter(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kTruth);
-  const double ate_a = test::ate_se3(a.results, rest.seq), ate_t = test::ate_se3(t.results, rest.seq);
+  const double ate_a = test::ate_se3(a.results, rest.seq);
+  const double ate_t = test::ate_se3(t.results, rest.seq);
   MESSAGE("vibration at rest: auto started at " << i0 * dt << " s (rest seen by the cameras), ATE "
                                                 << ate_a << " m against " << ate_t
                                                 << " m from truth");

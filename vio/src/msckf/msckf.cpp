@@ -22,7 +22,7 @@ namespace vifault::vio {
 
 struct InitWindow {
   std::deque<InitFrame> frames;
-  std::deque<StillFrame> still;  ///< the static window's tracks (init_policy auto)
+  std::deque<StillFrame> still;  ///< the alignment window's tracks (still test, init_policy auto)
 };
 
 Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
@@ -195,7 +195,8 @@ void Msckf::check_lost(FrameHealth& h) {
   }
   if (blind_) {
     // Back when this frame's gates accept most of what they judge.
-    if (h.n_used + h.n_slam_used > 0 && h.n_gated + h.n_slam_gated < cfg_.lost_gated_share * judged) {
+    const int accepted = h.n_used + h.n_slam_used;
+    if (accepted > 0 && judged - accepted < cfg_.lost_gated_share * judged) {
       blind_ = false;
       h.flags |= kFlagRecovered;
     } else {
