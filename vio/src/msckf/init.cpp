@@ -158,8 +158,6 @@ StillFrame make_still_frame(const FrameObservations& f) {
   s.t_ns = f.t_ns;
   for (const FeatureObservation& o : f.obs)
     if (o.cam == 0 && o.uv.allFinite()) s.uv.emplace_back(o.id, o.uv);
-  std::sort(s.uv.begin(), s.uv.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
   return s;
 }
 

@@ -6,9 +6,8 @@
 #include <utility>
 #include <vector>
 
-#include "vifault/core/measurements.hpp"
-
 #include "vifault/core/imu.hpp"
+#include "vifault/core/measurements.hpp"
 #include "vifault/vio/config.hpp"
 #include "vifault/vio/state.hpp"
 
@@ -58,7 +57,7 @@ std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t
                                       const ImuCalib& calib, bool& forced,
                                       Vec3* gyro_drift = nullptr);
 
-/// The left camera's tracks at one frame (by id, ascending), for the zero-motion test.
+/// The left camera's tracks at one frame, for the zero-motion test.
 struct StillFrame {
   TimeNs t_ns = 0;
   std::vector<std::pair<std::uint64_t, Vec2>> uv;
