@@ -486,6 +486,57 @@ TEST_CASE("frontend: missing, black, saturated, noisy, frozen and occluded frame
   CHECK(tr.stats().features <= 200);
 }
 
+TEST_CASE("frontend: image statistics: pixel noise, sharpness and smooth cells") {
+  const Rig rig;
+  const Sequence& seq = sequence();
+  Rng rng(11);
+  auto with_noise = [&](const cv::Mat& in, double sigma) {
+    cv::Mat out = in.clone();
+    for (int r = 0; r < out.rows; ++r)
+      for (int c = 0; c < out.cols; ++c)
+        out.at<std::uint8_t>(r, c) =
+            cv::saturate_cast<std::uint8_t>(out.at<std::uint8_t>(r, c) + rng.gaussian(0.0, sigma));
+    return out;
+  };
+  const cv::Mat right = with_noise(seq.frames[3].right, 3.0);
+  auto stats_of = [&](const cv::Mat& left) {
+    vio::StereoTracker tr(vio::FrontendConfig{}, rig.c0, rig.c1);
+    StereoFrame f = seq.frames[3];
+    f.left = left;
+    f.right = right;
+    tr.track(f);
+    return tr.stats();
+  };
+  // A camera's own noise (3 grey levels), ten grey levels of added noise, a Gaussian blur of
+  // 2 px, and an opaque disc over 30 % of the image (a hand).
+  const cv::Mat clean = with_noise(seq.frames[3].left, 3.0);
+  const cv::Mat noisy = with_noise(seq.frames[3].left, 10.0);
+  cv::Mat blurred;
+  cv::GaussianBlur(clean, blurred, cv::Size(0, 0), 2.0);
+  cv::Mat covered = clean.clone();
+  cv::circle(covered, cv::Point(376, 240), 186, cv::Scalar(20), cv::FILLED);
+  const auto c = stats_of(clean), n = stats_of(noisy), b = stats_of(blurred),
+             o = stats_of(covered);
+  CHECK(o.smooth_cells[1] == 0.0);  // the right image, noisy as the clean left
+  CAPTURE(c.noise_dn[0]);
+  CAPTURE(n.noise_dn[0]);
+  CAPTURE(c.sharpness[0]);
+  CAPTURE(b.sharpness[0]);
+  CAPTURE(o.smooth_cells[0]);
+  // The texture adds a little to the median response: within 25 % of the noise added.
+  CHECK(c.noise_dn[0] == doctest::Approx(3.0).epsilon(0.25));
+  CHECK(n.noise_dn[0] == doctest::Approx(10.0).epsilon(0.25));
+  CHECK(b.sharpness[0] < 0.7 * c.sharpness[0]);
+  CHECK(n.sharpness[0] > c.sharpness[0]);  // noise is no blur
+  CHECK(c.smooth_cells[0] == 0.0);
+  CHECK(n.smooth_cells[0] == 0.0);
+  // Blur everywhere leaves the cells alike, a few flat ones smooth (the monitor names the frame
+  // by its lost sharpness); a covering makes many.
+  CHECK(b.smooth_cells[0] < 0.1 * o.smooth_cells[0]);
+  CHECK(o.smooth_cells[0] > 0.1);
+  CHECK(o.smooth_cells[0] < 0.35);
+}
+
 TEST_CASE("frontend: blank frames used for tracking lose the tracks without a crash") {
   const Rig rig;
   const Sequence& seq = sequence();

@@ -356,6 +356,25 @@ TEST_CASE("detections.csv: onsets at p >= 0.5, offsets below, open intervals clo
         "400,all,end,,0.000\n");
 }
 
+TEST_CASE("detections.csv: an interval is named by the kind that holds it longest") {
+  // A desync whose first late frame repeats the previous one: freeze at onset, then desync.
+  std::vector<TimeNs> t{100, 200, 300, 400, 500};
+  std::vector<vio::Verdicts> v(5);
+  v[1][1] = {1.0, FaultKind::kCameraFreeze};
+  v[2][1] = {1.0, FaultKind::kCameraDesync};
+  v[3][1] = {1.0, FaultKind::kCameraDesync};
+  v[1][2] = {0.6, FaultKind::kImuSpike};  // a tie of sums goes to the first kind in order
+  v[2][2] = {0.6, FaultKind::kImuNoise};
+  CHECK(vio::detections_csv(t, v) ==
+        "t_ns,stream,event,kind,confidence\n"
+        "100,all,start,,0.000\n"
+        "200,cam1,onset,camera_desync,1.000\n"
+        "200,gyro,onset,imu_spike,0.600\n"
+        "400,gyro,offset,imu_spike,0.000\n"
+        "500,cam1,offset,camera_desync,0.000\n"
+        "500,all,end,,0.000\n");
+}
+
 TEST_CASE("resilience config: strict keys, every problem listed, round trip") {
   const vio::ResilienceConfig c = vio::parse_resilience_config(
       Json::parse(R"({"mitigation": true, "max_dynamic_accel": 5})"), "vio.json");
@@ -459,6 +478,76 @@ TEST_CASE("monitor: image health names frozen, exposure-changed and desynchroniz
   v = frame(31, s);
   CHECK(v[1].kind == FaultKind::kCameraDesync);
   CHECK(v[0].p < 0.5);
+}
+
+TEST_CASE("monitor: image statistics name pixel noise, blur and a covering; clean frames none") {
+  vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
+  auto frame = [&](int i, const vio::FrontendStats& st) {
+    FrameObservations f;
+    f.t_ns = kT0 + i * 50'000'000LL;
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < 40; ++j) {
+        FeatureObservation o;
+        o.id = static_cast<std::uint64_t>(j);
+        o.cam = c;
+        o.uv = Vec2(100.0 + 5.0 * j + 3.0 * i, 200.0);
+        f.obs.push_back(o);
+      }
+    m.begin_frame(f.t_ns);
+    m.frame_propagated();
+    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
+    return m.verdicts();
+  };
+  // Clean: the rendered default's figures (noise 2.5-3.0 grey levels, sharpness 0.38-0.48).
+  vio::FrontendStats clean;
+  clean.mean_intensity[0] = clean.mean_intensity[1] = 100.0;
+  clean.stereo_matched = 60;
+  clean.noise_dn[0] = clean.noise_dn[1] = 2.7;
+  for (int i = 1; i <= 20; ++i) {
+    clean.sharpness[0] = clean.sharpness[1] = i % 2 ? 0.38 : 0.48;
+    const auto v = frame(i, clean);
+    REQUIRE(v[0].p < 0.5);
+    REQUIRE(v[1].p < 0.5);
+  }
+  clean.sharpness[0] = clean.sharpness[1] = 0.43;
+  auto settle = [&](int from) {
+    for (int i = from; i < from + 4; ++i) frame(i, clean);
+  };
+  vio::FrontendStats s = clean;
+  s.noise_dn[0] = 10.4;  // sigma 10 added
+  auto v = frame(21, s);
+  CHECK(v[0].kind == FaultKind::kCameraNoise);
+  CHECK(v[0].p == doctest::Approx(1.0));
+  CHECK(v[1].p < 0.5);
+  settle(22);
+  s = clean;
+  s.noise_dn[0] = 4.0;  // below the alarm
+  CHECK(frame(26, s)[0].p < 0.5);
+  settle(27);
+  s = clean;
+  s.sharpness[1] = 0.23;  // a 15 px motion blur: 0.55 of the level
+  s.smooth_cells[1] = 0.01;
+  v = frame(31, s);
+  CHECK(v[1].kind == FaultKind::kCameraBlur);
+  CHECK(v[1].p >= 0.5);
+  CHECK(v[0].p < 0.5);
+  settle(32);
+  s = clean;
+  s.sharpness[1] = 0.36;  // 0.84 of the level: no blur
+  CHECK(frame(36, s)[1].p < 0.5);
+  settle(37);
+  // A covering over 30 % of the left image darkens it by more than half: named a covering by
+  // its smooth cells, not an exposure change; 1 % smooth cells alone are not one.
+  s = clean;
+  s.smooth_cells[0] = 0.23;
+  s.mean_intensity[0] = 40.0;
+  v = frame(41, s);
+  CHECK(v[0].kind == FaultKind::kCameraOcclusion);
+  CHECK(v[0].p >= 0.5);
+  settle(42);
+  s = clean;
+  s.smooth_cells[0] = 0.005;
+  CHECK(frame(46, s)[0].p < 0.5);
 }
 
 TEST_CASE("monitor: jittered frame time stamps are camera jitter; regular ones and gaps are not") {

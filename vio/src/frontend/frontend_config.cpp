@@ -132,13 +132,14 @@ Json to_json(const FrontendConfig& c) {
 std::string frontend_stats_csv_header() {
   return "t_ns,index,missing0,missing1,black0,black1,blank0,blank1,frozen0,frozen1,mean0,"
          "mean1,std0,std1,saturated0,saturated1,used0,used1,tracked,lost,ransac_rejected,new_features,features,"
-         "stereo_matched,stereo_rejected";
+         "stereo_matched,stereo_rejected,noise0,noise1,sharpness0,sharpness1,"
+         "smooth_cells0,smooth_cells1";
 }
 
 std::string frontend_stats_csv_row(const FrontendStats& s) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "%lld,%lld,%d,%d,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.6f,%.6f,%d,%d,%d,%d,%d,%d,%d,%d,%d",
+                "%lld,%lld,%d,%d,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.6f,%.6f,%d,%d,%d,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.4f,%.4f,%.4f,%.4f",
                 static_cast<long long>(s.t_ns), static_cast<long long>(s.index),
                 int(s.missing[0]), int(s.missing[1]), int(s.black[0]), int(s.black[1]),
                 int(s.blank[0]), int(s.blank[1]),
@@ -146,7 +147,8 @@ std::string frontend_stats_csv_row(const FrontendStats& s) {
                 s.std_intensity[0], s.std_intensity[1],
                 s.saturated_fraction[0], s.saturated_fraction[1], int(s.used[0]),
                 int(s.used[1]), s.tracked, s.lost, s.ransac_rejected, s.new_features, s.features,
-                s.stereo_matched, s.stereo_rejected);
+                s.stereo_matched, s.stereo_rejected, s.noise_dn[0], s.noise_dn[1],
+                s.sharpness[0], s.sharpness[1], s.smooth_cells[0], s.smooth_cells[1]);
   return buf;
 }
 

@@ -284,11 +284,36 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
       } else if (!images->missing[ic] && (images->black[ic] || images->blank[ic])) {
         set(stream, 1.0, FaultKind::kCameraExposure, inst);
         suspect = true;
-      } else if (!images->missing[ic] && mean_level_[c] > 0.0) {
+      } else if (!images->missing[ic] && mean_level_[c] > 0.0 &&
+                 images->smooth_cells[ic] < cfg_.smooth_cells_alarm) {
+        // (A covering changes the mean too; its smooth cells name it below.)
         const double rel = std::abs(images->mean_intensity[ic] - mean_level_[c]) / mean_level_[c];
         if (rel > 0.5) {
           set(stream, 1.0, FaultKind::kCameraExposure, inst);
           suspect = true;
+        }
+      }
+      // Pixel noise from the image's own noise estimate (an absolute level: a noisy camera is
+      // noisy from its first frame); blur from the edges' sharpness against its running level.
+      if (!suspect && !images->missing[ic]) {
+        const double pn = ramp(images->noise_dn[ic], 0.5 * cfg_.image_noise_alarm_dn,
+                               cfg_.image_noise_alarm_dn);
+        double pb = 0.0;
+        if (sharp_level_[c] > 0.0) {
+          const double loss = 1.0 - images->sharpness[ic] / sharp_level_[c];
+          pb = ramp(loss, 0.5 * (1.0 - cfg_.blur_alarm_ratio), 1.0 - cfg_.blur_alarm_ratio);
+        }
+        // Smooth cells without pixel noise: a covering or a smear on part of the lens.
+        const double po = ramp(images->smooth_cells[ic], 0.0, cfg_.smooth_cells_alarm);
+        set(stream, pn, FaultKind::kCameraNoise, inst);
+        set(stream, pb, FaultKind::kCameraBlur, inst);
+        set(stream, po, FaultKind::kCameraOcclusion, inst);
+        if (std::max({pn, pb, po}) >= 0.5) {
+          suspect = true;
+        } else if (images->sharpness[ic] > 0.0) {
+          sharp_level_[c] = sharp_level_[c] > 0.0
+                                ? 0.95 * sharp_level_[c] + 0.05 * images->sharpness[ic]
+                                : images->sharpness[ic];
         }
       }
       // Stereo matches the epipolar and depth checks reject: the right image is not of the

@@ -98,6 +98,7 @@ class FaultMonitor {
   double gate_p_ = 0.0;
   std::array<double, 2> obs_level_{0.0, 0.0};
   std::array<double, 2> mean_level_{0.0, 0.0};     ///< running mean intensity (images)
+  std::array<double, 2> sharp_level_{0.0, 0.0};    ///< running sharpness (images)
   std::array<int, 2> drop_run_{0, 0};  ///< consecutive frames without observations
   std::deque<double> frame_dt_;        ///< spacings of the last frames [s]
   bool camera_suspect_ = false;        ///< a camera verdict at p >= 0.5 (this frame)

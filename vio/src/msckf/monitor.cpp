@@ -35,6 +35,9 @@ void for_each_number(C& c, F f) {
   f(c.gate_inflation_sigma, "gate_inflation_sigma");
   f(c.min_obs_fraction, "min_obs_fraction");
   f(c.desync_rejected_fraction, "desync_rejected_fraction");
+  f(c.image_noise_alarm_dn, "image_noise_alarm_dn");
+  f(c.blur_alarm_ratio, "blur_alarm_ratio");
+  f(c.smooth_cells_alarm, "smooth_cells_alarm");
   f(c.freeze_max_motion_px, "freeze_max_motion_px");
   f(c.freeze_min_motion_px, "freeze_min_motion_px");
   f(c.decay, "decay");
@@ -56,6 +59,8 @@ std::vector<std::string> ResilienceConfig::validate() const {
   if (!(jitter_alarm_fraction <= 1.0)) e.push_back("jitter_alarm_fraction must be <= 1");
   if (!(min_obs_fraction < 1.0)) e.push_back("min_obs_fraction must be < 1");
   if (!(desync_rejected_fraction < 1.0)) e.push_back("desync_rejected_fraction must be < 1");
+  if (!(blur_alarm_ratio < 1.0)) e.push_back("blur_alarm_ratio must be < 1");
+  if (!(smooth_cells_alarm <= 1.0)) e.push_back("smooth_cells_alarm must be <= 1");
   if (!(decay < 1.0)) e.push_back("decay must be < 1");
   if (!(freeze_min_motion_px > freeze_max_motion_px))
     e.push_back("freeze_min_motion_px must be > freeze_max_motion_px");
@@ -112,6 +117,7 @@ const char* fault_kind_name(FaultKind k) {
     case FaultKind::kCameraExposure: return "camera_exposure";
     case FaultKind::kCameraDesync: return "camera_desync";
     case FaultKind::kCameraJitter: return "camera_jitter";
+    case FaultKind::kCameraBlur: return "camera_blur";
   }
   return "unknown";
 }
@@ -125,17 +131,46 @@ std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Ve
                   event, kind, p);
     out += buf;
   };
+  // Each interval is named by its dominant kind: the kind whose verdicts sum to the most p over
+  // the interval's frames (the first such on a tie). A fault whose first frame looks like
+  // another (a desync's first late frame is a repeated one) is named by what follows.
+  static_assert(static_cast<int>(FaultKind::kCameraBlur) < 64, "one sum per kind");
+  std::array<std::vector<FaultKind>, kNumStreams> interval_kind;
+  for (int s = 0; s < kNumStreams; ++s) {
+    std::array<double, 64> sum{};
+    bool in = false;
+    auto close = [&] {
+      std::size_t best = 0;
+      for (std::size_t k = 1; k < sum.size(); ++k)
+        if (sum[k] > sum[best]) best = k;
+      interval_kind[static_cast<std::size_t>(s)].push_back(static_cast<FaultKind>(best));
+      sum.fill(0.0);
+    };
+    for (std::size_t i = 0; i < t_ns.size(); ++i) {
+      const StreamVerdict& x = v[i][static_cast<std::size_t>(s)];
+      if (x.p >= 0.5) {
+        in = true;
+        sum[static_cast<std::size_t>(x.kind)] += x.p;
+      } else if (in) {
+        in = false;
+        close();
+      }
+    }
+    if (in) close();
+  }
   row(t_ns.front(), "all", "start", "", 0.0);
   std::array<bool, kNumStreams> open{};
+  std::array<std::size_t, kNumStreams> next{};
   std::array<FaultKind, kNumStreams> open_kind{};  // an offset names its onset's kind
   for (std::size_t i = 0; i < t_ns.size(); ++i) {
     for (int s = 0; s < kNumStreams; ++s) {
       const StreamVerdict& x = v[i][static_cast<std::size_t>(s)];
       auto& o = open[static_cast<std::size_t>(s)];
       if (!o && x.p >= 0.5) {
-        row(t_ns[i], stream_name(s), "onset", fault_kind_name(x.kind), x.p);
+        const FaultKind kind = interval_kind[static_cast<std::size_t>(s)][next[static_cast<std::size_t>(s)]++];
+        row(t_ns[i], stream_name(s), "onset", fault_kind_name(kind), x.p);
         o = true;
-        open_kind[static_cast<std::size_t>(s)] = x.kind;
+        open_kind[static_cast<std::size_t>(s)] = kind;
       } else if (o && x.p < 0.5) {
         row(t_ns[i], stream_name(s), "offset", fault_kind_name(open_kind[static_cast<std::size_t>(s)]), x.p);
         o = false;

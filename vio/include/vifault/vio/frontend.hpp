@@ -80,6 +80,17 @@ struct FrontendStats {
   double mean_intensity[2] = {0.0, 0.0};       ///< [grey levels]; 0 when missing
   double std_intensity[2] = {0.0, 0.0};        ///< [grey levels]; 0 when missing
   double saturated_fraction[2] = {0.0, 0.0};   ///< fraction of pixels >= saturated_level
+  /// Pixel noise std estimated from the raw image [grey levels]: the median absolute response
+  /// of the 3x3 mask [1 -2 1; -2 4 -2; 1 -2 1] (which cancels planar intensity) over every
+  /// second pixel of every second row, / (0.6745 x 6). 0 when missing.
+  double noise_dn[2] = {0.0, 0.0};
+  /// Sharpness of the raw image's edges: mean |Laplacian| / mean |gradient| (L1) over the 10 %
+  /// of the same sampled pixels with the strongest gradient. Blur lowers it; 0 when missing.
+  double sharpness[2] = {0.0, 0.0};
+  /// Share of a 16 x 12 grid of cells (saturated cells, mean > 247, left out) whose mean mask
+  /// response is below half the image's median: smooth patches without pixel noise, such as a
+  /// covering or a smear on the lens. 0 when missing.
+  double smooth_cells[2] = {0.0, 0.0};
   bool used[2] = {false, false};               ///< the image was used for tracking
   // Tracking.
   int tracked = 0;            ///< left tracks continued from the reference frame

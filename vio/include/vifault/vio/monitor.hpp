@@ -70,6 +70,14 @@ struct ResilienceConfig {
   double min_obs_fraction = 0.3;
   /// Image frontend: more than this share of the stereo matches rejected is a desync (cam1).
   double desync_rejected_fraction = 0.3;
+  /// Image frontend: an estimated pixel noise std at this level is noise (p = 0.5; p rises from
+  /// 0 at half of it) [grey levels]; a sharpness below blur_alarm_ratio of its running level is
+  /// blur (p = 0.5 there, 1 at half the ratio's distance again).
+  double image_noise_alarm_dn = 5.0;
+  double blur_alarm_ratio = 0.7;
+  /// Image frontend: this share of smooth cells (FrontendStats::smooth_cells) is an occlusion
+  /// (p = 0.5).
+  double smooth_cells_alarm = 0.015;
   /// A camera whose tracks did not move (median displacement below this) while the gyro turned
   /// the view by more than freeze_min_motion_px is frozen.
   double freeze_max_motion_px = 0.05;
@@ -107,6 +115,7 @@ enum class FaultKind : std::uint8_t {
   kCameraExposure,
   kCameraDesync,
   kCameraJitter,
+  kCameraBlur,
 };
 const char* fault_kind_name(FaultKind k);
 
@@ -119,8 +128,9 @@ using Verdicts = std::array<StreamVerdict, kNumStreams>;
 
 /// detections.csv from the per-frame verdicts (times t_ns, one per processed frame):
 /// `t_ns,stream,event,kind,confidence`; a `start` and an `end` row (stream `all`) at the first
-/// and last frame, an `onset` where a stream's p reaches 0.5 (kind and p at onset), an
-/// `offset` where it falls below (p then); intervals still open close at the end time.
+/// and last frame, an `onset` where a stream's p reaches 0.5 (the interval's dominant kind,
+/// whose verdicts sum to the most p over its frames, and p at onset), an `offset` where it falls
+/// below (the same kind, p then); intervals still open close at the end time.
 std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Verdicts>& v);
 
 }  // namespace vifault::vio
