@@ -165,8 +165,21 @@ void BM_FrontendClahe(benchmark::State& state) {
   run(state, c);
 }
 
+// The fault monitors' image statistics (vio::image_statistics), part of every track() call: per
+// stereo frame (both images).
+void BM_ImageStatistics(benchmark::State& state) {
+  const auto& fr = frames();
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const StereoFrame& f = fr[k++ % fr.size()];
+    benchmark::DoNotOptimize(vio::image_statistics(f.left));
+    benchmark::DoNotOptimize(vio::image_statistics(f.right));
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_ImageStatistics)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FrontendFbCheck)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendStereoFb)->Unit(benchmark::kMillisecond)->MinTime(1.0);

@@ -22,78 +22,6 @@ bool inside(const cv::Point2f& p, int w, int h) {
   return p.x >= 0.f && p.y >= 0.f && p.x <= float(w - 1) && p.y <= float(h - 1);
 }
 
-/// Noise, sharpness and smooth cells of an 8-bit image (FrontendStats::noise_dn, sharpness,
-/// smooth_cells), from every second pixel of every second row. The mask responses are
-/// integers, so histograms give the median and the strongest-gradient decile exactly and in one
-/// pass.
-void noise_and_sharpness(const cv::Mat& img, double& noise, double& sharpness,
-                         double& smooth_cells) {
-  constexpr int kMaxResponse = 2040;  // |mask response| <= 8 x 255
-  constexpr int kMaxGradient = 510;   // |gx| + |gy| <= 2 x 255
-  std::array<std::uint32_t, kMaxResponse + 1> resp{};
-  std::array<std::uint32_t, kMaxGradient + 1> grad_n{};
-  std::array<std::uint64_t, kMaxGradient + 1> grad_lap{};
-  constexpr int kCellsX = 16, kCellsY = 12;
-  std::array<std::uint64_t, kCellsX * kCellsY> cell_resp{}, cell_sum{};
-  std::array<std::uint32_t, kCellsX * kCellsY> cell_n{};
-  std::vector<std::uint8_t> cell_x(static_cast<std::size_t>(img.cols));
-  for (int x = 0; x < img.cols; ++x)
-    cell_x[static_cast<std::size_t>(x)] = static_cast<std::uint8_t>(x * kCellsX / img.cols);
-  std::uint32_t n = 0;
-  for (int y = 1; y + 1 < img.rows; y += 2) {
-    const int cy = std::min(kCellsY - 1, y * kCellsY / img.rows);
-    const std::uint8_t* u = img.ptr<std::uint8_t>(y - 1);
-    const std::uint8_t* m = img.ptr<std::uint8_t>(y);
-    const std::uint8_t* d = img.ptr<std::uint8_t>(y + 1);
-    for (int x = 1; x + 1 < img.cols; x += 2) {
-      const int c = m[x], l = m[x - 1], r = m[x + 1], t = u[x], b = d[x];
-      const int corners = u[x - 1] + u[x + 1] + d[x - 1] + d[x + 1];
-      const int edges = l + r + t + b;
-      const int a = std::abs(corners - 2 * edges + 4 * c);
-      ++resp[static_cast<std::size_t>(a)];
-      const std::size_t cell = static_cast<std::size_t>(cy * kCellsX) + cell_x[static_cast<std::size_t>(x)];
-      cell_resp[cell] += static_cast<std::uint64_t>(a);
-      cell_sum[cell] += static_cast<std::uint64_t>(c);
-      ++cell_n[cell];
-      const auto g = static_cast<std::size_t>(std::abs(r - l) + std::abs(b - t));
-      ++grad_n[g];
-      grad_lap[g] += static_cast<std::uint64_t>(std::abs(edges - 4 * c));
-      ++n;
-    }
-  }
-  noise = sharpness = smooth_cells = 0.0;
-  if (n == 0) return;
-  std::uint32_t acc = 0;
-  std::size_t median = 0;
-  for (; median < resp.size(); ++median) {
-    acc += resp[median];
-    if (2 * acc >= n) break;
-  }
-  noise = static_cast<double>(median) / (0.6745 * 6.0);
-  // Cells whose mean response is below half the image's median, saturated ones left out
-  // (clipped pixels are smooth too): no pixel noise there, covered or smeared.
-  if (median > 0) {
-    int smooth = 0, judged = 0;
-    for (std::size_t k = 0; k < cell_n.size(); ++k) {
-      if (cell_n[k] == 0) continue;
-      const double mean = static_cast<double>(cell_sum[k]) / cell_n[k];
-      if (mean > 247.0) continue;
-      ++judged;
-      if (2 * cell_resp[k] < median * cell_n[k]) ++smooth;
-    }
-    if (judged > 0) smooth_cells = static_cast<double>(smooth) / judged;
-  }
-  // The strongest decile, whole gradient bins from the top (at least n / 10 pixels).
-  std::uint64_t sum_g = 0, sum_lap = 0;
-  std::uint32_t taken = 0;
-  for (std::size_t g = grad_n.size(); g-- > 1 && 10 * taken < n;) {
-    taken += grad_n[g];
-    sum_g += g * grad_n[g];
-    sum_lap += grad_lap[g];
-  }
-  if (sum_g > 0) sharpness = static_cast<double>(sum_lap) / static_cast<double>(sum_g);
-}
-
 }  // namespace
 
 Mat3 camera_rotation_from_body(const Mat3& R_Bk_Br, const Pose& T_B_C) {
@@ -119,6 +47,82 @@ StereoTracker::StereoTracker(const FrontendConfig& config, const CameraCalib& ca
   R_C1_C0_ = T_C1_C0.R();
   p_C1_C0_ = T_C1_C0.p;
   E_C1_C0_ = skew(p_C1_C0_) * R_C1_C0_;
+}
+
+// The mask responses are integers, so histograms give the median and the strongest-gradient
+// decile exactly and in one pass.
+ImageStatistics image_statistics(const cv::Mat& img) {
+  ImageStatistics st;
+  if (img.type() != CV_8UC1 || img.rows < 3 || img.cols < 3) return st;
+  constexpr int kMaxResponse = 2040;  // |mask response| <= 8 x 255
+  constexpr int kMaxGradient = 510;   // |gx| + |gy| <= 2 x 255
+  std::array<std::uint32_t, kMaxResponse + 1> resp{};
+  std::array<std::uint32_t, kMaxGradient + 1> grad_n{};
+  std::array<std::uint32_t, kMaxGradient + 1> grad_lap{};
+  constexpr int kCellsX = 16, kCellsY = 12;
+  std::array<std::uint64_t, kCellsX * kCellsY> cell_resp{}, cell_sum{};
+  std::array<std::uint32_t, kCellsX * kCellsY> cell_n{};
+  std::uint32_t n = 0;
+  for (int y = 1; y + 1 < img.rows; y += 4) {
+    const int cy = std::min(kCellsY - 1, y * kCellsY / img.rows);
+    const std::uint8_t* u = img.ptr<std::uint8_t>(y - 1);
+    const std::uint8_t* m = img.ptr<std::uint8_t>(y);
+    const std::uint8_t* d = img.ptr<std::uint8_t>(y + 1);
+    int x = 1;
+    for (int cx = 0; cx < kCellsX; ++cx) {
+      const int x_end = std::min(img.cols - 1, (cx + 1) * img.cols / kCellsX);
+      std::uint32_t sum_a = 0, sum_c = 0, cnt = 0;
+      for (; x < x_end; x += 4) {
+        const int c = m[x], l = m[x - 1], r = m[x + 1], t = u[x], b = d[x];
+        const int corners = u[x - 1] + u[x + 1] + d[x - 1] + d[x + 1];
+        const int edges = l + r + t + b;
+        const int a = std::abs(corners - 2 * edges + 4 * c);
+        ++resp[static_cast<std::size_t>(a)];
+        sum_a += static_cast<std::uint32_t>(a);
+        sum_c += static_cast<std::uint32_t>(c);
+        ++cnt;
+        const auto g = static_cast<std::size_t>(std::abs(r - l) + std::abs(b - t));
+        ++grad_n[g];
+        grad_lap[g] += static_cast<std::uint32_t>(std::abs(edges - 4 * c));
+      }
+      const auto cell = static_cast<std::size_t>(cy * kCellsX + cx);
+      cell_resp[cell] += sum_a;
+      cell_sum[cell] += sum_c;
+      cell_n[cell] += cnt;
+      n += cnt;
+    }
+  }
+  if (n == 0) return st;
+  std::uint32_t acc = 0;
+  std::size_t median = 0;
+  for (; median < resp.size(); ++median) {
+    acc += resp[median];
+    if (2 * acc >= n) break;
+  }
+  st.noise_dn = static_cast<double>(median) / (0.6745 * 6.0);
+  // Cells whose mean response is below half the image's median, saturated ones left out
+  // (clipped pixels are smooth too): no pixel noise there, covered or smeared.
+  if (median > 0) {
+    int smooth = 0, judged = 0;
+    for (std::size_t k = 0; k < cell_n.size(); ++k) {
+      if (cell_n[k] == 0) continue;
+      const double mean = static_cast<double>(cell_sum[k]) / cell_n[k];
+      if (mean > 247.0) continue;
+      ++judged;
+      if (2 * cell_resp[k] < median * cell_n[k]) ++smooth;
+    }
+    if (judged > 0) st.smooth_cells = static_cast<double>(smooth) / judged;
+  }
+  // The strongest decile, whole gradient bins from the top (at least n / 10 pixels).
+  std::uint64_t sum_g = 0, sum_lap = 0;
+  std::uint32_t taken = 0;
+  for (std::size_t g = grad_n.size(); g-- > 1 && 10 * taken < n;) {
+    taken += grad_n[g];
+    sum_g += g * grad_n[g];
+    sum_lap += grad_lap[g];
+  }
+  if (sum_g > 0) st.sharpness = static_cast<double>(sum_lap) / static_cast<double>(sum_g);
+  return st;
 }
 
 void StereoTracker::image_health(int cam, const cv::Mat& img) {
@@ -153,7 +157,10 @@ void StereoTracker::image_health(int cam, const cv::Mat& img) {
   stats_.mean_intensity[cam] = mean;
   stats_.std_intensity[cam] = std::sqrt(std::max(0.0, double(sum2) / n - mean * mean));
   stats_.saturated_fraction[cam] = double(sat) / n;
-  noise_and_sharpness(img, stats_.noise_dn[cam], stats_.sharpness[cam], stats_.smooth_cells[cam]);
+  const ImageStatistics st = image_statistics(img);
+  stats_.noise_dn[cam] = st.noise_dn;
+  stats_.sharpness[cam] = st.sharpness;
+  stats_.smooth_cells[cam] = st.smooth_cells;
   stats_.black[cam] = mean <= cfg_.black_max_mean;
   stats_.blank[cam] = stats_.black[cam] || stats_.std_intensity[cam] <= cfg_.blank_max_std;
   const cv::Mat& last = last_raw_[cam];

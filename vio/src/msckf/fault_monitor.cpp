@@ -390,7 +390,10 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
 double FaultMonitor::gyro_bias_variance(double dt_s) const {
   // Only once detected (p >= 0.5): a clean run's corrections leave the filter as it is.
   const double p = v_[kGyro].kind == FaultKind::kImuBiasDrift && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
-  const double rate = std::max(gyro_rate_err_.norm(), init_drift_.norm());
+  // While a camera is suspect, the visual corrections that measured the rate are suspect too
+  // (a jittered or late camera looks like a moving bias): only a drift seen at rest counts.
+  const double rate =
+      camera_suspect_ ? init_drift_.norm() : std::max(gyro_rate_err_.norm(), init_drift_.norm());
   const double s = cfg_.bias_inflation_gain * rate * p;
   const double gs = gate_p_ >= 0.5 && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
   return s * s * dt_s + gs * gs;
@@ -403,6 +406,7 @@ double FaultMonitor::orientation_variance() const {
 }
 
 double FaultMonitor::accel_bias_variance(double dt_s) const {
+  if (camera_suspect_) return 0.0;  // as for the gyro
   const double p = v_[kAccel].kind == FaultKind::kImuBiasDrift && v_[kAccel].p >= 0.5 ? v_[kAccel].p : 0.0;
   const double s = cfg_.bias_inflation_gain * accel_err_.norm() * p;
   return s * s * dt_s;

@@ -82,7 +82,7 @@ struct FrontendStats {
   double saturated_fraction[2] = {0.0, 0.0};   ///< fraction of pixels >= saturated_level
   /// Pixel noise std estimated from the raw image [grey levels]: the median absolute response
   /// of the 3x3 mask [1 -2 1; -2 4 -2; 1 -2 1] (which cancels planar intensity) over every
-  /// second pixel of every second row, / (0.6745 x 6). 0 when missing.
+  /// fourth pixel of every fourth row, / (0.6745 x 6). 0 when missing.
   double noise_dn[2] = {0.0, 0.0};
   /// Sharpness of the raw image's edges: mean |Laplacian| / mean |gradient| (L1) over the 10 %
   /// of the same sampled pixels with the strongest gradient. Blur lowers it; 0 when missing.
@@ -101,6 +101,16 @@ struct FrontendStats {
   int stereo_matched = 0;     ///< of which also observed in the right image
   int stereo_rejected = 0;    ///< stereo KLT results rejected by the epipolar/depth/FB checks
 };
+
+/// Statistics of an 8-bit grey image for the fault monitors (FrontendStats::noise_dn,
+/// sharpness, smooth_cells), from every fourth pixel of every fourth row; all 0 for an empty
+/// image, another type or one under 3 x 3 pixels.
+struct ImageStatistics {
+  double noise_dn = 0.0;
+  double sharpness = 0.0;
+  double smooth_cells = 0.0;
+};
+ImageStatistics image_statistics(const cv::Mat& img);
 
 /// CSV helpers for the health output: header (no newline) and one row with the same columns.
 std::string frontend_stats_csv_header();
