@@ -434,24 +434,32 @@ TEST_CASE("run: an imu_scale x5 burst detected within 200 ms; protected it stays
   CHECK(e_unprot > 5.0);  // the control: without mitigation the burst does the damage
 }
 
+namespace {
+
+/// Frame i (50 ms apart) of 40 moving features in each camera, with the frontend's image health
+/// `st`, through the monitor; its verdicts after the frame.
+vio::Verdicts image_frame(vio::FaultMonitor& m, int i, const vio::FrontendStats& st) {
+  FrameObservations f;
+  f.t_ns = kT0 + i * 50'000'000LL;
+  for (int c = 0; c < 2; ++c)
+    for (int j = 0; j < 40; ++j) {
+      FeatureObservation o;
+      o.id = static_cast<std::uint64_t>(j);
+      o.cam = c;
+      o.uv = Vec2(100.0 + 5.0 * j + 3.0 * i, 200.0);
+      f.obs.push_back(o);
+    }
+  m.begin_frame(f.t_ns);
+  m.frame_propagated();
+  m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
+  return m.verdicts();
+}
+
+}  // namespace
+
 TEST_CASE("monitor: image health names frozen, exposure-changed and desynchronized frames") {
   vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
-  auto frame = [&](int i, const vio::FrontendStats& st) {
-    FrameObservations f;
-    f.t_ns = kT0 + i * 50'000'000LL;
-    for (int c = 0; c < 2; ++c)
-      for (int j = 0; j < 40; ++j) {
-        FeatureObservation o;
-        o.id = static_cast<std::uint64_t>(j);
-        o.cam = c;
-        o.uv = Vec2(100.0 + 5.0 * j + 3.0 * i, 200.0);
-        f.obs.push_back(o);
-      }
-    m.begin_frame(f.t_ns);
-    m.frame_propagated();
-    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
-    return m.verdicts();
-  };
+  auto frame = [&](int i, const vio::FrontendStats& st) { return image_frame(m, i, st); };
   vio::FrontendStats clean;
   clean.mean_intensity[0] = clean.mean_intensity[1] = 100.0;
   clean.stereo_matched = 60;
@@ -482,22 +490,7 @@ TEST_CASE("monitor: image health names frozen, exposure-changed and desynchroniz
 
 TEST_CASE("monitor: image statistics name pixel noise, blur and a covering; clean frames none") {
   vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
-  auto frame = [&](int i, const vio::FrontendStats& st) {
-    FrameObservations f;
-    f.t_ns = kT0 + i * 50'000'000LL;
-    for (int c = 0; c < 2; ++c)
-      for (int j = 0; j < 40; ++j) {
-        FeatureObservation o;
-        o.id = static_cast<std::uint64_t>(j);
-        o.cam = c;
-        o.uv = Vec2(100.0 + 5.0 * j + 3.0 * i, 200.0);
-        f.obs.push_back(o);
-      }
-    m.begin_frame(f.t_ns);
-    m.frame_propagated();
-    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
-    return m.verdicts();
-  };
+  auto frame = [&](int i, const vio::FrontendStats& st) { return image_frame(m, i, st); };
   // Clean: the rendered default's figures (noise 2.5-3.0 grey levels, sharpness 0.38-0.48).
   vio::FrontendStats clean;
   clean.mean_intensity[0] = clean.mean_intensity[1] = 100.0;
