@@ -51,6 +51,14 @@ RenderedResult score(const Sequence& seq, const app::RunOutput& out) {
   return r;
 }
 
+/// Detection intervals (onset rows) of a detections.csv.
+int onsets(const std::string& csv) {
+  int n = 0;
+  for (std::size_t p = csv.find(",onset,"); p != std::string::npos; p = csv.find(",onset,", p + 1))
+    ++n;
+  return n;
+}
+
 /// Renders frame i of the sequence on demand (both cameras once), with the per-frame noise seed
 /// that `vifault simulate` uses.
 app::ImageLoader rendered_loader(const Sequence& seq, std::uint64_t seed) {
@@ -95,20 +103,25 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
     opt.frontend = "images";
     opt.init = app::InitMode::kStatic;
     opt.seed = seed;
-    const auto with_vision =
-        score(seq, app::run_sequence(seq, cfg, opt, nullptr, rendered_loader(seq, sc.seed)));
+    const app::RunOutput run =
+        app::run_sequence(seq, cfg, opt, nullptr, rendered_loader(seq, sc.seed));
+    const auto with_vision = score(seq, run);
+    // The fault monitors raise nothing on these fault-free images.
+    const int alarms = onsets(app::run_detections_csv(run));
     // Negative control: the same run with every image uniform grey (no corners, nothing to
     // track), i.e. the filter on the IMU alone after its static start.
     const cv::Mat grey(seq.cam0.calib.model.height(), seq.cam0.calib.model.width(), CV_8UC1,
                        cv::Scalar(128));
-    const auto imu_only =
-        score(seq, app::run_sequence(seq, cfg, opt, nullptr,
-                                     [&grey](int, std::size_t) { return grey.clone(); }));
+    const app::RunOutput grey_run = app::run_sequence(
+        seq, cfg, opt, nullptr, [&grey](int, std::size_t) { return grey.clone(); });
+    const auto imu_only = score(seq, grey_run);
+    const int grey_alarms = onsets(app::run_detections_csv(grey_run));
     std::cout << "acceptance rendered: seed " << seed << " ATE_se3_mm " << with_vision.ate_m * 1e3
               << " RPE1s_mm " << with_vision.rpe1s_m * 1e3 << " diverged " << with_vision.diverged
               << " initialized " << with_vision.n_init << "/" << seq.cam0.t_ns.size()
               << " | vision off: ATE_se3_mm " << imu_only.ate_m * 1e3 << " RPE1s_mm "
-              << imu_only.rpe1s_m * 1e3 << std::endl;
+              << imu_only.rpe1s_m * 1e3 << " | detection intervals " << alarms << " (grey "
+              << grey_alarms << ")" << std::endl;
     figures["runs"].push_back({{"seed", seed},
                                {"ate_m", with_vision.ate_m},
                                {"rpe1s_m", with_vision.rpe1s_m},
@@ -116,13 +129,16 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
                                {"initialized_frames", with_vision.n_init},
                                {"frames", seq.cam0.t_ns.size()},
                                {"vision_off_ate_m", imu_only.ate_m},
-                               {"vision_off_rpe1s_m", imu_only.rpe1s_m}});
+                               {"vision_off_rpe1s_m", imu_only.rpe1s_m},
+                               {"detection_intervals", alarms}});
     CHECK(!with_vision.diverged);
     CHECK(with_vision.n_init + 61 >= seq.cam0.t_ns.size());  // static start within the 3 s rest
     CHECK(with_vision.ate_m < kAteBound_m);
     CHECK(with_vision.rpe1s_m < kRpe1sBound_m);
     CHECK(imu_only.ate_m > kAteBound_m);
     CHECK(imu_only.rpe1s_m > kRpe1sBound_m);
+    CHECK(alarms == 0);
+    CHECK(grey_alarms >= 2);  // the control: blank images on both cameras are named
   }
   // scripts/results.sh collects the figures for docs/results.md.
   if (const char* dir = std::getenv("VIFAULT_RESULTS_DIR"))
