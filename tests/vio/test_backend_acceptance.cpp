@@ -26,6 +26,7 @@
 #include "vifault/core/io.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/sim/feature_sim.hpp"
+#include "vifault/vio/monitor.hpp"
 
 using namespace vifault;
 
@@ -48,6 +49,7 @@ struct RunFigures {
   double ate_m = 0.0, rpe1s_m = 0.0;
   app::Nees nees;
   bool diverged = false;
+  int alarms = 0;  ///< detection intervals of the fault monitors (fault-free data: none)
 };
 
 struct Protocol {
@@ -89,11 +91,20 @@ std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& 
       if (r.delta.label == "1s") f.rpe1s_m = r.translation_m.rmse;
     f.nees = app::compute_nees(run.results, seq.groundtruth);
     f.diverged = ev.divergence.diverged;
+    std::vector<TimeNs> frame_t;
+    std::vector<vio::Verdicts> verdicts;
+    for (const auto& r : run.results) {
+      frame_t.push_back(r.t_ns);
+      verdicts.push_back(r.health.verdicts);
+    }
+    const std::string det = vio::detections_csv(frame_t, verdicts);
+    for (auto q = det.find(",onset,"); q != std::string::npos; q = det.find(",onset,", q + 1))
+      ++f.alarms;
     out.push_back(f);
     // std::cout, not MESSAGE: doctest shows messages only next to a failure (or with -s).
     std::cout << "acceptance: " << tag << " seed " << seed << " ATE_se3_mm " << f.ate_m * 1e3
               << " RPE1s_mm " << f.rpe1s_m * 1e3 << " NEES_pos " << f.nees.position << " NEES_ori "
-              << f.nees.orientation;
+              << f.nees.orientation << " detection_intervals " << f.alarms;
     if (p.verbose) {
       std::vector<double> t;
       double used = 0, cand = 0, gated = 0, slam = 0;
@@ -179,6 +190,10 @@ TEST_CASE("slow: acceptance on simulated tracks: 20 runs of 60 s from truth, wit
   const auto runs = run_protocol(p, vio::MsckfConfig(), "default");
   const Summary s = summarize(runs, "default");
   CHECK(!s.any_diverged);
+  // The fault monitors on 20 minutes of fault-free data: no interval.
+  int alarms = 0;
+  for (const auto& r : runs) alarms += r.alarms;
+  CHECK(alarms == 0);
   CHECK(s.ate_mean < kAteMeanMax_m);
   CHECK(s.ate_max < kAteMax_m);
   CHECK(s.rpe_max < kRpe1sMax_m);
