@@ -1,13 +1,15 @@
 #pragma once
-// Shared by the filter's run tests: simulated feature tracks for a sequence and the ATE of a
-// run against its ground truth.
+// Shared by the filter's run tests: simulated feature tracks for a sequence, the ATE of a
+// run against its ground truth and the fault monitors' detection intervals of a run.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/core/sequence.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/sim/feature_sim.hpp"
+#include "vifault/vio/monitor.hpp"
 
 namespace vifault::test {
 
@@ -24,6 +26,22 @@ inline double ate_se3(const std::vector<vio::FrameResult>& res, const Sequence& 
   for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
   const auto ev = metrics::evaluate(app::estimate_poses(res), ref, metrics::EvalOptions());
   return ev.ate.at(0).translation_m.rmse;
+}
+
+/// Detection intervals (onset rows of detections.csv) the fault monitors raised over the run's
+/// frames that were not rejected, as `vifault run` writes them.
+inline int detection_intervals(const std::vector<vio::FrameResult>& res) {
+  std::vector<TimeNs> t;
+  std::vector<vio::Verdicts> v;
+  for (const auto& r : res) {
+    if (r.health.mode == vio::Mode::kRejected) continue;
+    t.push_back(r.t_ns);
+    v.push_back(r.health.verdicts);
+  }
+  const std::string csv = vio::detections_csv(t, v);
+  int n = 0;
+  for (auto q = csv.find(",onset,"); q != std::string::npos; q = csv.find(",onset,", q + 1)) ++n;
+  return n;
 }
 
 }  // namespace vifault::test

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "run_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/rng.hpp"
@@ -49,14 +50,6 @@ RenderedResult score(const Sequence& seq, const app::RunOutput& out) {
   r.diverged = ev.divergence.diverged;
   for (const auto& f : out.results) r.n_init += f.initialized ? 1 : 0;
   return r;
-}
-
-/// Detection intervals (onset rows) of a detections.csv.
-int onsets(const std::string& csv) {
-  int n = 0;
-  for (std::size_t p = csv.find(",onset,"); p != std::string::npos; p = csv.find(",onset,", p + 1))
-    ++n;
-  return n;
 }
 
 /// Renders frame i of the sequence on demand (both cameras once), with the per-frame noise seed
@@ -107,7 +100,7 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
         app::run_sequence(seq, cfg, opt, nullptr, rendered_loader(seq, sc.seed));
     const auto with_vision = score(seq, run);
     // The fault monitors raise nothing on these fault-free images.
-    const int alarms = onsets(app::run_detections_csv(run));
+    const int alarms = test::detection_intervals(run.results);
     // Negative control: the same run with every image uniform grey (no corners, nothing to
     // track), i.e. the filter on the IMU alone after its static start.
     const cv::Mat grey(seq.cam0.calib.model.height(), seq.cam0.calib.model.width(), CV_8UC1,
@@ -115,7 +108,7 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
     const app::RunOutput grey_run = app::run_sequence(
         seq, cfg, opt, nullptr, [&grey](int, std::size_t) { return grey.clone(); });
     const auto imu_only = score(seq, grey_run);
-    const int grey_alarms = onsets(app::run_detections_csv(grey_run));
+    const int grey_alarms = test::detection_intervals(grey_run.results);
     std::cout << "acceptance rendered: seed " << seed << " ATE_se3_mm " << with_vision.ate_m * 1e3
               << " RPE1s_mm " << with_vision.rpe1s_m * 1e3 << " diverged " << with_vision.diverged
               << " initialized " << with_vision.n_init << "/" << seq.cam0.t_ns.size()

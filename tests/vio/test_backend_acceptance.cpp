@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
+#include "run_util.hpp"
 #include "test_backend_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/metrics/evaluate.hpp"
 #include "vifault/sim/feature_sim.hpp"
-#include "vifault/vio/monitor.hpp"
 
 using namespace vifault;
 
@@ -91,15 +91,7 @@ std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& 
       if (r.delta.label == "1s") f.rpe1s_m = r.translation_m.rmse;
     f.nees = app::compute_nees(run.results, seq.groundtruth);
     f.diverged = ev.divergence.diverged;
-    std::vector<TimeNs> frame_t;
-    std::vector<vio::Verdicts> verdicts;
-    for (const auto& r : run.results) {
-      frame_t.push_back(r.t_ns);
-      verdicts.push_back(r.health.verdicts);
-    }
-    const std::string det = vio::detections_csv(frame_t, verdicts);
-    for (auto q = det.find(",onset,"); q != std::string::npos; q = det.find(",onset,", q + 1))
-      ++f.alarms;
+    f.alarms = test::detection_intervals(run.results);
     out.push_back(f);
     // std::cout, not MESSAGE: doctest shows messages only next to a failure (or with -s).
     std::cout << "acceptance: " << tag << " seed " << seed << " ATE_se3_mm " << f.ate_m * 1e3

@@ -491,13 +491,13 @@ TEST_CASE("monitor: image health names frozen, exposure-changed and desynchroniz
 TEST_CASE("monitor: image statistics name pixel noise, blur and a covering; clean frames none") {
   vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
   auto frame = [&](int i, const vio::FrontendStats& st) { return image_frame(m, i, st); };
-  // Clean: the rendered default's figures (noise 2.5-3.0 grey levels, sharpness 0.38-0.48).
+  // Clean: the rendered default's figures (noise 2.47-2.97 grey levels, sharpness 0.375-0.489).
   vio::FrontendStats clean;
   clean.mean_intensity[0] = clean.mean_intensity[1] = 100.0;
   clean.stereo_matched = 60;
   clean.noise_dn[0] = clean.noise_dn[1] = 2.7;
   for (int i = 1; i <= 20; ++i) {
-    clean.sharpness[0] = clean.sharpness[1] = i % 2 ? 0.38 : 0.48;
+    clean.sharpness[0] = clean.sharpness[1] = i % 2 ? 0.375 : 0.489;
     const auto v = frame(i, clean);
     REQUIRE(v[0].p < 0.5);
     REQUIRE(v[1].p < 0.5);
@@ -518,7 +518,7 @@ TEST_CASE("monitor: image statistics name pixel noise, blur and a covering; clea
   CHECK(frame(26, s)[0].p < 0.5);
   settle(27);
   s = clean;
-  s.sharpness[1] = 0.23;  // a 15 px motion blur: 0.55 of the level
+  s.sharpness[1] = 0.26;  // a 15 px motion blur: 0.226-0.260, at most 0.62 of the level
   s.smooth_cells[1] = 0.01;
   v = frame(31, s);
   CHECK(v[1].kind == FaultKind::kCameraBlur);

@@ -134,10 +134,10 @@ std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Ve
   // Each interval is named by its dominant kind: the kind whose verdicts sum to the most p over
   // the interval's frames (the first such on a tie). A fault whose first frame looks like
   // another (a desync's first late frame is a repeated one) is named by what follows.
-  static_assert(static_cast<int>(FaultKind::kCameraBlur) < 64, "one sum per kind");
+  constexpr std::size_t kKinds = static_cast<std::size_t>(FaultKind::kCameraBlur) + 1;  // the last
   std::array<std::vector<FaultKind>, kNumStreams> interval_kind;
   for (int s = 0; s < kNumStreams; ++s) {
-    std::array<double, 64> sum{};
+    std::array<double, kKinds> sum{};
     bool in = false;
     auto close = [&] {
       std::size_t best = 0;
