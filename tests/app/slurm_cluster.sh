@@ -111,10 +111,13 @@ start() {
   ctld_port=$(free_port)
   slurmd_port=$(free_port)
   while [ "$slurmd_port" = "$ctld_port" ]; do slurmd_port=$(free_port); done
-  # sbatch --wait polls after 2 s, then multiplies its interval by 4 (8, 32 s) while the interval
-  # stays under MinJobAge/3: with MinJobAge 6 s it keeps polling every 2 s, so a 20 s array is
-  # seen complete within 2 s instead of up to 32 s late.
-  local min_job_age=6
+  # sbatch --wait sleeps 2 s between polls and multiplies the sleep by 4 (8, 32 s) while it is
+  # under MinJobAge/2 (integer division). A job record lives at least MinJobAge after the job
+  # ends: with MinJobAge 6 s the second poll came 8 s after the first and could find the record
+  # of a task that ended just after the first poll already purged ("no longer found"), and then
+  # sbatch returns 0 whatever the tasks returned. With MinJobAge 4 s the sleep stays 2 s, under
+  # the 4 s a finished task's record is kept, so every exit code is seen.
+  local min_job_age=4
   cat >"$dir/slurm.conf" <<EOF
 ClusterName=vifaulttest
 SlurmctldHost=$host(127.0.0.1)

@@ -212,8 +212,10 @@ TEST_CASE("slow: scale-out: a Slurm job array of shards, merged, equals the one-
   MESSAGE("Slurm array of 3 shards (sbatch --wait): " << seconds_since(t2) << " s");
 
   // An array of listed ids would leave shards out: every task refuses to start (exit 2).
-  CHECK(sh("cd " + d.path.string() + " && " + env + "sbatch --wait --array=1,4,5 --output=" +
-           "list-%a.log " + script + " quick.json list >list.out 2>&1") != 0);
+  CHECK_MESSAGE(sh("cd " + d.path.string() + " && " + env +
+                   "sbatch --wait --array=1,4,5 --output=" + "list-%a.log " + script +
+                   " quick.json list >list.out 2>&1") != 0,
+                tail_of(d.path / "list.out"));
   CHECK_FALSE(fs::exists(d.path / "list"));
   CHECK(read_text_file(d.path / "list-4.log").find("must be a range") != std::string::npos);
   REQUIRE(sh("cd " + d.path.string() + " && " + exe() +
