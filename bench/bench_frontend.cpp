@@ -144,9 +144,20 @@ void BM_FrontendStereoFb(benchmark::State& state) {
   c.stereo_fb_check_px = 1.0;
   run(state, c);
 }
+void BM_FrontendWin15(benchmark::State& state) {
+  vio::FrontendConfig c;
+  c.klt_window_px = 15;
+  run(state, c);
+}
 void BM_FrontendWin21(benchmark::State& state) {
   vio::FrontendConfig c;
   c.klt_window_px = 21;
+  run(state, c);
+}
+// Matched tracks' stereo KLT over the whole pyramid instead of the lowest two levels.
+void BM_FrontendStereoAllLevels(benchmark::State& state) {
+  vio::FrontendConfig c;
+  c.stereo_guided_levels = c.pyramid_levels;
   run(state, c);
 }
 void BM_FrontendNoStereo(benchmark::State& state) {
@@ -183,6 +194,8 @@ BENCHMARK(BM_ImageStatistics)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FrontendFbCheck)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendStereoFb)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendWin15)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendStereoAllLevels)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendWin21)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendNoStereo)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendGftt)->Unit(benchmark::kMillisecond)->MinTime(1.0);

@@ -2,6 +2,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
@@ -20,6 +21,27 @@ cv::Point2f to_pt(const Vec2& v) { return cv::Point2f(float(v.x()), float(v.y())
 
 bool inside(const cv::Point2f& p, int w, int h) {
   return p.x >= 0.f && p.y >= 0.f && p.x <= float(w - 1) && p.y <= float(h - 1);
+}
+
+// max |a - b| <= max_diff for two 8-bit images of one size, stopping at the first pixel beyond
+// it: a new frame differs from the last within its first row, so this costs almost nothing
+// where a full cv::norm(NORM_INF) pass cost about 0.4 ms per image.
+bool within_abs_diff(const cv::Mat& a, const cv::Mat& b, double max_diff) {
+  const auto cols = static_cast<std::size_t>(a.cols);
+  if (max_diff < 1.0) {  // integer pixels: within a fraction of a level means equal
+    for (int r = 0; r < a.rows; ++r)
+      if (std::memcmp(a.ptr<std::uint8_t>(r), b.ptr<std::uint8_t>(r), cols) != 0) return false;
+    return true;
+  }
+  const int thr = max_diff >= 255.0 ? 255 : static_cast<int>(max_diff);
+  for (int r = 0; r < a.rows; ++r) {
+    const std::uint8_t* pa = a.ptr<std::uint8_t>(r);
+    const std::uint8_t* pb = b.ptr<std::uint8_t>(r);
+    int worst = 0;
+    for (std::size_t c = 0; c < cols; ++c) worst = std::max(worst, std::abs(pa[c] - pb[c]));
+    if (worst > thr) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -138,19 +160,25 @@ void StereoTracker::image_health(int cam, const cv::Mat& img) {
                      ", expected " + std::to_string(m.width()) + "x" + std::to_string(m.height()) +
                      " 8-bit grey (CV_8UC1)");
   std::uint64_t sum = 0, sum2 = 0, sat = 0;
-  const int level = cfg_.saturated_level;
+  const auto level = static_cast<std::uint32_t>(cfg_.saturated_level);
+  // 32-bit sums over row segments of at most 16384 pixels (16384 x 255^2 < 2^32), which the
+  // compiler vectorizes.
+  constexpr int kSegment = 16384;
   for (int r = 0; r < img.rows; ++r) {
     const std::uint8_t* row = img.ptr<std::uint8_t>(r);
-    std::uint64_t rs = 0, rs2 = 0, rsat = 0;
-    for (int c = 0; c < img.cols; ++c) {
-      const std::uint32_t v = row[c];
-      rs += v;
-      rs2 += v * v;
-      rsat += v >= std::uint32_t(level) ? 1u : 0u;
+    for (int c0 = 0; c0 < img.cols; c0 += kSegment) {
+      const int c1 = std::min(img.cols, c0 + kSegment);
+      std::uint32_t rs = 0, rs2 = 0, rsat = 0;
+      for (int c = c0; c < c1; ++c) {
+        const std::uint32_t v = row[c];
+        rs += v;
+        rs2 += v * v;
+        rsat += v >= level ? 1u : 0u;
+      }
+      sum += rs;
+      sum2 += rs2;
+      sat += rsat;
     }
-    sum += rs;
-    sum2 += rs2;
-    sat += rsat;
   }
   const double n = double(img.total());
   const double mean = double(sum) / n;
@@ -165,7 +193,7 @@ void StereoTracker::image_health(int cam, const cv::Mat& img) {
   stats_.blank[cam] = stats_.black[cam] || stats_.std_intensity[cam] <= cfg_.blank_max_std;
   const cv::Mat& last = last_raw_[cam];
   if (!last.empty() && last.size() == img.size()) {
-    stats_.frozen[cam] = cv::norm(img, last, cv::NORM_INF) <= cfg_.frozen_max_abs_diff;
+    stats_.frozen[cam] = within_abs_diff(img, last, cfg_.frozen_max_abs_diff);
   }
   if (!stats_.frozen[cam]) img.copyTo(last_raw_[cam]);
   stats_.used[cam] = !(stats_.blank[cam] && cfg_.blank_as_missing) &&
@@ -389,19 +417,43 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
       p1[i] = to_pt(uv);
     }
   }
-  const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
-  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
-                              cfg_.klt_max_iterations, cfg_.klt_epsilon_px);
-  std::vector<std::uint8_t> st;
-  std::vector<float> err;
-  cv::calcOpticalFlowPyrLK(pyr0, pyr1, p0, p1, st, err, win, cfg_.pyramid_levels, crit,
-                           cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
-  std::vector<std::uint8_t> st_back(n, 1);
-  std::vector<cv::Point2f> back;
-  if (cfg_.stereo_fb_check_px > 0.0) {
-    back = p0;
-    cv::calcOpticalFlowPyrLK(pyr1, pyr0, p1, back, st_back, err, win, cfg_.pyramid_levels, crit,
+  // Two KLT passes: the tracks with last frame's disparity as their guess need only the lower
+  // levels, new features the whole pyramid. Every point is solved independently of the others,
+  // so the split changes no result beyond the level count.
+  std::vector<std::uint8_t> st(n, 0), st_back(n, 1);
+  std::vector<cv::Point2f> back = p0;
+  for (const bool guided : {true, false}) {
+    std::vector<int> idx;
+    for (int i = 0; i < n; ++i)
+      if (tracks_[i].has_uv1 == guided) idx.push_back(i);
+    if (idx.empty()) continue;
+    const int levels = guided ? cfg_.stereo_guided_levels : cfg_.pyramid_levels;
+    std::vector<cv::Point2f> q0, q1, qb;
+    for (int i : idx) {
+      q0.push_back(p0[i]);
+      q1.push_back(p1[i]);
+    }
+    std::vector<std::uint8_t> s, sb;
+    std::vector<float> err;
+    const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
+    const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                                cfg_.klt_max_iterations, cfg_.klt_epsilon_px);
+    cv::calcOpticalFlowPyrLK(pyr0, pyr1, q0, q1, s, err, win, levels, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
+    if (cfg_.stereo_fb_check_px > 0.0) {
+      qb = q0;
+      cv::calcOpticalFlowPyrLK(pyr1, pyr0, q1, qb, sb, err, win, levels, crit,
+                               cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
+    }
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const int i = idx[k];
+      p1[i] = q1[k];
+      st[i] = s[k];
+      if (!qb.empty()) {
+        back[i] = qb[k];
+        st_back[i] = sb[k];
+      }
+    }
   }
   const double f1 = c1.intrinsics()[0];
   const double epi_thr = cfg_.stereo_epipolar_px / f1;

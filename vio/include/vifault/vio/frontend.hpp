@@ -30,7 +30,7 @@ struct FrontendConfig {
   double gftt_quality = 0.01;  ///< Shi-Tomasi quality level (relative to the cell's best)
   // KLT.
   int pyramid_levels = 3;  ///< levels above the base image (0 = no pyramid)
-  int klt_window_px = 15;  ///< KLT window side [px]
+  int klt_window_px = 11;  ///< KLT window side [px]
   int klt_max_iterations = 30;
   double klt_epsilon_px = 0.01;        ///< KLT convergence threshold [px]
   double klt_min_eigen = 1e-4;         ///< reject windows with a flatter gradient than this
@@ -41,6 +41,9 @@ struct FrontendConfig {
   double stereo_min_depth_m = 0.1;     ///< reject matches that triangulate nearer than this
   double stereo_fb_check_px = 0.0;     ///< right -> left back-match threshold [px]; 0 = off
   double stereo_guess_depth_m = 2.0;   ///< depth assumed for a new feature's first stereo guess
+  /// Pyramid levels for the stereo KLT of a track matched in the previous frame, which starts
+  /// from that frame's disparity (new features use pyramid_levels); at most pyramid_levels.
+  int stereo_guided_levels = 1;
   // Outlier rejection.
   bool ransac = true;                  ///< fundamental-matrix RANSAC on frame-to-frame tracks
   double ransac_threshold_px = 1.0;    ///< RANSAC inlier threshold [px of cam0]
