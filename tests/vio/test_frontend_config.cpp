@@ -41,6 +41,10 @@ TEST_CASE("frontend config: strict parsing names the key") {
   CHECK(m.find("f.json") != std::string::npos);
   CHECK(m.find("ransac_threshold_px") != std::string::npos);
   CHECK(m.find("stereo_min_depth_m") != std::string::npos);
+  // The short stereo search may not reach above the pyramid.
+  CHECK(msg(R"({"pyramid_levels": 2, "stereo_guided_levels": 3})").find("stereo_guided_levels") !=
+        std::string::npos);
+  CHECK(msg(R"({"pyramid_levels": 2, "stereo_guided_levels": 2})").empty());
 }
 
 TEST_CASE("frontend config: the tracker refuses an invalid config") {
