@@ -144,9 +144,21 @@ void BM_FrontendStereoFb(benchmark::State& state) {
   c.stereo_fb_check_px = 1.0;
   run(state, c);
 }
+void BM_FrontendWin11(benchmark::State& state) {
+  vio::FrontendConfig c;
+  c.klt_window_px = 11;
+  run(state, c);
+}
 void BM_FrontendWin15(benchmark::State& state) {
   vio::FrontendConfig c;
   c.klt_window_px = 15;
+  run(state, c);
+}
+// The frontend before the short stereo search and the 13 px window.
+void BM_FrontendPrevious(benchmark::State& state) {
+  vio::FrontendConfig c;
+  c.klt_window_px = 15;
+  c.stereo_guided_levels = c.pyramid_levels;
   run(state, c);
 }
 void BM_FrontendWin21(benchmark::State& state) {
@@ -194,6 +206,8 @@ BENCHMARK(BM_ImageStatistics)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FrontendFbCheck)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendStereoFb)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendPrevious)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FrontendWin11)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendWin15)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendStereoAllLevels)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_FrontendWin21)->Unit(benchmark::kMillisecond)->MinTime(1.0);

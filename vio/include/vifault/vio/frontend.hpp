@@ -30,7 +30,7 @@ struct FrontendConfig {
   double gftt_quality = 0.01;  ///< Shi-Tomasi quality level (relative to the cell's best)
   // KLT.
   int pyramid_levels = 3;  ///< levels above the base image (0 = no pyramid)
-  int klt_window_px = 11;  ///< KLT window side [px]
+  int klt_window_px = 13;  ///< KLT window side [px]
   int klt_max_iterations = 30;
   double klt_epsilon_px = 0.01;        ///< KLT convergence threshold [px]
   double klt_min_eigen = 1e-4;         ///< reject windows with a flatter gradient than this
