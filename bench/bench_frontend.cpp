@@ -133,58 +133,11 @@ void run(benchmark::State& state, const vio::FrontendConfig& cfg) {
   state.counters["stereo"] = stereo / double(k);
 }
 
-void BM_FrontendDefault(benchmark::State& state) { run(state, vio::FrontendConfig{}); }
-void BM_FrontendFbCheck(benchmark::State& state) {
+// One benchmark per frontend variant: the default config with one edit.
+using ConfigEdit = void (*)(vio::FrontendConfig&);
+void BM_Frontend(benchmark::State& state, ConfigEdit edit) {
   vio::FrontendConfig c;
-  c.klt_fb_check_px = 0.5;
-  run(state, c);
-}
-void BM_FrontendStereoFb(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.stereo_fb_check_px = 1.0;
-  run(state, c);
-}
-void BM_FrontendWin11(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.klt_window_px = 11;
-  run(state, c);
-}
-void BM_FrontendWin15(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.klt_window_px = 15;
-  run(state, c);
-}
-// The frontend before the short stereo search and the 13 px window.
-void BM_FrontendPrevious(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.klt_window_px = 15;
-  c.stereo_guided_levels = c.pyramid_levels;
-  run(state, c);
-}
-void BM_FrontendWin21(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.klt_window_px = 21;
-  run(state, c);
-}
-// Matched tracks' stereo KLT over the whole pyramid instead of the lowest two levels.
-void BM_FrontendStereoAllLevels(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.stereo_guided_levels = c.pyramid_levels;
-  run(state, c);
-}
-void BM_FrontendNoStereo(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.stereo = false;
-  run(state, c);
-}
-void BM_FrontendGftt(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.detector = "gftt";
-  run(state, c);
-}
-void BM_FrontendClahe(benchmark::State& state) {
-  vio::FrontendConfig c;
-  c.equalize = "clahe";
+  edit(c);
   run(state, c);
 }
 
@@ -203,15 +156,41 @@ void BM_ImageStatistics(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_ImageStatistics)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_FrontendFbCheck)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendStereoFb)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendPrevious)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendWin11)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendWin15)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendStereoAllLevels)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendWin21)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendNoStereo)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendGftt)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-BENCHMARK(BM_FrontendClahe)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, Default, [](vio::FrontendConfig&) {})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+// The frontend before the short stereo search of matched tracks and the 13 px window.
+BENCHMARK_CAPTURE(BM_Frontend, Previous, [](vio::FrontendConfig& c) {
+  c.klt_window_px = 15;
+  c.stereo_guided_levels = c.pyramid_levels;
+})->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, FbCheck, [](vio::FrontendConfig& c) { c.klt_fb_check_px = 0.5; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, StereoFb, [](vio::FrontendConfig& c) { c.stereo_fb_check_px = 1.0; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+// Matched tracks' stereo KLT over the whole pyramid instead of the lowest two levels.
+BENCHMARK_CAPTURE(BM_Frontend, StereoAllLevels,
+                  [](vio::FrontendConfig& c) { c.stereo_guided_levels = c.pyramid_levels; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, Win11, [](vio::FrontendConfig& c) { c.klt_window_px = 11; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, Win15, [](vio::FrontendConfig& c) { c.klt_window_px = 15; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, Win21, [](vio::FrontendConfig& c) { c.klt_window_px = 21; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, NoStereo, [](vio::FrontendConfig& c) { c.stereo = false; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, Gftt, [](vio::FrontendConfig& c) { c.detector = "gftt"; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_Frontend, Clahe, [](vio::FrontendConfig& c) { c.equalize = "clahe"; })
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
 BENCHMARK_MAIN();
