@@ -45,6 +45,8 @@ TEST_CASE("frontend config: strict parsing names the key") {
   CHECK(msg(R"({"pyramid_levels": 2, "stereo_guided_levels": 3})").find("stereo_guided_levels") !=
         std::string::npos);
   CHECK(msg(R"({"pyramid_levels": 2, "stereo_guided_levels": 2})").empty());
+  CHECK(msg(R"({"stereo_max_residual_dn": -1})").find("stereo_max_residual_dn") !=
+        std::string::npos);
 }
 
 TEST_CASE("frontend config: the tracker refuses an invalid config") {

@@ -33,6 +33,8 @@ std::vector<std::string> FrontendConfig::validate() const {
   need(stereo_guess_depth_m > 0.0, "stereo_guess_depth_m must be > 0");
   need(stereo_guided_levels >= 0 && stereo_guided_levels <= pyramid_levels,
        "stereo_guided_levels must be in 0 .. pyramid_levels");
+  need(stereo_max_residual_dn >= 0.0 && stereo_max_residual_dn <= 255.0,
+       "stereo_max_residual_dn must be in [0, 255] (0 = off)");
   need(ransac_threshold_px > 0.0 && ransac_threshold_px <= 50.0,
        "ransac_threshold_px must be in (0, 50]");
   need(ransac_confidence > 0.0 && ransac_confidence < 1.0, "ransac_confidence must be in (0, 1)");
@@ -79,6 +81,7 @@ FrontendConfig parse_frontend_config(const Json& j, const std::string& source) {
   r.get("stereo_fb_check_px", c.stereo_fb_check_px);
   r.get("stereo_guess_depth_m", c.stereo_guess_depth_m);
   r.get("stereo_guided_levels", c.stereo_guided_levels);
+  r.get("stereo_max_residual_dn", c.stereo_max_residual_dn);
   r.get("ransac", c.ransac);
   r.get("ransac_threshold_px", c.ransac_threshold_px);
   r.get("ransac_confidence", c.ransac_confidence);
@@ -118,6 +121,7 @@ Json to_json(const FrontendConfig& c) {
   j["stereo_fb_check_px"] = c.stereo_fb_check_px;
   j["stereo_guess_depth_m"] = c.stereo_guess_depth_m;
   j["stereo_guided_levels"] = c.stereo_guided_levels;
+  j["stereo_max_residual_dn"] = c.stereo_max_residual_dn;
   j["ransac"] = c.ransac;
   j["ransac_threshold_px"] = c.ransac_threshold_px;
   j["ransac_confidence"] = c.ransac_confidence;

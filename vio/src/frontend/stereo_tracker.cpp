@@ -422,6 +422,13 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
   // so the split changes no result beyond the level count.
   std::vector<std::uint8_t> st(n, 0), st_back(n, 1);
   std::vector<cv::Point2f> back = p0;
+  // A match whose windows still differ by more than pixel noise explains (KLT's mean absolute
+  // residual; the difference of two noisy pixels averages 0.8 sigma_d) is a wrong minimum,
+  // typically at an occluding edge that the two cameras see differently.
+  const double sigma_d = std::hypot(stats_.noise_dn[0], stats_.noise_dn[1]);
+  const double max_residual = cfg_.stereo_max_residual_dn > 0.0
+                                  ? std::max(cfg_.stereo_max_residual_dn, 3.0 * sigma_d)
+                                  : 0.0;
   for (const bool guided : {true, false}) {
     std::vector<int> idx;
     for (int i = 0; i < n; ++i)
@@ -434,7 +441,7 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
       q1.push_back(p1[i]);
     }
     std::vector<std::uint8_t> s, sb;
-    std::vector<float> err;
+    std::vector<float> err, err_back;
     const cv::Size win(cfg_.klt_window_px, cfg_.klt_window_px);
     const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                 cfg_.klt_max_iterations, cfg_.klt_epsilon_px);
@@ -442,13 +449,13 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
                              cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
     if (cfg_.stereo_fb_check_px > 0.0) {
       qb = q0;
-      cv::calcOpticalFlowPyrLK(pyr1, pyr0, q1, qb, sb, err, win, levels, crit,
+      cv::calcOpticalFlowPyrLK(pyr1, pyr0, q1, qb, sb, err_back, win, levels, crit,
                                cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
     }
     for (std::size_t k = 0; k < idx.size(); ++k) {
       const int i = idx[k];
       p1[i] = q1[k];
-      st[i] = s[k];
+      st[i] = s[k] && (max_residual <= 0.0 || err[k] <= max_residual);
       if (!qb.empty()) {
         back[i] = qb[k];
         st_back[i] = sb[k];

@@ -44,6 +44,10 @@ struct FrontendConfig {
   /// Pyramid levels for the stereo KLT of a track matched in the previous frame, which starts
   /// from that frame's disparity (new features use pyramid_levels); at most pyramid_levels.
   int stereo_guided_levels = 1;
+  /// Reject a stereo match whose KLT windows differ by more than this mean absolute residual
+  /// [grey levels], or 3 x the two images' combined pixel noise (FrontendStats::noise_dn) where
+  /// that is larger; 0 = off.
+  double stereo_max_residual_dn = 20.0;
   // Outlier rejection.
   bool ransac = true;                  ///< fundamental-matrix RANSAC on frame-to-frame tracks
   double ransac_threshold_px = 1.0;    ///< RANSAC inlier threshold [px of cam0]
