@@ -276,6 +276,32 @@ TEST_CASE("frontend: frame-to-frame and stereo accuracy against exact correspond
   CHECK(median(drift_err) <= 0.5);
 }
 
+TEST_CASE("frontend: a stereo match that the right image contradicts is rejected by its residual") {
+  // The right image of frame 0 with its left half brightened by 60 grey levels: KLT still
+  // aligns the edges there, but its windows differ by about 60, far above pixel noise.
+  const Rig rig;
+  StereoFrame f = sequence().frames[0];
+  f.right = f.right.clone();
+  cv::Mat half = f.right(cv::Rect(0, 0, f.right.cols / 2, f.right.rows));
+  half += cv::Scalar(60);
+  auto matched = [&](double max_residual) {
+    vio::FrontendConfig c;
+    c.stereo_max_residual_dn = max_residual;
+    vio::StereoTracker tr(c, rig.c0, rig.c1);
+    int in_half = 0, elsewhere = 0;
+    for (const auto& [id, uv] : cam_obs(tr.track(f), 1))
+      ++(uv.x() < f.right.cols / 2 - 10 ? in_half : elsewhere);
+    return std::pair{in_half, elsewhere};
+  };
+  const auto [off_half, off_rest] = matched(0.0);
+  const auto [on_half, on_rest] = matched(20.0);
+  MESSAGE("right matches in the brightened half / elsewhere: residual check off " << off_half << " / "
+          << off_rest << ", on " << on_half << " / " << on_rest);
+  CHECK(off_half >= 20);  // the control: without the check KLT matches there
+  CHECK(on_half <= off_half / 10);
+  CHECK(on_rest >= off_rest * 9 / 10);  // the untouched half keeps its matches
+}
+
 TEST_CASE("frontend: ids are unique, monotonic and stable along tracks") {
   const Rig rig;
   const Sequence& seq = sequence();
