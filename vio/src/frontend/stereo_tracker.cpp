@@ -421,6 +421,7 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
   // levels, new features the whole pyramid. Every point is solved independently of the others,
   // so the split changes no result beyond the level count.
   std::vector<std::uint8_t> st(n, 0), st_back(n, 1);
+  std::vector<float> residual(n, 0.f);
   std::vector<cv::Point2f> back = p0;
   // A match whose windows still differ by more than pixel noise explains (KLT's mean absolute
   // residual; the difference of two noisy pixels averages 0.8 sigma_d) is a wrong minimum,
@@ -455,7 +456,8 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
     for (std::size_t k = 0; k < idx.size(); ++k) {
       const int i = idx[k];
       p1[i] = q1[k];
-      st[i] = s[k] && (max_residual <= 0.0 || err[k] <= max_residual);
+      st[i] = s[k];
+      residual[i] = err[k];
       if (!qb.empty()) {
         back[i] = qb[k];
         st_back[i] = sb[k];
@@ -471,8 +473,8 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
     Track& t = tracks_[i];
     t.has_uv1 = false;
     if (!st[i] || !ok0[i] || !inside(p1[i], c1.width(), c1.height())) continue;
-    bool ok = true;
-    if (cfg_.stereo_fb_check_px > 0.0)
+    bool ok = max_residual <= 0.0 || residual[i] <= max_residual;
+    if (ok && cfg_.stereo_fb_check_px > 0.0)
       ok = st_back[i] && cv::norm(back[i] - p0[i]) <= cfg_.stereo_fb_check_px;
     Vec2 m1;
     if (ok) ok = c1.unproject(to_vec(p1[i]), m1);

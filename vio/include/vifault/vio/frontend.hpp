@@ -106,7 +106,7 @@ struct FrontendStats {
   int new_features = 0;       ///< tracks started at this frame
   int features = 0;           ///< left features in the output
   int stereo_matched = 0;     ///< of which also observed in the right image
-  int stereo_rejected = 0;    ///< stereo KLT results rejected by the epipolar/depth/FB checks
+  int stereo_rejected = 0;    ///< stereo KLT results rejected by the residual/FB/epipolar/depth checks
 };
 
 /// Statistics of an 8-bit grey image for the fault monitors (FrontendStats::noise_dn,
