@@ -78,8 +78,11 @@ TEST_CASE("initial covariance: init_sigma after a static start, given_init_sigma
   vio::ImuState x0;
   x0.t_ns = 1000000000LL;
   given.initialize(x0);
-  REQUIRE(given.state().P.rows() == 15);
+  // Navigation (15) and the time offset, not estimated: its value and zero variance.
+  REQUIRE(given.state().P.rows() == vio::kImuDim);
   expect_diag(given.state().P, cfg.given_init_sigma);
+  CHECK(given.state().td_s == 0.0);
+  CHECK(given.state().P.row(vio::kTimeOffsetIndex).isZero(0.0));
 
   // Static start: 1 s at rest, then a frame without observations at the end of the window (no
   // propagation interval, no update), so P is the initial covariance.
@@ -94,8 +97,20 @@ TEST_CASE("initial covariance: init_sigma after a static start, given_init_sigma
   FrameObservations fo;
   fo.t_ns = t;
   REQUIRE(stat.process_frame(fo).initialized);
-  REQUIRE(stat.state().P.rows() == 15);
+  REQUIRE(stat.state().P.rows() == vio::kImuDim);
   expect_diag(stat.state().P, cfg.init_sigma);
+
+  // Estimated: the configured offset with its prior variance, uncorrelated.
+  vio::MsckfConfig est = cfg;
+  est.estimate_time_offset = true;
+  est.time_offset_s = 0.004;
+  est.time_offset_sigma_s = 0.002;
+  vio::Msckf with_td(est, euroc_cam0(), euroc_cam1(), ImuCalib{});
+  with_td.initialize(x0);
+  CHECK(with_td.state().td_s == 0.004);
+  CHECK(with_td.state().P(vio::kTimeOffsetIndex, vio::kTimeOffsetIndex) ==
+        doctest::Approx(4e-6).epsilon(1e-12));
+  CHECK(with_td.state().P.row(vio::kTimeOffsetIndex).head<15>().isZero(0.0));
 }
 
 TEST_CASE("msckf config: both sets of initial sigmas round-trip through JSON and are validated") {

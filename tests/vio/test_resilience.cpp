@@ -8,6 +8,8 @@
 #include <deque>
 #include <functional>
 #include <random>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include "sequence_util.hpp"
@@ -218,6 +220,33 @@ TEST_CASE("monitor: freeze, dropout, spike, clipping, noise and jitter each name
     CHECK(tr.first(kGyro, FaultKind::kImuJitter) <= 2.1);
     CHECK(tr.first(kGyro, FaultKind::kImuJitter) >= 2.0);
   }
+}
+
+TEST_CASE("monitor: a bias step in the samples is named a step within 100 ms; clean motion none") {
+  // The stream's motion is smooth at the step fit's scale; the steps are the example plan's
+  // (plans/imu_bias_step.json): 0.02 rad/s on the gyro, 0.3 m/s^2 on the accelerometer.
+  for (const int k : {kGyro, kAccel}) {
+    Stream st(8.0);
+    st.each(4.0, 8.0, [&](ImuSample& x) {
+      if (k == kGyro) x.omega_B.x() += 0.02;
+      else x.a_B.y() += 0.3;
+    });
+    const Trace tr = run_imu(st.s, 8.0);
+    const double t = tr.first(k, FaultKind::kImuBiasStep, 4.0);
+    MESSAGE(std::string(k == kGyro ? "gyro" : "accel") << " step named after " << (t - 4.0) * 1e3 << " ms");
+    REQUIRE(std::isfinite(t));
+    CHECK(t - 4.0 <= 0.1);
+    double before = 0.0;
+    for (std::size_t i = 0; i < tr.t.size() && tr.t[i] < 4.0; ++i) before = std::max(before, tr.v[i][k].p);
+    CHECK(before < 0.5);
+  }
+  const Trace clean = run_imu(Stream(8.0).s, 8.0);
+  CHECK(std::isnan(clean.first(kGyro, FaultKind::kImuBiasStep)));
+  CHECK(std::isnan(clean.first(kAccel, FaultKind::kImuBiasStep)));
+  // A drift (ten times the example's 0.01 rad/s^2) is no step.
+  Stream drift(8.0);
+  drift.each(4.0, 8.0, [&](ImuSample& x) { x.omega_B.x() += 0.1 * (ns_to_s(x.t_ns - kT0) - 4.0); });
+  CHECK(std::isnan(run_imu(drift.s, 8.0).first(kGyro, FaultKind::kImuBiasStep)));
 }
 
 TEST_CASE("monitor: cameras: a random drop, a drop, an occlusion and a freeze on one camera; rest hides a freeze") {
@@ -434,6 +463,48 @@ TEST_CASE("run: an imu_scale x5 burst detected within 200 ms; protected it stays
   CHECK(e_unprot > 5.0);  // the control: without mitigation the burst does the damage
 }
 
+TEST_CASE("run: a 10 ms camera time offset is estimated and named with mitigation on; the clean "
+          "sequence keeps an offset near zero and raises no alarm") {
+  const Sequence seq = test::short_sequence(14.0, 7, 3.0);
+  const faults::FaultPlan plan = faults::parse_fault_plan(Json::parse(R"({"seed": 1, "faults": [
+      {"id": "late", "type": "camera_time_offset", "start": {"frame": 0}, "duration": "end",
+       "offset_s": 0.01}]})"), "plan.json");
+  app::RunOptions opt;
+  opt.frontend = "simulated";
+  opt.init = app::InitMode::kStatic;
+  std::vector<StampedPose> ref;
+  for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
+  auto ate = [&](const app::RunOutput& r) {
+    const metrics::EvalOptions eo;
+    const metrics::Evaluation ev = metrics::evaluate(app::estimate_poses(r.results), ref, eo);
+    return ev.ate.at(0).translation_m.rmse;
+  };
+  app::RunConfig on;
+  on.msckf.resilience.mitigation = true;
+  const app::RunOutput clean = app::run_sequence(seq, on, opt, nullptr, {}, "");
+  const app::RunOutput prot = app::run_sequence(seq, on, opt, &plan, {}, "plan.json");
+  const app::RunOutput unprot = app::run_sequence(seq, app::RunConfig{}, opt, &plan, {}, "plan.json");
+  REQUIRE(!prot.results.empty());
+  // Frames stamped 10 ms late were taken 10 ms before their stamps in IMU time.
+  const vio::FrameHealth& last = prot.results.back().health;
+  MESSAGE("time offset: estimated " << last.td_s * 1e3 << " +- " << last.td_sigma_s * 1e3
+                                    << " ms (truth -10 ms); clean " << clean.results.back().health.td_s * 1e3
+                                    << " ms");
+  CHECK(std::abs(last.td_s + 0.01) < 0.001);
+  CHECK(last.td_sigma_s > 0.0);
+  CHECK(std::abs(clean.results.back().health.td_s) < 0.0005);
+  int named = 0, clean_alarms = 0;
+  for (const auto& f : prot.results)
+    named += f.health.verdicts[0].p >= 0.5 && f.health.verdicts[0].kind == FaultKind::kCameraTimeOffset;
+  for (const auto& f : clean.results)
+    for (int k = 0; k < vio::kNumStreams; ++k) clean_alarms += f.health.verdicts[k].p >= 0.5;
+  CHECK(named > 0);
+  CHECK(clean_alarms == 0);
+  const double e_prot = ate(prot), e_unprot = ate(unprot);
+  MESSAGE("ATE: protected " << e_prot << " m, unprotected " << e_unprot << " m, clean " << ate(clean) << " m");
+  CHECK(e_prot < e_unprot);
+}
+
 namespace {
 
 /// Frame i (50 ms apart) of 40 moving features in each camera, with the frontend's image health
@@ -550,8 +621,10 @@ TEST_CASE("monitor: jittered frame time stamps are camera jitter; regular ones a
     std::normal_distribution<double> n(0.0, 1.0);
     double max_p = 0.0;
     FaultKind kind = FaultKind::kNone;
+    int first = -1;  // first frame at p >= 0.5
     for (int i = 1; i <= 100; ++i) {
-      if (gaps && i % 7 == 0) continue;  // whole frames missing from the sequence
+      // Whole frames missing from the sequence, two of them among the first three spacings.
+      if (gaps && (i % 7 == 0 || i == 2)) continue;
       FrameObservations f;
       f.t_ns = kT0 + i * 50'000'000LL + static_cast<TimeNs>(sigma_s * n(rng) * 1e9);
       m.begin_frame(f.t_ns);
@@ -561,12 +634,17 @@ TEST_CASE("monitor: jittered frame time stamps are camera jitter; regular ones a
         max_p = m.verdicts()[0].p;
         kind = m.verdicts()[0].kind;
       }
+      if (first < 0 && m.verdicts()[0].p >= 0.5) first = i;
     }
-    return std::make_pair(max_p, kind);
+    return std::make_tuple(max_p, kind, first);
   };
-  CHECK(run(0.0, false).first < 0.5);
-  CHECK(run(0.0, true).first < 0.5);
-  const auto j = run(0.002, false);
-  CHECK(j.first >= 0.5);
-  CHECK(j.second == FaultKind::kCameraJitter);
+  CHECK(std::get<0>(run(0.0, false)) < 0.5);
+  CHECK(std::get<0>(run(0.0, true)) < 0.5);
+  const auto [p, kind, first] = run(0.002, false);
+  CHECK(p >= 0.5);
+  CHECK(kind == FaultKind::kCameraJitter);
+  // Jitter of 2 ms from the first frame (i = 1): named within 200 ms of it (four spacings).
+  MESSAGE("2 ms jitter named " << (first - 1) * 50 << " ms after the first frame");
+  CHECK(first >= 1);
+  CHECK((first - 1) * 50 <= 200);
 }

@@ -48,6 +48,12 @@ std::vector<std::string> MsckfConfig::validate() const {
   pos(fallback_gyro_sigma, "fallback_gyro_sigma");
   pos(max_imu_abs_gyro, "max_imu_abs_gyro");
   pos(max_imu_abs_accel, "max_imu_abs_accel");
+  if (!(std::abs(time_offset_s) <= 1.0)) e.push_back("time_offset_s must be in [-1, 1] s");
+  pos(time_offset_sigma_s, "time_offset_sigma_s");
+  if (!(max_time_offset_s > 0.0 && max_time_offset_s <= 0.5))
+    e.push_back("max_time_offset_s must be in (0, 0.5] s");
+  if (!(time_offset_min_rate_rad_s >= 0.0)) e.push_back("time_offset_min_rate_rad_s must be >= 0");
+  if (!(time_offset_min_speed_m_s >= 0.0)) e.push_back("time_offset_min_speed_m_s must be >= 0");
   pos(static_window_s, "static_window_s");
   if (!(static_init_timeout_s >= 0.0 && std::isfinite(static_init_timeout_s)))
     e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
@@ -106,6 +112,12 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   r.get("fallback_gyro_sigma", c.fallback_gyro_sigma);
   r.get("max_imu_abs_gyro", c.max_imu_abs_gyro);
   r.get("max_imu_abs_accel", c.max_imu_abs_accel);
+  r.get("time_offset_s", c.time_offset_s);
+  r.get("estimate_time_offset", c.estimate_time_offset);
+  r.get("time_offset_sigma_s", c.time_offset_sigma_s);
+  r.get("max_time_offset_s", c.max_time_offset_s);
+  r.get("time_offset_min_rate_rad_s", c.time_offset_min_rate_rad_s);
+  r.get("time_offset_min_speed_m_s", c.time_offset_min_speed_m_s);
   r.get("static_window_s", c.static_window_s);
   r.get("static_init_timeout_s", c.static_init_timeout_s);
   r.get("static_rest_multiple", c.static_rest_multiple);
@@ -167,6 +179,12 @@ Json to_json(const MsckfConfig& c) {
   j["fallback_gyro_sigma"] = c.fallback_gyro_sigma;
   j["max_imu_abs_gyro"] = c.max_imu_abs_gyro;
   j["max_imu_abs_accel"] = c.max_imu_abs_accel;
+  j["time_offset_s"] = c.time_offset_s;
+  j["estimate_time_offset"] = c.estimate_time_offset;
+  j["time_offset_sigma_s"] = c.time_offset_sigma_s;
+  j["max_time_offset_s"] = c.max_time_offset_s;
+  j["time_offset_min_rate_rad_s"] = c.time_offset_min_rate_rad_s;
+  j["time_offset_min_speed_m_s"] = c.time_offset_min_speed_m_s;
   j["static_window_s"] = c.static_window_s;
   j["static_init_timeout_s"] = c.static_init_timeout_s;
   j["init_policy"] = c.init_policy;

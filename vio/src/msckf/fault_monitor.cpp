@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+
+#include <Eigen/QR>
 #include <vector>
 
 namespace vifault::vio {
@@ -16,6 +18,8 @@ double ramp(double value, double base, double alarm) {
   if (!(value > base) || !(alarm > base)) return 0.0;
   return std::min(1.0, 0.5 * (value - base) / (alarm - base));
 }
+
+bool is_bias(FaultKind k) { return k == FaultKind::kImuBiasDrift || k == FaultKind::kImuBiasStep; }
 
 double median_of(std::vector<double>& v) {
   if (v.empty()) return 0.0;
@@ -33,6 +37,54 @@ FaultMonitor::FaultMonitor(const ResilienceConfig& cfg, const ImuCalib& imu,
   gyro_.sigma = std::max(imu.noise.gyro_noise_density * imu_noise_scale * r, 1e-6);
   accel_.sigma = std::max(imu.noise.accel_noise_density * imu_noise_scale * r, 1e-5);
   noise_n_ = static_cast<std::size_t>(std::max(8.0, std::round(cfg.noise_window_s * imu.rate_hz)));
+  // Step: x = a + b t + c t^2 + s H(t) over the window (t centred, H = 1 on its second half);
+  // s is the weights' dot product with the samples, with std sigma |w| for white noise.
+  const int n = 2 * std::max(2, static_cast<int>(std::round(cfg.step_half_window_s * imu.rate_hz)));
+  Eigen::MatrixXd A(n, 4);
+  for (int i = 0; i < n; ++i) {
+    const double t = (i - 0.5 * (n - 1)) / n;
+    A.row(i) << 1.0, t, t * t, i >= n / 2 ? 1.0 : 0.0;
+  }
+  const Eigen::MatrixXd pinv = (A.transpose() * A).ldlt().solve(A.transpose());
+  step_w_ = pinv.row(3).transpose();
+  step_w_norm_ = step_w_.norm();
+  // An orthonormal basis of the model: the fit's residual is |x|^2 - |Q^T x|^2.
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+  step_q_ = qr.householderQ() * Eigen::MatrixXd::Identity(n, 4);
+}
+
+void FaultMonitor::push_step(Sensor& s, const Vec3& x, TimeNs t_ns) {
+  const auto n = static_cast<std::size_t>(step_w_.size());
+  s.recent.push_back(x);
+  if (s.recent.size() > n) s.recent.pop_front();
+  if (s.recent.size() < n) return;
+  // Per axis the step against its noise std: the model's white noise or, where the motion is
+  // not a quadratic over the window (a fast turn), the fit's residual std if larger.
+  Eigen::Matrix<double, Eigen::Dynamic, 3> X(static_cast<Eigen::Index>(n), 3);
+  for (std::size_t i = 0; i < n; ++i) X.row(static_cast<Eigen::Index>(i)) = s.recent[i].transpose();
+  const Vec3 step = X.transpose() * step_w_;
+  const Eigen::Matrix<double, 4, 3> c = step_q_.transpose() * X;
+  const double dof = static_cast<double>(n) - 4.0;
+  double z = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double res2 = std::max(0.0, X.col(k).squaredNorm() - c.col(k).squaredNorm()) / dof;
+    z = std::max(z, std::abs(step[k]) / (std::max(std::sqrt(res2), s.sigma) * step_w_norm_));
+  }
+  // The window slides over a step for several samples: keep the best fit of this one.
+  if (z >= cfg_.step_alarm_z &&
+      (!s.have_step || ns_to_s(t_ns - s.step_t_ns) > 2.0 * cfg_.step_half_window_s || z > s.step_z)) {
+    s.step_t_ns = t_ns;
+    s.step_z = z;
+    s.step_size = step;
+    s.have_step = true;
+    s.step_new = true;
+  }
+}
+
+FaultKind FaultMonitor::bias_kind(const Sensor& s, TimeNs t_ns) const {
+  return s.step_episode || (s.have_step && ns_to_s(t_ns - s.step_t_ns) <= cfg_.step_memory_s)
+             ? FaultKind::kImuBiasStep
+             : FaultKind::kImuBiasDrift;
 }
 
 void FaultMonitor::push_noise(Sensor& s, const Vec3& x) {
@@ -88,6 +140,10 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
   if (have_t_) {
     const double dt = ns_to_s(smp.t_ns - last_t_);
     max_spacing_s_ = std::max(max_spacing_s_, dt);
+    if (dt > 1.5 * period_s_) {  // the step fit needs evenly spaced samples
+      gyro_.recent.clear();
+      accel_.recent.clear();
+    }
     if (std::abs(dt - period_s_) > cfg_.timestamp_tolerance * period_s_) ++n_irregular_;
   }
   last_t_ = smp.t_ns;
@@ -116,6 +172,8 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
       gain = gain_sum_ / gain_n_;
       ++n_gain_;
       gain_in_frame_ = true;
+      gyro_.recent.clear();  // (the step fit sees raw samples only)
+      accel_.recent.clear();
       return SampleUse::kRescale;
     }
   }
@@ -127,10 +185,14 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
   if (keep) {
     push_noise(gyro_, smp.omega_B);
     push_noise(accel_, smp.a_B);
+    push_step(gyro_, smp.omega_B, smp.t_ns);
+    push_step(accel_, smp.a_B, smp.t_ns);
   } else {
-    // The second differences need evenly spaced accepted samples.
+    // The second differences and the step fit need evenly spaced accepted samples.
     gyro_.ok.clear();
     accel_.ok.clear();
+    gyro_.recent.clear();
+    accel_.recent.clear();
   }
   return keep ? SampleUse::kKeep : SampleUse::kDrop;
 }
@@ -176,6 +238,10 @@ void FaultMonitor::begin_frame(TimeNs t_ns) {
                         ? std::sqrt(s.d2_sum / s.d2.size() / (6.0 * s.sigma * s.sigma))
                         : 1.0;
     set(k, ramp(s.noise_ratio, 1.0, cfg_.noise_alarm_ratio), FaultKind::kImuNoise, inst);
+    // A step in the samples (p = 0.5 at step_alarm_z; clean head motion stays below 7.3).
+    if (s.step_new)
+      set(k, ramp(s.step_z, 0.5 * cfg_.step_alarm_z, cfg_.step_alarm_z), FaultKind::kImuBiasStep, inst);
+    s.step_new = false;
     s.n_frozen = s.n_clipped = s.n_implausible = s.n_spike = 0;
   }
   n_samples_ = n_irregular_ = 0;
@@ -239,10 +305,12 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
       z_a = pv > 0.0 ? sdv.squaredNorm() / pv : 0.0;
     }
   }
-  double p_g = gyro_rate_err_.norm() >= cfg_.gyro_bias_floor ? ramp(z_g, 1.0, cfg_.bias_alarm_z) : 0.0;
+  const double p_g =
+      gyro_rate_err_.norm() >= cfg_.gyro_bias_floor ? ramp(z_g, 1.0, cfg_.bias_alarm_z) : 0.0;
   const double p_a =
       accel_err_.norm() >= cfg_.accel_bias_floor ? ramp(z_a, 1.0, cfg_.bias_alarm_z) : 0.0;
-  if (init_drift_.norm() > 0.0) p_g = 1.0;  // drift seen at rest: known from the start
+  // A drift seen at rest is known from the start.
+  if (init_drift_.norm() > 0.0) set(kGyro, 1.0, FaultKind::kImuBiasDrift, inst);
   // Consistency: the gates' verdict on the propagation.
   gate_p_ = 0.0;
   if (initialized) {
@@ -254,10 +322,11 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
       g += b;
     }
     if (u + g >= 10) gate_p_ = ramp(static_cast<double>(g) / (u + g), 0.1, cfg_.gate_alarm_fraction);
-    p_g = std::max(p_g, gate_p_);
+    set(kGyro, gate_p_, bias_kind(gyro_, f.t_ns), inst);
   }
-  set(kGyro, p_g, FaultKind::kImuBiasDrift, inst);
-  set(kAccel, p_a, FaultKind::kImuBiasDrift, inst);
+  // The corrections name a bias change; a step in the samples before says which.
+  set(kGyro, p_g, bias_kind(gyro_, f.t_ns), inst);
+  set(kAccel, p_a, bias_kind(accel_, f.t_ns), inst);
 
   // Cameras: observation counts against their running level, and motion of the tracks.
   std::array<int, 2> n{0, 0};
@@ -358,18 +427,36 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
   if (have_frame_ && f.t_ns > last_frame_t_) {
     frame_dt_.push_back(ns_to_s(f.t_ns - last_frame_t_));
     if (frame_dt_.size() > 20) frame_dt_.pop_front();
-    if (frame_dt_.size() >= 10) {
+    // Judged from the third spacing: the share of irregular spacings among at least ten, and
+    // their median deviation from the median spacing (jitter on every frame is named within a
+    // few frames; one late frame, such as a time offset's onset, moves neither much).
+    if (frame_dt_.size() >= 3) {
       std::vector<double> d(frame_dt_.begin(), frame_dt_.end());
       const double med = median_of(d);
       int off = 0;
+      std::vector<double> dev;
       // Spacings of 1.5 periods and more are frames missing from the sequence, not jitter.
-      for (const double x : frame_dt_)
-        if (std::abs(x - med) > cfg_.frame_time_tolerance_s && x < 1.5 * med) ++off;
-      const double frac = static_cast<double>(off) / frame_dt_.size();
-      const double p = ramp(frac, 0.0, cfg_.jitter_alarm_fraction + 0.2);
+      for (const double x : frame_dt_) {
+        if (x >= 1.5 * med) continue;
+        dev.push_back(std::abs(x - med));
+        if (dev.back() > cfg_.frame_time_tolerance_s) ++off;
+      }
+      const double frac =
+          static_cast<double>(off) / static_cast<double>(std::max<std::size_t>(frame_dt_.size(), 10));
+      const double mad = dev.size() >= 3 ? median_of(dev) : 0.0;
+      const double p = std::max(ramp(frac, 0.0, cfg_.jitter_alarm_fraction + 0.2),
+                                ramp(mad, 0.5 * cfg_.frame_time_tolerance_s, cfg_.frame_time_tolerance_s));
       set(0, p, FaultKind::kCameraJitter, inst);
       set(1, p, FaultKind::kCameraJitter, inst);
     }
+  }
+
+  // Time offset (estimated by the filter): the cameras' frames are not of the time their stamps
+  // say, once the estimate is off its configured value by more than three sigma.
+  if (td_sigma_s_ > 0.0 && std::abs(dtd_s_) > 3.0 * td_sigma_s_) {
+    const double p = ramp(std::abs(dtd_s_), 0.5 * cfg_.time_offset_alarm_s, cfg_.time_offset_alarm_s);
+    set(0, p, FaultKind::kCameraTimeOffset, inst);
+    set(1, p, FaultKind::kCameraTimeOffset, inst);
   }
 
   // Smoothing: a verdict decays unless renewed; the kind follows the stronger evidence.
@@ -383,20 +470,34 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     if (v_[k].p < 1e-3) v_[k] = StreamVerdict{};
   }
   camera_suspect_ = v_[0].p >= 0.5 || v_[1].p >= 0.5;
+  // A bias alarm named a step: the step's size is the bias change; its variance is added once
+  // (mitigation), and the alarm keeps the name until it closes.
+  for (int k : {kGyro, kAccel}) {
+    Sensor& s = k == kGyro ? gyro_ : accel_;
+    const StreamVerdict& v = v_[static_cast<std::size_t>(k)];
+    s.step_var = 0.0;
+    if (v.p >= 0.5 && v.kind == FaultKind::kImuBiasStep) {
+      if (!s.step_episode) s.step_var = s.step_size.cwiseAbs2().maxCoeff();
+      s.step_episode = true;
+    } else if (v.p < 0.5 && s.step_episode) {
+      s.step_episode = false;
+      s.have_step = false;
+    }
+  }
   last_frame_t_ = f.t_ns;
   have_frame_ = true;
 }
 
 double FaultMonitor::gyro_bias_variance(double dt_s) const {
   // Only once detected (p >= 0.5): a clean run's corrections leave the filter as it is.
-  const double p = v_[kGyro].kind == FaultKind::kImuBiasDrift && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
+  const double p = is_bias(v_[kGyro].kind) && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
   // While a camera is suspect, the visual corrections that measured the rate are suspect too
   // (a jittered or late camera looks like a moving bias): only a drift seen at rest counts.
   const double rate =
       camera_suspect_ ? init_drift_.norm() : std::max(gyro_rate_err_.norm(), init_drift_.norm());
   const double s = cfg_.bias_inflation_gain * rate * p;
   const double gs = gate_p_ >= 0.5 && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
-  return s * s * dt_s + gs * gs;
+  return s * s * dt_s + gs * gs + gyro_.step_var;
 }
 
 double FaultMonitor::orientation_variance() const {
@@ -406,10 +507,10 @@ double FaultMonitor::orientation_variance() const {
 }
 
 double FaultMonitor::accel_bias_variance(double dt_s) const {
-  if (camera_suspect_) return 0.0;  // as for the gyro
-  const double p = v_[kAccel].kind == FaultKind::kImuBiasDrift && v_[kAccel].p >= 0.5 ? v_[kAccel].p : 0.0;
+  if (camera_suspect_) return accel_.step_var;  // as for the gyro (a step is seen in the samples)
+  const double p = is_bias(v_[kAccel].kind) && v_[kAccel].p >= 0.5 ? v_[kAccel].p : 0.0;
   const double s = cfg_.bias_inflation_gain * accel_err_.norm() * p;
-  return s * s * dt_s;
+  return s * s * dt_s + accel_.step_var;
 }
 
 }  // namespace vifault::vio

@@ -5,6 +5,8 @@
 #include <deque>
 #include <unordered_map>
 
+#include <Eigen/Core>
+
 #include "vifault/core/imu.hpp"
 #include "vifault/core/measurements.hpp"
 #include "vifault/vio/frontend.hpp"
@@ -39,6 +41,12 @@ class FaultMonitor {
                  const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu,
                  double dP_theta = 0.0, double dP_v = 0.0, const FrontendStats* images = nullptr,
                  int n_used = 0, int n_gated = 0);
+  /// The filter's time offset estimate against its configured value and its sigma (sigma 0:
+  /// not estimated), for the next end_frame().
+  void set_time_offset(double dtd_s, double sigma_s) {
+    dtd_s_ = dtd_s;
+    td_sigma_s_ = sigma_s;
+  }
   /// Extra variances for the gyro / accel bias blocks at this frame (mitigation).
   double gyro_bias_variance(double dt_s) const;
   double accel_bias_variance(double dt_s) const;
@@ -63,6 +71,15 @@ class FaultMonitor {
     // Counts since the previous frame.
     int n_implausible = 0, n_spike = 0, n_frozen = 0, n_clipped = 0;
     double noise_ratio = 1.0;
+    // Step: the last accepted samples (evenly spaced) and the last step found in them.
+    std::deque<Vec3> recent;
+    TimeNs step_t_ns = 0;
+    bool have_step = false;
+    bool step_new = false;      ///< found since the previous frame
+    double step_z = 0.0;
+    Vec3 step_size = Vec3::Zero();
+    bool step_episode = false;  ///< the open bias alarm is this step's
+    double step_var = 0.0;      ///< bias variance to add at this frame (mitigation, once)
   };
   struct Correction {
     Vec3 dtheta, dv;
@@ -71,6 +88,9 @@ class FaultMonitor {
   void judge_sensor(Sensor& s, const Vec3& x, bool implausible, double spike_thr,
                     double clip_min, bool& drop);
   void push_noise(Sensor& s, const Vec3& x);
+  void push_step(Sensor& s, const Vec3& x, TimeNs t_ns);
+  /// The bias kind of a sensor at t_ns: a step if one was found in its samples lately.
+  FaultKind bias_kind(const Sensor& s, TimeNs t_ns) const;
   void set(int stream, double p, FaultKind kind, Verdicts& inst) const;
 
   ResilienceConfig cfg_;
@@ -83,6 +103,9 @@ class FaultMonitor {
   TimeNs last_frame_t_ = 0;
   bool have_frame_ = false;
   std::size_t noise_n_;
+  Eigen::VectorXd step_w_;  ///< least-squares weights of the step in a window (push_step)
+  double step_w_norm_ = 0.0;
+  Eigen::Matrix<double, Eigen::Dynamic, 4> step_q_;  ///< orthonormal basis of the model
   std::deque<Correction> corr_;
   Vec3 gyro_rate_err_ = Vec3::Zero(), accel_err_ = Vec3::Zero();
   Vec3 init_drift_ = Vec3::Zero();
@@ -101,6 +124,7 @@ class FaultMonitor {
   std::array<double, 2> sharp_level_{0.0, 0.0};    ///< running sharpness (images)
   std::array<int, 2> drop_run_{0, 0};  ///< consecutive frames without observations
   std::deque<double> frame_dt_;        ///< spacings of the last frames [s]
+  double dtd_s_ = 0.0, td_sigma_s_ = 0.0;  ///< time offset estimate (set_time_offset)
   bool camera_suspect_ = false;        ///< a camera verdict at p >= 0.5 (this frame)
   std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
   Verdicts imu_inst_{};

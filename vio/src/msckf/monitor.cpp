@@ -40,6 +40,10 @@ void for_each_number(C& c, F f) {
   f(c.smooth_cells_alarm, "smooth_cells_alarm");
   f(c.freeze_max_motion_px, "freeze_max_motion_px");
   f(c.freeze_min_motion_px, "freeze_min_motion_px");
+  f(c.time_offset_alarm_s, "time_offset_alarm_s");
+  f(c.step_half_window_s, "step_half_window_s");
+  f(c.step_alarm_z, "step_alarm_z");
+  f(c.step_memory_s, "step_memory_s");
   f(c.decay, "decay");
 }
 
@@ -71,6 +75,7 @@ ResilienceConfig parse_resilience_config(const Json& j, const std::string& sourc
   ResilienceConfig c;
   JsonReader r(j, source, "resilience");
   r.get("mitigation", c.mitigation);
+  r.get("estimate_time_offset", c.estimate_time_offset);
   r.get_in("gate_window", c.gate_window, 2, 200);
   for_each_number(c, [&](double& v, const char* k) { r.get(k, v); });
   r.finish();
@@ -87,6 +92,7 @@ ResilienceConfig parse_resilience_config(const Json& j, const std::string& sourc
 Json to_json(const ResilienceConfig& c) {
   Json j;
   j["mitigation"] = c.mitigation;
+  j["estimate_time_offset"] = c.estimate_time_offset;
   j["gate_window"] = c.gate_window;
   for_each_number(c, [&](double v, const char* k) { j[k] = v; });
   return j;
@@ -118,6 +124,8 @@ const char* fault_kind_name(FaultKind k) {
     case FaultKind::kCameraDesync: return "camera_desync";
     case FaultKind::kCameraJitter: return "camera_jitter";
     case FaultKind::kCameraBlur: return "camera_blur";
+    case FaultKind::kCameraTimeOffset: return "camera_time_offset";
+    case FaultKind::kImuBiasStep: return "imu_bias_step";
   }
   return "unknown";
 }
@@ -134,7 +142,7 @@ std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Ve
   // Each interval is named by its dominant kind: the kind whose verdicts sum to the most p over
   // the interval's frames (the first such on a tie). A fault whose first frame looks like
   // another (a desync's first late frame is a repeated one) is named by what follows.
-  constexpr std::size_t kKinds = static_cast<std::size_t>(FaultKind::kCameraBlur) + 1;  // the last
+  constexpr std::size_t kKinds = static_cast<std::size_t>(FaultKind::kImuBiasStep) + 1;  // the last
   std::array<std::vector<FaultKind>, kNumStreams> interval_kind;
   for (int s = 0; s < kNumStreams; ++s) {
     std::array<double, kKinds> sum{};

@@ -35,8 +35,12 @@ Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib&
       slam_updater_(std::make_unique<UpdaterSlam>(cfg, *rig_)),
       msckf_updater_(std::make_unique<UpdaterMsckf>(cfg, *rig_)),
       monitor_(std::make_unique<FaultMonitor>(cfg.resilience, imu, cfg.imu_noise_scale)),
-      init_window_(std::make_unique<InitWindow>()) {
+      init_window_(std::make_unique<InitWindow>()),
+      estimate_td_(cfg.estimate_time_offset ||
+                   (cfg.resilience.mitigation && cfg.resilience.estimate_time_offset)) {
   reset_state(s_, ImuState(), initial_covariance(cfg_.init_sigma));
+  set_time_offset(s_, cfg_.time_offset_s,
+                  estimate_td_ ? cfg_.time_offset_sigma_s * cfg_.time_offset_sigma_s : 0.0);
 }
 
 Msckf::~Msckf() = default;
@@ -90,7 +94,7 @@ bool Msckf::try_initialize(const FrameObservations& f, FrameHealth& h) {
     x.q_W_B = (dq * x.q_W_B).normalized();
     x.v_W_B = dq * x.v_W_B;
     x.p_W_B = lost.p_W_B + dq * (x.p_W_B + init_gap_W_);
-    const Mat15 P = s_.P.topLeftCorner<kImuDim, kImuDim>();
+    const Mat15 P = s_.P.topLeftCorner<kNavDim, kNavDim>();
     reset_state(s_, x, P);
     h.flags |= kFlagReinitialized;
   }
@@ -228,7 +232,31 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
   }
   if (valid.empty()) return false;
 
-  augment_clone(s_);
+  // How the clone moves with the time offset: [R w; v] at the state time. Coupled only while
+  // the motion makes the offset observable and the IMU is not suspect: at rest any error of the
+  // propagation (a bias drifting from the start) would be explained by a large offset, and a
+  // faulty IMU's errors would be read as one.
+  Eigen::Matrix<double, 6, 1> J_td = Eigen::Matrix<double, 6, 1>::Zero();
+  if (estimate_td_ && !propagator_->samples().empty()) {
+    const Vec3 w = propagator_->samples().front().omega_B - s_.imu.bg;
+    const auto& v = monitor_->verdicts();
+    const bool imu_ok = v[static_cast<int>(Stream::kGyro)].p < 0.5 &&
+                        v[static_cast<int>(Stream::kAccel)].p < 0.5 &&
+                        !(h.flags & (kFlagImuGap | kFlagImuSuspect | kFlagNoImu));
+    // Frame stamps that jitter, or a right camera not of the left one's time, are no constant
+    // offset either.
+    bool stamps_ok = true;
+    for (int c = 0; c < 2; ++c)
+      stamps_ok = stamps_ok && !(v[static_cast<std::size_t>(c)].p >= 0.5 &&
+                                 (v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraJitter ||
+                                  v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraDesync));
+    if (imu_ok && stamps_ok && (w.norm() >= cfg_.time_offset_min_rate_rad_s ||
+                   s_.imu.v_W_B.norm() >= cfg_.time_offset_min_speed_m_s)) {
+      J_td.head<3>() = s_.imu.q_W_B * w;
+      J_td.tail<3>() = s_.imu.v_W_B;
+    }
+  }
+  augment_clone(s_, f.t_ns, J_td);
   // One observation per (id, camera): a landmark's go to the SLAM update, the rest extend the
   // tracks.
   std::vector<std::vector<SlamObs>> slam_obs(s_.landmarks.size());
@@ -268,6 +296,11 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
 
 void Msckf::guard(FrameHealth& h) {
   if (restore_if_not_finite(s_, before_)) h.flags |= kFlagUpdateReverted;
+  // The time offset stays within its bound (a correction beyond it is not believed).
+  if (estimate_td_ && !(std::abs(s_.td_s - cfg_.time_offset_s) <= cfg_.max_time_offset_s))
+    s_.td_s = std::clamp(std::isfinite(s_.td_s) ? s_.td_s : cfg_.time_offset_s,
+                         cfg_.time_offset_s - cfg_.max_time_offset_s,
+                         cfg_.time_offset_s + cfg_.max_time_offset_s);
   if (condition_covariance(s_.P)) h.flags |= kFlagCovarianceFixed;
   const double ps = std::sqrt(std::max(0.0, s_.P.block<3, 3>(3, 3).trace()));
   h.pos_sigma_m = ps;
@@ -279,10 +312,13 @@ FrameResult Msckf::make_result(const FrameHealth& h) const {
   r.t_ns = h.t_ns;
   r.initialized = initialized_;
   r.state = s_.imu;
-  r.P_diag = s_.P.diagonal().head<kImuDim>();
+  r.P_diag = s_.P.diagonal().head<kNavDim>();
+
   r.P_pose = s_.P.topLeftCorner<6, 6>();
   r.health = h;
   r.health.verdicts = monitor_->verdicts();
+  r.health.td_s = s_.td_s;
+  r.health.td_sigma_s = std::sqrt(std::max(0.0, s_.P(kTimeOffsetIndex, kTimeOffsetIndex)));
   r.health.n_tracks = static_cast<int>(tracks_->size());
   return r;
 }
@@ -295,7 +331,8 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   h.flags = pending_flags_;
   pending_flags_ = 0;
   h.n_obs = static_cast<int>(f.obs.size());
-  if ((have_frame_ && f.t_ns <= last_frame_t_ns_) || (initialized_ && f.t_ns < s_.imu.t_ns)) {
+  if ((have_frame_ && f.t_ns <= last_frame_t_ns_) ||
+      (initialized_ && f.t_ns + s_to_ns(s_.td_s) < s_.imu.t_ns)) {
     h.flags |= kFlagFrameOutOfOrder;
     h.mode = Mode::kRejected;
     return make_result(h);
@@ -316,7 +353,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   }
   save_state(s_, before_);
   const Mat3 R_prev = s_.imu.q_W_B.toRotationMatrix();
-  propagator_->propagate(s_, f.t_ns, h);
+  propagator_->propagate(s_, f.t_ns + s_to_ns(s_.td_s), h);
   monitor_->frame_propagated();
   h.mode = (h.flags & kFlagImuGap) ? Mode::kImuFallback : Mode::kImuOnly;
   const Mat3 R_prop = s_.imu.q_W_B.toRotationMatrix();
@@ -333,6 +370,9 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   const double expected_px =
       so3_log(R_prev.transpose() * R_prop).norm() * rig_->cam[0].model.intrinsics()[0];
   const bool clean_imu = !(h.flags & (kFlagImuGap | kFlagImuSuspect | kFlagNoImu));
+  if (estimate_td_)
+    monitor_->set_time_offset(s_.td_s - cfg_.time_offset_s,
+                              std::sqrt(std::max(0.0, s_.P(kTimeOffsetIndex, kTimeOffsetIndex))));
   monitor_->end_frame(f, true, dtheta_B, dv_B, dt_s, expected_px,
                       clean_imu && h.mode == Mode::kVisualInertial,
                       P_theta - s_.P.block<3, 3>(0, 0).trace(), P_v - s_.P.block<3, 3>(6, 6).trace(),

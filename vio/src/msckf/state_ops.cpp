@@ -26,23 +26,34 @@ void retract_pose(Quat& q_W_B, Vec3& p_W_B, const Vec3& dtheta, const Vec3& dp) 
 }  // namespace
 
 void reset_state(FilterState& s, const ImuState& x0, const Mat15& P0) {
+  const double td = s.td_s;
+  const double var_td = s.P.rows() >= kImuDim ? s.P(kTimeOffsetIndex, kTimeOffsetIndex) : 0.0;
   s = FilterState();
   s.imu = x0;
   s.imu.q_W_B.normalize();
   s.q_fej = s.imu.q_W_B;
   s.p_fej = s.imu.p_W_B;
   s.v_fej = s.imu.v_W_B;
-  s.P = P0;
+  s.P = Eigen::MatrixXd::Zero(kImuDim, kImuDim);
+  s.P.topLeftCorner<kNavDim, kNavDim>() = P0;
+  set_time_offset(s, td, var_td);
+}
+
+void set_time_offset(FilterState& s, double td_s, double var) {
+  s.td_s = td_s;
+  s.P.row(kTimeOffsetIndex).setZero();
+  s.P.col(kTimeOffsetIndex).setZero();
+  s.P(kTimeOffsetIndex, kTimeOffsetIndex) = var;
 }
 
 void propagate_covariance(FilterState& s, const Mat15& Phi_tot, const Mat15& Q_tot) {
   Eigen::MatrixXd& P = s.P;
-  const Eigen::Index n = P.rows(), nc = n - kImuDim;
-  P.topLeftCorner<kImuDim, kImuDim>() =
-      Phi_tot * P.topLeftCorner<kImuDim, kImuDim>() * Phi_tot.transpose() + Q_tot;
+  const Eigen::Index n = P.rows(), nc = n - kNavDim;
+  P.topLeftCorner<kNavDim, kNavDim>() =
+      Phi_tot * P.topLeftCorner<kNavDim, kNavDim>() * Phi_tot.transpose() + Q_tot;
   if (nc > 0) {
-    P.topRightCorner(kImuDim, nc) = (Phi_tot * P.topRightCorner(kImuDim, nc)).eval();
-    P.bottomLeftCorner(nc, kImuDim) = P.topRightCorner(kImuDim, nc).transpose();
+    P.topRightCorner(kNavDim, nc) = (Phi_tot * P.topRightCorner(kNavDim, nc)).eval();
+    P.bottomLeftCorner(nc, kNavDim) = P.topRightCorner(kNavDim, nc).transpose();
   }
 }
 
@@ -55,18 +66,24 @@ void inflate_bias(FilterState& s, double var_bg, double var_ba, double var_theta
     s.P.diagonal().segment<3>(12).array() += var_ba;
 }
 
-void augment_clone(FilterState& s) {
+void augment_clone(FilterState& s, TimeNs t_frame_ns, const Eigen::Matrix<double, 6, 1>& J_td) {
   Clone c;
-  c.t_ns = s.imu.t_ns;
+  c.t_ns = t_frame_ns;
   c.q_W_B = c.q_fej = s.imu.q_W_B;
   c.p_W_B = c.p_fej = s.imu.p_W_B;
   Eigen::MatrixXd& P = s.P;
   const Eigen::Index n = P.rows();
   Eigen::MatrixXd Q(n + kCloneDim, n + kCloneDim);
   Q.topLeftCorner(n, n) = P;
-  Q.bottomLeftCorner(kCloneDim, n) = P.topRows(kCloneDim);
-  Q.topRightCorner(n, kCloneDim) = P.leftCols(kCloneDim);
-  Q.bottomRightCorner<kCloneDim, kCloneDim>() = P.topLeftCorner<kCloneDim, kCloneDim>();
+  // Rows of the clone: [I_6 0 ... J_td ...] times the state's error.
+  Eigen::MatrixXd rows = P.topRows(kCloneDim);
+  const bool coupled = !J_td.isZero(0.0);
+  if (coupled) rows.noalias() += J_td * P.row(kTimeOffsetIndex);
+  Q.bottomLeftCorner(kCloneDim, n) = rows;
+  Q.topRightCorner(n, kCloneDim) = rows.transpose();
+  Eigen::Matrix<double, 6, 6> Pcc = rows.leftCols<kCloneDim>();
+  if (coupled) Pcc.noalias() += rows.col(kTimeOffsetIndex) * J_td.transpose();
+  Q.bottomRightCorner<kCloneDim, kCloneDim>() = 0.5 * (Pcc + Pcc.transpose());
   P.swap(Q);
   s.clones.push_back(c);
 }
@@ -166,7 +183,8 @@ bool update_information(FilterState& s, const std::vector<int>& cols, const Eige
 }
 
 void apply_correction(FilterState& s, const Eigen::VectorXd& dx) {
-  s.imu = imu_boxplus(s.imu, dx.head<kImuDim>());
+  s.imu = imu_boxplus(s.imu, dx.head<kNavDim>());
+  s.td_s += dx(kTimeOffsetIndex);
   for (int j = 0; j < s.n_landmarks(); ++j)
     s.landmarks[static_cast<std::size_t>(j)].p_W += dx.segment<3>(FilterState::landmark_offset(j));
   for (std::size_t i = 0; i < s.clones.size(); ++i) {
@@ -230,7 +248,7 @@ bool condition_covariance(Eigen::MatrixXd& P, double min_var) {
 bool is_finite(const FilterState& s) {
   const ImuState& x = s.imu;
   if (!x.q_W_B.coeffs().allFinite() || !x.p_W_B.allFinite() || !x.v_W_B.allFinite() ||
-      !x.bg.allFinite() || !x.ba.allFinite())
+      !x.bg.allFinite() || !x.ba.allFinite() || !std::isfinite(s.td_s))
     return false;
   for (const Clone& c : s.clones)
     if (!c.q_W_B.coeffs().allFinite() || !c.p_W_B.allFinite()) return false;

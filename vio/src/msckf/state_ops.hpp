@@ -16,16 +16,24 @@
 
 namespace vifault::vio {
 
-/// Starts over from x0 with IMU covariance P0: no landmarks, no clones, first estimates x0.
+/// Starts over from x0 with navigation covariance P0: no landmarks, no clones, first estimates
+/// x0. The time offset keeps its estimate and its variance (a property of the device, not of
+/// the run's start); a state never set has td = 0 with zero variance.
 void reset_state(FilterState& s, const ImuState& x0, const Mat15& P0);
 
-/// P <- Phi P Phi^T + Q on the IMU block and Phi P_I: on its correlations, for the transition
-/// Phi and the process noise Q of a propagation interval.
+/// Sets the time offset and its variance (0: not estimated), uncorrelated with the rest.
+void set_time_offset(FilterState& s, double td_s, double var);
+
+/// P <- Phi P Phi^T + Q on the navigation block and Phi P_N: on its correlations (the time
+/// offset's included), for the transition Phi and the process noise Q of a propagation
+/// interval.
 void propagate_covariance(FilterState& s, const Mat15& Phi, const Mat15& Q);
 
-/// Appends a clone of the current body pose (its first estimate too) to the window; its
-/// covariance copies the pose block [dtheta dp] of the IMU state.
-void augment_clone(FilterState& s);
+/// Appends a clone of the current body pose (its first estimate too), keyed by the frame stamp
+/// t_frame_ns, to the window. Its error is the pose block [dtheta dp] of the IMU state plus
+/// J_td dtd (J_td = [R w; v], how the pose moves with the time offset; zero when td is not
+/// estimated).
+void augment_clone(FilterState& s, TimeNs t_frame_ns, const Eigen::Matrix<double, 6, 1>& J_td);
 
 /// Adds var_bg (var_ba) to the diagonal of the gyro (accel) bias block: extra random walk;
 /// var_theta to the orientation block.

@@ -55,6 +55,20 @@ struct MsckfConfig {
   double max_imu_abs_gyro = 35.0;     ///< samples beyond are rejected [rad/s]
   double max_imu_abs_accel = 160.0;   ///< samples beyond are rejected [m/s^2]
 
+  // Camera-IMU time offset: a frame stamped t_cam was taken at IMU time t_cam + time_offset_s
+  // (both cameras; the stereo pair is taken together). estimate_time_offset adds it to the
+  // state (state.hpp) with the prior sigma time_offset_sigma_s; the estimate stays within
+  // max_time_offset_s of time_offset_s. Off, the configured value is used as known. Mitigation
+  // (resilience.mitigation with resilience.estimate_time_offset) switches it on.
+  double time_offset_s = 0.0;        ///< [s]
+  bool estimate_time_offset = false;
+  double time_offset_sigma_s = 0.005;  ///< [s]
+  double max_time_offset_s = 0.1;     ///< [s]
+  /// A frame's clone informs the offset only when the body turns or moves at least this fast
+  /// (a 1 ms offset then moves the view by about 0.05 px) and no IMU fault is suspected.
+  double time_offset_min_rate_rad_s = 0.1;
+  double time_offset_min_speed_m_s = 0.2;
+
   // Initialization.
   /// Rest-detection window [s]: the filter initializes at the first frame whose preceding
   /// window of IMU samples passes the rest test (static_initialize), so within a window and a

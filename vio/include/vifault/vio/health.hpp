@@ -62,6 +62,8 @@ struct FrameHealth {
   double imu_gap_s = 0.0;          ///< largest IMU spacing in the propagation interval [s]
   double pos_sigma_m = 0.0;        ///< sqrt of the trace of the position covariance [m]
   Verdicts verdicts{};             ///< fault monitors: p and suspected kind per stream
+  double td_s = 0.0;               ///< camera-to-IMU time offset used for the frame [s]
+  double td_sigma_s = 0.0;         ///< its sigma (0: not estimated) [s]
 };
 
 std::string health_csv_header();

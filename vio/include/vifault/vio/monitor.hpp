@@ -23,6 +23,12 @@ namespace vifault::vio {
 struct ResilienceConfig {
   /// Act on the detections (see the header comment). The monitors run either way.
   bool mitigation = false;
+  /// With mitigation: the filter estimates the camera-IMU time offset (MsckfConfig's
+  /// estimate_time_offset), so a late or early camera is followed instead of read as a moving
+  /// bias. An estimate off its configured value by time_offset_alarm_s (and by three sigma)
+  /// is a camera time offset (p = 0.5 there, from 0 at half of it).
+  bool estimate_time_offset = true;
+  double time_offset_alarm_s = 0.003;  ///< [s]
   // IMU plausibility (per sample). Head motion: specific force within g +- this.
   double max_dynamic_accel = 6.0;  ///< | |a| - g | above is implausible [m/s^2]
   double max_gyro_rate = 10.0;     ///< |omega| above is implausible [rad/s]
@@ -63,6 +69,13 @@ struct ResilienceConfig {
   int gate_window = 10;
   double gate_alarm_fraction = 0.5;
   double gate_inflation_sigma = 0.005;  ///< [rad], [rad/s]
+  /// Step: per axis, a quadratic trend plus a step fitted to the accepted samples of
+  /// 2 x step_half_window_s; a step at step_alarm_z times its noise std (white noise of the
+  /// model) marks the sensor, and a bias alarm within step_memory_s after it is named a bias
+  /// step rather than a drift.
+  double step_half_window_s = 0.05;
+  double step_alarm_z = 8.0;
+  double step_memory_s = 3.0;
   /// Mitigation: bias random walk added per frame = (gain x estimated bias rate error)^2 dt.
   double bias_inflation_gain = 3.0;
   /// Camera: a frame with fewer observations of a camera than this fraction of the running
@@ -116,6 +129,8 @@ enum class FaultKind : std::uint8_t {
   kCameraDesync,
   kCameraJitter,
   kCameraBlur,
+  kCameraTimeOffset,
+  kImuBiasStep,
 };
 const char* fault_kind_name(FaultKind k);
 

@@ -31,8 +31,9 @@ struct InitWindow;
 struct FrameResult {
   TimeNs t_ns = 0;
   bool initialized = false;
-  ImuState state;               ///< at t_ns (or the current state if the frame was rejected)
-  Vec15 P_diag = Vec15::Zero(); ///< IMU covariance diagonal
+  ImuState state;               ///< at the frame's IMU time t_ns + time_offset_s (or the
+                                ///< current state if the frame was rejected)
+  Vec15 P_diag = Vec15::Zero(); ///< navigation covariance diagonal
   Mat6 P_pose = Mat6::Zero();   ///< covariance of [dtheta dp]
   FrameHealth health;
   double update_ms = 0.0;       ///< wall time of the update (not part of any output bytes)
@@ -116,6 +117,7 @@ class Msckf {
   };
   std::deque<GateCount> gates_;    ///< the gates' verdicts of the last lost_after_s
   TimeNs s_init_t_ns_ = 0;         ///< time of the last (re-)initialization
+  bool estimate_td_ = false;       ///< the time offset is in the estimated state
   bool recovering_ = false;        ///< lost; the next initialization continues lost_state_
   bool blind_ = false;             ///< vision lost: dead reckoning until features are accepted
   bool vision_seen_ = false;       ///< a frame had features since the (re-)initialization

@@ -4,10 +4,16 @@
 // its size or its covariance.
 //
 // Error state (left / world-frame perturbation): R_W_B = Exp(dtheta) * R_hat, p = p_hat + dp,
-// v = v_hat + dv, bg = bg_hat + dbg, ba = ba_hat + dba, landmark p_W = p_hat + dp_f. Order in
-// the covariance: [dtheta(0..2) dp(3..5) dv(6..8) dbg(9..11) dba(12..14)], then per landmark
-// [dp_f], then per clone [dtheta dp]. The clones come last so that a measurement of the
-// window alone touches a trailing block.
+// v = v_hat + dv, bg = bg_hat + dbg, ba = ba_hat + dba, time offset td = td_hat + dtd, landmark
+// p_W = p_hat + dp_f. Order in the covariance: [dtheta(0..2) dp(3..5) dv(6..8) dbg(9..11)
+// dba(12..14) dtd(15)], then per landmark [dp_f], then per clone [dtheta dp]. The clones come
+// last so that a measurement of the window alone touches a trailing block.
+//
+// The time offset: a frame stamped t_cam was taken at IMU time t_cam + td. The filter
+// propagates to that time and clones the pose there; the clone's dependence on td (its pose
+// moves by [R w, v] dtd) enters the covariance when it is cloned, so the visual updates correct
+// td through the clones (as OpenVINS does). Not estimated, td keeps its value and a zero
+// variance, and the updates leave it alone.
 #include <cstdint>
 #include <vector>
 
@@ -18,7 +24,11 @@
 
 namespace vifault::vio {
 
-inline constexpr int kImuDim = 15;
+/// The navigation error state (pose, velocity, biases): what the IMU propagation moves.
+inline constexpr int kNavDim = 15;
+/// The leading block: navigation and the camera-IMU time offset.
+inline constexpr int kImuDim = kNavDim + 1;
+inline constexpr int kTimeOffsetIndex = kNavDim;
 inline constexpr int kCloneDim = 6;
 inline constexpr int kLandmarkDim = 3;
 using Mat15 = Eigen::Matrix<double, 15, 15>;
@@ -60,9 +70,10 @@ struct FilterState {
   Quat q_fej = Quat::Identity();
   Vec3 p_fej = Vec3::Zero();
   Vec3 v_fej = Vec3::Zero();
+  double td_s = 0.0;  ///< camera-to-IMU time offset: IMU time = frame stamp + td_s [s]
   std::vector<Landmark> landmarks;
   std::vector<Clone> clones;  ///< oldest first
-  Eigen::MatrixXd P;          ///< (15 + 3 * landmarks + 6 * clones) square
+  Eigen::MatrixXd P;          ///< (16 + 3 * landmarks + 6 * clones) square
 
   int n_landmarks() const { return static_cast<int>(landmarks.size()); }
   int dim() const {
