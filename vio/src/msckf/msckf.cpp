@@ -313,7 +313,6 @@ FrameResult Msckf::make_result(const FrameHealth& h) const {
   r.initialized = initialized_;
   r.state = s_.imu;
   r.P_diag = s_.P.diagonal().head<kNavDim>();
-
   r.P_pose = s_.P.topLeftCorner<6, 6>();
   r.health = h;
   r.health.verdicts = monitor_->verdicts();

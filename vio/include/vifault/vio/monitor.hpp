@@ -8,8 +8,9 @@
 // detections.csv. With `mitigation` on, the filter acts on them gradually: implausible,
 // frozen, clipped and spiking IMU samples are left out (the propagator bridges the gap with its
 // constant-velocity fallback), the IMU noise is inflated by the measured noise ratio, the bias
-// covariance is inflated while the vision corrections show the bias moving, and a rest window
-// whose gyro ramps linearly starts the filter with that drift known.
+// covariance is inflated while the vision corrections show the bias moving (once by a step's
+// size when the samples show a step), a rest window whose gyro ramps linearly starts the
+// filter with that drift known, and the camera-IMU time offset is estimated.
 #include <array>
 #include <cstdint>
 #include <string>
