@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/QR>
-#include <vector>
 
 namespace vifault::vio {
 
