@@ -335,6 +335,43 @@ TEST_CASE("monitor: bias: corrections larger and steadier than the filter expect
   CHECK(m.gyro_bias_variance(0.05) > 0.0);
 }
 
+TEST_CASE("monitor: update scores along the time offset beyond their information are an offset") {
+  vio::FaultMonitor m(vio::ResilienceConfig{}, ImuCalib{}, 1.0);
+  Stream st(20.0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  // Each frame's update knows the offset to 1 ms (information 1e6 s^-2); from 12 s the frames
+  // are 2 ms off, so the scores gain a mean of information x 2 ms.
+  const double info = 1e6, td = 0.002;
+  double first = NAN, max_clean = 0.0;
+  std::size_t k = 0;
+  for (int i = 1; i <= 400; ++i) {
+    FrameObservations f;
+    f.t_ns = kT0 + i * 50'000'000LL;
+    const double t = i * 0.05;
+    double g = 1.0;
+    for (; k < st.s.size() && st.s[k].t_ns <= f.t_ns; ++k) REQUIRE(m.on_imu(st.s[k], g) == Use::kKeep);
+    m.begin_frame(f.t_ns);
+    m.frame_propagated();
+    m.set_offset_score(std::sqrt(info) * n(rng) + (t >= 12.0 ? info * td : 0.0), info);
+    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true, 0.0, 0.0, nullptr, 50, 0);
+    const auto& v = m.verdicts()[0];
+    if (t < 12.0) {
+      max_clean = std::max(max_clean, v.p);
+      REQUIRE(!m.time_offset_seen());
+    }
+    if (t >= 12.0 && std::isnan(first) && v.p >= 0.5 && v.kind == FaultKind::kCameraTimeOffset) {
+      first = t;
+      CHECK(m.verdicts()[1].kind == FaultKind::kCameraTimeOffset);  // both cameras named
+    }
+  }
+  CHECK(max_clean < 0.5);
+  REQUIRE(std::isfinite(first));
+  // The 12 s of clean scores before weigh against the new ones (a 5 s window): about 1.5 s.
+  CHECK(first - 12.0 <= 2.0);
+  CHECK(m.time_offset_seen());
+}
+
 TEST_CASE("init: a rest window with a ramping gyro is rest with a drift; a clean one is not") {
   vio::MsckfConfig cfg;
   const ImuCalib calib;
@@ -463,8 +500,8 @@ TEST_CASE("run: an imu_scale x5 burst detected within 200 ms; protected it stays
   CHECK(e_unprot > 5.0);  // the control: without mitigation the burst does the damage
 }
 
-TEST_CASE("run: a 10 ms camera time offset is estimated and named with mitigation on; the clean "
-          "sequence keeps an offset near zero and raises no alarm") {
+TEST_CASE("run: a 10 ms camera time offset is seen, then estimated and named with mitigation on; "
+          "the clean sequence raises no alarm and runs as without mitigation") {
   const Sequence seq = test::short_sequence(14.0, 7, 3.0);
   const faults::FaultPlan plan = faults::parse_fault_plan(Json::parse(R"({"seed": 1, "faults": [
       {"id": "late", "type": "camera_time_offset", "start": {"frame": 0}, "duration": "end",
@@ -484,7 +521,19 @@ TEST_CASE("run: a 10 ms camera time offset is estimated and named with mitigatio
   const app::RunOutput clean = app::run_sequence(seq, on, opt, nullptr, {}, "");
   const app::RunOutput prot = app::run_sequence(seq, on, opt, &plan, {}, "plan.json");
   const app::RunOutput unprot = app::run_sequence(seq, app::RunConfig{}, opt, &plan, {}, "plan.json");
+  const app::RunOutput clean_off = app::run_sequence(seq, app::RunConfig{}, opt, nullptr, {}, "");
   REQUIRE(!prot.results.empty());
+  // Without evidence of an offset the protected filter is the unprotected one, to the bit.
+  REQUIRE(clean.results.size() == clean_off.results.size());
+  int differ = 0;
+  for (std::size_t i = 0; i < clean.results.size(); ++i) {
+    const auto& a = clean.results[i].state;
+    const auto& b = clean_off.results[i].state;
+    differ += !(a.p_W_B == b.p_W_B && a.q_W_B.coeffs() == b.q_W_B.coeffs() && a.v_W_B == b.v_W_B);
+  }
+  CHECK(differ == 0);
+  // Never estimated: the variance stays at the covariance conditioning's floor (1e-14 s^2).
+  CHECK(clean.results.back().health.td_sigma_s <= 1e-6);
   // Frames stamped 10 ms late were taken 10 ms before their stamps in IMU time.
   const vio::FrameHealth& last = prot.results.back().health;
   MESSAGE("time offset: estimated " << last.td_s * 1e3 << " +- " << last.td_sigma_s * 1e3

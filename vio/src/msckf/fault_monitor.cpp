@@ -451,6 +451,29 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     }
   }
 
+  // Time-offset evidence: the score test of the updates along the offset. A consistent
+  // filter's scores sum to zero within their information's square root; frames td off the
+  // IMU's time leave a residual the clones' offset directions explain. Judged on frames
+  // propagated on clean IMU samples with no stream suspect; an IMU verdict forgets what was
+  // gathered (its errors are not an offset's).
+  {
+    const bool imu_ok = clean_imu && inst[kGyro].p < 0.5 && inst[kAccel].p < 0.5 &&
+                        v_[kGyro].p < 0.5 && v_[kAccel].p < 0.5;
+    const bool cams_ok = !camera_suspect_ && inst[0].p < 0.5 && inst[1].p < 0.5;
+    if (!imu_ok) sum_g_ = sum_info_ = 0.0;
+    if (imu_ok && cams_ok && warm && dt_s > 0.0 && score_info_ > 0.0) {
+      const double keep = std::exp(-dt_s / cfg_.time_offset_window_s);
+      sum_g_ = keep * sum_g_ + score_g_;
+      sum_info_ = keep * sum_info_ + score_info_;
+      const double z = sum_g_ / std::sqrt(sum_info_);
+      const double p = ramp(std::abs(z), 0.5 * cfg_.time_offset_alarm_z, cfg_.time_offset_alarm_z);
+      set(0, p, FaultKind::kCameraTimeOffset, inst);
+      set(1, p, FaultKind::kCameraTimeOffset, inst);
+      if (p >= 0.5) td_seen_ = true;
+    }
+    score_g_ = score_info_ = 0.0;
+  }
+
   // Time offset (estimated by the filter): the cameras' frames are not of the time their stamps
   // say, once the estimate is off its configured value by more than three sigma.
   if (td_sigma_s_ > 0.0 && std::abs(dtd_s_) > 3.0 * td_sigma_s_) {

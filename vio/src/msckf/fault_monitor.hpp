@@ -47,6 +47,12 @@ class FaultMonitor {
     dtd_s_ = dtd_s;
     td_sigma_s_ = sigma_s;
   }
+  /// The frame's MSCKF update evidence on the time offset (UpdaterMsckf::OffsetScore), for
+  /// the next end_frame().
+  void set_offset_score(double g, double information) {
+    score_g_ = g;
+    score_info_ = information;
+  }
   /// Extra variances for the gyro / accel bias blocks at this frame (mitigation).
   double gyro_bias_variance(double dt_s) const;
   double accel_bias_variance(double dt_s) const;
@@ -54,6 +60,9 @@ class FaultMonitor {
   double orientation_variance() const;
 
   const Verdicts& verdicts() const { return v_; }
+  /// The time-offset evidence (the corrections' regression on the rate change) reached its
+  /// alarm at some frame so far.
+  bool time_offset_seen() const { return td_seen_; }
   /// A drift of the gyro bias seen during a rest window at initialization [rad/s^2].
   void set_initial_gyro_drift(const Vec3& rate) { init_drift_ = rate; }
 
@@ -125,6 +134,11 @@ class FaultMonitor {
   std::array<int, 2> drop_run_{0, 0};  ///< consecutive frames without observations
   std::deque<double> frame_dt_;        ///< spacings of the last frames [s]
   double dtd_s_ = 0.0, td_sigma_s_ = 0.0;  ///< time offset estimate (set_time_offset)
+  /// Time-offset evidence: the frame's score and information (set_offset_score), their sums
+  /// over the window (exponentially forgotten), and whether the alarm was reached.
+  double score_g_ = 0.0, score_info_ = 0.0;
+  double sum_g_ = 0.0, sum_info_ = 0.0;
+  bool td_seen_ = false;
   bool camera_suspect_ = false;        ///< a camera verdict at p >= 0.5 (this frame)
   std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
   Verdicts imu_inst_{};

@@ -41,6 +41,8 @@ void for_each_number(C& c, F f) {
   f(c.freeze_max_motion_px, "freeze_max_motion_px");
   f(c.freeze_min_motion_px, "freeze_min_motion_px");
   f(c.time_offset_alarm_s, "time_offset_alarm_s");
+  f(c.time_offset_window_s, "time_offset_window_s");
+  f(c.time_offset_alarm_z, "time_offset_alarm_z");
   f(c.step_half_window_s, "step_half_window_s");
   f(c.step_alarm_z, "step_alarm_z");
   f(c.step_memory_s, "step_memory_s");

@@ -36,8 +36,7 @@ Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib&
       msckf_updater_(std::make_unique<UpdaterMsckf>(cfg, *rig_)),
       monitor_(std::make_unique<FaultMonitor>(cfg.resilience, imu, cfg.imu_noise_scale)),
       init_window_(std::make_unique<InitWindow>()),
-      estimate_td_(cfg.estimate_time_offset ||
-                   (cfg.resilience.mitigation && cfg.resilience.estimate_time_offset)) {
+      estimate_td_(cfg.estimate_time_offset) {
   reset_state(s_, ImuState(), initial_covariance(cfg_.init_sigma));
   set_time_offset(s_, cfg_.time_offset_s,
                   estimate_td_ ? cfg_.time_offset_sigma_s * cfg_.time_offset_sigma_s : 0.0);
@@ -237,6 +236,12 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
   // propagation (a bias drifting from the start) would be explained by a large offset, and a
   // faulty IMU's errors would be read as one.
   Eigen::Matrix<double, 6, 1> J_td = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 1> td_dir = Eigen::Matrix<double, 6, 1>::Zero();
+  if (!propagator_->samples().empty()) {
+    const Vec3 w = propagator_->samples().front().omega_B - s_.imu.bg;
+    td_dir.head<3>() = s_.imu.q_W_B * w;
+    td_dir.tail<3>() = s_.imu.v_W_B;
+  }
   if (estimate_td_ && !propagator_->samples().empty()) {
     const Vec3 w = propagator_->samples().front().omega_B - s_.imu.bg;
     const auto& v = monitor_->verdicts();
@@ -251,12 +256,11 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
                                  (v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraJitter ||
                                   v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraDesync));
     if (imu_ok && stamps_ok && (w.norm() >= cfg_.time_offset_min_rate_rad_s ||
-                   s_.imu.v_W_B.norm() >= cfg_.time_offset_min_speed_m_s)) {
-      J_td.head<3>() = s_.imu.q_W_B * w;
-      J_td.tail<3>() = s_.imu.v_W_B;
-    }
+                   s_.imu.v_W_B.norm() >= cfg_.time_offset_min_speed_m_s))
+      J_td = td_dir;
   }
   augment_clone(s_, f.t_ns, J_td);
+  s_.clones.back().td_dir = td_dir;
   // One observation per (id, camera): a landmark's go to the SLAM update, the rest extend the
   // tracks.
   std::vector<std::vector<SlamObs>> slam_obs(s_.landmarks.size());
@@ -369,6 +373,8 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   const double expected_px =
       so3_log(R_prev.transpose() * R_prop).norm() * rig_->cam[0].model.intrinsics()[0];
   const bool clean_imu = !(h.flags & (kFlagImuGap | kFlagImuSuspect | kFlagNoImu));
+  const UpdaterMsckf::OffsetScore& sc = msckf_updater_->offset_score();
+  monitor_->set_offset_score(sc.g, sc.information);
   if (estimate_td_)
     monitor_->set_time_offset(s_.td_s - cfg_.time_offset_s,
                               std::sqrt(std::max(0.0, s_.P(kTimeOffsetIndex, kTimeOffsetIndex))));
@@ -376,6 +382,13 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
                       clean_imu && h.mode == Mode::kVisualInertial,
                       P_theta - s_.P.block<3, 3>(0, 0).trace(), P_v - s_.P.block<3, 3>(6, 6).trace(),
                       images, h.n_used + h.n_slam_used, h.n_gated + h.n_slam_gated);
+  // Mitigation estimates the time offset once the monitors saw evidence of one (from its
+  // configured value and prior on); a clean run keeps the filter as it was.
+  if (mitigate && cfg_.resilience.estimate_time_offset && !estimate_td_ &&
+      monitor_->time_offset_seen()) {
+    estimate_td_ = true;
+    set_time_offset(s_, s_.td_s, cfg_.time_offset_sigma_s * cfg_.time_offset_sigma_s);
+  }
   if (mitigate)
     inflate_bias(s_, monitor_->gyro_bias_variance(dt_s), monitor_->accel_bias_variance(dt_s),
                  monitor_->orientation_variance());

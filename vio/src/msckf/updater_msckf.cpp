@@ -21,6 +21,7 @@ bool UpdaterMsckf::add_landmark(FilterState& s, const PendingLandmark& pl) const
 void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
                           const std::vector<std::uint64_t>& ids_in, TimeNs t_now_ns,
                           FrameHealth& h) {
+  score_ = OffsetScore{};
   struct Used {
     std::vector<int> clone_ids;
     Eigen::MatrixXd J_f;  ///< information of the projected rows, compact over clone_ids
@@ -124,6 +125,15 @@ void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
   std::vector<int> cols(static_cast<std::size_t>(nc));
   for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s.clone_offset(0) + k;
   if (!update_information(s, cols, J, b, ws_)) return;
+  // The score along the offset (ws_ holds M = I + J P_cc of the prior, X = M^-1 [J P_c: | b]):
+  // H^T S^-1 r = M^-1 b and H^T S^-1 H = M^-1 J.
+  Eigen::VectorXd u(nc);
+  for (int i = 0; i < n_cl; ++i) u.segment<kCloneDim>(kCloneDim * i) = s.clones[static_cast<std::size_t>(i)].td_dir;
+  if (!u.isZero(0.0)) {
+    const Eigen::VectorXd Mi_Ju = ws_.lu.solve(J * u);
+    score_.g = u.dot(ws_.X.col(ws_.X.cols() - 1));
+    score_.information = std::max(0.0, u.dot(Mi_Ju));
+  }
   // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).
   // Every dx_c is read first: each insertion moves the clones' offsets by three.
   for (PendingLandmark& pl : pending) {

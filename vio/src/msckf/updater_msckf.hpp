@@ -27,6 +27,14 @@ class UpdaterMsckf {
   void update(FilterState& s, const TrackDatabase& tracks, const std::vector<std::uint64_t>& ids,
               TimeNs t_now_ns, FrameHealth& h);
 
+  /// The last update's evidence on the time offset along the clones' td directions: the score
+  /// g = u^T H^T S^-1 r and its information u^T H^T S^-1 H u (0 without an update). A
+  /// consistent filter's g is zero-mean with variance `information`, independent over frames.
+  struct OffsetScore {
+    double g = 0.0, information = 0.0;
+  };
+  const OffsetScore& offset_score() const { return score_; }
+
  private:
   struct PendingLandmark {
     std::uint64_t id;
@@ -42,6 +50,7 @@ class UpdaterMsckf {
   Rig rig_;
   TriangulationOptions tri_;
   UpdateWorkspace ws_;
+  OffsetScore score_;
 };
 
 }  // namespace vifault::vio

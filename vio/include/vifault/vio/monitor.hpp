@@ -30,6 +30,14 @@ struct ResilienceConfig {
   /// is a camera time offset (p = 0.5 there, from 0 at half of it).
   bool estimate_time_offset = true;
   double time_offset_alarm_s = 0.003;  ///< [s]
+  /// Time-offset evidence before the filter estimates the offset: a constant offset td makes
+  /// the updates' orientation corrections follow td times the change of the body rate between
+  /// frames. Their regression on that change (per axis with an intercept, over a window of
+  /// time_offset_window_s, exponentially forgotten) with a slope at time_offset_alarm_z times
+  /// its standard error is a camera time offset (p = 0.5; from 0 at half of it); with
+  /// mitigation the filter estimates the offset from then on.
+  double time_offset_window_s = 5.0;
+  double time_offset_alarm_z = 6.0;
   // IMU plausibility (per sample). Head motion: specific force within g +- this.
   double max_dynamic_accel = 6.0;  ///< | |a| - g | above is implausible [m/s^2]
   double max_gyro_rate = 10.0;     ///< |omega| above is implausible [rad/s]

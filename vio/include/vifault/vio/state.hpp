@@ -53,6 +53,9 @@ struct Clone {
   Vec3 p_W_B = Vec3::Zero();
   Quat q_fej = Quat::Identity();
   Vec3 p_fej = Vec3::Zero();
+  /// How the pose moves with the time offset, [R w; v] when cloned (whether td is estimated or
+  /// not: the monitors' time-offset evidence uses it).
+  Eigen::Matrix<double, 6, 1> td_dir = Eigen::Matrix<double, 6, 1>::Zero();
 };
 
 /// A long-lived feature kept in the state (SLAM landmark), in world coordinates. `p_fej` is the
