@@ -454,14 +454,20 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
   // Time-offset evidence: the score test of the updates along the offset. A consistent
   // filter's scores sum to zero within their information's square root; frames td off the
   // IMU's time leave a residual the clones' offset directions explain. Judged on frames
-  // propagated on clean IMU samples with no stream suspect; an IMU verdict forgets what was
-  // gathered (its errors are not an offset's).
+  // propagated on clean IMU samples, time_offset_hold_s after any other verdict; a verdict
+  // forgets what was gathered (a faulty stream's errors are not an offset's).
   {
-    const bool imu_ok = clean_imu && inst[kGyro].p < 0.5 && inst[kAccel].p < 0.5 &&
-                        v_[kGyro].p < 0.5 && v_[kAccel].p < 0.5;
-    const bool cams_ok = !camera_suspect_ && inst[0].p < 0.5 && inst[1].p < 0.5;
-    if (!imu_ok) sum_g_ = sum_info_ = 0.0;
-    if (imu_ok && cams_ok && warm && dt_s > 0.0 && score_info_ > 0.0) {
+    bool quiet = clean_imu;
+    for (const Verdicts* vs : {&inst, &v_})
+      for (const StreamVerdict& x : *vs)
+        quiet = quiet && (x.p < 0.5 || x.kind == FaultKind::kCameraTimeOffset);
+    if (!quiet || !have_quiet_) {
+      quiet_since_ = f.t_ns;
+      have_quiet_ = true;
+      sum_g_ = sum_info_ = 0.0;
+    }
+    if (quiet && warm && dt_s > 0.0 && score_info_ > 0.0 &&
+        ns_to_s(f.t_ns - quiet_since_) >= cfg_.time_offset_hold_s) {
       const double keep = std::exp(-dt_s / cfg_.time_offset_window_s);
       sum_g_ = keep * sum_g_ + score_g_;
       sum_info_ = keep * sum_info_ + score_info_;

@@ -139,6 +139,8 @@ class FaultMonitor {
   double score_g_ = 0.0, score_info_ = 0.0;
   double sum_g_ = 0.0, sum_info_ = 0.0;
   bool td_seen_ = false;
+  TimeNs quiet_since_ = 0;  ///< the first frame after the last other verdict
+  bool have_quiet_ = false;
   bool camera_suspect_ = false;        ///< a camera verdict at p >= 0.5 (this frame)
   std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
   Verdicts imu_inst_{};

@@ -43,6 +43,7 @@ void for_each_number(C& c, F f) {
   f(c.time_offset_alarm_s, "time_offset_alarm_s");
   f(c.time_offset_window_s, "time_offset_window_s");
   f(c.time_offset_alarm_z, "time_offset_alarm_z");
+  f(c.time_offset_hold_s, "time_offset_hold_s");
   f(c.step_half_window_s, "step_half_window_s");
   f(c.step_alarm_z, "step_alarm_z");
   f(c.step_memory_s, "step_memory_s");

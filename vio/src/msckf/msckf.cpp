@@ -231,19 +231,22 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
   }
   if (valid.empty()) return false;
 
-  // How the clone moves with the time offset: [R w; v] at the state time. Coupled only while
-  // the motion makes the offset observable and the IMU is not suspect: at rest any error of the
-  // propagation (a bias drifting from the start) would be explained by a large offset, and a
-  // faulty IMU's errors would be read as one.
+  // How the clone moves with the time offset: [R w; v] at the state time, zero unless the
+  // motion makes the offset observable (at rest any error of the propagation, a bias drifting
+  // from the start, would be read as a large offset). The monitors' evidence uses it always;
+  // the covariance (J_td) only while the offset is estimated and the IMU is not suspect (a
+  // faulty IMU's errors would be read as one).
   Eigen::Matrix<double, 6, 1> J_td = Eigen::Matrix<double, 6, 1>::Zero();
   Eigen::Matrix<double, 6, 1> td_dir = Eigen::Matrix<double, 6, 1>::Zero();
   if (!propagator_->samples().empty()) {
     const Vec3 w = propagator_->samples().front().omega_B - s_.imu.bg;
-    td_dir.head<3>() = s_.imu.q_W_B * w;
-    td_dir.tail<3>() = s_.imu.v_W_B;
+    if (w.norm() >= cfg_.time_offset_min_rate_rad_s ||
+        s_.imu.v_W_B.norm() >= cfg_.time_offset_min_speed_m_s) {
+      td_dir.head<3>() = s_.imu.q_W_B * w;
+      td_dir.tail<3>() = s_.imu.v_W_B;
+    }
   }
-  if (estimate_td_ && !propagator_->samples().empty()) {
-    const Vec3 w = propagator_->samples().front().omega_B - s_.imu.bg;
+  if (estimate_td_ && !td_dir.isZero(0.0)) {
     const auto& v = monitor_->verdicts();
     const bool imu_ok = v[static_cast<int>(Stream::kGyro)].p < 0.5 &&
                         v[static_cast<int>(Stream::kAccel)].p < 0.5 &&
@@ -255,9 +258,7 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
       stamps_ok = stamps_ok && !(v[static_cast<std::size_t>(c)].p >= 0.5 &&
                                  (v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraJitter ||
                                   v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraDesync));
-    if (imu_ok && stamps_ok && (w.norm() >= cfg_.time_offset_min_rate_rad_s ||
-                   s_.imu.v_W_B.norm() >= cfg_.time_offset_min_speed_m_s))
-      J_td = td_dir;
+    if (imu_ok && stamps_ok) J_td = td_dir;
   }
   augment_clone(s_, f.t_ns, J_td);
   s_.clones.back().td_dir = td_dir;

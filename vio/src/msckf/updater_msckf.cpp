@@ -4,6 +4,8 @@
 #include <cmath>
 #include <utility>
 
+#include <Eigen/Cholesky>
+
 namespace vifault::vio {
 
 bool UpdaterMsckf::add_landmark(FilterState& s, const PendingLandmark& pl) const {
@@ -16,6 +18,38 @@ bool UpdaterMsckf::add_landmark(FilterState& s, const PendingLandmark& pl) const
   };
   return vio::add_landmark(s, pl.id, pl.p_W, pl.clone_ids, pl.top, cfg_.sigma_px * cfg_.sigma_px,
                            pl.dx_c, well_conditioned);
+}
+
+void UpdaterMsckf::offset_score(const FilterState& s, const Eigen::MatrixXd& J) {
+  // Directions over the clones' errors: the offset's (each clone's td_dir) and a gyro bias
+  // error's, which turns clone i by R_i (t_i - t_now) per rad/s in the body frame. The score
+  // along the offset is taken with the bias directions eliminated (the efficient score), so a
+  // bias the filter has not followed yet is not read as an offset.
+  const int n_cl = static_cast<int>(s.clones.size());
+  const Eigen::Index nc = kCloneDim * n_cl;
+  Eigen::Matrix<double, Eigen::Dynamic, 4> D = Eigen::Matrix<double, Eigen::Dynamic, 4>::Zero(nc, 4);
+  const TimeNs t_now = s.clones.back().t_ns;
+  for (int i = 0; i < n_cl; ++i) {
+    const Clone& c = s.clones[static_cast<std::size_t>(i)];
+    D.block<kCloneDim, 1>(kCloneDim * i, 0) = c.td_dir;
+    D.block<3, 3>(kCloneDim * i, 1) = c.q_W_B.toRotationMatrix() * ns_to_s(c.t_ns - t_now);
+  }
+  if (D.col(0).isZero(0.0)) return;
+  // ws_ holds M = I + J P_cc of the prior and X = M^-1 [J P_c: | b]: per direction d,
+  // d^T H^T S^-1 r = d^T M^-1 b and d^T H^T S^-1 H d' = d^T M^-1 J d'.
+  const Eigen::Matrix<double, 4, 1> g = D.transpose() * ws_.X.col(ws_.X.cols() - 1);
+  Eigen::Matrix<double, 4, 4> A = D.transpose() * ws_.lu.solve(J * D);
+  A = (0.5 * (A + A.transpose())).eval();
+  Eigen::Matrix3d Ann = A.bottomRightCorner<3, 3>();
+  Ann.diagonal().array() += 1e-12 * std::max(Ann.trace(), 1e-300);
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(Ann);
+  if (ldlt.info() != Eigen::Success) return;
+  const Eigen::Vector3d a_n = A.block<3, 1>(1, 0);
+  const double info = A(0, 0) - a_n.dot(ldlt.solve(a_n));
+  const double gs = g(0) - a_n.dot(ldlt.solve(g.tail<3>()));
+  if (!(info > 0.0) || !std::isfinite(gs)) return;
+  score_.g = gs;
+  score_.information = info;
 }
 
 void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
@@ -125,15 +159,7 @@ void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
   std::vector<int> cols(static_cast<std::size_t>(nc));
   for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s.clone_offset(0) + k;
   if (!update_information(s, cols, J, b, ws_)) return;
-  // The score along the offset (ws_ holds M = I + J P_cc of the prior, X = M^-1 [J P_c: | b]):
-  // H^T S^-1 r = M^-1 b and H^T S^-1 H = M^-1 J.
-  Eigen::VectorXd u(nc);
-  for (int i = 0; i < n_cl; ++i) u.segment<kCloneDim>(kCloneDim * i) = s.clones[static_cast<std::size_t>(i)].td_dir;
-  if (!u.isZero(0.0)) {
-    const Eigen::VectorXd Mi_Ju = ws_.lu.solve(J * u);
-    score_.g = u.dot(ws_.X.col(ws_.X.cols() - 1));
-    score_.information = std::max(0.0, u.dot(Mi_Ju));
-  }
+  offset_score(s, J);
   // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).
   // Every dx_c is read first: each insertion moves the clones' offsets by three.
   for (PendingLandmark& pl : pending) {

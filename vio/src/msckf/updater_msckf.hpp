@@ -28,8 +28,9 @@ class UpdaterMsckf {
               TimeNs t_now_ns, FrameHealth& h);
 
   /// The last update's evidence on the time offset along the clones' td directions: the score
-  /// g = u^T H^T S^-1 r and its information u^T H^T S^-1 H u (0 without an update). A
-  /// consistent filter's g is zero-mean with variance `information`, independent over frames.
+  /// g = u^T H^T S^-1 r and its information u^T H^T S^-1 H u, a gyro bias error's directions
+  /// eliminated (0 without an update). A consistent filter's g is zero-mean with variance
+  /// `information`, independent over frames.
   struct OffsetScore {
     double g = 0.0, information = 0.0;
   };
@@ -43,6 +44,8 @@ class UpdaterMsckf {
     RangeRows top;
     Eigen::VectorXd dx_c = {};  ///< the update's correction of its clones
   };
+  /// The score of the update just made (its workspace and information J over the clones).
+  void offset_score(const FilterState& s, const Eigen::MatrixXd& J);
   /// Moves a feature into the state; false if refused (poor depth).
   bool add_landmark(FilterState& s, const PendingLandmark& pl) const;
 

@@ -35,9 +35,11 @@ struct ResilienceConfig {
   /// frames. Their regression on that change (per axis with an intercept, over a window of
   /// time_offset_window_s, exponentially forgotten) with a slope at time_offset_alarm_z times
   /// its standard error is a camera time offset (p = 0.5; from 0 at half of it); with
-  /// mitigation the filter estimates the offset from then on.
+  /// mitigation the filter estimates the offset from then on. Judged only time_offset_hold_s
+  /// after any other verdict (an IMU or camera fault's errors are not an offset's).
   double time_offset_window_s = 5.0;
   double time_offset_alarm_z = 6.0;
+  double time_offset_hold_s = 1.0;
   // IMU plausibility (per sample). Head motion: specific force within g +- this.
   double max_dynamic_accel = 6.0;  ///< | |a| - g | above is implausible [m/s^2]
   double max_gyro_rate = 10.0;     ///< |omega| above is implausible [rad/s]
