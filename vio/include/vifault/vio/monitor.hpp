@@ -10,7 +10,8 @@
 // constant-velocity fallback), the IMU noise is inflated by the measured noise ratio, the bias
 // covariance is inflated while the vision corrections show the bias moving (once by a step's
 // size when the samples show a step), a rest window whose gyro ramps linearly starts the
-// filter with that drift known, and the camera-IMU time offset is estimated.
+// filter with that drift known, and the camera-IMU time offset is estimated once the updates'
+// score test along it sees one.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -24,10 +25,11 @@ namespace vifault::vio {
 struct ResilienceConfig {
   /// Act on the detections (see the header comment). The monitors run either way.
   bool mitigation = false;
-  /// With mitigation: the filter estimates the camera-IMU time offset (MsckfConfig's
-  /// estimate_time_offset), so a late or early camera is followed instead of read as a moving
-  /// bias. An estimate off its configured value by time_offset_alarm_s (and by three sigma)
-  /// is a camera time offset (p = 0.5 there, from 0 at half of it).
+  /// With mitigation: once the time-offset evidence below reaches its alarm, the filter
+  /// estimates the camera-IMU time offset (as MsckfConfig's estimate_time_offset does from the
+  /// start), so a late or early camera is followed instead of read as a moving bias. An
+  /// estimate off its configured value by time_offset_alarm_s (and by three sigma) is a camera
+  /// time offset (p = 0.5 there, from 0 at half of it).
   bool estimate_time_offset = true;
   double time_offset_alarm_s = 0.003;  ///< [s]
   /// Time-offset evidence before the filter estimates the offset: a constant offset td makes
