@@ -104,6 +104,14 @@ Trace run_imu(const std::vector<ImuSample>& samples, double duration_s,
   return tr;
 }
 
+/// Feeds the stream's samples up to t_ns (each kept) and opens the frame at t_ns.
+void begin_clean_frame(vio::FaultMonitor& m, const Stream& st, std::size_t& k, TimeNs t_ns) {
+  double g = 1.0;
+  for (; k < st.s.size() && st.s[k].t_ns <= t_ns; ++k) REQUIRE(m.on_imu(st.s[k], g) == Use::kKeep);
+  m.begin_frame(t_ns);
+  m.frame_propagated();
+}
+
 }  // namespace
 
 TEST_CASE("monitor: a clean moving IMU stream raises nothing") {
@@ -312,13 +320,10 @@ TEST_CASE("monitor: bias: corrections larger and steadier than the filter expect
     FrameObservations f;
     f.t_ns = kT0 + i * 50'000'000LL;
     const double t = i * 0.05;
-    double g = 1.0;
-    for (; k < st.s.size() && st.s[k].t_ns <= f.t_ns; ++k) REQUIRE(m.on_imu(st.s[k], g) == Use::kKeep);
     // Zero-mean corrections until 12 s, then a residual bias error of 0.02 rad/s.
     Vec3 dth(n(rng), n(rng), n(rng));
     if (t >= 12.0) dth += Vec3(0.02, 0.0, 0.0) * 0.05;
-    m.begin_frame(f.t_ns);
-    m.frame_propagated();
+    begin_clean_frame(m, st, k, f.t_ns);
     // The filter's claim: each update removed 3 (2e-4)^2 rad^2 of orientation variance.
     m.end_frame(f, true, dth, Vec3::Zero(), 0.05, 0.0, true, 3.0 * 4e-8, 0.0);
     const auto& v = m.verdicts()[kGyro];
@@ -349,10 +354,7 @@ TEST_CASE("monitor: update scores along the time offset beyond their information
     FrameObservations f;
     f.t_ns = kT0 + i * 50'000'000LL;
     const double t = i * 0.05;
-    double g = 1.0;
-    for (; k < st.s.size() && st.s[k].t_ns <= f.t_ns; ++k) REQUIRE(m.on_imu(st.s[k], g) == Use::kKeep);
-    m.begin_frame(f.t_ns);
-    m.frame_propagated();
+    begin_clean_frame(m, st, k, f.t_ns);
     m.set_offset_score(std::sqrt(info) * n(rng) + (t >= 12.0 ? info * td : 0.0), info);
     m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true, 0.0, 0.0, nullptr, 50, 0);
     const auto& v = m.verdicts()[0];
