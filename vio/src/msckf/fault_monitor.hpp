@@ -60,8 +60,8 @@ class FaultMonitor {
   double orientation_variance() const;
 
   const Verdicts& verdicts() const { return v_; }
-  /// The time-offset evidence (the corrections' regression on the rate change) reached its
-  /// alarm at some frame so far.
+  /// The time-offset evidence (the updates' score test, set_offset_score) reached its alarm at
+  /// some frame so far.
   bool time_offset_seen() const { return td_seen_; }
   /// A drift of the gyro bias seen during a rest window at initialization [rad/s^2].
   void set_initial_gyro_drift(const Vec3& rate) { init_drift_ = rate; }

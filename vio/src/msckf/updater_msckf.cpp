@@ -20,7 +20,7 @@ bool UpdaterMsckf::add_landmark(FilterState& s, const PendingLandmark& pl) const
                            pl.dx_c, well_conditioned);
 }
 
-void UpdaterMsckf::offset_score(const FilterState& s, const Eigen::MatrixXd& J) {
+void UpdaterMsckf::compute_offset_score(const FilterState& s, const Eigen::MatrixXd& J) {
   // Directions over the clones' errors: the offset's (each clone's td_dir) and a gyro bias
   // error's, which turns clone i by R_i (t_i - t_now) per rad/s in the body frame. The score
   // along the offset is taken with the bias directions eliminated (the efficient score), so a
@@ -159,7 +159,7 @@ void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
   std::vector<int> cols(static_cast<std::size_t>(nc));
   for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s.clone_offset(0) + k;
   if (!update_information(s, cols, J, b, ws_)) return;
-  offset_score(s, J);
+  compute_offset_score(s, J);
   // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).
   // Every dx_c is read first: each insertion moves the clones' offsets by three.
   for (PendingLandmark& pl : pending) {

@@ -45,7 +45,7 @@ class UpdaterMsckf {
     Eigen::VectorXd dx_c = {};  ///< the update's correction of its clones
   };
   /// The score of the update just made (its workspace and information J over the clones).
-  void offset_score(const FilterState& s, const Eigen::MatrixXd& J);
+  void compute_offset_score(const FilterState& s, const Eigen::MatrixXd& J);
   /// Moves a feature into the state; false if refused (poor depth).
   bool add_landmark(FilterState& s, const PendingLandmark& pl) const;
 

@@ -32,13 +32,13 @@ struct ResilienceConfig {
   /// time offset (p = 0.5 there, from 0 at half of it).
   bool estimate_time_offset = true;
   double time_offset_alarm_s = 0.003;  ///< [s]
-  /// Time-offset evidence before the filter estimates the offset: a constant offset td makes
-  /// the updates' orientation corrections follow td times the change of the body rate between
-  /// frames. Their regression on that change (per axis with an intercept, over a window of
-  /// time_offset_window_s, exponentially forgotten) with a slope at time_offset_alarm_z times
-  /// its standard error is a camera time offset (p = 0.5; from 0 at half of it); with
-  /// mitigation the filter estimates the offset from then on. Judged only time_offset_hold_s
-  /// after any other verdict (an IMU or camera fault's errors are not an offset's).
+  /// Time-offset evidence before the filter estimates the offset: the score test of the MSCKF
+  /// updates along the clones' offset directions (a gyro bias error's eliminated), the scores
+  /// and their information summed over time_offset_window_s (exponentially forgotten); a sum
+  /// at time_offset_alarm_z times the square root of its information is a camera time offset
+  /// (p = 0.5; from 0 at half of it), and with mitigation the filter estimates the offset from
+  /// then on. Judged only time_offset_hold_s after any other verdict (an IMU or camera fault's
+  /// errors are not an offset's).
   double time_offset_window_s = 5.0;
   double time_offset_alarm_z = 6.0;
   double time_offset_hold_s = 1.0;
