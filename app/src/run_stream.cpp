@@ -1,6 +1,7 @@
 // `vifault run`: the per-frame loop (images or simulated tracks, faults, filter) and the
 // command's outputs.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -250,7 +251,14 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   ImageLoader load;
   if (!opt.frame_store.empty()) {
     store = std::make_unique<FrameStore>(seq, opt.frame_store);
-    load = [&store](int cam, std::size_t i) { return store->image(cam, i); };
+    // One buffer per camera, refilled frame after frame (a fresh image per frame cost its page
+    // faults), unless something still holds a view of the last image: then a new one.
+    load = [&store, buf = std::array<cv::Mat, 2>{}](int cam, std::size_t i) mutable {
+      cv::Mat& b = buf[static_cast<std::size_t>(cam)];
+      if (b.u != nullptr && b.u->refcount > 1) b.release();
+      store->copy_image(cam, i, b);
+      return b;
+    };
   }
   const double t_read = ms_since(t);
   t = Clock::now();

@@ -125,13 +125,19 @@ FrameStore::~FrameStore() {
 }
 
 cv::Mat FrameStore::image(int cam, std::size_t i) const {
+  cv::Mat out;
+  copy_image(cam, i, out);
+  return out;
+}
+
+void FrameStore::copy_image(int cam, std::size_t i, cv::Mat& out) const {
   if ((cam != 0 && cam != 1) || i >= frames_)
     throw RuntimeFailure("frame store: no image " + std::to_string(i) + " of camera " + std::to_string(cam));
   const std::size_t n0 = static_cast<std::size_t>(w_[0]) * h_[0];
   const std::size_t n = static_cast<std::size_t>(w_[cam]) * h_[cam];
   const std::size_t off = offset_ + (cam == 0 ? i * n0 : frames_ * n0 + i * n);
   const cv::Mat view(h_[cam], w_[cam], CV_8UC1, const_cast<std::uint8_t*>(data_ + off));
-  return view.clone();
+  view.copyTo(out);
 }
 
 }  // namespace vifault

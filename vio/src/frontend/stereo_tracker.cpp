@@ -211,6 +211,11 @@ void StereoTracker::preprocess(const cv::Mat& in, cv::Mat& out) const {
   }
 }
 
+bool StereoTracker::undistorted(Track& t) const {
+  if (t.m0_state == 0) t.m0_state = cam_[0].model.unproject(to_vec(t.uv0), t.m0) ? 1 : -1;
+  return t.m0_state > 0;
+}
+
 void StereoTracker::track_left(const std::vector<cv::Mat>& pyr,
                                const std::optional<Mat3>& R_prior) {
   const CameraModel& cam = cam_[0].model;
@@ -220,9 +225,9 @@ void StereoTracker::track_left(const std::vector<cv::Mat>& pyr,
     p0[i] = tracks_[i].uv0;
     p1[i] = p0[i];
     if (R_prior) {
-      Vec2 m;
       Vec2 uv;
-      if (cam.unproject(to_vec(p0[i]), m)) {
+      if (undistorted(tracks_[i])) {
+        const Vec2& m = tracks_[i].m0;
         const Vec3 f = *R_prior * Vec3(m.x(), m.y(), 1.0);
         if (f.z() > 0.2 && cam.project(f, uv)) p1[i] = to_pt(uv);
       }
@@ -258,6 +263,7 @@ void StereoTracker::track_left(const std::vector<cv::Mat>& pyr,
     // Carry the previous disparity as the stereo guess.
     t.uv1 = p1[i] + (t.uv1 - t.uv0);
     t.uv0 = p1[i];
+    t.m0_state = 0;  // a new pixel
     cur.push_back(t);
   }
   reject_ransac(prev, cur);
@@ -278,13 +284,12 @@ void StereoTracker::reject_ransac(std::vector<Track>& prev, std::vector<Track>& 
   idx.reserve(n);
   std::vector<char> keep(n, 1);
   for (int i = 0; i < n; ++i) {
-    Vec2 ma, mb;
-    if (!cam.unproject(to_vec(prev[i].uv0), ma) || !cam.unproject(to_vec(cur[i].uv0), mb)) {
+    if (!undistorted(prev[i]) || !undistorted(cur[i])) {
       keep[i] = 0;  // cannot undistort: not a usable observation
       continue;
     }
-    a.push_back(to_pt(ma * f));
-    b.push_back(to_pt(mb * f));
+    a.push_back(to_pt(prev[i].m0 * f));
+    b.push_back(to_pt(cur[i].m0 * f));
     idx.push_back(i);
   }
   if (a.size() >= 8) {
@@ -395,14 +400,14 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
                                  const std::vector<cv::Mat>& pyr1) {
   const int n = int(tracks_.size());
   if (n == 0) return;
-  const CameraModel& c0 = cam_[0].model;
   const CameraModel& c1 = cam_[1].model;
   std::vector<cv::Point2f> p0(n), p1(n);
   std::vector<Vec2> m0(n);
   std::vector<char> ok0(n, 1);
   for (int i = 0; i < n; ++i) {
     p0[i] = tracks_[i].uv0;
-    ok0[i] = c0.unproject(to_vec(p0[i]), m0[i]);
+    ok0[i] = undistorted(tracks_[i]);
+    m0[i] = tracks_[i].m0;
     if (tracks_[i].has_uv1) {
       p1[i] = tracks_[i].uv1;  // previous disparity carried by track_left()
     } else {

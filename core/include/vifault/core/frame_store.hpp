@@ -31,6 +31,9 @@ class FrameStore {
 
   /// Camera `cam`'s image `i`, a copy (CV_8UC1).
   cv::Mat image(int cam, std::size_t i) const;
+  /// The same pixels copied into `out`, whose buffer is reused when it has the image's size
+  /// and type (cv::Mat::copyTo): whoever else holds a view of `out` sees the new image.
+  void copy_image(int cam, std::size_t i, cv::Mat& out) const;
 
   /// The key of a sequence's images: FNV-1a 64 over "<name> <bytes>\n" of every image file.
   static std::string key(const Sequence& seq);

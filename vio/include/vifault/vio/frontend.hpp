@@ -43,7 +43,7 @@ struct FrontendConfig {
   double stereo_guess_depth_m = 2.0;   ///< depth assumed for a new feature's first stereo guess
   /// Pyramid levels for the stereo KLT of a track matched in the previous frame, which starts
   /// from that frame's disparity (new features use pyramid_levels); at most pyramid_levels.
-  int stereo_guided_levels = 1;
+  int stereo_guided_levels = 0;
   /// Reject a stereo match whose KLT windows differ by more than this mean absolute residual
   /// [grey levels], or 3 x the two images' combined pixel noise (FrontendStats::noise_dn) where
   /// that is larger; 0 = off.
@@ -157,7 +157,13 @@ class StereoTracker {
     cv::Point2f uv0;        ///< left pixel in the reference frame
     bool has_uv1 = false;   ///< matched in the right image of the reference frame
     cv::Point2f uv1;        ///< right pixel in the reference frame
+    /// CameraModel::unproject of uv0 when m0_state is 1 (0: not computed, -1: failed), kept
+    /// so that one pixel is undistorted once for the prior, RANSAC and the stereo check.
+    Vec2 m0 = Vec2::Zero();
+    int m0_state = 0;
   };
+  /// Track::m0 of `t`, computed on first use; false where uv0 cannot be undistorted.
+  bool undistorted(Track& t) const;
 
   void image_health(int cam, const cv::Mat& img);
   void preprocess(const cv::Mat& in, cv::Mat& out) const;
