@@ -47,6 +47,9 @@ TEST_CASE("frontend config: strict parsing names the key") {
   CHECK(msg(R"({"pyramid_levels": 2, "stereo_guided_levels": 2})").empty());
   CHECK(msg(R"({"stereo_max_residual_dn": -1})").find("stereo_max_residual_dn") !=
         std::string::npos);
+  CHECK(msg(R"({"klt_prior_levels": 7})").find("klt_prior_levels") != std::string::npos);
+  // Above pyramid_levels it is capped there, not an error.
+  CHECK(msg(R"({"pyramid_levels": 0, "klt_prior_levels": 1})").empty());
 }
 
 TEST_CASE("frontend config: the tracker refuses an invalid config") {

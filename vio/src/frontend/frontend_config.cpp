@@ -26,6 +26,7 @@ std::vector<std::string> FrontendConfig::validate() const {
   need(klt_epsilon_px > 0.0 && klt_epsilon_px <= 1.0, "klt_epsilon_px must be in (0, 1]");
   need(klt_min_eigen >= 0.0 && klt_min_eigen < 1.0, "klt_min_eigen must be in [0, 1)");
   need(klt_fb_check_px >= 0.0, "klt_fb_check_px must be >= 0 (0 = off)");
+  need(klt_prior_levels >= 0 && klt_prior_levels <= 6, "klt_prior_levels must be in 0 .. 6");
   need(stereo_epipolar_px > 0.0 && stereo_epipolar_px <= 50.0,
        "stereo_epipolar_px must be in (0, 50]");
   need(stereo_min_depth_m > 0.0, "stereo_min_depth_m must be > 0");
@@ -75,6 +76,7 @@ FrontendConfig parse_frontend_config(const Json& j, const std::string& source) {
   r.get("klt_epsilon_px", c.klt_epsilon_px);
   r.get("klt_min_eigen", c.klt_min_eigen);
   r.get("klt_fb_check_px", c.klt_fb_check_px);
+  r.get_in("klt_prior_levels", c.klt_prior_levels, 0, 6);
   r.get("stereo", c.stereo);
   r.get("stereo_epipolar_px", c.stereo_epipolar_px);
   r.get("stereo_min_depth_m", c.stereo_min_depth_m);
@@ -115,6 +117,7 @@ Json to_json(const FrontendConfig& c) {
   j["klt_epsilon_px"] = c.klt_epsilon_px;
   j["klt_min_eigen"] = c.klt_min_eigen;
   j["klt_fb_check_px"] = c.klt_fb_check_px;
+  j["klt_prior_levels"] = c.klt_prior_levels;
   j["stereo"] = c.stereo;
   j["stereo_epipolar_px"] = c.stereo_epipolar_px;
   j["stereo_min_depth_m"] = c.stereo_min_depth_m;

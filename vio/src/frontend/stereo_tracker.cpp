@@ -238,13 +238,15 @@ void StereoTracker::track_left(const std::vector<cv::Mat>& pyr,
                               cfg_.klt_max_iterations, cfg_.klt_epsilon_px);
   std::vector<std::uint8_t> st;
   std::vector<float> err;
-  cv::calcOpticalFlowPyrLK(ref_pyr_, pyr, p0, p1, st, err, win, cfg_.pyramid_levels, crit,
+  const int levels =
+      R_prior ? std::min(cfg_.klt_prior_levels, cfg_.pyramid_levels) : cfg_.pyramid_levels;
+  cv::calcOpticalFlowPyrLK(ref_pyr_, pyr, p0, p1, st, err, win, levels, crit,
                            cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
   std::vector<std::uint8_t> st_back(n, 1);
   std::vector<cv::Point2f> back;
   if (cfg_.klt_fb_check_px > 0.0) {
     back = p0;
-    cv::calcOpticalFlowPyrLK(pyr, ref_pyr_, p1, back, st_back, err, win, cfg_.pyramid_levels,
+    cv::calcOpticalFlowPyrLK(pyr, ref_pyr_, p1, back, st_back, err, win, levels,
                              crit, cv::OPTFLOW_USE_INITIAL_FLOW, cfg_.klt_min_eigen);
   }
   std::vector<Track> prev, cur;

@@ -35,6 +35,10 @@ struct FrontendConfig {
   double klt_epsilon_px = 0.01;        ///< KLT convergence threshold [px]
   double klt_min_eigen = 1e-4;         ///< reject windows with a flatter gradient than this
   double klt_fb_check_px = 0.0;        ///< forward-backward check threshold [px]; 0 = off
+  /// Pyramid levels of the frame-to-frame KLT where a rotation prior predicts the tracks (what
+  /// the prediction leaves is the translation's parallax); the smaller of this and
+  /// pyramid_levels. Without a prior every level.
+  int klt_prior_levels = 1;
   // Stereo.
   bool stereo = true;                  ///< match left features into the right image
   double stereo_epipolar_px = 2.0;     ///< epipolar distance threshold [px of cam1]
