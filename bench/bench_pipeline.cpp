@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -265,21 +266,30 @@ int main(int argc, char** argv) {
 
   // 4. Frontend per stereo frame on the rendered frames.
   std::fprintf(stderr, "bench: frontend\n");
-  auto frontend_times = [&](int features) {
+  // With the rotation prior of a run (there the integrated gyro; here the true rotation between
+  // the frames), and without one (every pyramid level, as before initialization).
+  auto frontend_times = [&](int features, bool prior) {
     vio::FrontendConfig fc;
     fc.max_features = features;
     vio::StereoTracker tr(fc, seq.cam0.calib, seq.cam1.calib);
     std::vector<double> c;
     for (int pass = 0; pass < 2; ++pass)
-      for (const auto& f : frames) {
+      for (std::size_t i = 0; i < frames.size(); ++i) {
+        std::optional<Mat3> R_prior;
+        if (prior && i > 0)
+          R_prior = vio::camera_rotation_from_body(
+              pose_at(frames[i].t_ns).R().transpose() * pose_at(frames[i - 1].t_ns).R(),
+              seq.cam0.calib.T_B_C);
         const double c0 = cpu_ms();
-        tr.track(f);
+        tr.track(frames[i], R_prior);
         if (pass == 1) c.push_back(cpu_ms() - c0);
       }
     return c;
   };
-  const auto fe = frontend_times(200);
-  rows.push_back({"vio: frontend (200 features)", "stereo frame", stats(fe), stats(fe), 50.0});
+  const auto fe = frontend_times(200, true);
+  rows.push_back({"vio: frontend (200 features, rotation prior)", "stereo frame", stats(fe), stats(fe), 50.0});
+  const auto fe_np = frontend_times(200, false);
+  rows.push_back({"vio: frontend (200 features, no prior)", "stereo frame", stats(fe_np), stats(fe_np), 50.0});
 
   // 5. Backend per update, simulated tracks over the 60 s sequence.
   std::fprintf(stderr, "bench: backend\n");
@@ -338,7 +348,7 @@ int main(int argc, char** argv) {
   const Sequence s30 = simulated(30);
   for (int nf : quick ? std::vector<int>{100, 200} : std::vector<int>{50, 100, 200, 400}) {
     const auto [bc, bw] = run_backend(s30, nf);
-    const auto fc = frontend_times(nf);
+    const auto fc = frontend_times(nf, true);
     scaling["features"].push_back({{"features", nf}, {"backend_median_ms", stats(bc).median},
                                    {"backend_p99_ms", stats(bc).p99}, {"frontend_median_ms", stats(fc).median},
                                    {"frontend_p99_ms", stats(fc).p99}});
