@@ -1,7 +1,6 @@
 #include "vifault/core/frame_store.hpp"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -76,38 +75,35 @@ void FrameStore::build(const Sequence& seq, const fs::path& file) {
   fs::rename(tmp, file);
 }
 
-FrameStore::FrameStore(const Sequence& seq, const fs::path& file) {
-  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError(file.string() + ": cannot open frame store");
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || st.st_size < static_cast<off_t>(kAlign)) {
-    ::close(fd);
-    throw InputError(file.string() + ": not a vifault frame store (too short)");
-  }
-  size_ = static_cast<std::size_t>(st.st_size);
-  void* m = ::mmap(nullptr, size_, PROT_READ, MAP_SHARED, fd, 0);
-  ::close(fd);
-  if (m == MAP_FAILED) throw InputError(file.string() + ": cannot map frame store");
-  data_ = static_cast<const std::uint8_t*>(m);
+FrameStore::FrameStore(const Sequence& seq, const fs::path& file) : file_(file.string()) {
+  fd_ = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd_ < 0) throw InputError(file_ + ": cannot open frame store");
   auto fail = [&](const std::string& why) {
-    ::munmap(const_cast<std::uint8_t*>(data_), size_);
-    data_ = nullptr;
-    throw InputError(file.string() + ": " + why);
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(file_ + ": " + why);
   };
+  struct stat st {};
+  if (::fstat(fd_, &st) != 0 || st.st_size < static_cast<off_t>(kAlign))
+    fail("not a vifault frame store (too short)");
+  size_ = static_cast<std::size_t>(st.st_size);
+  char head[kAlign];
+  if (::pread(fd_, head, kAlign, 0) != static_cast<ssize_t>(kAlign))
+    fail("cannot read the frame store header");
   const std::size_t nm = std::strlen(kMagic);
-  if (std::memcmp(data_, kMagic, nm) != 0) fail("not a vifault frame store (bad magic line)");
-  const auto* nl = static_cast<const std::uint8_t*>(std::memchr(data_ + nm, '\n', kAlign - nm));
+  if (std::memcmp(head, kMagic, nm) != 0) fail("not a vifault frame store (bad magic line)");
+  const auto* nl = static_cast<const char*>(std::memchr(head + nm, '\n', kAlign - nm));
   if (!nl) fail("frame store header is not terminated");
   Json j;
   try {
-    j = Json::parse(std::string(reinterpret_cast<const char*>(data_ + nm), static_cast<std::size_t>(nl - (data_ + nm))));
+    j = Json::parse(std::string(head + nm, static_cast<std::size_t>(nl - (head + nm))));
   } catch (const std::exception&) {
     fail("frame store header is not JSON");
   }
   if (j != header_of(seq))
     fail("frame store belongs to another sequence or an older version of its images "
          "(rebuild it); header " + j.dump());
-  offset_ = (static_cast<std::size_t>(nl - data_) + 1 + kAlign - 1) / kAlign * kAlign;
+  offset_ = (static_cast<std::size_t>(nl - head) + 1 + kAlign - 1) / kAlign * kAlign;
   frames_ = seq.cam0.t_ns.size();
   for (int c = 0; c < 2; ++c) {
     w_[c] = (c == 0 ? seq.cam0 : seq.cam1).calib.model.width();
@@ -121,7 +117,7 @@ FrameStore::FrameStore(const Sequence& seq, const fs::path& file) {
 }
 
 FrameStore::~FrameStore() {
-  if (data_) ::munmap(const_cast<std::uint8_t*>(data_), size_);
+  if (fd_ >= 0) ::close(fd_);
 }
 
 cv::Mat FrameStore::image(int cam, std::size_t i) const {
@@ -130,14 +126,23 @@ cv::Mat FrameStore::image(int cam, std::size_t i) const {
   return out;
 }
 
+// pread, not a memory map: copying from a mapping paid a page fault per 64 kB of every image
+// (about 0.9 ms per stereo pair on a virtual machine), reading copies from the page cache.
 void FrameStore::copy_image(int cam, std::size_t i, cv::Mat& out) const {
   if ((cam != 0 && cam != 1) || i >= frames_)
     throw RuntimeFailure("frame store: no image " + std::to_string(i) + " of camera " + std::to_string(cam));
   const std::size_t n0 = static_cast<std::size_t>(w_[0]) * h_[0];
   const std::size_t n = static_cast<std::size_t>(w_[cam]) * h_[cam];
   const std::size_t off = offset_ + (cam == 0 ? i * n0 : frames_ * n0 + i * n);
-  const cv::Mat view(h_[cam], w_[cam], CV_8UC1, const_cast<std::uint8_t*>(data_ + off));
-  view.copyTo(out);
+  out.create(h_[cam], w_[cam], CV_8UC1);  // continuous; kept when it has this size and type
+  std::size_t done = 0;
+  while (done < n) {
+    const ssize_t r = ::pread(fd_, out.data + done, n - done, static_cast<off_t>(off + done));
+    if (r <= 0)
+      throw RuntimeFailure(file_ + ": cannot read image " + std::to_string(i) + " of camera " +
+                           std::to_string(cam) + " (file changed while in use?)");
+    done += static_cast<std::size_t>(r);
+  }
 }
 
 }  // namespace vifault

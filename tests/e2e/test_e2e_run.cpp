@@ -710,6 +710,12 @@ TEST_CASE(
     for (std::size_t i : {std::size_t{0}, s.cam0.t_ns.size() / 2, s.cam0.t_ns.size() - 1})
       for (int c = 0; c < 2; ++c)
         CHECK(cv::norm(fsr.image(c, i), s.load_image(c, i), cv::NORM_INF) == 0.0);
+    // Into one buffer, image after image, as a run reads them.
+    cv::Mat buf;
+    for (std::size_t i = 0; i < s.cam0.t_ns.size(); ++i) {
+      fsr.copy_image(1, i, buf);
+      CHECK(cv::norm(buf, s.load_image(1, i), cv::NORM_INF) == 0.0);
+    }
   }
   const fs::path a = dir.path / "png", b = dir.path / "store";
   REQUIRE(vifault_exe("run --in " + seq.string() + " --out " + a.string() +

@@ -1,7 +1,7 @@
 #pragma once
-// A decoded copy of a sequence's images in one uncompressed file, memory-mapped, so that the
-// many runs of a campaign over the same sequence decode its PNGs once instead of once per run
-// (PNG decoding is about a third of a run's time on images). Pixels are exactly the PNGs'.
+// A decoded copy of a sequence's images in one uncompressed file, read image by image, so
+// that the many runs of a campaign over the same sequence decode its PNGs once instead of once
+// per run (PNG decoding is about a third of a run's time on images). Pixels are the PNGs'.
 //
 // File layout: the line "vifault-frames 1\n", one line of JSON (frames, width and height per
 // camera, and a key over the image file names and sizes), '\n', zero padding to a 4096-byte
@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <string>
 
 #include <opencv2/core/mat.hpp>
 
@@ -32,14 +33,15 @@ class FrameStore {
   /// Camera `cam`'s image `i`, a copy (CV_8UC1).
   cv::Mat image(int cam, std::size_t i) const;
   /// The same pixels copied into `out`, whose buffer is reused when it has the image's size
-  /// and type (cv::Mat::copyTo): whoever else holds a view of `out` sees the new image.
+  /// and type (cv::Mat::create): whoever else holds a view of `out` sees the new image.
   void copy_image(int cam, std::size_t i, cv::Mat& out) const;
 
   /// The key of a sequence's images: FNV-1a 64 over "<name> <bytes>\n" of every image file.
   static std::string key(const Sequence& seq);
 
  private:
-  const std::uint8_t* data_ = nullptr;
+  std::string file_;
+  int fd_ = -1;
   std::size_t size_ = 0;
   std::size_t offset_ = 0;
   std::size_t frames_ = 0;
