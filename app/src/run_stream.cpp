@@ -4,6 +4,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <ctime>
 #include <memory>
 #include <optional>
 
@@ -25,6 +27,13 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// The calling thread's CPU time [ms].
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 /// R_Bk_Br from the gyro samples over [t0, t1] (piecewise constant rate minus the bias
@@ -132,7 +141,7 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
   const cv::Mat placeholder(1, 1, CV_8UC1, cv::Scalar(0));
   out.results.reserve(n);
   for (auto* v : {&out.times.image_load, &out.times.faults, &out.times.frontend,
-                  &out.times.backend})
+                  &out.times.backend, &out.times.processing_cpu})
     v->reserve(n);
   std::size_t k = 0;  // next IMU sample to feed
   for (std::size_t i = 0; i < n; ++i) {
@@ -154,6 +163,7 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
     out.times.faults.push_back(ms_since(t));
 
     t = Clock::now();
+    const double cpu0 = thread_cpu_ms();
     FrameObservations obs;
     if (images) {
       std::optional<Mat3> R_prior;
@@ -178,6 +188,7 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
     out.results.push_back(
         filter.process_frame(obs, images ? &out.frontend_stats.back() : nullptr));
     out.times.backend.push_back(ms_since(t));
+    out.times.processing_cpu.push_back(thread_cpu_ms() - cpu0);
   }
   if (inj) {
     out.fault_events_csv = inj->events_csv();
@@ -233,8 +244,26 @@ Json run_timing_json(const RunOutput& run) {
   for (std::size_t i = 0; i < total.size(); ++i)
     total[i] = run.times.frontend[i] + run.times.backend[i];
   j["total"] = timing_stats(std::move(total));
-  j["note"] = "total = frontend_track + backend per stereo frame; wall time, not deterministic";
+  j["total_cpu"] = timing_stats(run.times.processing_cpu);
+  j["note"] =
+      "total = frontend_track + backend per stereo frame, wall time; total_cpu = the thread's CPU "
+      "time over the same; not deterministic";
   return j;
+}
+
+std::string run_timing_csv(const RunOutput& run) {
+  const StageTimes& t = run.times;
+  std::string s =
+      "index,t_ns,image_load_ms,faults_ms,frontend_ms,backend_ms,total_ms,total_cpu_ms\n";
+  char line[256];
+  for (std::size_t i = 0; i < run.results.size(); ++i) {
+    std::snprintf(line, sizeof line, "%lld,%lld,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n",
+                  static_cast<long long>(run.results[i].health.index),
+                  static_cast<long long>(run.results[i].t_ns), t.image_load[i], t.faults[i],
+                  t.frontend[i], t.backend[i], t.frontend[i] + t.backend[i], t.processing_cpu[i]);
+    s += line;
+  }
+  return s;
 }
 
 int run_command(const std::filesystem::path& in, const std::filesystem::path& out,
@@ -291,6 +320,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   tj["read_sequence_ms"] = t_read;
   tj["run_ms"] = t_run;
   write_text_file(dir.path() / "timing.json", tj.dump(2) + "\n");
+  write_text_file(dir.path() / "timing.csv", run_timing_csv(run));
 
   if (opt.eval) {
     std::vector<StampedPose> ref;

@@ -119,8 +119,25 @@ TEST_CASE("slow: vifault run on images: accuracy on a 6 s xr_walk box-room seque
   CHECK(health.find("n_obs") != std::string::npos);
   CHECK(health.find("stereo_matched") != std::string::npos);
   const Json t = load_json_file(o / "timing.json");
-  for (const char* stage : {"image_load", "faults", "frontend_track", "backend", "total"})
+  for (const char* stage :
+       {"image_load", "faults", "frontend_track", "backend", "total", "total_cpu"})
     CHECK(t.at(stage).at("count").get<std::size_t>() == fx.frames);
+  // Per frame: the thread's CPU time never exceeds the wall time by more than clock rounding.
+  std::size_t timing_rows = 0;
+  std::ifstream tc(o / "timing.csv");
+  std::string line;
+  REQUIRE(std::getline(tc, line));
+  CHECK(line == "index,t_ns,image_load_ms,faults_ms,frontend_ms,backend_ms,total_ms,total_cpu_ms");
+  while (std::getline(tc, line)) {
+    double v[8];
+    REQUIRE(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2],
+                        &v[3], &v[4], &v[5], &v[6], &v[7]) == 8);
+    CHECK(v[0] == static_cast<double>(timing_rows));
+    CHECK(std::abs(v[6] - (v[4] + v[5])) <= 2e-4);
+    CHECK(v[7] <= v[6] + 0.05);
+    ++timing_rows;
+  }
+  CHECK(timing_rows == fx.frames);
   MESSAGE("total per stereo frame: median " << number(t, "/total/median_ms") << " ms, p99 "
                                             << number(t, "/total/p99_ms") << " ms");
 }

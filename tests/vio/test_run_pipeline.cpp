@@ -117,6 +117,13 @@ TEST_CASE("run, simulated frontend: a dropped camera removes its observations; a
   CHECK(static_cast<std::size_t>(std::count(h.begin(), h.end(), '\n')) == n + 1);
   const Json t = app::run_timing_json(run);
   CHECK(t.at("total").at("count").get<std::size_t>() == n);
+  CHECK(t.at("total_cpu").at("count").get<std::size_t>() == n);
+  // timing.csv: a header and one row per frame, the frame's index first.
+  const std::string tc = app::run_timing_csv(run);
+  CHECK(tc.rfind("index,t_ns,image_load_ms,", 0) == 0);
+  CHECK(static_cast<std::size_t>(std::count(tc.begin(), tc.end(), '\n')) == n + 1);
+  CHECK(tc.find("\n" + std::to_string(n - 1) + "," + std::to_string(run.results.back().t_ns) +
+                ",") != std::string::npos);
 }
 
 TEST_CASE("run: a fault window outside the sequence is an input error") {

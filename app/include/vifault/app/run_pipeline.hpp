@@ -93,9 +93,10 @@ std::string health_csv(const std::vector<vio::FrameResult>& results);
 /// Camera `cam`'s image of nominal frame i (CV_8UC1). Default: Sequence::load_image.
 using ImageLoader = std::function<cv::Mat(int cam, std::size_t i)>;
 
-/// Wall time of each stage, one entry per nominal camera frame [ms].
+/// Wall time of each stage, one entry per nominal camera frame [ms]; `processing_cpu` is the
+/// thread's CPU time over frontend + backend (wall minus what the scheduler took away).
 struct StageTimes {
-  std::vector<double> image_load, faults, frontend, backend;
+  std::vector<double> image_load, faults, frontend, backend, processing_cpu;
 };
 
 /// Everything a run produced, in memory (run_command writes it to files).
@@ -128,8 +129,11 @@ std::string run_health_csv(const RunOutput& run);
 /// detections.csv of the run (vio::detections_csv over the frames not rejected).
 std::string run_detections_csv(const RunOutput& run);
 /// timing.json: per stage and `total` (frontend + backend per stereo frame) count, mean,
-/// median, p90, p99, max [ms].
+/// median, p90, p99, max [ms]; `total_cpu` the same for the thread's CPU time.
 Json run_timing_json(const RunOutput& run);
+/// timing.csv: one row per nominal frame, `index,t_ns,image_load_ms,faults_ms,frontend_ms,
+/// backend_ms,total_ms,total_cpu_ms` (wall time but the last).
+std::string run_timing_csv(const RunOutput& run);
 
 /// The whole command: reads SEQ, runs, writes DIR atomically. Returns the exit status.
 int run_command(const std::filesystem::path& in, const std::filesystem::path& out,
