@@ -9,25 +9,18 @@
 #include <cmath>
 #include <vector>
 
-#include <time.h>
-
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "vifault/core/camera.hpp"
 #include "vifault/core/rng.hpp"
+#include "vifault/core/time.hpp"
 #include "vifault/vio/frontend.hpp"
 
 using namespace vifault;
 
 namespace {
-
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 cv::Mat make_texture(int S, std::uint64_t seed) {
   Rng rng(seed);

@@ -4,7 +4,6 @@
 // length and the feature count. Usage: bench_pipeline [--out FILE.json] [--quick]
 #include <sys/resource.h>
 #include <sys/utsname.h>
-#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -21,6 +20,7 @@
 #include "vifault/core/config.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/png_io.hpp"
+#include "vifault/core/time.hpp"
 #include "vifault/faults/injector.hpp"
 #include "vifault/faults/plan.hpp"
 #include "vifault/metrics/evaluate.hpp"
@@ -34,12 +34,6 @@ using namespace vifault;
 
 namespace {
 
-// Thread CPU time [ms]: the figure that matters on a shared machine ("one core").
-double cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 double wall_ms() {
   using namespace std::chrono;
   return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
@@ -128,9 +122,9 @@ std::pair<std::vector<double>, std::vector<double>> run_backend(const Sequence& 
   std::vector<double> cpu, wall;
   for (const auto& fr : tracks.frames) {
     while (k < seq.imu.size() && seq.imu[k].t_ns <= fr.t_ns) f.add_imu(seq.imu[k++]);
-    const double c0 = cpu_ms(), w0 = wall_ms();
+    const double c0 = thread_cpu_ms(), w0 = wall_ms();
     f.process_frame(fr);
-    cpu.push_back(cpu_ms() - c0);
+    cpu.push_back(thread_cpu_ms() - c0);
     wall.push_back(wall_ms() - w0);
   }
   return {cpu, wall};
@@ -166,9 +160,9 @@ int main(int argc, char** argv) {
     fn();  // warm-up
     std::vector<double> c, w;
     for (int i = 0; i < n; ++i) {
-      const double c0 = cpu_ms(), w0 = wall_ms();
+      const double c0 = thread_cpu_ms(), w0 = wall_ms();
       fn();
-      c.push_back(cpu_ms() - c0);
+      c.push_back(thread_cpu_ms() - c0);
       w.push_back(wall_ms() - w0);
     }
     rows.push_back({stage, unit, stats(c), stats(w), budget_ms});
@@ -196,21 +190,21 @@ int main(int argc, char** argv) {
   for (int i = 0; i < render_frames; ++i) {
     const std::size_t fi = f0 + i;
     const TimeNs t = seq.cam0.t_ns[fi];
-    const double c0 = cpu_ms();
+    const double c0 = thread_cpu_ms();
     render::StereoImages im = renderer.render(pose_at(t), t, fi);
-    r_c.push_back(cpu_ms() - c0);
+    r_c.push_back(thread_cpu_ms() - c0);
     r_render.push_back(renderer.last_timings().render_ms);
     r_warp.push_back(renderer.last_timings().warp_ms);
     r_noise.push_back(renderer.last_timings().noise_ms);
-    const double e0 = cpu_ms();
+    const double e0 = thread_cpu_ms();
     const std::vector<std::uint8_t> b0 = encode_png(im.left), b1 = encode_png(im.right);  // as simulate
-    e_c.push_back(cpu_ms() - e0);
+    e_c.push_back(thread_cpu_ms() - e0);
     // Decoded as Sequence::load_image does; kept as copies made outside the timing, so that
     // the decoder writes into reused memory as in a run (which frees frames as it goes)
     // instead of paying the page faults of fresh memory for every frame.
-    const double d0 = cpu_ms();
+    const double d0 = thread_cpu_ms();
     cv::Mat l = decode_png(b0, "left"), r = decode_png(b1, "right");
-    d_c.push_back(cpu_ms() - d0);
+    d_c.push_back(thread_cpu_ms() - d0);
     frames.push_back({t, static_cast<std::int64_t>(fi), l.clone(), r.clone()});
   }
   // The render stage uses GL worker threads (llvmpipe): report wall time too.
@@ -245,9 +239,9 @@ int main(int argc, char** argv) {
     std::vector<double> c;
     for (const auto& fr : frames) {
       StereoFrame f = fr;
-      const double c0 = cpu_ms();
+      const double c0 = thread_cpu_ms();
       inj.apply_frame(f);
-      c.push_back(cpu_ms() - c0);
+      c.push_back(thread_cpu_ms() - c0);
     }
     rows.push_back({"faults: camera frame, random drop (per frame)", "stereo frame", stats(c), stats(c), 50.0});
     const faults::FaultPlan noise = faults::parse_fault_plan(Json::parse(
@@ -257,9 +251,9 @@ int main(int argc, char** argv) {
     c.clear();
     for (const auto& fr : frames) {
       StereoFrame f = fr;
-      const double c0 = cpu_ms();
+      const double c0 = thread_cpu_ms();
       inj2.apply_frame(f);
-      c.push_back(cpu_ms() - c0);
+      c.push_back(thread_cpu_ms() - c0);
     }
     rows.push_back({"faults: camera_noise sigma 10 (per frame)", "stereo frame", stats(c), stats(c), 50.0});
   }
@@ -280,9 +274,9 @@ int main(int argc, char** argv) {
           R_prior = vio::camera_rotation_from_body(
               pose_at(frames[i].t_ns).R().transpose() * pose_at(frames[i - 1].t_ns).R(),
               seq.cam0.calib.T_B_C);
-        const double c0 = cpu_ms();
+        const double c0 = thread_cpu_ms();
         tr.track(frames[i], R_prior);
-        if (pass == 1) c.push_back(cpu_ms() - c0);
+        if (pass == 1) c.push_back(thread_cpu_ms() - c0);
       }
     return c;
   };
@@ -336,9 +330,9 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "bench: scaling\n");
   Json scaling;
   for (double d : quick ? std::vector<double>{30, 60} : std::vector<double>{30, 60, 120, 240}) {
-    const double c0 = cpu_ms();
+    const double c0 = thread_cpu_ms();
     const Sequence s = simulated(d);
-    const double sim_ms = cpu_ms() - c0;
+    const double sim_ms = thread_cpu_ms() - c0;
     const auto [bc, bw] = run_backend(s, 200);
     double be_total = 0;
     for (double x : bc) be_total += x;

@@ -10,12 +10,11 @@
 #include <cstdlib>
 #include <vector>
 
-#include <time.h>
-
 #include <benchmark/benchmark.h>
 
 #include "vifault/core/allocator.hpp"
 #include "vifault/core/config.hpp"
+#include "vifault/core/time.hpp"
 #include "vifault/sim/feature_sim.hpp"
 #include "vifault/sim/simulate.hpp"
 #include "vifault/vio/msckf.hpp"
@@ -24,12 +23,6 @@
 using namespace vifault;
 
 namespace {
-
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 double quantile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <memory>
 #include <optional>
 
@@ -14,6 +13,7 @@
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/lie.hpp"
+#include "vifault/core/time.hpp"
 #include "vifault/faults/injector.hpp"
 #include "vifault/metrics/detection.hpp"
 #include "vifault/metrics/evaluate.hpp"
@@ -27,13 +27,6 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-/// The calling thread's CPU time [ms].
-double thread_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 /// R_Bk_Br from the gyro samples over [t0, t1] (piecewise constant rate minus the bias
@@ -65,6 +58,13 @@ void drop_camera(FrameObservations& f, int cam) {
                              [cam](const FeatureObservation& o) { return o.cam == cam; }),
               f.obs.end());
   (cam == 0 ? f.has_left : f.has_right) = false;
+}
+
+/// frontend + backend per frame [ms, wall].
+std::vector<double> frame_totals(const StageTimes& t) {
+  std::vector<double> total(t.frontend.size());
+  for (std::size_t i = 0; i < total.size(); ++i) total[i] = t.frontend[i] + t.backend[i];
+  return total;
 }
 
 Json timing_stats(std::vector<double> v) {
@@ -240,10 +240,7 @@ Json run_timing_json(const RunOutput& run) {
   j["faults"] = timing_stats(run.times.faults);
   j["frontend_track"] = timing_stats(run.times.frontend);
   j["backend"] = timing_stats(run.times.backend);
-  std::vector<double> total(run.times.frontend.size());
-  for (std::size_t i = 0; i < total.size(); ++i)
-    total[i] = run.times.frontend[i] + run.times.backend[i];
-  j["total"] = timing_stats(std::move(total));
+  j["total"] = timing_stats(frame_totals(run.times));
   j["total_cpu"] = timing_stats(run.times.processing_cpu);
   j["note"] =
       "total = frontend_track + backend per stereo frame, wall time; total_cpu = the thread's CPU "
@@ -253,6 +250,7 @@ Json run_timing_json(const RunOutput& run) {
 
 std::string run_timing_csv(const RunOutput& run) {
   const StageTimes& t = run.times;
+  const std::vector<double> total = frame_totals(t);
   std::string s =
       "index,t_ns,image_load_ms,faults_ms,frontend_ms,backend_ms,total_ms,total_cpu_ms\n";
   char line[256];
@@ -260,7 +258,7 @@ std::string run_timing_csv(const RunOutput& run) {
     std::snprintf(line, sizeof line, "%lld,%lld,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n",
                   static_cast<long long>(run.results[i].health.index),
                   static_cast<long long>(run.results[i].t_ns), t.image_load[i], t.faults[i],
-                  t.frontend[i], t.backend[i], t.frontend[i] + t.backend[i], t.processing_cpu[i]);
+                  t.frontend[i], t.backend[i], total[i], t.processing_cpu[i]);
     s += line;
   }
   return s;
