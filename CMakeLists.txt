@@ -9,6 +9,19 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# ccache (Debian's package, installed by scripts/install_deps.sh) in front of the compiler when
+# it is there: a second build of the same sources, also from another clone, costs seconds.
+# CCACHE_BASEDIR makes the paths it hashes relative to the source tree; CCACHE_NOHASHDIR keeps
+# the build folder's name out of the hash (the debug info of the sanitizer build holds it).
+option(VIFAULT_CCACHE "Compile through ccache when it is installed" ON)
+find_program(VIFAULT_CCACHE_EXE ccache)
+if(VIFAULT_CCACHE AND VIFAULT_CCACHE_EXE)
+  set(_ccache ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_CURRENT_SOURCE_DIR} CCACHE_NOHASHDIR=1
+              ${VIFAULT_CCACHE_EXE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${_ccache})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${_ccache})
+endif()
+
 option(VIFAULT_SANITIZE "Build our targets with ASan + UBSan" OFF)
 option(VIFAULT_WERROR "Treat warnings as errors on our targets" ON)
 option(VIFAULT_BUILD_BENCH "Build benchmarks" ON)
