@@ -10,6 +10,7 @@
 #include "vifault/app/version.hpp"
 #include "vifault/core/allocator.hpp"
 #include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
 #include "vifault_commands.inc"  // generated: VIFAULT_COMMAND(name) for every cmd_<name>.cpp
 
 namespace vifault::app {
@@ -26,6 +27,22 @@ std::string one_line(std::string s) {
   for (char& c : s)
     if (c == '\n' || c == '\r') c = ' ';
   return s;
+}
+
+/// Prints "vifault: error: MESSAGE" with the control bytes of MESSAGE escaped (a path or an
+/// estimator's text cannot break the line or reach the terminal raw). The one exception: a
+/// newline followed by two spaces, how a config's further problems are listed, is kept.
+void print_error(const std::string& msg) {
+  std::string out;
+  std::size_t pos = 0;
+  for (;;) {
+    const std::size_t nl = msg.find("\n  ", pos);
+    out += vifault::escape_control(std::string_view(msg).substr(pos, nl - pos));
+    if (nl == std::string::npos) break;
+    out += "\n  ";
+    pos = nl + 3;
+  }
+  std::fprintf(stderr, "vifault: error: %s\n", out.c_str());
 }
 
 /// The message after "vifault: error: " for a command line CLI11 refused: names the offending
@@ -88,7 +105,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::Success& e) {
     return cli.exit(e);  // --help, --version
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "vifault: error: %s\n", describe_parse_error(cli, e).c_str());
+    print_error(describe_parse_error(cli, e));
     return 2;
   }
   if (!action) {
@@ -98,13 +115,10 @@ int main(int argc, char** argv) {
   try {
     return action();
   } catch (const InputError& e) {
-    std::fprintf(stderr, "vifault: error: %s\n", e.what());
+    print_error(e.what());
     return 2;
-  } catch (const RuntimeFailure& e) {
-    std::fprintf(stderr, "vifault: error: %s\n", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "vifault: error: %s\n", e.what());
+  } catch (const std::exception& e) {  // RuntimeFailure and the rest
+    print_error(e.what());
     return 1;
   }
 }

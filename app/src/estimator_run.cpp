@@ -3,7 +3,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,10 +14,11 @@
 #include <cstring>
 #include <fstream>
 #include <optional>
-#include <thread>
+#include <set>
 
 #include "vifault/app/command.hpp"
 #include "vifault/app/kalibr.hpp"
+#include "vifault/app/supervise.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/faults/faulted_sequence.hpp"
@@ -36,25 +37,60 @@ namespace {
 volatile sig_atomic_t g_stop = 0;
 void on_stop(int sig) { g_stop = sig; }
 
-// Replaces every {key} of `vars` in `s`; an unknown {word} is left as it is.
-std::string substitute(std::string s, const std::map<std::string, std::string>& vars) {
-  for (const auto& [k, v] : vars) {
-    const std::string pat = "{" + k + "}";
-    for (std::size_t p = s.find(pat); p != std::string::npos; p = s.find(pat, p + v.size()))
-      s.replace(p, pat.size(), v);
-  }
-  return s;
+// `v` as one single-quoted word of a POSIX shell.
+std::string shell_quote(const std::string& v) {
+  std::string q = "'";
+  for (const char c : v) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
 }
 
-// The last `n` lines of a file (at most its last 64 KiB).
-std::string tail_lines(const fs::path& file, int n) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return "";
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  const std::streamoff from = std::max<std::streamoff>(0, size - 65536);
-  in.seekg(from);
-  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+// Replaces every {key} of `vars` in `s` in one pass (a value is never expanded again); an
+// unknown {word} is left as it is. With `quote`, each value goes in as a shell word.
+std::string substitute(const std::string& s, const std::map<std::string, std::string>& vars,
+                       bool quote) {
+  std::string out;
+  for (std::size_t p = 0; p < s.size();) {
+    const std::size_t open = s.find('{', p);
+    const std::size_t close = open == std::string::npos ? open : s.find('}', open);
+    if (close == std::string::npos) {
+      out += s.substr(p);
+      break;
+    }
+    const auto it = vars.find(s.substr(open + 1, close - open - 1));
+    if (it == vars.end()) {
+      out += s.substr(p, open + 1 - p);
+      p = open + 1;
+      continue;
+    }
+    out += s.substr(p, open - p);
+    out += quote ? shell_quote(it->second) : it->second;
+    p = close + 1;
+  }
+  return out;
+}
+
+// The index of the script argument when `command` runs a POSIX shell with -c (`sh -c SCRIPT`,
+// `bash -ec SCRIPT`): its placeholders become quoted words, so that a path holding `$(...)`,
+// quotes or spaces stays one literal word. -1 if there is none.
+int shell_script_index(const std::vector<std::string>& command) {
+  static const std::set<std::string> shells = {"sh", "bash", "dash", "ksh", "zsh", "ash", "mksh"};
+  if (command.empty() || !shells.count(fs::path(command[0]).filename().string())) return -1;
+  for (std::size_t i = 1; i + 1 < command.size(); ++i) {
+    const std::string& a = command[i];
+    if (a.size() < 2 || a[0] != '-' || a[1] == '-') return -1;  // the options come first
+    if (a.find('c') != std::string::npos) return static_cast<int>(i + 1);
+  }
+  return -1;
+}
+
+// The last `n` lines of what was written to `fd` (at most its last 64 KiB).
+std::string tail_lines(int fd, int n) {
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return "";
+  const off_t from = std::max<off_t>(0, st.st_size - 65536);
+  std::string s(static_cast<std::size_t>(st.st_size - from), '\0');
+  const ssize_t r = ::pread(fd, s.data(), s.size(), from);
+  s.resize(r > 0 ? static_cast<std::size_t>(r) : 0);
   // Start after the n-th newline from the end (a final newline does not count).
   std::size_t end = s.size();
   if (end > 0 && s[end - 1] == '\n') --end;
@@ -120,6 +156,51 @@ std::vector<StampedPose> read_poses(const EstimatorSpec& e, const fs::path& file
 
 }  // namespace
 
+void read_estimator_output(const EstimatorSpec& e, const fs::path& out, const Sequence& seq,
+                        EstimatorOutcome& o) {
+  const auto fail = [&](const std::string& status, const std::string& why) {
+    o.poses.clear();
+    if (o.status == "ok") o.status = status;
+    o.detail += (o.detail.empty() ? "" : "; ") + why;
+  };
+  const fs::path traj = out / e.trajectory;
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(traj, ec);
+  if (ec || !fs::exists(st)) {
+    if (o.status == "ok") fail("no_output", "it wrote no " + e.trajectory);
+    return;
+  }
+  if (!fs::is_regular_file(st))
+    return fail("bad_output", e.trajectory + " is not a regular file (a link, a FIFO, ...)");
+  constexpr std::uintmax_t kMaxBytes = std::uintmax_t{256} << 20;
+  const std::uintmax_t size = fs::file_size(traj, ec);
+  if (ec || size > kMaxBytes)
+    return fail("bad_output", e.trajectory + " is over " + std::to_string(kMaxBytes >> 20) + " MiB");
+  try {
+    o.poses = read_poses(e, traj, seq);
+  } catch (const InputError& err) {
+    // Named as the estimator knows it ({out}/...), not by the temporary folder.
+    std::string what = err.what();
+    const std::string prefix = traj.string();
+    if (what.rfind(prefix, 0) == 0) what = e.trajectory + what.substr(prefix.size());
+    return fail("bad_output", what);
+  }
+  if (o.poses.empty()) {
+    if (o.status == "ok") fail("no_output", e.trajectory + " holds no pose");
+    return;
+  }
+  if (pose_coverage(o.poses, seq.cam0.t_ns).coverage == 0.0) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "no pose of %s lies within the sequence's camera times "
+                  "(poses %.3f to %.3f s, cameras %.3f to %.3f s)", e.trajectory.c_str(),
+                  1e-9 * static_cast<double>(o.poses.front().t_ns),
+                  1e-9 * static_cast<double>(o.poses.back().t_ns),
+                  1e-9 * static_cast<double>(seq.cam0.t_ns.front()),
+                  1e-9 * static_cast<double>(seq.cam0.t_ns.back()));
+    fail("bad_output", buf);
+  }
+}
+
 EstimatorOutcome run_estimator(const EstimatorSpec& e, const fs::path& sequence,
                                const fs::path& out, const fs::path& calib, const fs::path& log,
                                const Sequence& seq) {
@@ -131,111 +212,58 @@ EstimatorOutcome run_estimator(const EstimatorSpec& e, const fs::path& sequence,
       {"calib", fs::absolute(calib).string()},
       {"vifault", self.string()},
       {"dir", e.file.empty() ? std::string() : e.file.parent_path().string()}};
-  std::vector<std::string> args;
-  for (const auto& a : e.command) args.push_back(substitute(a, vars));
-  std::vector<std::string> envs;
+  SupervisedCommand cmd;
+  const int script = shell_script_index(e.command);
+  for (std::size_t i = 0; i < e.command.size(); ++i)
+    cmd.argv.push_back(substitute(e.command[i], vars, static_cast<int>(i) == script));
   for (char** p = environ; *p; ++p) {
     const std::string kv = *p;
     const std::string k = kv.substr(0, kv.find('='));
-    if (!e.env.count(k)) envs.push_back(kv);
+    if (!e.env.count(k)) cmd.env.push_back(kv);
   }
-  for (const auto& [k, v] : e.env) envs.push_back(k + "=" + substitute(v, vars));
-  std::vector<char*> argv, envp;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  for (auto& s : envs) envp.push_back(s.data());
-  envp.push_back(nullptr);
+  for (const auto& [k, v] : e.env) cmd.env.push_back(k + "=" + substitute(v, vars, false));
+  cmd.cwd = out;
+  cmd.timeout_s = e.timeout_s;
+  cmd.memory_bytes = e.memory_mb > 0.0 ? static_cast<std::uint64_t>(e.memory_mb * 1048576.0) : 0;
 
-  const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw RuntimeFailure(log.string() + ": cannot write: " + std::strerror(errno));
-  // The child reports a failed exec through this pipe (closed on a successful exec).
-  int pfd[2];
-  if (::pipe2(pfd, O_CLOEXEC) != 0) {
-    ::close(log_fd);
-    throw RuntimeFailure(std::string("cannot create a pipe: ") + std::strerror(errno));
-  }
+  // O_EXCL | O_NOFOLLOW: a new file of ours; its tail is read back through this descriptor,
+  // not through the name (which the command could replace).
+  cmd.output_fd =
+      ::open(log.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (cmd.output_fd < 0)
+    throw RuntimeFailure(log.string() + ": cannot write: " + std::strerror(errno));
   StopFlag stop;
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(log_fd);
-    ::close(pfd[0]);
-    ::close(pfd[1]);
-    throw RuntimeFailure(std::string("cannot start ") + args[0] + ": " + std::strerror(errno));
+  SupervisedResult r;
+  try {
+    r = run_supervised(cmd, g_stop);
+  } catch (...) {
+    ::close(cmd.output_fd);
+    throw;
   }
-  if (pid == 0) {
-    // Child: own process group (so that a timeout kills everything it started), output to the
-    // log, no input, default signal handling, the memory limit, then exec.
-    ::setpgid(0, 0);
-    struct sigaction dfl {};
-    dfl.sa_handler = SIG_DFL;
-    sigaction(SIGINT, &dfl, nullptr);
-    sigaction(SIGTERM, &dfl, nullptr);
-    sigaction(SIGXFSZ, &dfl, nullptr);
-    const int null_fd = ::open("/dev/null", O_RDONLY);
-    if (null_fd >= 0) ::dup2(null_fd, 0);
-    ::dup2(log_fd, 1);
-    ::dup2(log_fd, 2);
-    if (e.memory_mb > 0.0) {
-      const rlim_t bytes = static_cast<rlim_t>(e.memory_mb * 1024.0 * 1024.0);
-      struct rlimit rl {bytes, bytes};
-      ::setrlimit(RLIMIT_AS, &rl);
-    }
-    if (::chdir(out.c_str()) != 0) _exit(127);
-    ::execvpe(argv[0], argv.data(), envp.data());
-    const int err = errno;
-    if (::write(pfd[1], &err, sizeof err) < 0) {
-    }
-    _exit(127);
-  }
-  ::setpgid(pid, pid);  // also here, so that killpg works even before the child ran
-  ::close(pfd[1]);
-  ::close(log_fd);
-  int exec_errno = 0;
-  const bool exec_failed = ::read(pfd[0], &exec_errno, sizeof exec_errno) == sizeof exec_errno;
-  ::close(pfd[0]);
-
   EstimatorOutcome o;
-  int status = 0;
-  struct rusage ru {};
-  bool timed_out = false;
-  std::optional<Clock::time_point> term_sent;
-  for (;;) {
-    const pid_t r = ::wait4(pid, &status, WNOHANG, &ru);
-    if (r == pid) break;
-    if (r < 0 && errno != EINTR) break;
-    const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-    if ((g_stop || elapsed > e.timeout_s) && !term_sent) {
-      timed_out = !g_stop;
-      ::killpg(pid, SIGTERM);
-      term_sent = Clock::now();
-    }
-    if (term_sent && Clock::now() - *term_sent > std::chrono::seconds(2)) ::killpg(pid, SIGKILL);
-    std::this_thread::sleep_for(std::chrono::milliseconds(elapsed < 1.0 ? 2 : 20));
+  o.log_tail = tail_lines(cmd.output_fd, 20);
+  o.log_kept = tail_lines(cmd.output_fd, 200);
+  ::close(cmd.output_fd);
+  o.wall_s = r.wall_s;
+  o.cpu_s = static_cast<double>(r.usage.ru_utime.tv_sec + r.usage.ru_stime.tv_sec) +
+            1e-6 * static_cast<double>(r.usage.ru_utime.tv_usec + r.usage.ru_stime.tv_usec);
+  if (r.stop_signal) {
+    throw RuntimeFailure("interrupted by signal " + std::to_string(r.stop_signal) + " while " +
+                         e.name + " ran; it and every process it started were killed");
   }
-  // Whatever it left behind in its group (a background child) goes with it.
-  ::killpg(pid, SIGKILL);
-  o.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  o.cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
-            1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
-  o.log_tail = tail_lines(log, 20);
-  if (g_stop) {
-    throw RuntimeFailure("interrupted by signal " + std::to_string(g_stop) + " while " + e.name +
-                         " ran; its process group was killed");
-  }
-  if (exec_failed) {
+  if (r.exec_failed) {
     o.status = "crashed";
     o.exit_code = 127;
-    o.detail = "cannot start " + args[0] + ": " + std::strerror(exec_errno);
+    o.detail = "cannot start " + cmd.argv[0] + ": " + std::strerror(r.exec_errno);
     return o;
   }
+  const int status = r.wait_status;
   if (WIFSIGNALED(status)) {
     o.signal = WTERMSIG(status);
   } else if (WIFEXITED(status)) {
     o.exit_code = WEXITSTATUS(status);
   }
-  if (timed_out) {
+  if (r.timed_out) {
     o.status = "timeout";
     char buf[64];
     std::snprintf(buf, sizeof buf, "killed after the timeout of %g s", e.timeout_s);
@@ -248,31 +276,12 @@ EstimatorOutcome run_estimator(const EstimatorSpec& e, const fs::path& sequence,
     o.status = "crashed";
     o.detail = "exit status " + std::to_string(o.exit_code);
   }
-  // Whatever it wrote is read, also after a crash or a timeout (what it had by then).
-  const fs::path traj = out / e.trajectory;
-  if (!fs::exists(traj)) {
-    if (o.status == "ok") {
-      o.status = "no_output";
-      o.detail = "it wrote no " + e.trajectory;
-    }
-    return o;
+  o.left_behind = r.left_behind;
+  if (o.left_behind > 0) {
+    o.detail += std::string(o.detail.empty() ? "" : "; ") + "killed " +
+                std::to_string(o.left_behind) + " process(es) it left running";
   }
-  try {
-    o.poses = read_poses(e, traj, seq);
-  } catch (const InputError& err) {
-    o.poses.clear();
-    if (o.status == "ok") o.status = "bad_output";
-    // Named as the estimator knows it ({out}/...), not by the temporary folder.
-    std::string what = err.what();
-    const std::string prefix = traj.string();
-    if (what.rfind(prefix, 0) == 0) what = e.trajectory + what.substr(prefix.size());
-    o.detail += (o.detail.empty() ? "" : "; ") + what;
-    return o;
-  }
-  if (o.poses.empty() && o.status == "ok") {
-    o.status = "no_output";
-    o.detail = e.trajectory + " holds no pose";
-  }
+  read_estimator_output(e, out, seq, o);
   return o;
 }
 
@@ -283,8 +292,6 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   if (!opt.faults.empty()) plan = faults::load_fault_plan(opt.faults);
   const Sequence nominal = read_euroc(in);
   AtomicOutputDir dir(out, opt.force);
-  // Scratch folders beside the output's temporary folder (same file system as the output, so
-  // usually as a campaign's cached sequence: hard links work), removed on every way out.
   // Scratch space inside the output's temporary folder: on the output's file system (usually
   // that of a campaign's cached sequence, so hard links work), removed before the commit, and
   // with the temporary folder on every other way out.
@@ -292,9 +299,13 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   scratch_dir.emplace(dir.path() / ".work");
   const TempDir& scratch = *scratch_dir;
   fs::path seq_dir = in;
+  // The fault files, read before the estimator runs (it could change anything it can reach).
+  std::vector<std::pair<std::string, std::string>> fault_files;
   if (plan) {
     seq_dir = scratch.path / "sequence";
     faults::write_faulted_sequence(nominal, *plan, seq_dir, false, opt.faults.string());
+    for (const char* f : {"fault_events.csv", "fault_summary.json", "fault_plan.json"})
+      fault_files.emplace_back(f, read_text_file(seq_dir / f));
   }
   const fs::path calib = scratch.path / "calib";
   const fs::path est_out = scratch.path / "out";
@@ -304,27 +315,47 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   // trajectory.
   EstimatorOutcome o =
       run_estimator(e, seq_dir, est_out, calib, dir.path() / "estimator.log", nominal);
+  // The estimator and all it started are gone. The output folder keeps only what vifault
+  // writes now: whatever else is there (something written outside {out}, a link planted where
+  // an output will go) is removed, not followed.
+  std::vector<fs::path> strays;
+  for (const auto& entry : fs::directory_iterator(dir.path())) {
+    const bool work = entry.path().filename() == ".work" &&
+                      entry.symlink_status().type() == fs::file_type::directory;
+    if (!work) strays.push_back(entry.path());
+  }
+  int stray = 0;
+  for (const fs::path& p : strays) {
+    fs::remove_all(p);
+    if (p.filename() != "estimator.log") ++stray;
+  }
+  if (stray > 0) {
+    o.detail += std::string(o.detail.empty() ? "" : "; ") + "removed " + std::to_string(stray) +
+                " file(s) it wrote outside {out}";
+  }
   // The log keeps its last 200 lines (an estimator may print megabytes).
-  write_text_file(dir.path() / "estimator.log", tail_lines(dir.path() / "estimator.log", 200));
+  write_text_file(dir.path() / "estimator.log", o.log_kept);
+  for (const auto& [name, text] : fault_files) write_text_file(dir.path() / name, text);
 
   const PoseCoverage cov = pose_coverage(o.poses, nominal.cam0.t_ns);
   // A TUM trajectory of the body frame is kept as the estimator wrote it (read back, it gives
   // the same poses); anything else is written from the converted poses.
   const fs::path traj = est_out / e.trajectory;
   if (e.format == "tum" && e.frame == "body" && !o.poses.empty()) {
-    fs::copy_file(traj, dir.path() / "estimate.tum");
+    write_text_file(dir.path() / "estimate.tum", read_text_file(traj));
   } else {
     write_tum(dir.path() / "estimate.tum", o.poses);
   }
   // What else it wrote (its timing, its config, its own logs) is kept in DIR/estimator_out/,
-  // except files over 16 MiB or beyond 64 MiB in all, which are listed instead.
+  // except files over 16 MiB or beyond 64 MiB in all, which are listed instead. Only regular
+  // files are copied: a link (to a file or a folder) is never followed out of {out}.
   Json skipped = Json::array();
   {
     std::uintmax_t total = 0;
     std::error_code ec;
     for (auto it = fs::recursive_directory_iterator(est_out, ec);
          !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-      if (!it->is_regular_file()) continue;
+      if (it->symlink_status().type() != fs::file_type::regular) continue;
       const fs::path rel = fs::relative(it->path(), est_out);
       const std::uintmax_t size = it->file_size();
       if (size > (16u << 20) || total + size > (64u << 20)) {
@@ -334,7 +365,7 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
       total += size;
       const fs::path dst = dir.path() / "estimator_out" / rel;
       fs::create_directories(dst.parent_path());
-      fs::copy_file(it->path(), dst);
+      write_text_file(dst, read_regular_file(it->path(), 16u << 20));
     }
   }
   Json ej;
@@ -354,16 +385,12 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   ej["input"] = in.string();
   ej["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());
   write_text_file(dir.path() / "estimator.json", ej.dump(2) + "\n");
-  if (plan) {
-    for (const char* f : {"fault_events.csv", "fault_summary.json", "fault_plan.json"})
-      fs::copy_file(seq_dir / f, dir.path() / f);
-  }
   if (opt.eval) {
     std::vector<StampedPose> ref;
     for (const auto& g : nominal.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
     metrics::EvalOptions eo;
     if (plan) {
-      const std::string events = read_text_file(seq_dir / "fault_events.csv");
+      const std::string& events = fault_files.front().second;  // fault_events.csv
       if (!events.empty()) eo.fault_windows = metrics::parse_fault_windows(events, "fault_events.csv");
     }
     // The poses as written to estimate.tum (what `vifault eval` of that file sees).
@@ -387,8 +414,10 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   scratch_dir.reset();
   dir.commit();
   if (o.status != "ok") {
+    // Escaped: the detail may quote what the estimator wrote.
     std::fprintf(stderr, "vifault: estimator %s: %s (%s); see %s\n", e.name.c_str(),
-                 o.status.c_str(), o.detail.c_str(), (out / "estimator.log").c_str());
+                 o.status.c_str(), escape_control(o.detail).c_str(),
+                 escape_control((out / "estimator.log").string()).c_str());
     return 3;
   }
   return 0;

@@ -121,7 +121,8 @@ void write_kalibr(const Sequence& seq, const fs::path& dir) {
   const Pose T_C1_S = seq.cam1.calib.T_B_C.inverse() * T_B_S;
   const Pose T_C1_C0 = seq.cam1.calib.T_B_C.inverse() * seq.cam0.calib.T_B_C;
   std::string cams = "# Kalibr camera chain written by vifault export kalibr from " +
-                     (seq.root.empty() ? std::string("an in-memory sequence") : seq.root.string()) +
+                     (seq.root.empty() ? std::string("an in-memory sequence")
+                                      : escape_control(seq.root.string())) +
                      "\n";
   cams += camera_block("cam0", seq.cam0.calib, T_C0_S, nullptr, "/cam0/image_raw");
   cams += camera_block("cam1", seq.cam1.calib, T_C1_S, &T_C1_C0, "/cam1/image_raw");

@@ -76,7 +76,7 @@ void FrameStore::build(const Sequence& seq, const fs::path& file) {
 }
 
 FrameStore::FrameStore(const Sequence& seq, const fs::path& file) : file_(file.string()) {
-  fd_ = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  fd_ = ::open(file.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // a FIFO does not block
   if (fd_ < 0) throw InputError(file_ + ": cannot open frame store");
   auto fail = [&](const std::string& why) {
     ::close(fd_);
@@ -84,7 +84,8 @@ FrameStore::FrameStore(const Sequence& seq, const fs::path& file) : file_(file.s
     throw InputError(file_ + ": " + why);
   };
   struct stat st {};
-  if (::fstat(fd_, &st) != 0 || st.st_size < static_cast<off_t>(kAlign))
+  if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) fail("not a regular file");
+  if (st.st_size < static_cast<off_t>(kAlign))
     fail("not a vifault frame store (too short)");
   size_ = static_cast<std::size_t>(st.st_size);
   char head[kAlign];

@@ -1,7 +1,13 @@
 #include "vifault/core/io.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <system_error>
@@ -108,28 +114,94 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where) 
   return neg ? -t : t;
 }
 
-std::string read_text_file(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string() + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+std::string read_regular_file(const fs::path& file, std::uintmax_t max_bytes) {
+  // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer.
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw InputError(file.string() + ": cannot open for reading");
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw InputError(file.string() + ": cannot open for reading");
+  if (!S_ISREG(st.st_mode))
+    throw InputError(file.string() + ": not a regular file (a folder, FIFO, device or socket)");
+  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes)
+    throw InputError(file.string() + ": file is " + std::to_string(st.st_size) +
+                     " bytes, over the limit of " + std::to_string(max_bytes));
+  std::string s(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t got = 0;
+  // A file that grows while it is read is read up to its size at open (and the limit).
+  while (got < s.size()) {
+    const ssize_t r = ::read(fd, s.data() + got, s.size() - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw InputError(file.string() + ": read failed: " + std::strerror(errno));
+    if (r == 0) break;
+    got += static_cast<std::size_t>(r);
+  }
+  s.resize(got);
+  return s;
+}
+
+std::string read_text_file(const fs::path& file) { return read_regular_file(file, kMaxInputFileBytes); }
+
+bool is_plain_file_name(std::string_view name) {
+  if (name.empty() || name == "." || name == "..") return false;
+  for (const char c : name) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '/' || u < 0x20 || u == 0x7f) return false;
+  }
+  return true;
+}
+
+std::string escape_control(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", u);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
 }
 
 void write_text_file(const fs::path& file, std::string_view content) {
   const fs::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw RuntimeFailure(file.string() + ": cannot open for writing");
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw RuntimeFailure(file.string() + ": write failed (disk full?)");
+  // O_EXCL | O_NOFOLLOW: the temporary file is always a new one of ours, never a file or a
+  // link someone left under that name (such a leftover is removed, not followed, first).
+  const int flags = O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC;
+  int fd = ::open(tmp.c_str(), flags, 0644);
+  if (fd < 0 && errno == EEXIST && ::unlink(tmp.c_str()) == 0) fd = ::open(tmp.c_str(), flags, 0644);
+  if (fd < 0) throw RuntimeFailure(file.string() + ": cannot open for writing");
+  std::size_t done = 0;
+  bool ok = true;
+  while (done < content.size()) {
+    const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      ok = false;
+      break;
     }
+    done += static_cast<std::size_t>(w);
   }
+  if (::close(fd) != 0) ok = false;
   std::error_code ec;
+  if (!ok) {
+    fs::remove(tmp, ec);
+    throw RuntimeFailure(file.string() + ": write failed (disk full?)");
+  }
+  // rename replaces a link at `file` itself; it never writes through it.
   fs::rename(tmp, file, ec);
   if (ec) {
     fs::remove(tmp, ec);

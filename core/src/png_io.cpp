@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
 
 namespace vifault {
 namespace {
@@ -32,15 +33,16 @@ int append_to_vector(spng_ctx*, void* user, void* data, std::size_t n) {
 }
 
 std::vector<std::uint8_t> read_bytes(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary | std::ios::ate);
-  if (!in) throw InputError(file.string() + ": missing or unreadable image (cannot open)");
-  const std::streamoff n = in.tellg();
-  if (n < 0) throw InputError(file.string() + ": missing or unreadable image (cannot read)");
-  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(n));
-  in.seekg(0);
-  if (n > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), n))
-    throw InputError(file.string() + ": missing or unreadable image (cannot read)");
-  return bytes;
+  // A regular file of at most 256 MiB (a link to a FIFO or to /dev/zero is refused, not read).
+  std::string bytes;
+  try {
+    bytes = read_regular_file(file, std::uintmax_t{256} << 20);
+  } catch (const InputError& e) {
+    std::string why = e.what();
+    why = why.substr(std::min(why.size(), file.string().size() + 2));
+    throw InputError(file.string() + ": missing or unreadable image (" + why + ")");
+  }
+  return std::vector<std::uint8_t>(bytes.begin(), bytes.end());
 }
 
 }  // namespace

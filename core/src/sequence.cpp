@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <unordered_map>
 
 #include <yaml-cpp/yaml.h>
 
@@ -40,11 +41,13 @@ std::string fmt(double v) {
 // Calls fn(fields, where) for every non-comment, non-empty line of a CSV file.
 template <typename Fn>
 void for_each_csv_row(const fs::path& file, char sep, Fn&& fn) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot open for reading");
-  std::string line;
+  const std::string text = read_text_file(file);  // a regular file, size-limited
   std::size_t lineno = 0;
-  while (std::getline(in, line)) {
+  for (std::size_t pos = 0; pos < text.size();) {
+    std::size_t eol = text.find('\n', pos);
+    if (eol == std::string::npos) eol = text.size();
+    const std::string_view line(text.data() + pos, eol - pos);
+    pos = eol + 1;
     ++lineno;
     const std::string_view t = trim(line);
     if (t.empty() || t.front() == '#') continue;
@@ -133,6 +136,7 @@ CameraStream read_camera_stream(const fs::path& dir) {
   cs.calib = read_camera_sensor_yaml(dir / "sensor.yaml");
   bool first = true;
   TimeNs prev = 0;
+  std::unordered_map<std::string, std::string> seen;  // file name -> where it was first
   for_each_csv_row(dir / "data.csv", ',', [&](const auto& f, const std::string& where) {
     if (f.size() != 2) throw InputError(where + ": expected 2 fields (timestamp, filename)");
     const TimeNs t = parse_int64(f[0], where);
@@ -140,6 +144,13 @@ CameraStream read_camera_stream(const fs::path& dir) {
     first = false;
     prev = t;
     cs.t_ns.push_back(t);
+    // A file name, not a path: images are read from (and written to) DIR/data/ only.
+    if (!is_plain_file_name(f[1]))
+      throw InputError(where + ": '" + escape_control(f[1]) +
+                       "' is not a plain file name (no '/', '.', '..' or control bytes)");
+    const auto [it, fresh] = seen.emplace(std::string(f[1]), where);
+    if (!fresh)
+      throw InputError(where + ": file name '" + it->first + "' is also that of " + it->second);
     cs.filenames.emplace_back(f[1]);
   });
   return cs;
@@ -149,7 +160,11 @@ CameraStream read_camera_stream(const fs::path& dir) {
 
 fs::path Sequence::image_path(int cam, std::size_t i) const {
   const CameraStream& cs = cam == 0 ? cam0 : cam1;
-  return root / "mav0" / (cam == 0 ? "cam0" : "cam1") / "data" / cs.filenames.at(i);
+  const std::string& name = cs.filenames.at(i);
+  if (!is_plain_file_name(name))  // a Sequence built in code; read_euroc refuses such names
+    throw InputError("camera frame " + std::to_string(i) + ": '" + escape_control(name) +
+                     "' is not a plain file name");
+  return root / "mav0" / (cam == 0 ? "cam0" : "cam1") / "data" / name;
 }
 
 cv::Mat Sequence::load_image(int cam, std::size_t i) const {
@@ -165,13 +180,33 @@ cv::Mat Sequence::load_image(int cam, std::size_t i) const {
   return img;
 }
 
+// `text` as a YAML scalar value on one line: as it is when YAML reads it back unchanged and it
+// holds no control byte (every comment EuRoC and vifault write), else double-quoted with
+// escapes, so that a comment read from an input can never add keys or lines to a file.
+static std::string yaml_scalar(const std::string& text) {
+  if (text.empty()) return text;
+  bool plain = escape_control(text) == text;
+  if (plain) {
+    try {
+      const YAML::Node n = YAML::Load("k: " + text);
+      plain = n.IsMap() && n.size() == 1 && n["k"].IsScalar() && n["k"].as<std::string>() == text;
+    } catch (const YAML::Exception&) {
+      plain = false;
+    }
+  }
+  if (plain) return text;
+  YAML::Emitter e;
+  e << YAML::DoubleQuoted << text;
+  return e.c_str();
+}
+
 std::string camera_sensor_yaml(const CameraCalib& c) {
   const Vec4& k = c.model.intrinsics();
   const Vec4& d = c.model.distortion();
   std::ostringstream s;
   s << "# General sensor definitions.\n"
     << "sensor_type: camera\n"
-    << "comment: " << c.comment << "\n"
+    << "comment: " << yaml_scalar(c.comment) << "\n"
     << "# Sensor extrinsics wrt. the body-frame.\n"
     << "T_BS:\n  cols: 4\n  rows: 4\n  data: " << matrix_row_major(c.T_B_C) << "\n\n"
     << "# Camera specific definitions.\n"
@@ -424,11 +459,12 @@ void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
 }
 
 std::vector<StampedPose> read_trajectory(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot open for reading");
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto t = trim(line);
+  const std::string text = read_text_file(file);
+  for (std::size_t pos = 0; pos < text.size();) {
+    std::size_t eol = text.find('\n', pos);
+    if (eol == std::string::npos) eol = text.size();
+    const auto t = trim(std::string_view(text).substr(pos, eol - pos));
+    pos = eol + 1;
     if (t.empty() || t.front() == '#') continue;
     if (t.find(',') != std::string_view::npos) {
       std::vector<StampedPose> out;

@@ -38,3 +38,14 @@ vifault_fuzzer(estimator SOURCES ${PROJECT_SOURCE_DIR}/app/src/estimator_spec.cp
                DEPS vifault::core)
 target_include_directories(fuzz_estimator PRIVATE ${PROJECT_SOURCE_DIR}/app/include)
 target_compile_definitions(fuzz_estimator PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+vifault_fuzzer(detections DEPS vifault::metrics)
+vifault_fuzzer(scene DEPS vifault::render)
+# Harnesses over a small simulated EuRoC folder (fuzz_sequence_util.hpp).
+vifault_fuzzer(camera_csv DEPS vifault::sim)
+vifault_fuzzer(vifault_json DEPS vifault::sim)
+# The app library whole: the --vio config and an estimator's trajectory.
+if(TARGET vifault::app)
+  vifault_fuzzer(vio_config DEPS vifault::app)
+  vifault_fuzzer(estimator_output DEPS vifault::app vifault::sim)
+endif()
+vifault_fuzzer(frame_store DEPS vifault::sim)

@@ -46,17 +46,29 @@ struct EstimatorOutcome {
   double wall_s = 0.0;
   double cpu_s = 0.0;         ///< user + system of the process and its waited-for children
   std::vector<StampedPose> poses;  ///< body (IMU) poses in the estimator's world frame
-  std::string log_tail;       ///< its last output lines
+  std::string log_tail;       ///< its last output lines (20)
+  std::string log_kept;       ///< its last 200 output lines, what estimator.log keeps
+  int left_behind = 0;        ///< processes it left running, killed when it ended
 };
 
 /// Runs `e` on the EuRoC folder `sequence` with empty folder `out` and calibration folder
 /// `calib`, writing its output to `log`. Never throws for what the estimator does (crash,
 /// hang, garbage); throws RuntimeFailure if it cannot be started or this process is told to
-/// stop (SIGINT / SIGTERM: the estimator's process group is killed first).
+/// stop (SIGINT / SIGTERM: the estimator and every process it started are killed first).
+/// Nothing it starts outlives it (app/supervise.hpp). Its trajectory must be a regular file
+/// (not a link) of at most 256 MiB whose poses overlap the sequence's camera times.
 EstimatorOutcome run_estimator(const EstimatorSpec& e, const std::filesystem::path& sequence,
                                const std::filesystem::path& out,
                                const std::filesystem::path& calib,
                                const std::filesystem::path& log, const Sequence& seq);
+
+/// Reads the trajectory `e` wrote into `out` (also after a crash or a timeout: what it had by
+/// then) into o.poses, or gives `o` a status (no_output, bad_output) and a detail when the
+/// status is still ok; the detail grows either way. The file must be a regular file, not a
+/// link (the estimator is gone when this runs, so it cannot swap it), of at most 256 MiB, and
+/// at least one pose must lie within one frame period of a camera time of `seq`.
+void read_estimator_output(const EstimatorSpec& e, const std::filesystem::path& out,
+                           const Sequence& seq, EstimatorOutcome& o);
 
 /// Fraction of `cam_t_ns` with a pose within one frame period (their mean spacing; nearest
 /// pose), and the time from the first camera time to the first pose [s] (NaN without poses).

@@ -1,6 +1,7 @@
 #pragma once
 // Small I/O helpers: strict number parsing, CSV splitting, whole-file read/write, and atomic
 // output folders (written beside the target under a temporary name and renamed when complete).
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -22,7 +23,21 @@ double parse_double(std::string_view field, const std::string& where, bool allow
 long long parse_seconds_to_ns(std::string_view field, const std::string& where);
 long long parse_int64(std::string_view field, const std::string& where);
 
+/// Reads a whole file, which must be a regular file (a link to one is followed) of at most
+/// `max_bytes`: a FIFO, a device, a socket or a folder is refused without blocking, as is a
+/// larger file (InputError naming the file).
+std::string read_regular_file(const std::filesystem::path& file, std::uintmax_t max_bytes);
+/// The limit read_text_file and the CSV / TUM readers apply (1 GiB).
+inline constexpr std::uintmax_t kMaxInputFileBytes = std::uintmax_t{1} << 30;
+/// read_regular_file(file, kMaxInputFileBytes).
 std::string read_text_file(const std::filesystem::path& file);
+
+/// True for a name that stays inside the folder it is joined to: not empty, not "." or "..",
+/// no '/', no control byte. Names read from an input (a data.csv's file names) must be plain.
+bool is_plain_file_name(std::string_view name);
+/// `s` with every control byte (and DEL) written as \n, \t, \r or \xHH: safe to print on
+/// one terminal line.
+std::string escape_control(std::string_view s);
 /// Writes via a temporary file in the same folder and renames it into place.
 void write_text_file(const std::filesystem::path& file, std::string_view content);
 
