@@ -123,25 +123,6 @@ Json initialization_summary(const std::vector<vio::FrameResult>& results, InitMo
   return j;
 }
 
-FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& frames,
-                     const vio::MsckfConfig& cfg, InitMode init) {
-  FilterRun run;
-  vio::Msckf filter(with_init_policy(cfg, init), seq.cam0.calib, seq.cam1.calib,
-                    seq.imu_calib);
-  if (init == InitMode::kTruth) {
-    if (frames.empty())
-      throw InputError("--init truth needs a sequence with ground truth and camera frames");
-    initialize_from_truth(filter, seq, frames.front().t_ns);
-  }
-  run.results.reserve(frames.size());
-  std::size_t k = 0;
-  for (const FrameObservations& f : frames) {
-    for (; k < seq.imu.size() && seq.imu[k].t_ns <= f.t_ns; ++k) filter.add_imu(seq.imu[k]);
-    run.results.push_back(filter.process_frame(f));
-  }
-  return run;
-}
-
 Nees compute_nees(const std::vector<vio::FrameResult>& results,
                   const std::vector<GroundTruthState>& gt) {
   Nees n;
@@ -204,12 +185,6 @@ std::string estimate_csv(const std::vector<vio::FrameResult>& results) {
     for (int i = 0; i < 15; ++i) add(r.P_diag[i]);
     s += "\n";
   }
-  return s;
-}
-
-std::string health_csv(const std::vector<vio::FrameResult>& results) {
-  std::string s = vio::health_csv_header();
-  for (const auto& r : results) s += vio::health_csv_row(r.health);
   return s;
 }
 

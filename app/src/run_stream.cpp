@@ -105,12 +105,13 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
                        const faults::FaultPlan* plan, const ImageLoader& load,
                        const std::string& plan_source) {
   RunOutput out;
-  out.frontend = resolve_frontend(opt.frontend, seq);
+  const std::vector<FrameObservations>* given = opt.tracks;
+  out.frontend = given ? "simulated" : resolve_frontend(opt.frontend, seq);
   const bool images = out.frontend == "images";
-  const std::size_t n = seq.cam0.t_ns.size();
+  const std::size_t n = given ? given->size() : seq.cam0.t_ns.size();
   if (seq.cam1.t_ns != seq.cam0.t_ns)
     throw InputError(seq.root.string() + ": cam0 and cam1 time stamps differ (stereo expected)");
-  if (!images && seq.groundtruth.empty())
+  if (!images && !given && seq.groundtruth.empty())
     throw InputError(seq.root.string() + ": --frontend simulated needs the sequence's ground truth");
 
   std::optional<faults::FaultInjector> inj;
@@ -122,7 +123,7 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
   const std::vector<ImuSample> imu = inj ? inj->apply_imu(seq.imu) : seq.imu;
 
   sim::FeatureSimOutput tracks;
-  if (!images) {
+  if (!images && !given) {
     const auto t = Clock::now();
     tracks = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
                                     seq.cam1.calib, cfg.feature_sim, opt.seed);
@@ -136,7 +137,11 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
 
   vio::Msckf filter(with_init_policy(cfg.msckf, opt.init), seq.cam0.calib, seq.cam1.calib,
                     seq.imu_calib);
-  if (opt.init == InitMode::kTruth && n > 0) initialize_from_truth(filter, seq, seq.cam0.t_ns[0]);
+  const auto frame_time = [&](std::size_t i) { return given ? (*given)[i].t_ns : seq.cam0.t_ns[i]; };
+  if (opt.init == InitMode::kTruth) {
+    if (n == 0) throw InputError("--init truth needs a sequence with ground truth and camera frames");
+    initialize_from_truth(filter, seq, frame_time(0));
+  }
 
   const cv::Mat placeholder(1, 1, CV_8UC1, cv::Scalar(0));
   out.results.reserve(n);
@@ -146,8 +151,8 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
   std::size_t k = 0;  // next IMU sample to feed
   for (std::size_t i = 0; i < n; ++i) {
     StereoFrame f;
-    f.index = static_cast<std::int64_t>(i);
-    f.t_ns = seq.cam0.t_ns[i];
+    f.index = given ? (*given)[i].index : static_cast<std::int64_t>(i);
+    f.t_ns = frame_time(i);
     auto t = Clock::now();
     if (images) {
       f.left = load ? load(0, i) : seq.load_image(0, i);
@@ -175,7 +180,7 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptio
       obs = tracker->track(f, R_prior);
       out.frontend_stats.push_back(tracker->stats());
     } else {
-      obs = tracks.frames[i];
+      obs = given ? (*given)[i] : tracks.frames[i];
       if (f.left.empty()) drop_camera(obs, 0);
       if (f.right.empty()) drop_camera(obs, 1);
     }

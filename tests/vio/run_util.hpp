@@ -20,6 +20,17 @@ inline std::vector<FrameObservations> simulated_frames(const Sequence& seq, std:
       .frames;
 }
 
+/// `vifault run`'s loop (app::run_sequence, no fault plan) over the given feature tracks.
+inline app::RunOutput run_tracks(const Sequence& seq, const std::vector<FrameObservations>& frames,
+                                 const vio::MsckfConfig& cfg, app::InitMode init) {
+  app::RunConfig rc;
+  rc.msckf = cfg;
+  app::RunOptions opt;
+  opt.init = init;
+  opt.tracks = &frames;
+  return app::run_sequence(seq, rc, opt, nullptr);
+}
+
 /// Translation rmse [m] of the run's poses after an SE(3) alignment to the ground truth.
 inline double ate_se3(const std::vector<vio::FrameResult>& res, const Sequence& seq) {
   std::vector<StampedPose> ref;

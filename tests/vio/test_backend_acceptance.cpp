@@ -81,7 +81,7 @@ std::vector<RunFigures> run_protocol(const Protocol& p, const vio::MsckfConfig& 
         sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib,
                                p.features, static_cast<std::uint64_t>(seed))
             .frames;
-    const auto run = app::run_filter(seq, frames, mc, app::InitMode::kTruth);
+    const auto run = test::run_tracks(seq, frames, mc, app::InitMode::kTruth);
     const auto ev =
         metrics::evaluate(app::estimate_poses(run.results), ref, metrics::EvalOptions());
     RunFigures f;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "run_util.hpp"
 #include "test_backend_util.hpp"
 #include "vifault/app/run_pipeline.hpp"
 #include "vifault/sim/feature_sim.hpp"
@@ -41,7 +42,7 @@ McResult monte_carlo(int runs, double duration_s, double bin_s, const vio::Msckf
     const auto frames = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
                                                seq.cam1.calib, sim::FeatureSimConfig(), seed)
                             .frames;
-    const auto run = app::run_filter(seq, frames, cfg, app::InitMode::kTruth);
+    const auto run = test::run_tracks(seq, frames, cfg, app::InitMode::kTruth);
     m.per_run.push_back(app::compute_nees(run.results, seq.groundtruth));
     m.pos += m.per_run.back().position / runs;
     m.ori += m.per_run.back().orientation / runs;

@@ -62,7 +62,7 @@ TEST_CASE("filter from truth: accurate, deterministic") {
   // Consistency: test_backend_mc.cpp (the NEES of one short run is too noisy to judge it).
   const Fixture fx(12.0, 5);
   const vio::MsckfConfig cfg;
-  const auto run = app::run_filter(fx.seq, fx.frames, cfg, app::InitMode::kTruth);
+  const auto run = test::run_tracks(fx.seq, fx.frames, cfg, app::InitMode::kTruth);
   REQUIRE(run.results.size() == fx.frames.size());
   CHECK(all_finite(run.results));
   const double ate = test::ate_se3(run.results, fx.seq);
@@ -78,14 +78,14 @@ TEST_CASE("filter from truth: accurate, deterministic") {
   }
   MESSAGE("candidates " << cand << " used " << used << " gated " << gated << " failed " << failed << " reproj " << reproj);
   CHECK(used > 10 * static_cast<int>(run.results.size()));
-  const auto run2 = app::run_filter(fx.seq, fx.frames, cfg, app::InitMode::kTruth);
+  const auto run2 = test::run_tracks(fx.seq, fx.frames, cfg, app::InitMode::kTruth);
   CHECK(app::estimate_csv(run.results) == app::estimate_csv(run2.results));
-  CHECK(app::health_csv(run.results) == app::health_csv(run2.results));
+  CHECK(app::run_health_csv(run) == app::run_health_csv(run2));
 }
 
 TEST_CASE("static initialization detects rest and aligns gravity") {
   const Fixture fx(8.0, 6);
-  const auto run = app::run_filter(fx.seq, fx.frames, vio::MsckfConfig(), app::InitMode::kStatic);
+  const auto run = test::run_tracks(fx.seq, fx.frames, vio::MsckfConfig(), app::InitMode::kStatic);
   REQUIRE(run.results.size() == fx.frames.size());
   int first = -1;
   for (std::size_t i = 0; i < run.results.size(); ++i)
@@ -147,7 +147,7 @@ TEST_CASE("faults: IMU gap, no frames, NaN sample, out-of-order inputs never bre
   fx.frames[i11].obs.at(0).uv.x() = std::numeric_limits<double>::quiet_NaN();
   fx.frames[i11].obs.at(1).cam = 7;
 
-  const auto run = app::run_filter(s, fx.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+  const auto run = test::run_tracks(s, fx.frames, vio::MsckfConfig(), app::InitMode::kTruth);
   REQUIRE(run.results.size() == fx.frames.size());
   CHECK(all_finite(run.results));
   std::uint32_t flags = 0;
@@ -177,11 +177,11 @@ TEST_CASE("no IMU at all and garbage frames: still a pose per frame, no crash") 
   fx.seq.imu.clear();
   for (auto& f : fx.frames)
     for (auto& o : f.obs) o.uv *= 1e12;
-  const auto run = app::run_filter(fx.seq, fx.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+  const auto run = test::run_tracks(fx.seq, fx.frames, vio::MsckfConfig(), app::InitMode::kTruth);
   CHECK(run.results.size() == fx.frames.size());
   CHECK(all_finite(run.results));
   // Static init with no IMU never initializes but answers every frame.
-  const auto run2 = app::run_filter(fx.seq, fx.frames, vio::MsckfConfig(), app::InitMode::kStatic);
+  const auto run2 = test::run_tracks(fx.seq, fx.frames, vio::MsckfConfig(), app::InitMode::kStatic);
   CHECK(run2.results.size() == fx.frames.size());
   CHECK(!run2.results.back().initialized);
 }

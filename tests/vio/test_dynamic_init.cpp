@@ -134,10 +134,10 @@ TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within
       CAPTURE(start_s);
       const Moving m(start_s, 15.0, seed);
       const auto truth =
-          app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kTruth);
-      const auto aut = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+          test::run_tracks(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+      const auto aut = test::run_tracks(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
       const auto stat =
-          app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kStatic);
+          test::run_tracks(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kStatic);
       const int first = first_initialized(aut.results);
       REQUIRE(first >= 0);
       const double t_init = ns_to_s(m.frames[static_cast<std::size_t>(first)].t_ns -
@@ -177,12 +177,12 @@ TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within
 TEST_CASE("init auto on a start at rest: the static initializer's run, byte for byte") {
   const Sequence seq = test::short_sequence(8.0, 6);
   const auto frames = test::simulated_frames(seq, 6);
-  const auto stat = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kStatic);
-  const auto aut = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kAuto);
-  CHECK(app::health_csv(aut.results) == app::health_csv(stat.results));
+  const auto stat = test::run_tracks(seq, frames, vio::MsckfConfig(), app::InitMode::kStatic);
+  const auto aut = test::run_tracks(seq, frames, vio::MsckfConfig(), app::InitMode::kAuto);
+  CHECK(app::run_health_csv(aut) == app::run_health_csv(stat));
   CHECK(app::estimate_csv(aut.results) == app::estimate_csv(stat.results));
   // The alignment alone starts at rest too (stereo gives the scale; v = 0 is no degeneracy).
-  const auto dyn = app::run_filter(seq, frames, vio::MsckfConfig(), app::InitMode::kDynamic);
+  const auto dyn = test::run_tracks(seq, frames, vio::MsckfConfig(), app::InitMode::kDynamic);
   const int first = first_initialized(dyn.results);
   REQUIRE(first >= 0);
   CHECK(first <= std::lround(vio::MsckfConfig().dynamic_window_s * 20.0));
@@ -295,7 +295,7 @@ TEST_CASE("slow: no false loss: fault-free runs from truth and from a moving sta
     const Moving m(8.5, 15.0, seed);
     const LossRun r = run_with_loss(m, Vec3::Zero(), true);
     CHECK(r.lost < 0);
-    const auto aut = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+    const auto aut = test::run_tracks(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
     for (const auto& x : aut.results) CHECK((x.health.flags & vio::kFlagLost) == 0);
   }
 }
@@ -339,13 +339,13 @@ TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest;
   const Moving rest(0.0, 12.0, 51, va, vg);  // 2 s of rest, then the walk
   // The control: the static policy never starts (the IMU never looks at rest).
   vio::MsckfConfig st;
-  const auto s = app::run_filter(rest.seq, rest.frames, st, app::InitMode::kStatic);
+  const auto s = test::run_tracks(rest.seq, rest.frames, st, app::InitMode::kStatic);
   CHECK(first_initialized(s.results) < 0);
-  const auto a = app::run_filter(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+  const auto a = test::run_tracks(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kAuto);
   const int i0 = first_initialized(a.results);
   REQUIRE(i0 >= 0);
   CHECK((a.results[static_cast<std::size_t>(i0)].health.flags & vio::kFlagStillInit) != 0);
-  const auto t = app::run_filter(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kTruth);
+  const auto t = test::run_tracks(rest.seq, rest.frames, vio::MsckfConfig(), app::InitMode::kTruth);
   const double ate_a = test::ate_se3(a.results, rest.seq);
   const double ate_t = test::ate_se3(t.results, rest.seq);
   MESSAGE("vibration at rest: auto started at " << i0 * dt << " s (rest seen by the cameras), ATE "
@@ -360,7 +360,7 @@ TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest;
     CAPTURE(c.first);
     const Moving m(c.first, 6.0, c.second, va, vg);
     REQUIRE(speed_at_start(m.seq) > 0.2);
-    const auto r = app::run_filter(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
+    const auto r = test::run_tracks(m.seq, m.frames, vio::MsckfConfig(), app::InitMode::kAuto);
     for (const auto& x : r.results) CHECK((x.health.flags & vio::kFlagStillInit) == 0);
     const int k = first_initialized(r.results);
     REQUIRE(k >= 0);

@@ -53,22 +53,16 @@ struct RunOptions {
   std::filesystem::path frame_store;
   /// Overrides msckf.resilience.mitigation of the --vio config ("on" / "off"; empty: keep).
   std::string resilience;
-};
-
-struct FilterRun {
-  std::vector<vio::FrameResult> results;  ///< one per frame, in order
-  double propagate_total_ms = 0.0;
+  /// Feature tracks given by the caller, one per frame, instead of tracks tracked in the images
+  /// or simulated from the ground truth: the same loop (faults, filter, timing) over a study's
+  /// or a test's own frames. Each frame's time and index come from its tracks (so a frame may
+  /// carry a wrong time on purpose). Not owned; null: the frontend decides.
+  const std::vector<FrameObservations>* tracks = nullptr;
 };
 
 /// Starts the filter from the ground truth at t_ns (InputError if the sequence has none or it
 /// does not cover t_ns).
 void initialize_from_truth(vio::Msckf& filter, const Sequence& seq, TimeNs t_ns);
-
-/// Runs the filter over the sequence's IMU and the given frames (one per nominal camera time).
-/// With InitMode::kTruth the initial state is taken from the ground truth at the first frame
-/// (InputError if the sequence has none).
-FilterRun run_filter(const Sequence& seq, const std::vector<FrameObservations>& frames,
-                     const vio::MsckfConfig& cfg, InitMode init);
 
 /// How the run started and how long it was lost (metrics.json "initialization"): the mode,
 /// the initializer that started it (static, still, dynamic, truth or none), the time from the first
@@ -88,7 +82,6 @@ Nees compute_nees(const std::vector<vio::FrameResult>& results,
 /// The estimate files' content.
 std::vector<StampedPose> estimate_poses(const std::vector<vio::FrameResult>& results);
 std::string estimate_csv(const std::vector<vio::FrameResult>& results);
-std::string health_csv(const std::vector<vio::FrameResult>& results);
 
 /// Camera `cam`'s image of nominal frame i (CV_8UC1). Default: Sequence::load_image.
 using ImageLoader = std::function<cv::Mat(int cam, std::size_t i)>;
@@ -112,8 +105,9 @@ struct RunOutput {
   double feature_sim_ms = 0.0;   ///< simulated frontend: the whole track simulation
 };
 
-/// "images" or "simulated" for a requested frontend and sequence; InputError for an unknown
-/// name, or "images" on a sequence without images.
+/// "images" or "simulated" for a requested frontend and sequence ("simulated" whenever
+/// RunOptions::tracks are given); InputError for an unknown name, or "images" on a sequence
+/// without images.
 std::string resolve_frontend(const std::string& requested, const Sequence& seq);
 
 /// Runs the whole pipeline in memory. `plan` may be null (no faults). The IMU stream goes
