@@ -17,6 +17,10 @@ namespace {
 
 fs::path self_exe() { return fs::read_symlink("/proc/self/exe"); }
 
+// More parallel runs than this is a typo, not a machine: each run is a process holding the
+// sequence in memory.
+constexpr int kMaxJobs = 4096;
+
 fs::path default_cache() {
   if (const char* c = std::getenv("VIFAULT_CACHE")) return c;
   if (const char* x = std::getenv("XDG_CACHE_HOME")) return fs::path(x) / "vifault";
@@ -45,7 +49,7 @@ void add_campaign_command(CLI::App& app, Action& action) {
   struct Args {
     std::string file, out, shard = "0/1", cache;
     int jobs = 0;
-    bool force = false, no_frame_store = false;
+    bool force = false, no_frame_store = false, merge_force = false;
     std::string merge_out;
     std::vector<std::string> shards;
   };
@@ -62,38 +66,14 @@ void add_campaign_command(CLI::App& app, Action& action) {
   auto* merge = cmd->add_subcommand("merge", "Combine shard outputs into one campaign folder and score it");
   merge->add_option("--out", a->merge_out, "Merged campaign folder")->required();
   merge->add_option("shards", a->shards, "Shard output folders")->required();
+  merge->add_flag("--force", a->merge_force,
+                  "Replace an existing --out that is not a folder of this campaign");
 
   cmd->callback([merge, a, &action] {
     if (merge->parsed()) {
       action = [a] {
-        const fs::path out = a->merge_out;
-        fs::create_directories(out / "runs");
-        fs::create_directories(out / "logs");
-        fs::path campaign_file;
-        for (const auto& s : a->shards) {
-          const fs::path sd = s;
-          if (!fs::exists(sd / "campaign.json"))
-            throw InputError(sd.string() + ": not a campaign output folder (no campaign.json)");
-          if (campaign_file.empty()) campaign_file = sd / "campaign.json";
-          if (read_text_file(sd / "campaign.json") != read_text_file(campaign_file))
-            throw InputError(sd.string() + ": holds a different campaign than " + campaign_file.string());
-          if (fs::equivalent(sd, out)) continue;
-          for (const auto& e : fs::directory_iterator(sd / "runs")) {
-            const fs::path dst = out / "runs" / e.path().filename();
-            if (e.path().filename().string().front() == '.' || fs::exists(dst)) continue;
-            if (!fs::exists(e.path() / "metrics.json")) continue;
-            fs::copy(e.path(), dst, fs::copy_options::recursive);
-          }
-          for (const auto& e : fs::directory_iterator(sd / "logs")) {
-            const fs::path dst = out / "logs" / e.path().filename();
-            if (!fs::exists(dst)) fs::copy(e.path(), dst);
-          }
-          for (const char* f : {"sequence.txt"})
-            if (fs::exists(sd / f) && !fs::exists(out / f)) fs::copy(sd / f, out / f);
-        }
-        if (!fs::exists(out / "campaign.json")) fs::copy(campaign_file, out / "campaign.json");
-        const CampaignSpec spec = load_campaign(out / "campaign.json");
-        collect_results(spec, out, self_exe());
+        std::vector<fs::path> shards(a->shards.begin(), a->shards.end());
+        const fs::path out = merge_campaign(shards, a->merge_out, a->merge_force, self_exe());
         print_summary(out);
         return 0;
       };
@@ -102,20 +82,19 @@ void add_campaign_command(CLI::App& app, Action& action) {
     if (a->file.empty()) throw CLI::RequiredError("file");
     if (a->out.empty()) throw CLI::RequiredError("--out");
     action = [a] {
-      const CampaignSpec spec = load_campaign(a->file);
+      // Every argument and input is checked before anything is written.
       CampaignOptions opt;
+      std::tie(opt.shard_index, opt.shard_count) = parse_shard(a->shard);
+      if (a->jobs < 0 || a->jobs > kMaxJobs)
+        throw InputError("--jobs: " + std::to_string(a->jobs) + " must be 0 (one per core) to " +
+                         std::to_string(kMaxJobs));
+      const CampaignSpec spec = load_campaign(a->file);
       opt.out = a->out;
       opt.vifault_exe = self_exe();
       opt.cache_dir = a->cache.empty() ? default_cache() : fs::path(a->cache);
       opt.jobs = a->jobs > 0 ? a->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-      std::tie(opt.shard_index, opt.shard_count) = parse_shard(a->shard);
       opt.force = a->force;
       opt.frame_store = !a->no_frame_store;
-      if (fs::exists(opt.out / "campaign.json") && !a->force &&
-          read_text_file(opt.out / "campaign.json") != read_text_file(a->file))
-        throw InputError(opt.out.string() +
-                         ": holds a different campaign; use another --out or --force");
-      if (a->force) fs::remove_all(opt.out);
       const int failed = run_campaign(spec, a->file, opt);
       if (failed > 0) {
         std::fprintf(stderr, "campaign: %d runs failed\n", failed);

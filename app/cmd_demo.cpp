@@ -2,6 +2,9 @@
 // camera as the VIO saw it (faults applied) with the tracked features and the active fault
 // written on it; right: the trajectory growing, faulted run in colour against the baseline
 // (black) and the truth (grey), top view, all SE(3)-aligned to the truth.
+#include <signal.h>
+
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -40,6 +43,58 @@ std::vector<StampedPose> aligned_to(const std::vector<StampedPose>& est,
   return out;
 }
 
+// ffmpeg reading raw frames from a pipe into `tmp`, its messages into `log`. If ffmpeg stops
+// early (it cannot write `tmp`, or it is missing), a write into the pipe would raise SIGPIPE and
+// kill vifault before any clean-up: while the object lives SIGPIPE is ignored in this process
+// (not in ffmpeg, started before), so the write fails instead. When destroyed it closes the
+// pipe and removes the log and `tmp` (unless renamed into place by then).
+class FfmpegPipe {
+ public:
+  FfmpegPipe(const std::string& command, fs::path tmp, fs::path log)
+      : tmp_(std::move(tmp)), log_(std::move(log)) {
+    pipe_ = ::popen((command + " 2>" + shell_quote(log_.string())).c_str(), "w");
+    if (pipe_ == nullptr) throw RuntimeFailure("cannot start ffmpeg (is it installed?)");
+    struct sigaction sa {};
+    sa.sa_handler = SIG_IGN;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGPIPE, &sa, &old_);
+  }
+  ~FfmpegPipe() {
+    if (pipe_ != nullptr) ::pclose(pipe_);
+    ::sigaction(SIGPIPE, &old_, nullptr);
+    std::error_code ec;
+    fs::remove(tmp_, ec);  // gone already once renamed into place
+    fs::remove(log_, ec);
+  }
+  FfmpegPipe(const FfmpegPipe&) = delete;
+  FfmpegPipe& operator=(const FfmpegPipe&) = delete;
+
+  /// False once ffmpeg no longer reads.
+  bool write(const void* data, std::size_t n) {
+    return std::fwrite(data, 1, n, pipe_) == n;
+  }
+  /// Waits for ffmpeg; RuntimeFailure with its last message line if it failed.
+  void finish(const fs::path& out) {
+    const int rc = ::pclose(pipe_);
+    pipe_ = nullptr;
+    if (rc != 0) {
+      std::string msg;
+      std::error_code ec;
+      if (fs::exists(log_, ec)) msg = read_text_file(log_);
+      while (!msg.empty() && (msg.back() == '\n' || msg.back() == '\r' || msg.back() == ' '))
+        msg.pop_back();
+      msg = msg.substr(msg.find_last_of('\n') == std::string::npos ? 0 : msg.find_last_of('\n') + 1);
+      throw RuntimeFailure("ffmpeg failed writing " + out.string() +
+                           (msg.empty() ? "" : ": " + msg));
+    }
+  }
+
+ private:
+  FILE* pipe_ = nullptr;
+  fs::path tmp_, log_;
+  struct sigaction old_ {};
+};
+
 }  // namespace
 
 void add_demo_command(CLI::App& app, Action& action) {
@@ -60,7 +115,16 @@ void add_demo_command(CLI::App& app, Action& action) {
     action = [a] {
       const fs::path camp = a->campaign;
       const fs::path out = a->out;
-      if (fs::exists(out) && !a->force) throw InputError(out.string() + ": already exists (use --force)");
+      if (!(std::isfinite(a->duration_s) && a->duration_s > 0))
+        throw InputError("--duration: " + std::to_string(a->duration_s) +
+                         " must be a positive number of seconds");
+      // -1 (the default): 5 s before the first fault.
+      if (!(std::isfinite(a->start_s) && (a->start_s >= 0 || a->start_s == -1)))
+        throw InputError("--start: " + std::to_string(a->start_s) +
+                         " must be a time in seconds from the sequence start (>= 0)");
+      std::error_code ec;
+      if (fs::is_directory(out, ec)) throw InputError(out.string() + ": is a folder, expected an MP4 file");
+      if (fs::exists(out, ec) && !a->force) throw InputError(out.string() + ": already exists (use --force)");
       if (!fs::exists(camp / "sequence.txt"))
         throw InputError(camp.string() + ": not a campaign output folder (no sequence.txt)");
       std::string seq_dir = read_text_file(camp / "sequence.txt");
@@ -87,7 +151,12 @@ void add_demo_command(CLI::App& app, Action& action) {
         start = 0;
         if (!inj.windows().empty()) start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
       }
-      const TimeNs t_begin = t0 + s_to_ns(start), t_end = t_begin + s_to_ns(a->duration_s);
+      const double length_s = ns_to_s(seq.cam0.t_ns.back() - t0);
+      if (start > length_s)
+        throw InputError("--start: " + std::to_string(start) + " s is past the end of the sequence (" +
+                         std::to_string(length_s) + " s)");
+      const TimeNs t_begin = t0 + s_to_ns(start),
+                   t_end = t_begin + s_to_ns(std::min(a->duration_s, length_s - start + 1.0));
 
       // Plot scale: the truth's bounding box with a margin.
       Vec2 lo(1e9, 1e9), hi(-1e9, -1e9);
@@ -104,13 +173,16 @@ void add_demo_command(CLI::App& app, Action& action) {
                          static_cast<int>(H - 30 - (p.y() - lo.y()) * scale));
       };
 
+      // The output's folder is made as every output folder is (AtomicOutputDir).
+      const fs::path parent = fs::absolute(out).parent_path();
+      fs::create_directories(parent, ec);
+      if (ec) throw InputError(parent.string() + ": cannot create output folder: " + ec.message());
       const fs::path tmp = out.string() + ".partial.mp4";
       const std::string ff = "ffmpeg -loglevel error -y -f rawvideo -pix_fmt bgr24 -s " +
                              std::to_string(W + PW) + "x" + std::to_string(H) +
                              " -r 20 -i - -c:v libx264 -pix_fmt yuv420p -preset veryfast " +
                              shell_quote(tmp.string());
-      FILE* pipe = ::popen(ff.c_str(), "w");
-      if (!pipe) throw RuntimeFailure("cannot start ffmpeg (is it installed?)");
+      FfmpegPipe pipe(ff, tmp, out.string() + ".partial.log");
 
       vio::StereoTracker tracker(vio::FrontendConfig{}, seq.cam0.calib, seq.cam1.calib);
       std::size_t k_est = 0, k_base = 0, k_gt = 0;
@@ -172,16 +244,13 @@ void add_demo_command(CLI::App& app, Action& action) {
         cv::putText(canvas, a->run, cv::Point(W + 10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(200, 90, 30), 1);
         cv::putText(canvas, "baseline", cv::Point(W + 10, 40), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1);
         cv::putText(canvas, "truth", cv::Point(W + 10, 60), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(150, 150, 150), 1);
-        if (std::fwrite(canvas.data, 1, canvas.total() * 3, pipe) != canvas.total() * 3) break;
+        if (!pipe.write(canvas.data, canvas.total() * 3)) break;
         ++frames;
       }
-      const int rc = ::pclose(pipe);
-      if (rc != 0 || frames == 0) {
-        std::error_code ec;
-        fs::remove(tmp, ec);
-        throw RuntimeFailure("ffmpeg failed writing " + out.string());
-      }
-      fs::rename(tmp, out);
+      pipe.finish(out);
+      if (frames == 0) throw RuntimeFailure("demo: no frame between --start and its end");
+      fs::rename(tmp, out, ec);
+      if (ec) throw RuntimeFailure(out.string() + ": cannot move output into place: " + ec.message());
       std::printf("demo: %d frames written to %s\n", frames, out.c_str());
       return 0;
     };

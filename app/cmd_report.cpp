@@ -1,14 +1,21 @@
 // vifault report DIR [--paper results.json]: figures and a self-contained HTML page for a
 // campaign folder (drawn by scripts/report.py with matplotlib).
+#include <spawn.h>
 #include <sys/wait.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "vifault/app/command.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/resources.hpp"
+
+extern char** environ;
 
 namespace fs = std::filesystem;
 
@@ -28,16 +35,38 @@ static fs::path shipped_file(const fs::path& relative) {
 }
 
 int make_report(const fs::path& dir, const fs::path& paper) {
-  if (!fs::exists(dir / "results.json"))
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw InputError(dir.string() + ": no such campaign output folder");
+  if (!fs::exists(dir / "results.json", ec))
     throw InputError(dir.string() + ": no results.json (run `vifault campaign` into it first)");
   const fs::path script = shipped_file("scripts/report.py");
   if (!fs::exists(script)) throw RuntimeFailure(script.string() + ": report script not found");
-  std::string cmd = shell_quote(report_python()) + " " + shell_quote(script.string()) + " " +
-                    shell_quote(dir.string());
-  if (!paper.empty()) cmd += " --paper " + shell_quote(paper.string());
-  const int rc = std::system(cmd.c_str());
-  if (rc == -1 || !WIFEXITED(rc)) throw RuntimeFailure("report: cannot run " + cmd);
-  return WEXITSTATUS(rc) == 0 ? 0 : (WEXITSTATUS(rc) == 2 ? 2 : 1);
+  // Started directly (no shell): a python that cannot be started is one error line here, and
+  // the script's own errors are its one `vifault: error:` line (exit 2 for the campaign
+  // folder's files, 1 otherwise).
+  const std::string python = report_python();
+  std::vector<std::string> args = {python, script.string(), dir.string()};
+  if (!paper.empty()) {
+    args.push_back("--paper");
+    args.push_back(paper.string());
+  }
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = ::posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
+  if (rc != 0)
+    throw RuntimeFailure("report: cannot start " + python + " (set VIFAULT_PYTHON to a python " +
+                         "with matplotlib): " + std::strerror(rc));
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw RuntimeFailure("report: lost the report script's process");
+  if (WIFSIGNALED(status))
+    throw RuntimeFailure("report: the report script was killed by signal " +
+                         std::to_string(WTERMSIG(status)));
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  return code == 0 ? 0 : (code == 2 ? 2 : 1);
 }
 
 fs::path default_paper_results() {

@@ -27,15 +27,22 @@ import html
 import json
 import math
 import os
+import shutil
 import sys
 
-import matplotlib
+try:
+    import matplotlib
 
-matplotlib.use("Agg")
-matplotlib.rcParams["svg.hashsalt"] = "vifault"
-matplotlib.rcParams["pdf.compression"] = 6
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+    matplotlib.use("Agg")
+    matplotlib.rcParams["svg.hashsalt"] = "vifault"
+    matplotlib.rcParams["pdf.compression"] = 6
+    import matplotlib.pyplot as plt  # noqa: E402
+    import numpy as np  # noqa: E402
+except ImportError as _e:
+    print(f"vifault: error: report: {sys.executable} cannot import {_e.name} (install "
+          "python3-matplotlib and python3-numpy, or set VIFAULT_PYTHON to a python that has them)",
+          file=sys.stderr)
+    sys.exit(1)
 
 CAM_RATE_HZ = 20.0
 IMU_RATE_HZ = 200.0
@@ -45,39 +52,153 @@ EST_COLORS = ["#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", 
 PAPER_COLOR = "#ff7f0e"
 
 
-def die(msg):
-    print(f"vifault report: error: {msg}", file=sys.stderr)
-    sys.exit(2)
+def die(msg, status=2):
+    print(f"vifault: error: {msg}", file=sys.stderr)
+    sys.exit(status)
 
 
-def load_json(path):
+class InputProblem(Exception):
+    """A file of the campaign folder the report cannot use: where (the path, with :line where
+    known) and what is wrong. main's caller turns it into one `vifault: error:` line, exit 2."""
+
+    def __init__(self, where, what):
+        super().__init__(f"{where}: {what}")
+
+
+def read_input(path, parse):
+    """The one way the report reads a file: `parse` gets the open file (UTF-8 text) and returns
+    what it holds. A missing or unreadable file, bytes that are not UTF-8, invalid JSON, or
+    anything `parse` raises on malformed content becomes one InputProblem naming the file."""
     try:
-        with open(path) as f:
-            return json.load(f)
+        with open(path, encoding="utf-8") as f:
+            return parse(f)
+    except InputProblem:
+        raise
     except FileNotFoundError:
-        die(f"{path}: file not found")
+        raise InputProblem(path, "file not found") from None
+    except IsADirectoryError:
+        raise InputProblem(path, "is a folder, expected a file") from None
+    except NotADirectoryError:
+        raise InputProblem(path, "file not found (a part of the path is not a folder)") from None
+    except PermissionError:
+        raise InputProblem(path, "cannot read (permission denied)") from None
+    except UnicodeDecodeError:
+        raise InputProblem(path, "not UTF-8 text") from None
     except json.JSONDecodeError as e:
-        die(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}")
+        raise InputProblem(f"{path}:{e.lineno}:{e.colno}", f"invalid JSON: {e.msg}") from None
+    except OSError as e:
+        raise InputProblem(path, f"cannot read: {e.strerror or e}") from None
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError) as e:
+        raise InputProblem(path, f"malformed content ({type(e).__name__}: {e})") from None
+
+
+def load_json(path, kind=dict):
+    """A JSON file whose top level is a `kind` (an object unless told)."""
+    v = read_input(path, json.load)
+    if not isinstance(v, kind):
+        raise InputProblem(path, f"expected a JSON {'object' if kind is dict else 'array'}, "
+                                 f"got {type(v).__name__}")
+    return v
+
+
+def read_text(path):
+    return read_input(path, lambda f: f.read())
+
+
+def _numbers(fields, where, what):
+    try:
+        return [float(x) for x in fields]
+    except ValueError:
+        raise InputProblem(where, f"expected {what}, got '{' '.join(fields)}'") from None
 
 
 def read_tum(path):
-    rows = []
-    with open(path) as f:
-        for line in f:
+    """Times [s] and positions of a TUM file (t tx ty tz qx qy qz qw per line)."""
+    def parse(f):
+        rows = []
+        for n, line in enumerate(f, 1):
             line = line.strip()
             if not line or line.startswith("#"):
                 continue
             v = line.split()
-            rows.append([float(x) for x in v[:4]])
-    a = np.array(rows, dtype=float)
+            if len(v) != 8:
+                raise InputProblem(f"{path}:{n}", f"expected 8 fields (t tx ty tz qx qy qz qw), got {len(v)}")
+            rows.append(_numbers(v[:4], f"{path}:{n}", "numbers"))
+        return rows
+    a = np.array(read_input(path, parse), dtype=float)
     return (a[:, 0], a[:, 1:4]) if len(a) else (np.zeros(0), np.zeros((0, 3)))
 
 
 def read_gt(seq_dir):
+    """Stamps [ns] and positions of a EuRoC ground truth (timestamp,p_x,p_y,p_z,...)."""
     path = os.path.join(seq_dir, "mav0", "state_groundtruth_estimate0", "data.csv")
-    data = np.loadtxt(path, delimiter=",", comments="#", usecols=(0, 1, 2, 3), dtype=np.float64)
-    t_ns = np.loadtxt(path, delimiter=",", comments="#", usecols=(0,), dtype=np.int64)
-    return t_ns, data[:, 1:4]
+
+    def parse(f):
+        t, p = [], []
+        for n, line in enumerate(f, 1):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            v = [x.strip() for x in line.split(",")]
+            if len(v) < 4:
+                raise InputProblem(f"{path}:{n}", f"expected at least 4 fields (timestamp,p_x,p_y,p_z), got {len(v)}")
+            try:
+                t.append(int(v[0]))
+            except ValueError:
+                raise InputProblem(f"{path}:{n}", f"'{v[0]}' is not a time stamp in nanoseconds") from None
+            xyz = _numbers(v[1:4], f"{path}:{n}", "numbers")
+            if not all(math.isfinite(x) for x in xyz):
+                raise InputProblem(f"{path}:{n}", "the position is not finite")
+            p.append(xyz)
+        if len(t) < 2:
+            raise InputProblem(path, "fewer than 2 ground-truth poses")
+        if any(b <= a for a, b in zip(t, t[1:])):
+            raise InputProblem(path, "time stamps do not increase")
+        return t, p
+    t, p = read_input(path, parse)
+    return np.array(t, dtype=np.int64), np.array(p, dtype=np.float64)
+
+
+def _expect(cond, where, what):
+    if not cond:
+        raise InputProblem(where, what)
+
+
+def _opt(d, key, types):
+    """d[key] is absent, null or one of `types`."""
+    return d.get(key) is None or isinstance(d.get(key), types)
+
+
+def check_results(res, path):
+    """The shape of results.json that the report relies on (vifault writes it so)."""
+    _expect(isinstance(res.get("runs"), list), path, "key 'runs': expected an array of runs")
+    for k, t in (("campaign", str), ("description", str), ("init", str), ("frontend", str),
+                 ("choices", dict), ("estimators", list), ("resilience", list)):
+        _expect(_opt(res, k, t), path, f"key '{k}': expected {'a string' if t is str else 'an ' + ('object' if t is dict else 'array')}")
+    for i, r in enumerate(res["runs"]):
+        _expect(isinstance(r, dict), path, f"key 'runs[{i}]': expected an object")
+        for k in ("id", "family", "label"):
+            _expect(isinstance(r.get(k), str) and r.get(k), path, f"key 'runs[{i}].{k}': expected a non-empty string")
+        for k in ("estimator", "resilience", "status"):
+            _expect(_opt(r, k, str), path, f"key 'runs[{i}].{k}': expected a string")
+        _expect(_opt(r, "params", dict), path, f"key 'runs[{i}].params': expected an object")
+
+
+def check_paper(paper, path):
+    """The shape of the paper's numbers (data/paper/table1.json)."""
+    _expect(_opt(paper, "families", list), path, "key 'families': expected an array")
+    _expect(_opt(paper, "findings", list) and all(isinstance(x, str) for x in paper.get("findings") or []),
+            path, "key 'findings': expected an array of strings")
+    for i, f in enumerate(paper.get("families") or []):
+        w = f"key 'families[{i}]"
+        _expect(isinstance(f, dict) and isinstance(f.get("family"), str), path, w + ".family': expected a string")
+        _expect(isinstance(f.get("runs"), list), path, w + ".runs': expected an array")
+        for j, row in enumerate(f["runs"]):
+            _expect(isinstance(row, dict), path, f"{w}.runs[{j}]': expected an object")
+            for k in ("ate_m", "rpe_m"):
+                v = row.get(k)
+                _expect(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)), path,
+                        f"{w}.runs[{j}].{k}': expected a number or null")
 
 
 def associate(t_est, t_ref_s, tol=0.01):
@@ -120,7 +241,14 @@ class Run:
         plan_path = os.path.join(camp, "plans", name + ".json")
         self.plan = load_json(plan_path) if os.path.exists(plan_path) else {"faults": []}
         self.detection = read_detection(os.path.join(self.dir, "metrics.json"))
-        self.windows = [fault_window(f, t0_s, gt_t_s[-1]) for f in self.plan.get("faults", [])]
+        faults = self.plan.get("faults", [])
+        _expect(isinstance(faults, list), plan_path, "key 'faults': expected an array")
+        self.windows = []
+        for i, f in enumerate(faults):
+            try:
+                self.windows.append(fault_window(f, t0_s, gt_t_s[-1]))
+            except (AttributeError, TypeError, KeyError, ValueError):
+                raise InputProblem(plan_path, f"key 'faults[{i}]': not a fault (start, duration)") from None
         # Error over time against truth, after SE(3) alignment on the finite poses.
         idx, ok = associate(self.t, gt_t_s)
         ok &= np.all(np.isfinite(self.p), axis=1)
@@ -142,20 +270,18 @@ class Run:
         if not os.path.exists(path):
             return ""
         try:
-            with open(path) as f:
-                return str(json.load(f).get("detail") or "")
-        except (OSError, ValueError):
+            return str(load_json(path).get("detail") or "")
+        except InputProblem:
             return ""
 
 
 def read_detection(path):
     """The `detection` section of a run's metrics.json, or None (no file, no section: a run
-    without a fault plan, an external estimator's, a campaign from before the fault monitors)."""
-    try:
-        with open(path) as f:
-            d = json.load(f).get("detection")
-    except (OSError, ValueError, AttributeError):
+    without a fault plan, an external estimator's, a campaign from before the fault monitors).
+    A metrics.json that is there but damaged is an InputProblem."""
+    if not os.path.exists(path):
         return None
+    d = load_json(path).get("detection")
     return d if isinstance(d, dict) and isinstance(d.get("windows"), list) else None
 
 
@@ -215,11 +341,15 @@ def main():
     ap.add_argument("--paper", default=None, help="the paper's results.json")
     args = ap.parse_args()
     camp = args.campaign
-    res = load_json(os.path.join(camp, "results.json"))
+    res_path = os.path.join(camp, "results.json")
+    res = load_json(res_path)
+    check_results(res, res_path)
     seq_txt = os.path.join(camp, "sequence.txt")
     if not os.path.exists(seq_txt):
-        die(f"{seq_txt}: file not found (is {camp} a campaign output folder?)")
-    seq = open(seq_txt).read().strip()
+        raise InputProblem(seq_txt, f"file not found (is {camp} a campaign output folder?)")
+    seq = read_text(seq_txt).strip()
+    if not seq:
+        raise InputProblem(seq_txt, "empty (expected the sequence folder)")
     gt_t_ns, gt_p = read_gt(seq)
     t0_ns = int(gt_t_ns[0])
     gt_t_s = (gt_t_ns - t0_ns) * 1e-9 + t0_ns * 1e-9
@@ -227,6 +357,9 @@ def main():
     paper = None
     if args.paper and os.path.exists(args.paper):
         paper = load_json(args.paper)
+        check_paper(paper, args.paper)
+    camp_json = os.path.join(camp, "campaign.json")
+    camp_cfg = load_json(camp_json) if os.path.exists(camp_json) else {}
 
     runs = [Run(r, camp, t0_s, gt_t_s, gt_p) for r in res["runs"]]
     ests = estimator_names(res, runs)
@@ -234,14 +367,32 @@ def main():
     by_est = {e: [r for r in runs if r.estimator == e] for e in ests}
     bases = {e: next((r for r in by_est[e] if r.family == "baseline"), None) for e in ests}
     if all(b is None for b in bases.values()):
-        die(f"{camp}/results.json: no baseline run")
+        raise InputProblem(res_path, "no baseline run")
     fams = []
     for r in runs:
         if r.family != "baseline" and r.family not in fams:
             fams.append(r.family)
 
-    out = os.path.join(camp, "report")
-    os.makedirs(out, exist_ok=True)
+    # The page and its figures go into a temporary sibling of report/ that replaces it when
+    # complete (removed on any error): no half-written report.
+    final = os.path.join(camp, "report")
+    out = os.path.join(camp, f".report.partial{os.getpid()}")
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
+    try:
+        draw_report(camp, res, runs, ests, multi, by_est, bases, fams, paper, camp_cfg, gt_p, t0_s, out)
+        if os.path.isdir(final) and not os.path.islink(final):
+            shutil.rmtree(final)
+        elif os.path.lexists(final):
+            os.remove(final)
+        os.rename(out, final)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    print(os.path.join(final, "index.html"))
+
+
+def draw_report(camp, res, runs, ests, multi, by_est, bases, fams, paper, camp_cfg, gt_p, t0_s, out):
+    """The figures, index.html and summary.json into `out`."""
     figures = []  # (title, png path, caption)
 
     # Per family: trajectory (top view) and error over time; with several estimators one panel
@@ -393,7 +544,6 @@ def main():
                         "Derivative of the position error over time for the gyro bias ramps." +
                         (" One panel per estimator." if multi else "")))
 
-    camp_cfg = load_json(os.path.join(camp, "campaign.json")) if os.path.exists(os.path.join(camp, "campaign.json")) else {}
     setup = {"init": res.get("init") or camp_cfg.get("init", "static"),
              "frontend": res.get("frontend") or camp_cfg.get("frontend", "images")}
     findings = {e: evaluate_findings(by_est[e], fams, growth[e], paper, setup["frontend"]) for e in ests}
@@ -402,7 +552,6 @@ def main():
     resilience = resilience_rows(res, runs, fams, paper_by_family)
     write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, setup, detection, resilience)
     write_summary(out, runs, ests, fams, findings, paper_by_family, setup, detection, resilience)
-    print(os.path.join(out, "index.html"))
 
 
 def estimator_names(res, runs):
@@ -874,13 +1023,13 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
     specs = estimator_specs(res, runs, ests)
     external = [e for e in ests if not specs[e].get("internal")]
     h = ["<!DOCTYPE html><html><head><meta charset='utf-8'>",
-         f"<title>vifault campaign {html.escape(res.get('campaign', ''))}</title>",
+         f"<title>vifault campaign {html.escape(res.get('campaign') or '')}</title>",
          "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
          "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}"
          "img{max-width:100%}.ok{color:#080}.no{color:#a00}.part{color:#a60}.na{color:#888}"
          ".why{color:#444;font-size:11px}table.est td{white-space:nowrap}</style></head><body>",
-         f"<h1>vifault campaign: {html.escape(res.get('campaign', ''))}</h1>",
-         f"<p>{html.escape(res.get('description', ''))}</p>",
+         f"<h1>vifault campaign: {html.escape(res.get('campaign') or '')}</h1>",
+         f"<p>{html.escape(res.get('description') or '')}</p>",
          f"<p id='setup'>Initialization <b>{html.escape(str(setup['init']))}</b>, frontend "
          f"<b>{html.escape(str(setup['frontend']))}</b>"
          + (" (those of the internal estimator; an external estimator reads the sequence folder and "
@@ -1008,5 +1157,26 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
         f.write("\n".join(h))
 
 
+def run():
+    """main() with every failure as one `vifault: error:` line and no traceback: a file of the
+    campaign folder that cannot be used exits 2, an output that cannot be written 1, anything
+    else (a fault of this script) 1 with the exception (the traceback with VIFAULT_DEBUG=1)."""
+    try:
+        main()
+        sys.stdout.flush()
+    except InputProblem as e:
+        die(str(e))
+    except BrokenPipeError:
+        # stdout closed early (`vifault report DIR | head -0`): the report is written; say
+        # nothing more, and let no flush at exit raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except OSError as e:
+        die(f"{e.filename or 'report'}: cannot write: {e.strerror or e}", 1)
+    except Exception as e:  # noqa: BLE001 - the contract is one line, never a traceback
+        if os.environ.get("VIFAULT_DEBUG"):
+            raise
+        die(f"report: cannot make the report of {sys.argv[1:2]}: {type(e).__name__}: {e}", 1)
+
+
 if __name__ == "__main__":
-    main()
+    run()

@@ -21,12 +21,24 @@ namespace vifault::app {
 using namespace campaign_internal;
 
 int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const CampaignOptions& opt) {
+  // The inputs are checked before anything is written or removed: a sequence folder, then the
+  // output folder (--force starts over; without it only an absent, empty or same-campaign
+  // folder is written into).
+  std::error_code ec;
+  if (spec.sequence.contains("path"))
+    check_sequence_folder(spec.sequence["path"].get<std::string>());
+  else if (fs::exists(opt.cache_dir, ec) && !fs::is_directory(opt.cache_dir, ec))
+    throw InputError(opt.cache_dir.string() + ": the sequence cache (--cache) is not a folder");
+  if (opt.force)
+    fs::remove_all(opt.out);
+  else
+    check_campaign_output(opt.out, campaign_file, opt.cache_dir);
+  const fs::path seq = prepare_sequence(spec, opt);
+
   fs::create_directories(opt.out / "runs");
   fs::create_directories(opt.out / "plans");
   fs::create_directories(opt.out / "logs");
   write_text_file(opt.out / "campaign.json", read_text_file(campaign_file));
-
-  const fs::path seq = prepare_sequence(spec, opt);
   write_text_file(opt.out / "sequence.txt", fs::absolute(seq).string() + "\n");
   const fs::path frames =
       opt.frame_store && spec.frontend == "images" ? prepare_frame_store(seq, opt) : fs::path();

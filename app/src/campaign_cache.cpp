@@ -41,20 +41,28 @@ void remove_partials(const fs::path& dir, const std::set<std::string>& names) {
   if (!fs::is_directory(dir, ec)) return;
   std::vector<fs::path> stale;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
+    // Exactly ".<name>.partial<pid>": a name may itself hold ".partial".
     const std::string n = e.path().filename().string();
-    const auto pos = n.find(".partial");
-    if (n.size() > 1 && n[0] == '.' && pos != std::string::npos && names.count(n.substr(1, pos - 1)))
-      stale.push_back(e.path());
+    const auto pos = n.rfind(".partial");
+    if (n.size() < 2 || n[0] != '.' || pos == std::string::npos || pos < 1 ||
+        n.find_first_not_of("0123456789", pos + 8) != std::string::npos)
+      continue;
+    if (names.count(n.substr(1, pos - 1)) != 0) stale.push_back(e.path());
   }
   for (const auto& p : stale) fs::remove_all(p, ec);
+}
+
+void check_sequence_folder(const fs::path& p) {
+  if (!fs::is_directory(p / "mav0")) throw InputError(p.string() + ": not a EuRoC ASL folder (no mav0/)");
 }
 
 fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) {
   if (spec.sequence.contains("path")) {
     const fs::path p = spec.sequence["path"].get<std::string>();
-    if (!fs::is_directory(p / "mav0")) throw InputError(p.string() + ": not a EuRoC ASL folder (no mav0/)");
+    check_sequence_folder(p);
     return p;
   }
+
   const Json cfg = spec.sequence["simulate"];
   // Simulated feature tracks need no images: skip rendering (part of the cache key).
   const bool images = spec.frontend != "simulated";

@@ -89,13 +89,16 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   };
 
   Json timing = Json::object();
-  for (const auto& e : fs::directory_iterator(out / "logs")) {
-    const std::string n = e.path().filename().string();
-    if (n.rfind("timing-shard", 0) == 0) {
+  std::error_code ec;
+  if (fs::is_directory(out / "logs", ec))
+    for (const auto& e : fs::directory_iterator(out / "logs")) {
+      const std::string n = e.path().filename().string();
+      if (n.rfind("timing-shard", 0) != 0 || e.path().extension() != ".json") continue;
       const Json t = load_json_file(e.path());
+      if (!t.is_object())
+        throw InputError(e.path().string() + ": expected a JSON object (run id -> seconds)");
       for (auto it = t.begin(); it != t.end(); ++it) timing[it.key()] = it.value();
     }
-  }
 
   Json rows = Json::array();
   // The column `resilience` (after `estimator`) only with the campaign key: without it the
@@ -110,7 +113,13 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     const std::string name = run_dir_name(r);
     const EstimatorSpec& est = spec.estimators[r.estimator];
     const Json m = load_json_file(runs / name / "metrics.json");
-    const std::string status = m.value("/estimator/status"_json_pointer, std::string("ok"));
+    if (!m.is_object())
+      throw InputError((runs / name / "metrics.json").string() + ": expected a JSON object");
+    const Json* st = pointer(m, "/estimator/status");
+    if (st != nullptr && !st->is_string())
+      throw InputError((runs / name / "metrics.json").string() +
+                       ": key 'estimator.status': expected a string");
+    const std::string status = st != nullptr ? st->get<std::string>() : "ok";
     const fs::path base_est = runs / safe_file_name(baseline_id(spec, r)) / "estimate.tum";
     const std::vector<StampedPose> poses = read_tum(runs / name / "estimate.tum");
     const std::vector<StampedPose> base_poses = read_tum(base_est);
@@ -131,6 +140,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
         throw RuntimeFailure("scoring " + r.id + " against the baseline failed, see " + tmp_log.string());
     }
     const Json b = fs::exists(vs) ? load_json_file(vs) : Json::object();
+    if (!b.is_object()) throw InputError(vs.string() + ": expected a JSON object");
     const std::string a = "/ate/" + align;
     const std::string rp = "/rpe/" + rpe;
     Json row;
@@ -172,7 +182,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
            std::to_string(r.seed) + "," + csv_field(r.params.dump());
     for (double x : v) csv += "," + csv_num(x);
     csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
-           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") + status + "," +
+           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") + csv_field(status) + "," +
            csv_num(pose_cov) + "," + csv_num(first) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;

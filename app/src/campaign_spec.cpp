@@ -1,5 +1,6 @@
 // Campaign files: parsing and validation (strict), run ids and folder names, --shard.
 #include <algorithm>
+#include <map>
 #include <set>
 
 #include "vifault/app/campaign.hpp"
@@ -25,14 +26,57 @@ std::string id_prefix(const CampaignSpec& spec, std::size_t estimator,
   return p;
 }
 
+// A run's folder runs/<name>, plan plans/<name>.json and log logs/<name>.log are named by
+// run_dir_name(), which maps every character other than [A-Za-z0-9._-] to '_': two ids that
+// differ only there ("a b" and "a_b") would share one folder, and the second run would be
+// skipped as already complete and reported with the first one's numbers. So the names must be
+// distinct, must not start with '.' (the runner's temporary folders do, and merge skips them)
+// and must leave room in a file name (NAME_MAX 255) for the longest suffix the runner adds
+// (".<name>.partial<pid>", "<name>.vs_baseline.log", "<name>.json.tmp<pid>").
+constexpr std::size_t kMaxRunDirName = 200;
+
+void check_run_dir_names(const CampaignSpec& spec, const std::vector<std::string>& origin,
+                         const std::string& src) {
+  std::map<std::string, std::size_t> seen;
+  for (std::size_t i = 0; i < spec.runs.size(); ++i) {
+    const CampaignRun& run = spec.runs[i];
+    const std::string name = run_dir_name(run);
+    const std::string& from = origin[i % origin.size()];
+    if (name.size() > kMaxRunDirName)
+      throw InputError(src + ": run '" + run.id + "' (" + from + "): its folder name has " +
+                       std::to_string(name.size()) + " characters, at most " +
+                       std::to_string(kMaxRunDirName) + " fit; shorten the family or label");
+    if (name.front() == '.')
+      throw InputError(src + ": run '" + run.id + "' (" + from +
+                       "): its folder name starts with '.' (a hidden folder); rename the family");
+    const auto [it, fresh] = seen.emplace(name, i);
+    if (!fresh) {
+      const CampaignRun& other = spec.runs[it->second];
+      throw InputError(src + ": runs '" + other.id + "' (" + origin[it->second % origin.size()] +
+                       ") and '" + run.id + "' (" + from + ") would share the run folder '" +
+                       name + "' (characters other than letters, digits, '-', '_' and '.' "
+                       "become '_'); rename one of them");
+    }
+  }
+}
+
 }  // namespace
 
 std::pair<int, int> parse_shard(const std::string& s) {
+  // Strict: two decimal integers, N at most kMaxShards (a shard per run is already more than a
+  // cluster needs), so that nothing wraps when narrowed to int ("0/4294967296" was 0/0).
+  const std::string want = "--shard: '" + s + "' must be I/N with integers 0 <= I < N <= " +
+                           std::to_string(kMaxShards);
   const auto slash = s.find('/');
-  if (slash == std::string::npos) throw InputError("--shard: '" + s + "' must be i/N");
-  const long long i = parse_int64(s.substr(0, slash), "--shard");
-  const long long n = parse_int64(s.substr(slash + 1), "--shard");
-  if (n < 1 || i < 0 || i >= n) throw InputError("--shard: '" + s + "' needs 0 <= i < N");
+  if (slash == std::string::npos) throw InputError(want);
+  long long i = 0, n = 0;
+  try {
+    i = parse_int64(s.substr(0, slash), "--shard");
+    n = parse_int64(s.substr(slash + 1), "--shard");
+  } catch (const InputError&) {
+    throw InputError(want);
+  }
+  if (n < 1 || n > kMaxShards || i < 0 || i >= n) throw InputError(want);
   return {static_cast<int>(i), static_cast<int>(n)};
 }
 
@@ -144,6 +188,8 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
 
   spec.runs.push_back({"baseline", "baseline", "fault-free", Json::object(),
                        Json{{"seed", 0}, {"faults", Json::array()}}, 0, 0, ""});
+  // Where each run of one pass comes from in the file, for the folder-name check below.
+  std::vector<std::string> origin{"the baseline"};
   std::set<std::string> ids{"baseline"};
   const Json* fams = r.raw("families");
   if (!fams || !fams->is_array()) r.fail("families", "expected an array of fault families");
@@ -182,6 +228,8 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
         run.plan = Json{{"seed", seed}, {"faults", *faults}};
         if (!paper_family.empty()) run.params["paper_family"] = paper_family;
         spec.runs.push_back(std::move(run));
+        origin.push_back("key '" + fpath + ".runs[" + std::to_string(ri) + "].label' ('" +
+                         label + "')");
       }
     }
     fr.finish();
@@ -203,6 +251,7 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
     }
     spec.runs = std::move(all);
   }
+  check_run_dir_names(spec, origin, src);
   return spec;
 }
 

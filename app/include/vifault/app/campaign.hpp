@@ -86,7 +86,29 @@ int run_campaign(const CampaignSpec& spec, const std::filesystem::path& campaign
 void collect_results(const CampaignSpec& spec, const std::filesystem::path& out,
                      const std::filesystem::path& vifault_exe);
 
-/// Parses "i/N" (0 <= i < N).
+/// Refuses (InputError naming the folder) an existing `out` that `vifault campaign` must not
+/// write into without --force: a file, a folder holding another campaign (its campaign.json is
+/// not `campaign_file` byte for byte), or a folder without campaign.json that holds anything a
+/// campaign does not write (`cache_dir` may lie inside it). Absent, empty and same-campaign
+/// folders pass (the last is resumed).
+void check_campaign_output(const std::filesystem::path& out,
+                           const std::filesystem::path& campaign_file,
+                           const std::filesystem::path& cache_dir);
+
+/// `vifault campaign merge`: gathers the complete runs of the shard folders (all of the same
+/// campaign: their campaign.json byte for byte the same, else InputError naming both files) into
+/// `out` and scores them (collect_results). A new `out` is built in a temporary sibling folder
+/// and renamed into place at the end, so a failed merge leaves nothing; an existing `out` of the
+/// same campaign (e.g. one of the shards) gets the missing runs, each renamed into place, and
+/// new tables. Any other existing `out` is refused unless `force` (then replaced). Returns `out`.
+std::filesystem::path merge_campaign(const std::vector<std::filesystem::path>& shards,
+                                     const std::filesystem::path& out, bool force,
+                                     const std::filesystem::path& vifault_exe);
+
+/// The most shards a campaign may be split into.
+inline constexpr int kMaxShards = 1000000;
+/// Parses "I/N" strictly (decimal integers, 0 <= I < N <= kMaxShards); InputError naming
+/// --shard otherwise.
 std::pair<int, int> parse_shard(const std::string& s);
 
 /// The id of the fault-free run a run is scored against: the baseline of its estimator and its
