@@ -156,6 +156,22 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
                        "); use another --out or --force");
     }
   }
+  // Every run must be complete somewhere (checked here, so that the message names OUT and not
+  // the temporary folder).
+  std::vector<std::string> missing;
+  for (const auto& r : spec.runs) {
+    bool have = in_place && fs::is_regular_file(out / "runs" / run_dir_name(r) / "metrics.json", ec);
+    for (const fs::path& sd : shards)
+      have = have || fs::is_regular_file(sd / "runs" / run_dir_name(r) / "metrics.json", ec);
+    if (!have) missing.push_back(r.id);
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < missing.size() && i < 5; ++i) list += (i ? ", " : "") + missing[i];
+    throw InputError(out.string() + ": " + std::to_string(missing.size()) +
+                     " runs are not complete in the shard folders (" + list +
+                     (missing.size() > 5 ? ", ..." : "") + "); run or merge all shards first");
+  }
   // Replacing OUT must not delete a shard inside it.
   if (!in_place && fs::exists(out, ec)) {
     const fs::path o = fs::weakly_canonical(out, ec);

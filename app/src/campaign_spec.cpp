@@ -228,8 +228,7 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
         run.plan = Json{{"seed", seed}, {"faults", *faults}};
         if (!paper_family.empty()) run.params["paper_family"] = paper_family;
         spec.runs.push_back(std::move(run));
-        origin.push_back("key '" + fpath + ".runs[" + std::to_string(ri) + "].label' ('" +
-                         label + "')");
+        origin.push_back("key '" + fpath + ".runs[" + std::to_string(ri) + "].label'");
       }
     }
     fr.finish();
