@@ -30,19 +30,36 @@ import os
 import shutil
 import sys
 
-try:
-    import matplotlib
 
-    matplotlib.use("Agg")
-    matplotlib.rcParams["svg.hashsalt"] = "vifault"
-    matplotlib.rcParams["pdf.compression"] = 6
-    import matplotlib.pyplot as plt  # noqa: E402
-    import numpy as np  # noqa: E402
-except ImportError as _e:
-    print(f"vifault: error: report: {sys.executable} cannot import {_e.name} (install "
+def missing_module(e):
+    print(f"vifault: error: report: {sys.executable} cannot import {e.name} (install "
           "python3-matplotlib and python3-numpy, or set VIFAULT_PYTHON to a python that has them)",
           file=sys.stderr)
     sys.exit(1)
+
+
+try:
+    import numpy as np
+except ImportError as _e:
+    missing_module(_e)
+plt = None  # matplotlib.pyplot, imported by import_plotting()
+
+
+def import_plotting():
+    """matplotlib, imported once every input has been read and checked: it writes its font
+    cache (under ~/.cache or $MPLCONFIGDIR) when first imported, and a refused folder should
+    leave nothing written."""
+    global plt
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        matplotlib.rcParams["svg.hashsalt"] = "vifault"
+        matplotlib.rcParams["pdf.compression"] = 6
+        import matplotlib.pyplot as pyplot
+    except ImportError as e:
+        missing_module(e)
+    plt = pyplot
 
 CAM_RATE_HZ = 20.0
 IMU_RATE_HZ = 200.0
@@ -235,7 +252,7 @@ class Run:
         if row.get("resilience"):
             self.estimator += " resilience-" + str(row["resilience"])
         self.status = row.get("status") or "ok"
-        name = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in self.id)
+        name = safe_file_name(self.id)
         self.dir = os.path.join(camp, "runs", name)
         self.t, self.p = read_tum(os.path.join(camp, "runs", name, "estimate.tum"))
         plan_path = os.path.join(camp, "plans", name + ".json")
@@ -306,7 +323,26 @@ def fault_window(f, t0_s, t_end_s):
     return a, b
 
 
+def safe_file_name(s):
+    """vifault's safe_file_name (app/src/util.cpp): every byte of the UTF-8 text other than an
+    ASCII letter, digit, '-', '_' or '.' becomes '_' (so "café" is "caf__", as the run folder)."""
+    keep = b"abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_."
+    return "".join(chr(b) if b in keep else "_" for b in s.encode("utf-8"))
+
+
+_figure_names = {}
+
+
 def save(fig, out_dir, name):
+    # A family name may hold '/' or '..' and two may map to one file name ("a b", "a_b"): the
+    # file name is made safe, and unique within the report ("-2", "-3", ...).
+    used = _figure_names.setdefault(out_dir, set())
+    base = safe_file_name(name)
+    name, k = base, 1
+    while name in used:
+        k += 1
+        name = f"{base}-{k}"
+    used.add(name)
     png = os.path.join(out_dir, name + ".png")
     fig.savefig(png, dpi=110, metadata={"Software": None})
     fig.savefig(os.path.join(out_dir, name + ".pdf"), metadata={"CreationDate": None, "Producer": None, "Creator": None})
@@ -373,6 +409,7 @@ def main():
         if r.family != "baseline" and r.family not in fams:
             fams.append(r.family)
 
+    import_plotting()
     # The page and its figures go into a temporary sibling of report/ that replaces it when
     # complete (removed on any error): no half-written report.
     final = os.path.join(camp, "report")

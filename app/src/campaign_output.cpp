@@ -156,6 +156,17 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
                        "); use another --out or --force");
     }
   }
+  // Replacing OUT must not delete a shard inside it.
+  if (!in_place && fs::exists(out, ec)) {
+    const fs::path o = fs::weakly_canonical(out, ec);
+    for (const fs::path& sd : shards) {
+      const fs::path s = fs::weakly_canonical(sd, ec);
+      const auto rel = s.lexically_relative(o);
+      if (!rel.empty() && *rel.begin() != "..")
+        throw InputError(out.string() + ": holds the shard folder " + sd.string() +
+                         ", which replacing it would delete; use another --out");
+    }
+  }
   // Every run must be complete somewhere (checked here, so that the message names OUT and not
   // the temporary folder).
   std::vector<std::string> missing;
@@ -171,17 +182,6 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
     throw InputError(out.string() + ": " + std::to_string(missing.size()) +
                      " runs are not complete in the shard folders (" + list +
                      (missing.size() > 5 ? ", ..." : "") + "); run or merge all shards first");
-  }
-  // Replacing OUT must not delete a shard inside it.
-  if (!in_place && fs::exists(out, ec)) {
-    const fs::path o = fs::weakly_canonical(out, ec);
-    for (const fs::path& sd : shards) {
-      const fs::path s = fs::weakly_canonical(sd, ec);
-      const auto rel = s.lexically_relative(o);
-      if (!rel.empty() && *rel.begin() != "..")
-        throw InputError(out.string() + ": holds the shard folder " + sd.string() +
-                         ", which replacing it would delete; use another --out");
-    }
   }
   if (in_place) {
     // OUT is a folder of this campaign (often one of the shards, all of them writing into it):
