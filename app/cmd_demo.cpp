@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vifault/app/command.hpp"
+#include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/sequence.hpp"
@@ -95,6 +96,31 @@ class FfmpegPipe {
   struct sigaction old_ {};
 };
 
+// The folder name of the run's baseline: with results.json, the row of family "baseline" with
+// the run's estimator and resilience pass (a campaign with `estimators` has one per estimator);
+// a run id that is not in results.json is refused. Without results.json, "baseline".
+std::string baseline_dir_name(const fs::path& camp, const std::string& run) {
+  const fs::path res_file = camp / "results.json";
+  if (!fs::exists(res_file)) return "baseline";
+  const Json res = load_json_file(res_file);
+  if (!res.is_object() || !res.contains("runs") || !res["runs"].is_array())
+    throw InputError(res_file.string() + ": key 'runs': expected an array of runs");
+  auto str = [](const Json& row, const char* k) {
+    return row.is_object() && row.contains(k) && row[k].is_string() ? row[k].get<std::string>()
+                                                                    : std::string();
+  };
+  const Json* mine = nullptr;
+  for (const auto& row : res["runs"])
+    if (str(row, "id") == run) mine = &row;
+  if (mine == nullptr)
+    throw InputError(res_file.string() + ": no run '" + run + "' (see results.csv for run ids)");
+  for (const auto& row : res["runs"])
+    if (str(row, "family") == "baseline" && str(row, "estimator") == str(*mine, "estimator") &&
+        str(row, "resilience") == str(*mine, "resilience"))
+      return safe_file_name(str(row, "id"));
+  throw InputError(res_file.string() + ": no baseline run for '" + run + "'");
+}
+
 }  // namespace
 
 void add_demo_command(CLI::App& app, Action& action) {
@@ -131,6 +157,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' ')) seq_dir.pop_back();
       const Sequence seq = read_euroc(seq_dir);
       if (!seq.has_images) throw InputError(seq_dir + ": the sequence has no images to show");
+      const std::string base_name = baseline_dir_name(camp, a->run);
       const std::string name = safe_file_name(a->run);
       const fs::path run_dir = camp / "runs" / name;
       if (!fs::exists(run_dir / "estimate.tum"))
@@ -143,7 +170,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       std::vector<StampedPose> gt;
       for (const auto& g : seq.groundtruth) gt.push_back({g.t_ns, g.T_W_B});
       const auto est = aligned_to(read_tum(run_dir / "estimate.tum"), gt);
-      const auto base = aligned_to(read_tum(camp / "runs" / "baseline" / "estimate.tum"), gt);
+      const auto base = aligned_to(read_tum(camp / "runs" / base_name / "estimate.tum"), gt);
 
       const TimeNs t0 = seq.cam0.t_ns.front();
       double start = a->start_s;

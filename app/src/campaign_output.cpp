@@ -22,7 +22,7 @@ namespace {
 bool campaign_made(const std::string& n) {
   static const std::set<std::string> kNames = {
       "campaign.json", "sequence.txt", "runs",         "plans",       "logs",
-      "vs_baseline",   "results.csv",  "results.json", "frames.store", "frames.store.lock",
+      "vs_baseline",   "results.csv",  "results.json", "frames.store", "frames.store.lock", "frames.store.partial",
       "report"};
   if (kNames.count(n) != 0) return true;
   const auto tmp = n.rfind(".tmp");
@@ -119,7 +119,9 @@ void check_campaign_output(const fs::path& out, const fs::path& campaign_file,
   const fs::path cache = fs::absolute(cache_dir).lexically_normal();
   for (const auto& e : fs::directory_iterator(out)) {
     const std::string n = e.path().filename().string();
-    if (campaign_made(n) || fs::absolute(e.path()).lexically_normal() == cache) continue;
+    if (campaign_made(n) || fs::absolute(e.path()).lexically_normal() == cache ||
+        fs::equivalent(e.path(), cache_dir, ec))
+      continue;
     throw InputError(out.string() + ": not a campaign output folder (it holds '" + n +
                      "' and no campaign.json); use another --out or --force");
   }

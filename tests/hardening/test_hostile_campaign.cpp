@@ -471,7 +471,26 @@ TEST_CASE("hardening: vifault demo into a missing folder, and without ffmpeg") {
   CHECK_FALSE(fs::exists(mp4.string() + ".partial.mp4"));
   CHECK_FALSE(fs::exists(mp4.string() + ".partial.log"));
 
+  // A campaign with `estimators`: the run's baseline is its estimator's ("est/baseline", folder
+  // est_baseline), found through results.json; a run id that is not there is refused.
+  const fs::path camp2 = d.path / "camp2";
+  put(camp2 / "sequence.txt", seq.string() + "\n");
+  put(camp2 / "runs/est_baseline/estimate.tum", tum);
+  put(camp2 / "runs/est_f_r/estimate.tum", tum);
+  put(camp2 / "results.json",
+      R"({"runs": [{"id": "est/baseline", "family": "baseline", "estimator": "est"},
+                   {"id": "est/f/r", "family": "f", "estimator": "est"}]})");
+  const fs::path mp4_2 = d.path / "two.mp4";
+  const Result two = run_vifault("demo --campaign " + q(camp2.string()) + " --run est/f/r --out " +
+                                     q(mp4_2.string()) + " --start 0 --duration 1",
+                                 d.path, 120, "two");
+  CHECK_MESSAGE(two.rc == 0, two.err);
+  CHECK(fs::exists(mp4_2));
+
   Batch b(d.path);
+  b.expect_failure("--run not in results.json",
+                   "demo --campaign " + q(camp2.string()) + " --run est/f_r --out @OUT@",
+                   {(camp2 / "results.json").string(), "'est/f_r'"});
   const fs::path file = d.path / "a_file";
   write_text_file(file, "mine");
   b.expect_failure("--out under a file", demo + q((file / "demo.mp4").string()),
