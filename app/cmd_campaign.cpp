@@ -92,7 +92,8 @@ void add_campaign_command(CLI::App& app, Action& action) {
       opt.out = a->out;
       opt.vifault_exe = self_exe();
       opt.cache_dir = a->cache.empty() ? default_cache() : fs::path(a->cache);
-      opt.jobs = a->jobs > 0 ? a->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      opt.jobs = a->jobs > 0 ? a->jobs
+                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
       opt.force = a->force;
       opt.frame_store = !a->no_frame_store;
       const int failed = run_campaign(spec, a->file, opt);

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-
 #include <opencv2/imgproc.hpp>
 
 #include "vifault/app/command.hpp"
@@ -71,9 +70,7 @@ class FfmpegPipe {
   FfmpegPipe& operator=(const FfmpegPipe&) = delete;
 
   /// False once ffmpeg no longer reads.
-  bool write(const void* data, std::size_t n) {
-    return std::fwrite(data, 1, n, pipe_) == n;
-  }
+  bool write(const void* data, std::size_t n) { return std::fwrite(data, 1, n, pipe_) == n; }
   /// Waits for ffmpeg; RuntimeFailure with its last message line if it failed.
   void finish(const fs::path& out) {
     const int rc = ::pclose(pipe_);
@@ -84,7 +81,8 @@ class FfmpegPipe {
       if (fs::exists(log_, ec)) msg = read_text_file(log_);
       while (!msg.empty() && (msg.back() == '\n' || msg.back() == '\r' || msg.back() == ' '))
         msg.pop_back();
-      msg = msg.substr(msg.find_last_of('\n') == std::string::npos ? 0 : msg.find_last_of('\n') + 1);
+      msg =
+          msg.substr(msg.find_last_of('\n') == std::string::npos ? 0 : msg.find_last_of('\n') + 1);
       throw RuntimeFailure("ffmpeg failed writing " + out.string() +
                            (msg.empty() ? "" : ": " + msg));
     }
@@ -149,8 +147,10 @@ void add_demo_command(CLI::App& app, Action& action) {
         throw InputError("--start: " + std::to_string(a->start_s) +
                          " must be a time in seconds from the sequence start (>= 0)");
       std::error_code ec;
-      if (fs::is_directory(out, ec)) throw InputError(out.string() + ": is a folder, expected an MP4 file");
-      if (fs::exists(out, ec) && !a->force) throw InputError(out.string() + ": already exists (use --force)");
+      if (fs::is_directory(out, ec))
+        throw InputError(out.string() + ": is a folder, expected an MP4 file");
+      if (fs::exists(out, ec) && !a->force)
+        throw InputError(out.string() + ": already exists (use --force)");
       if (!fs::exists(camp / "sequence.txt"))
         throw InputError(camp.string() + ": not a campaign output folder (no sequence.txt)");
       std::string seq_dir = read_text_file(camp / "sequence.txt");
@@ -180,8 +180,8 @@ void add_demo_command(CLI::App& app, Action& action) {
       }
       const double length_s = ns_to_s(seq.cam0.t_ns.back() - t0);
       if (start > length_s)
-        throw InputError("--start: " + std::to_string(start) + " s is past the end of the sequence (" +
-                         std::to_string(length_s) + " s)");
+        throw InputError("--start: " + std::to_string(start) +
+                         " s is past the end of the sequence (" + std::to_string(length_s) + " s)");
       const TimeNs t_begin = t0 + s_to_ns(start),
                    t_end = t_begin + s_to_ns(std::min(a->duration_s, length_s - start + 1.0));
 
@@ -277,7 +277,8 @@ void add_demo_command(CLI::App& app, Action& action) {
       pipe.finish(out);
       if (frames == 0) throw RuntimeFailure("demo: no frame between --start and its end");
       fs::rename(tmp, out, ec);
-      if (ec) throw RuntimeFailure(out.string() + ": cannot move output into place: " + ec.message());
+      if (ec)
+        throw RuntimeFailure(out.string() + ": cannot move output into place: " + ec.message());
       std::printf("demo: %d frames written to %s\n", frames, out.c_str());
       return 0;
     };

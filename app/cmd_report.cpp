@@ -39,8 +39,8 @@ int make_report(const fs::path& dir, const fs::path& paper) {
   if (!fs::is_directory(dir, ec))
     throw InputError(dir.string() + ": no such campaign output folder");
   if (!fs::exists(dir / "results.json", ec))
-    throw InputError((dir / "results.json").string() + ": file not found (run `vifault campaign` into " +
-                     dir.string() + " first)");
+    throw InputError((dir / "results.json").string() +
+                     ": file not found (run `vifault campaign` into " + dir.string() + " first)");
   const fs::path script = shipped_file("scripts/report.py");
   if (!fs::exists(script)) throw RuntimeFailure(script.string() + ": report script not found");
   // Started directly (no shell): a python that cannot be started is one error line here, and

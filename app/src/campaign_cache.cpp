@@ -53,7 +53,8 @@ void remove_partials(const fs::path& dir, const std::set<std::string>& names) {
 }
 
 void check_sequence_folder(const fs::path& p) {
-  if (!fs::is_directory(p / "mav0")) throw InputError(p.string() + ": not a EuRoC ASL folder (no mav0/)");
+  if (!fs::is_directory(p / "mav0"))
+    throw InputError(p.string() + ": not a EuRoC ASL folder (no mav0/)");
 }
 
 fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) {

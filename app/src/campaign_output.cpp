@@ -21,9 +21,9 @@ namespace {
 // folder included; `name.tmp<pid>` is write_text_file's temporary file of one of them.
 bool campaign_made(const std::string& n) {
   static const std::set<std::string> kNames = {
-      "campaign.json", "sequence.txt", "runs",         "plans",       "logs",
-      "vs_baseline",   "results.csv",  "results.json", "frames.store", "frames.store.lock", "frames.store.partial",
-      "report"};
+      "campaign.json",        "sequence.txt", "runs",         "plans",        "logs",
+      "vs_baseline",          "results.csv",  "results.json", "frames.store", "frames.store.lock",
+      "frames.store.partial", "report"};
   if (kNames.count(n) != 0) return true;
   const auto tmp = n.rfind(".tmp");
   if (tmp != std::string::npos && tmp + 4 < n.size() && kNames.count(n.substr(0, tmp)) != 0 &&
@@ -58,8 +58,8 @@ std::string shard_campaign_text(const fs::path& sd) {
 // Copies a folder or file to `dst` through a temporary sibling and a rename, so that `dst`
 // appears complete or not at all.
 void copy_atomically(const fs::path& src, const fs::path& dst) {
-  const fs::path tmp = dst.parent_path() /
-                       ("." + dst.filename().string() + ".partial" + std::to_string(::getpid()));
+  const fs::path tmp =
+      dst.parent_path() / ("." + dst.filename().string() + ".partial" + std::to_string(::getpid()));
   std::error_code ec;
   fs::remove_all(tmp, ec);
   fs::copy(src, tmp, fs::copy_options::recursive, ec);
@@ -173,7 +173,8 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
   // the temporary folder).
   std::vector<std::string> missing;
   for (const auto& r : spec.runs) {
-    bool have = in_place && fs::is_regular_file(out / "runs" / run_dir_name(r) / "metrics.json", ec);
+    bool have =
+        in_place && fs::is_regular_file(out / "runs" / run_dir_name(r) / "metrics.json", ec);
     for (const fs::path& sd : shards)
       have = have || fs::is_regular_file(sd / "runs" / run_dir_name(r) / "metrics.json", ec);
     if (!have) missing.push_back(r.id);

@@ -182,8 +182,8 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
            std::to_string(r.seed) + "," + csv_field(r.params.dump());
     for (double x : v) csv += "," + csv_num(x);
     csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
-           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") + csv_field(status) + "," +
-           csv_num(pose_cov) + "," + csv_num(first) + "\n";
+           csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") +
+           csv_field(status) + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.

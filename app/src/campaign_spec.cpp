@@ -53,8 +53,8 @@ void check_run_dir_names(const CampaignSpec& spec, const std::vector<std::string
     if (!fresh) {
       const CampaignRun& other = spec.runs[it->second];
       throw InputError(src + ": runs '" + other.id + "' (" + origin[it->second % origin.size()] +
-                       ") and '" + run.id + "' (" + from + ") would share the run folder '" +
-                       name + "' (characters other than letters, digits, '-', '_' and '.' "
+                       ") and '" + run.id + "' (" + from + ") would share the run folder '" + name +
+                       "' (characters other than letters, digits, '-', '_' and '.' "
                        "become '_'); rename one of them");
     }
   }
@@ -65,8 +65,8 @@ void check_run_dir_names(const CampaignSpec& spec, const std::vector<std::string
 std::pair<int, int> parse_shard(const std::string& s) {
   // Strict: two decimal integers, N at most kMaxShards (a shard per run is already more than a
   // cluster needs), so that nothing wraps when narrowed to int ("0/4294967296" was 0/0).
-  const std::string want = "--shard: '" + s + "' must be I/N with integers 0 <= I < N <= " +
-                           std::to_string(kMaxShards);
+  const std::string want =
+      "--shard: '" + s + "' must be I/N with integers 0 <= I < N <= " + std::to_string(kMaxShards);
   const auto slash = s.find('/');
   if (slash == std::string::npos) throw InputError(want);
   long long i = 0, n = 0;

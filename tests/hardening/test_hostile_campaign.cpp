@@ -7,7 +7,6 @@
 #include <doctest/doctest.h>
 
 #include <functional>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -126,7 +125,8 @@ TEST_CASE("hardening: campaign runs whose folder names would collide are refused
                                                    {"f", "x y", "f", "x_y", "f_x_y"},
                                                    {"f", "x/y", "f", "x?y", "f_x_y"},
                                                    {"f", "g h", "f_g", "h", "f_g_h"}}) {
-    const std::string msg = campaign_error(d.path, campaign_text("n", families(c.f1, c.l1, c.f2, c.l2)));
+    const std::string msg =
+        campaign_error(d.path, campaign_text("n", families(c.f1, c.l1, c.f2, c.l2)));
     INFO(msg);
     CHECK(msg.find((d.path / "c.json").string()) != std::string::npos);
     CHECK(msg.find("'" + c.f1 + "/" + c.l1 + "'") != std::string::npos);
@@ -138,7 +138,8 @@ TEST_CASE("hardening: campaign runs whose folder names would collide are refused
   // Stochastic repeats get "-s<seed>": a plain label spelled like one collides as well.
   {
     const std::string text = campaign_text(
-        "n", std::string(R"([{"family": "a b", "stochastic": true, "runs": [{"label": "r", "faults": [)") +
+        "n", std::string(
+                 R"([{"family": "a b", "stochastic": true, "runs": [{"label": "r", "faults": [)") +
                  kDrop5 + R"(]}]}, {"family": "a_b", "runs": [{"label": "r-s1", "faults": [)" +
                  kDrop10 + "]}]}]");
     const std::string msg = campaign_error(d.path, text);
@@ -170,10 +171,29 @@ TEST_CASE("hardening: --shard and --jobs are parsed strictly, before anything is
   CHECK(parse_shard("0/1") == std::pair<int, int>{0, 1});
   CHECK(parse_shard("3/4") == std::pair<int, int>{3, 4});
   CHECK(parse_shard("999999/1000000") == std::pair<int, int>{999999, 1000000});
-  for (const char* bad : {"0/4294967296", "0/4294967297", "4294967296/4294967297", "0/0", "1/1",
-                          "4/4", "-1/4", "0/-4", "0/1000001", "0/99999999999999999999", "a/b",
-                          "1", "", "/", "0/", "/4", "0/1/2", " 0/4", "0/4 ", "+0/4", "0x1/4",
-                          "1.0/4", "0/4e3"})
+  for (const char* bad : {"0/4294967296",
+                          "0/4294967297",
+                          "4294967296/4294967297",
+                          "0/0",
+                          "1/1",
+                          "4/4",
+                          "-1/4",
+                          "0/-4",
+                          "0/1000001",
+                          "0/99999999999999999999",
+                          "a/b",
+                          "1",
+                          "",
+                          "/",
+                          "0/",
+                          "/4",
+                          "0/1/2",
+                          " 0/4",
+                          "0/4 ",
+                          "+0/4",
+                          "0x1/4",
+                          "1.0/4",
+                          "0/4e3"})
     CHECK_THROWS_AS_MESSAGE(parse_shard(bad), InputError, bad);
 
   test::TempDir d("hostile_shard");
@@ -199,7 +219,8 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
     // A folder of other files, a file, another campaign's folder: refused, left as they were.
     const fs::path mine = d.path / "mine";
     put(mine / "thesis.tex", "mine");
-    b.expect_failure("--out holds other files", "campaign " + q(c.string()) + " --out " + q(mine.string()),
+    b.expect_failure("--out holds other files",
+                     "campaign " + q(c.string()) + " --out " + q(mine.string()),
                      {mine.string(), "not a campaign output folder", "thesis.tex", "--force"}, 2,
                      d.path / "none0");
     const fs::path file = d.path / "file.txt";
@@ -208,10 +229,9 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
                      {file.string(), "not a folder"}, 2, d.path / "none1");
     const fs::path other = d.path / "other";
     put(other / "campaign.json", two_drops("another"));
-    b.expect_failure("--out holds another campaign",
-                     "campaign " + q(c.string()) + " --out " + q(other.string()),
-                     {other.string(), "different campaign", "'another'", "--force"}, 2,
-                     d.path / "none2");
+    b.expect_failure(
+        "--out holds another campaign", "campaign " + q(c.string()) + " --out " + q(other.string()),
+        {other.string(), "different campaign", "'another'", "--force"}, 2, d.path / "none2");
     // A sequence folder that is not one: refused before the output folder is made (it used to
     // be left behind with campaign.json in it).
     const fs::path bad_seq = d.path / "bad_seq.json";
@@ -224,10 +244,13 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
     const fs::path cache_file = d.path / "cache_file";
     write_text_file(cache_file, "mine");
     const fs::path sim = d.path / "sim.json";
-    write_text_file(sim, R"({"name": "s", "frontend": "simulated", "families": [{"family": "f", "runs": [{"label": "r", "faults": []}]}]})");
-    b.expect_failure("--cache is a file",
-                     "campaign " + q(sim.string()) + " --out @OUT@ --cache " + q(cache_file.string()),
-                     {cache_file.string(), "--cache", "not a folder"});
+    write_text_file(
+        sim,
+        R"({"name": "s", "frontend": "simulated", "families": [{"family": "f", "runs": [{"label": "r", "faults": []}]}]})");
+    b.expect_failure(
+        "--cache is a file",
+        "campaign " + q(sim.string()) + " --out @OUT@ --cache " + q(cache_file.string()),
+        {cache_file.string(), "--cache", "not a folder"});
   }
   // An empty folder is written into, and the same campaign's folder resumed (nothing to do).
   const fs::path empty = d.path / "empty";
@@ -235,13 +258,15 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
   must_run("campaign " + q(c.string()) + " --out " + q(empty.string()), d.path, "empty");
   CHECK(fs::exists(empty / "results.csv"));
   const std::string csv = read_text_file(empty / "results.csv");
-  const Result again = must_run("campaign " + q(c.string()) + " --out " + q(empty.string()), d.path, "again");
+  const Result again =
+      must_run("campaign " + q(c.string()) + " --out " + q(empty.string()), d.path, "again");
   CHECK_MESSAGE(again.err.find("0 runs to do, 3 already complete") != std::string::npos, again.err);
   CHECK(read_text_file(empty / "results.csv") == csv);
   // With --force a foreign folder is replaced.
   const fs::path mine = d.path / "mine2";
   put(mine / "thesis.tex", "mine");
-  must_run("campaign " + q(c.string()) + " --out " + q(mine.string()) + " --force", d.path, "force");
+  must_run("campaign " + q(c.string()) + " --out " + q(mine.string()) + " --force", d.path,
+           "force");
   CHECK_FALSE(fs::exists(mine / "thesis.tex"));
   CHECK(read_text_file(mine / "results.csv") == csv);
 }
@@ -267,42 +292,52 @@ TEST_CASE("hardening: campaign merge is atomic and refuses other campaigns and f
                       "another campaign", "'alien'", "'hostile'"});
     // The runs of one shard only: the merge fails and leaves nothing (it used to leave
     // OUT/runs and OUT/logs, which a later merge then trusted).
-    b.expect_failure("runs missing", "campaign merge --out @OUT@ " + s0, {"not complete", "5 frames"});
-    b.expect_failure("not a shard folder", "campaign merge --out @OUT@ " + s0 + " " + q(d.path.string()),
+    b.expect_failure("runs missing", "campaign merge --out @OUT@ " + s0,
+                     {"not complete", "5 frames"});
+    b.expect_failure("not a shard folder",
+                     "campaign merge --out @OUT@ " + s0 + " " + q(d.path.string()),
                      {d.path.string(), "no campaign.json"});
     const fs::path no_runs = d.path / "no_runs";
     fs::create_directories(no_runs);
     fs::copy_file(f.s1 / "campaign.json", no_runs / "campaign.json");
-    b.expect_failure("shard without runs/", "campaign merge --out @OUT@ " + s0 + " " + q(no_runs.string()),
+    b.expect_failure("shard without runs/",
+                     "campaign merge --out @OUT@ " + s0 + " " + q(no_runs.string()),
                      {no_runs.string(), "no runs/"});
     b.expect_failure("shard folder missing",
                      "campaign merge --out @OUT@ " + s0 + " " + q((d.path / "gone").string()),
                      {(d.path / "gone").string(), "no such folder"});
     const fs::path mine = d.path / "mine";
     put(mine / "thesis.tex", "mine");
-    b.expect_failure("--out holds other files", "campaign merge --out " + q(mine.string()) + " " + s0 + " " + s1,
-                     {mine.string(), "not a campaign output folder", "--force"}, 2, d.path / "none0");
+    b.expect_failure(
+        "--out holds other files", "campaign merge --out " + q(mine.string()) + " " + s0 + " " + s1,
+        {mine.string(), "not a campaign output folder", "--force"}, 2, d.path / "none0");
     const fs::path other = d.path / "other";
     put(other / "campaign.json", two_drops("another"));
     b.expect_failure("--out holds another campaign",
                      "campaign merge --out " + q(other.string()) + " " + s0 + " " + s1,
-                     {other.string(), "another campaign", "'another'", "--force"}, 2, d.path / "none1");
-    b.expect_failure("--out holds a shard", "campaign merge --force --out " + q(d.path.string()) + " " + q(alien.string()),
+                     {other.string(), "another campaign", "'another'", "--force"}, 2,
+                     d.path / "none1");
+    b.expect_failure("--out holds a shard",
+                     "campaign merge --force --out " + q(d.path.string()) + " " + q(alien.string()),
                      {d.path.string(), alien.string(), "delete"}, 2, d.path / "none2");
   }
   // A failed merge leaves nothing, so the good merge after it into the same folder gives the
   // one-folder campaign's results byte for byte.
   const fs::path out = d.path / "merged";
-  CHECK(run_vifault("campaign merge --out " + q(out.string()) + " " + q(f.s0.string()), d.path).rc == 2);
+  CHECK(
+      run_vifault("campaign merge --out " + q(out.string()) + " " + q(f.s0.string()), d.path).rc ==
+      2);
   CHECK_FALSE(fs::exists(out));
   CHECK_FALSE(has_partial_sibling(out));
-  must_run("campaign merge --out " + q(out.string()) + " " + q(f.s0.string()) + " " + q(f.s1.string()),
-           d.path, "merge");
+  must_run(
+      "campaign merge --out " + q(out.string()) + " " + q(f.s0.string()) + " " + q(f.s1.string()),
+      d.path, "merge");
   CHECK(read_text_file(out / "results.csv") == full_csv);
   CHECK_FALSE(has_partial_sibling(out));
   // Merging again into the merged folder (in place) keeps it; --force replaces a foreign one.
-  must_run("campaign merge --out " + q(out.string()) + " " + q(out.string()) + " " + q(f.s1.string()),
-           d.path, "again");
+  must_run(
+      "campaign merge --out " + q(out.string()) + " " + q(out.string()) + " " + q(f.s1.string()),
+      d.path, "again");
   CHECK(read_text_file(out / "results.csv") == full_csv);
   const fs::path mine = d.path / "mine2";
   put(mine / "thesis.tex", "mine");
@@ -335,24 +370,32 @@ TEST_CASE("hardening: vifault report on a damaged campaign folder gives one erro
     const std::string s = read_text_file(p);
     write_text_file(p, s.substr(0, s.size() / 2));
   };
-  damaged("results.json truncated", "results.json", [&](const fs::path& c) { truncate(c / "results.json"); },
-          {"invalid JSON"});
-  damaged("results.json missing", "results.json", [](const fs::path& c) { fs::remove(c / "results.json"); });
+  damaged("results.json truncated", "results.json",
+          [&](const fs::path& c) { truncate(c / "results.json"); }, {"invalid JSON"});
+  damaged("results.json missing", "results.json",
+          [](const fs::path& c) { fs::remove(c / "results.json"); });
   damaged("results.json not an object", "results.json",
           [](const fs::path& c) { write_text_file(c / "results.json", "[1, 2]\n"); }, {"object"});
   damaged("results.json runs not an array", "results.json",
-          [](const fs::path& c) { write_text_file(c / "results.json", R"({"runs": 3})"); }, {"'runs'"});
+          [](const fs::path& c) { write_text_file(c / "results.json", R"({"runs": 3})"); },
+          {"'runs'"});
   damaged("results.json run without id", "results.json",
-          [](const fs::path& c) { replace_text(c / "results.json", "\"id\": \"baseline\"", "\"id\": 7"); },
+          [](const fs::path& c) {
+            replace_text(c / "results.json", "\"id\": \"baseline\"", "\"id\": 7");
+          },
           {"runs[0].id"});
-  damaged("results.json not UTF-8", "results.json",
-          [](const fs::path& c) { replace_text(c / "results.json", "camera_drop", "camera\xff\xfe"); },
-          {"UTF-8"});
-  damaged("sequence.txt missing", "sequence.txt", [](const fs::path& c) { fs::remove(c / "sequence.txt"); });
+  damaged(
+      "results.json not UTF-8", "results.json",
+      [](const fs::path& c) { replace_text(c / "results.json", "camera_drop", "camera\xff\xfe"); },
+      {"UTF-8"});
+  damaged("sequence.txt missing", "sequence.txt",
+          [](const fs::path& c) { fs::remove(c / "sequence.txt"); });
   damaged("sequence.txt empty", "sequence.txt",
           [](const fs::path& c) { write_text_file(c / "sequence.txt", "\n"); }, {"empty"});
   damaged("sequence folder gone", "nowhere/mav0/state_groundtruth_estimate0/data.csv",
-          [](const fs::path& c) { write_text_file(c / "sequence.txt", (c / "nowhere").string() + "\n"); },
+          [](const fs::path& c) {
+            write_text_file(c / "sequence.txt", (c / "nowhere").string() + "\n");
+          },
           {"not found"});
   damaged("ground truth garbage", "seq/mav0/state_groundtruth_estimate0/data.csv:3",
           [](const fs::path& c) {
@@ -362,10 +405,12 @@ TEST_CASE("hardening: vifault report on a damaged campaign folder gives one erro
           });
   damaged("estimate.tum missing", base + "estimate.tum",
           [&](const fs::path& c) { fs::remove(c / base / "estimate.tum"); }, {"not found"});
-  damaged("estimate.tum garbage", run5 + "estimate.tum:2",
-          [&](const fs::path& c) { replace_line(c / run5 / "estimate.tum", 2, "1.5 x y z 0 0 0 1"); });
+  damaged("estimate.tum garbage", run5 + "estimate.tum:2", [&](const fs::path& c) {
+    replace_line(c / run5 / "estimate.tum", 2, "1.5 x y z 0 0 0 1");
+  });
   damaged("estimate.tum short line", run5 + "estimate.tum:4",
-          [&](const fs::path& c) { replace_line(c / run5 / "estimate.tum", 4, "1.5 2 3"); }, {"8 fields"});
+          [&](const fs::path& c) { replace_line(c / run5 / "estimate.tum", 4, "1.5 2 3"); },
+          {"8 fields"});
   damaged("estimate.tum is a folder", run5 + "estimate.tum",
           [&](const fs::path& c) {
             fs::remove(c / run5 / "estimate.tum");
@@ -377,7 +422,9 @@ TEST_CASE("hardening: vifault report on a damaged campaign folder gives one erro
   damaged("plan truncated", "plans/camera_drop_5_frames.json",
           [&](const fs::path& c) { truncate(c / "plans/camera_drop_5_frames.json"); });
   damaged("plan faults not an array", "plans/camera_drop_5_frames.json",
-          [](const fs::path& c) { write_text_file(c / "plans/camera_drop_5_frames.json", R"({"faults": 1})"); },
+          [](const fs::path& c) {
+            write_text_file(c / "plans/camera_drop_5_frames.json", R"({"faults": 1})");
+          },
           {"'faults'"});
   damaged("plan fault start garbage", "plans/camera_drop_5_frames.json",
           [](const fs::path& c) {
@@ -385,20 +432,24 @@ TEST_CASE("hardening: vifault report on a damaged campaign folder gives one erro
                             R"({"faults": [{"start": {"frame": "soon"}}]})");
           },
           {"faults[0]"});
-  damaged("campaign.json truncated", "campaign.json", [&](const fs::path& c) { truncate(c / "campaign.json"); });
+  damaged("campaign.json truncated", "campaign.json",
+          [&](const fs::path& c) { truncate(c / "campaign.json"); });
   // The paper's numbers (--paper) are an input too.
   const fs::path paper = d.path / "paper.json";
   write_text_file(paper, R"({"families": [{"family": "x", "runs": [{"ate_m": "big"}]}]})");
-  b.expect_failure("--paper wrong shape", "report " + q(f.full.string()) + " --paper " + q(paper.string()),
+  b.expect_failure("--paper wrong shape",
+                   "report " + q(f.full.string()) + " --paper " + q(paper.string()),
                    {paper.string(), "ate_m"});
   const fs::path paper2 = d.path / "paper2.json";
   write_text_file(paper2, "{\"families\": [");
-  b.expect_failure("--paper truncated", "report " + q(f.full.string()) + " --paper " + q(paper2.string()),
+  b.expect_failure("--paper truncated",
+                   "report " + q(f.full.string()) + " --paper " + q(paper2.string()),
                    {paper2.string(), "invalid JSON"});
   b.expect_failure("report of a missing folder", "report " + q((d.path / "gone").string()),
                    {(d.path / "gone").string()});
   b.run();
-  for (int i = 0; i < n; ++i) CHECK_FALSE(fs::exists(d.path / ("camp" + std::to_string(i)) / "report"));
+  for (int i = 0; i < n; ++i)
+    CHECK_FALSE(fs::exists(d.path / ("camp" + std::to_string(i)) / "report"));
 }
 
 TEST_CASE("hardening: vifault report: no traceback, no half-written page") {
@@ -447,7 +498,8 @@ TEST_CASE("hardening: vifault demo into a missing folder, and without ffmpeg") {
     std::string line;
     while (std::getline(csv, line))
       if (!line.empty() && line[0] != '#')
-        REQUIRE(cv::imwrite((seq / "mav0" / cam / "data" / line.substr(line.find(',') + 1)).string(), grey));
+        REQUIRE(cv::imwrite(
+            (seq / "mav0" / cam / "data" / line.substr(line.find(',') + 1)).string(), grey));
   }
   const fs::path camp = d.path / "camp";
   put(camp / "sequence.txt", seq.string() + "\n");
@@ -465,7 +517,8 @@ TEST_CASE("hardening: vifault demo into a missing folder, and without ffmpeg") {
   // Into a folder that does not exist yet: it is made, as for every other output (this died
   // of SIGPIPE: ffmpeg could not open its file and the frames went into a closed pipe).
   const fs::path mp4 = d.path / "new/folder/demo.mp4";
-  const Result ok = run_vifault(demo + q(mp4.string()) + " --start 0 --duration 1", d.path, 120, "demo");
+  const Result ok =
+      run_vifault(demo + q(mp4.string()) + " --start 0 --duration 1", d.path, 120, "demo");
   CHECK_MESSAGE(ok.rc == 0, ok.err);
   CHECK(fs::file_size(mp4) > 0);
   CHECK_FALSE(fs::exists(mp4.string() + ".partial.mp4"));
@@ -499,8 +552,8 @@ TEST_CASE("hardening: vifault demo into a missing folder, and without ffmpeg") {
   b.expect_failure("--duration nan", demo + "@OUT@ --duration nan", {"--duration"});
   b.expect_failure("--start past the end", demo + "@OUT@ --start 100", {"--start", "past the end"});
   b.expect_failure("--start negative", demo + "@OUT@ --start -5", {"--start"});
-  b.expect_failure("--out is a folder", demo + q(d.path.string()) + " --force", {d.path.string(), "folder"}, 2,
-                   d.path / "none");
+  b.expect_failure("--out is a folder", demo + q(d.path.string()) + " --force",
+                   {d.path.string(), "folder"}, 2, d.path / "none");
   // Without ffmpeg on the PATH the write into the pipe fails: exit 1 with one line, not a
   // signal, and no temporary file left.
   const fs::path bin = d.path / "bin";
@@ -519,17 +572,17 @@ TEST_CASE("hardening: vifault report with run and family names that are not file
     return std::string(R"({"family": ")") + f + R"(", "runs": [{"label": ")" + l +
            R"(", "faults": [)" + fault + "]}]}";
   };
-  write_text_file(c, campaign_text("names", "[" + fam("a b", "r", kDrop5) + ", " +
-                                                fam("a_b", "s", kDrop10) + ", " +
-                                                fam("x/../up", "caf\xc3\xa9", kDrop5) + "]"));
+  write_text_file(
+      c, campaign_text("names", "[" + fam("a b", "r", kDrop5) + ", " + fam("a_b", "s", kDrop10) +
+                                    ", " + fam("x/../up", "caf\xc3\xa9", kDrop5) + "]"));
   const fs::path out = d.path / "out";
   must_run("campaign " + q(c.string()) + " --out " + q(out.string()), d.path, "camp");
   CHECK(fs::exists(out / "runs/x_.._up_caf__/estimate.tum"));
   const Result r = run_vifault("report " + q(out.string()), d.path, 120, "report");
   CHECK_MESSAGE(r.rc == 0, r.err);
   CHECK(r.err.find("Traceback") == std::string::npos);
-  for (const char* f : {"traj_a_b.png", "traj_a_b-2.png", "error_a_b.png", "error_a_b-2.png",
-                        "traj_x_.._up.png"})
+  for (const char* f :
+       {"traj_a_b.png", "traj_a_b-2.png", "error_a_b.png", "error_a_b-2.png", "traj_x_.._up.png"})
     CHECK_MESSAGE(fs::exists(out / "report" / f), f);
   CHECK_FALSE(fs::exists(d.path / "up"));
   CHECK_FALSE(fs::exists(out / "up"));
