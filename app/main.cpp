@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "vifault/app/command.hpp"
+#include "vifault/app/supervise.hpp"
 #include "vifault/app/version.hpp"
 #include "vifault/core/allocator.hpp"
 #include "vifault/core/error.hpp"
@@ -91,6 +92,11 @@ int main(int argc, char** argv) {
   // the process before any clean-up; ignored, the write fails with EFBIG instead, the output
   // writers report it and remove their temporary files.
   std::signal(SIGXFSZ, SIG_IGN);
+  // A vifault started by `vifault campaign` ends with the campaign (app/supervise.hpp).
+  if (!app::apply_parent_tie()) {
+    std::fprintf(stderr, "vifault: error: the campaign that started this run is gone\n");
+    return 1;
+  }
   CLI::App cli(
       "vifault: synthetic visual-inertial data, sensor faults and VIO for XR tracking studies",
       "vifault");

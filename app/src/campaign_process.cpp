@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "campaign_internal.hpp"
+#include "vifault/app/supervise.hpp"
 #include "vifault/core/error.hpp"
 
 extern char** environ;
@@ -41,8 +42,17 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  // The child ends with the campaign, even a SIGKILLed one (app/main.cpp reads this).
+  std::string tie = std::string(kParentTieEnv) + "=" + std::to_string(::getpid());
+  std::vector<char*> envp;
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, kParentTieEnv, std::strlen(kParentTieEnv)) != 0 ||
+        (*e)[std::strlen(kParentTieEnv)] != '=')
+      envp.push_back(*e);
+  envp.push_back(tie.data());
+  envp.push_back(nullptr);
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw RuntimeFailure("cannot start " + args[0] + ": " + std::strerror(rc));
   return pid;

@@ -11,6 +11,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <optional>
@@ -216,6 +217,18 @@ int kill_all_descendants() {
 }
 
 }  // namespace
+
+bool apply_parent_tie() {
+  const char* v = std::getenv(kParentTieEnv);
+  if (v == nullptr) return true;
+  char* end = nullptr;
+  const long pid = std::strtol(v, &end, 10);
+  const bool valid = end != v && *end == '\0' && pid > 1;
+  ::unsetenv(kParentTieEnv);
+  if (!valid) return true;
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+  return ::getppid() == static_cast<pid_t>(pid);  // it may have died before the prctl
+}
 
 SupervisedResult run_supervised(const SupervisedCommand& cmd, const volatile sig_atomic_t& stop) {
   // Everything the forked processes need is made before the fork.

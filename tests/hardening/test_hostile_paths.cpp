@@ -329,3 +329,45 @@ TEST_CASE("hostile: a trajectory that shares no time with the sequence is not a 
   CHECK_MESSAGE(r2.rc == 0, r2.err);
   CHECK(load_json_file(d.path / "o2" / "estimator.json")["status"] == "ok");
 }
+
+TEST_CASE("hostile: killing a campaign (SIGKILL) ends its runs and their estimators") {
+  test::TempDir d("hostile_camp");
+  const std::string started = (d.path / "started").string();
+  const fs::path est = estimator_file(
+      d.path, "slow",
+      "touch '" + started + "'; setsid sh -c 'while :; do sleep 0.05; done' </dev/null "
+      ">/dev/null 2>&1 & while :; do sleep 0.05; done", 120);
+  const Json camp = {
+      {"name", "tie"},
+      {"sequence", {{"path", small_sequence().string()}}},
+      {"frontend", "simulated"},
+      {"estimators", {est.string()}},
+      {"families",
+       {{{"family", "camera_drop"},
+         {"runs",
+          {{{"label", "a"},
+            {"faults",
+             {{{"id", "d"}, {"type", "camera_drop"}, {"start", {{"time_s", 1}}},
+               {"duration", {{"frames", 2}}}}}}}}}}}}};
+  write_text_file(d.path / "tie.json", camp.dump());
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const std::string ex = exe(), file = (d.path / "tie.json").string(),
+                      out = (d.path / "camp").string(), cache = (d.path / "cache").string();
+    ::execl(ex.c_str(), ex.c_str(), "campaign", file.c_str(), "--out", out.c_str(), "--cache",
+            cache.c_str(), "--jobs", "1", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(started) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(fs::exists(started));
+  REQUIRE(processes_with(marker_of("slow")).size() >= 2);
+  ::kill(pid, SIGKILL);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  const std::vector<int> left = survivors(marker_of("slow"), 5.0);
+  CHECK_MESSAGE(left.empty(), left.size() << " process(es) outlived the campaign");
+  for (int p : left) ::kill(p, SIGKILL);
+}

@@ -14,6 +14,14 @@
 
 namespace vifault::app {
 
+/// The environment variable through which `vifault campaign` ties each vifault it starts to
+/// itself: "VIFAULT_PARENT_TIE=PID". Such a vifault asks to be sent SIGTERM when PID dies
+/// (PR_SET_PDEATHSIG) and removes the variable, so that the estimators it runs do not see it.
+inline constexpr const char* kParentTieEnv = "VIFAULT_PARENT_TIE";
+/// Called first by the vifault binary: applies the tie when the variable is set. False when
+/// the parent it names is already gone (the caller should exit at once).
+bool apply_parent_tie();
+
 struct SupervisedCommand {
   std::vector<std::string> argv;  ///< argv[0] is looked up on PATH
   std::vector<std::string> env;   ///< "KEY=value", the whole environment
