@@ -154,6 +154,49 @@ std::vector<StampedPose> read_poses(const EstimatorSpec& e, const fs::path& file
   return poses;
 }
 
+// Removes everything in the output's temporary folder `dir` but the scratch folder `.work`
+// (the estimator is gone by now): what it wrote outside {out}, a link it planted where an
+// output will go, the log (rewritten from what vifault kept). Returns how many were the
+// estimator's.
+int remove_strays(const fs::path& dir) {
+  std::vector<fs::path> strays;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const bool work = entry.path().filename() == ".work" &&
+                      entry.symlink_status().type() == fs::file_type::directory;
+    if (!work) strays.push_back(entry.path());
+  }
+  int n = 0;
+  for (const fs::path& p : strays) {
+    fs::remove_all(p);  // a link itself, never its target
+    if (p.filename() != "estimator.log") ++n;
+  }
+  return n;
+}
+
+// What else the estimator wrote (its timing, its config, its own logs) is kept in `dst`,
+// except files over 16 MiB or beyond 64 MiB in all, which are listed (the returned array).
+// Only regular files are copied: a link (to a file or a folder) is never followed out of {out}.
+Json copy_outputs(const fs::path& est_out, const fs::path& dst_dir) {
+  Json skipped = Json::array();
+  std::uintmax_t total = 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(est_out, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (it->symlink_status().type() != fs::file_type::regular) continue;
+    const fs::path rel = fs::relative(it->path(), est_out);
+    const std::uintmax_t size = it->file_size();
+    if (size > (16u << 20) || total + size > (64u << 20)) {
+      skipped.push_back(rel.string());
+      continue;
+    }
+    total += size;
+    const fs::path dst = dst_dir / rel;
+    fs::create_directories(dst.parent_path());
+    write_text_file(dst, read_regular_file(it->path(), 16u << 20));
+  }
+  return skipped;
+}
+
 }  // namespace
 
 void read_estimator_output(const EstimatorSpec& e, const fs::path& out, const Sequence& seq,
@@ -318,17 +361,7 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   // The estimator and all it started are gone. The output folder keeps only what vifault
   // writes now: whatever else is there (something written outside {out}, a link planted where
   // an output will go) is removed, not followed.
-  std::vector<fs::path> strays;
-  for (const auto& entry : fs::directory_iterator(dir.path())) {
-    const bool work = entry.path().filename() == ".work" &&
-                      entry.symlink_status().type() == fs::file_type::directory;
-    if (!work) strays.push_back(entry.path());
-  }
-  int stray = 0;
-  for (const fs::path& p : strays) {
-    fs::remove_all(p);
-    if (p.filename() != "estimator.log") ++stray;
-  }
+  const int stray = remove_strays(dir.path());
   if (stray > 0) {
     o.detail += std::string(o.detail.empty() ? "" : "; ") + "removed " + std::to_string(stray) +
                 " file(s) it wrote outside {out}";
@@ -346,28 +379,7 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
   } else {
     write_tum(dir.path() / "estimate.tum", o.poses);
   }
-  // What else it wrote (its timing, its config, its own logs) is kept in DIR/estimator_out/,
-  // except files over 16 MiB or beyond 64 MiB in all, which are listed instead. Only regular
-  // files are copied: a link (to a file or a folder) is never followed out of {out}.
-  Json skipped = Json::array();
-  {
-    std::uintmax_t total = 0;
-    std::error_code ec;
-    for (auto it = fs::recursive_directory_iterator(est_out, ec);
-         !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-      if (it->symlink_status().type() != fs::file_type::regular) continue;
-      const fs::path rel = fs::relative(it->path(), est_out);
-      const std::uintmax_t size = it->file_size();
-      if (size > (16u << 20) || total + size > (64u << 20)) {
-        skipped.push_back(rel.string());
-        continue;
-      }
-      total += size;
-      const fs::path dst = dir.path() / "estimator_out" / rel;
-      fs::create_directories(dst.parent_path());
-      write_text_file(dst, read_regular_file(it->path(), 16u << 20));
-    }
-  }
+  const Json skipped = copy_outputs(est_out, dir.path() / "estimator_out");
   Json ej;
   ej["estimator"] = to_json(e);
   ej["status"] = o.status;

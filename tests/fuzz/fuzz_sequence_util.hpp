@@ -1,6 +1,7 @@
 #pragma once
-// A small EuRoC ASL folder for the harnesses that fuzz one file of a sequence: 1 s of the
-// default simulation (IMU, camera times, ground truth, sensor files), written once per process.
+// A small EuRoC ASL folder for the harnesses that fuzz one file of a sequence: the
+// default simulation (2.5 s: IMU, camera times, ground truth, sensor files), written once per
+// process.
 #include <filesystem>
 
 #include "fuzz_util.hpp"
@@ -12,8 +13,8 @@ namespace vifault::fuzz {
 inline const Sequence& small_sequence() {
   static const Sequence seq = [] {
     sim::SimulateConfig cfg;
-    cfg.duration_s = 1.0;
-    cfg.trajectory.xr_walk.rest_s = 0.5;
+    cfg.duration_s = 2.5;
+    cfg.trajectory.xr_walk.rest_s = 2.0;  // the least xr_walk takes
     return sim::simulate_sequence(cfg);
   }();
   return seq;
