@@ -7,6 +7,7 @@
 
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
+#include "vifault/core/yaml.hpp"
 
 namespace fs = std::filesystem;
 
@@ -102,15 +103,7 @@ CameraCalib read_camera(const YAML::Node& root, const char* name, const std::str
   return c;
 }
 
-YAML::Node load(const fs::path& file) {
-  try {
-    return YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw InputError(file.string() + ": cannot open for reading");
-  } catch (const YAML::Exception& e) {
-    throw InputError(file.string() + ": line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-}
+YAML::Node load(const fs::path& file) { return load_yaml_file(file); }
 
 }  // namespace
 

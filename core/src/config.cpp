@@ -2,15 +2,100 @@
 
 #include <cmath>
 #include <limits>
+#include <set>
+#include <vector>
 
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 
 namespace vifault {
 
+namespace {
+
+/// The line of the `ordinal`-th object key (1-based, in text order) of a JSON text: a string
+/// followed by ':' is a key; strings hold no raw newline in JSON.
+std::size_t line_of_key(const std::string& text, std::size_t ordinal) {
+  std::size_t line = 1, n = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '\n') ++line;
+    if (text[i] != '"') continue;
+    std::size_t j = i + 1;
+    while (j < text.size() && text[j] != '"') j += text[j] == '\\' ? 2 : 1;
+    std::size_t k = j + 1;
+    while (k < text.size() && (text[k] == ' ' || text[k] == '\t' || text[k] == '\r' || text[k] == '\n'))
+      ++k;
+    if (k < text.size() && text[k] == ':' && ++n == ordinal) return line;
+    i = j;
+  }
+  return 0;
+}
+
+/// Where the parser is: one frame per open object (its keys so far, the current one) or array
+/// (the index of the current element).
+struct JsonFrame {
+  bool object = true;
+  std::set<std::string> keys;
+  std::string key;
+  std::size_t index = 0;
+};
+
+std::string frame_path(const std::vector<JsonFrame>& frames, const std::string& key) {
+  std::string p;
+  for (std::size_t i = 0; i + 1 < frames.size(); ++i) {
+    const JsonFrame& f = frames[i];
+    if (f.object) p += (p.empty() ? "" : ".") + f.key;
+    else p += "[" + std::to_string(f.index) + "]";
+  }
+  return p + (p.empty() ? "" : ".") + key;
+}
+
+}  // namespace
+
 Json parse_json_text(const std::string& text, const std::string& source) {
+  // nlohmann keeps one value of a key given twice and drops the other without a word; a
+  // config whose second "max_clones" silently wins (or loses) is refused instead.
+  std::vector<JsonFrame> frames;
+  std::size_t keys = 0;
+  std::string duplicate;  // key path of the first duplicate
+  std::size_t duplicate_ordinal = 0;
+  const auto element_done = [&] {
+    if (!frames.empty() && !frames.back().object) ++frames.back().index;
+  };
+  const Json::parser_callback_t track = [&](int, Json::parse_event_t ev, Json& parsed) {
+    switch (ev) {
+      case Json::parse_event_t::object_start:
+        frames.push_back(JsonFrame{});
+        break;
+      case Json::parse_event_t::array_start:
+        frames.push_back(JsonFrame{false, {}, {}, 0});
+        break;
+      case Json::parse_event_t::key: {
+        ++keys;
+        JsonFrame& f = frames.back();
+        f.key = parsed.get_ref<const std::string&>();
+        if (!f.keys.insert(f.key).second && duplicate.empty()) {
+          duplicate = frame_path(frames, f.key);
+          duplicate_ordinal = keys;
+        }
+        break;
+      }
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end:
+        frames.pop_back();
+        element_done();
+        break;
+      case Json::parse_event_t::value:
+        element_done();
+        break;
+    }
+    return true;
+  };
   try {
-    return Json::parse(text);
+    Json j = Json::parse(text, track);
+    if (!duplicate.empty())
+      throw InputError(source + ":" + std::to_string(line_of_key(text, duplicate_ordinal)) +
+                       ": key '" + duplicate + "' given twice (a key may appear once per object)");
+    return j;
   } catch (const Json::parse_error& e) {
     // Translate the byte offset into line:column.
     std::size_t line = 1, col = 1;

@@ -7,12 +7,11 @@
 #include <fstream>
 #include <sstream>
 
-#include <yaml-cpp/yaml.h>
-
 #include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/png_io.hpp"
+#include "vifault/core/yaml.hpp"
 
 namespace fs = std::filesystem;
 
@@ -86,14 +85,7 @@ T yaml_get(const YAML::Node& root, const std::string& key, const std::string& wh
 }
 
 YAML::Node load_yaml(const fs::path& file) {
-  if (!fs::exists(file)) throw InputError(file.string() + ": file not found");
-  YAML::Node y;
-  try {
-    y = YAML::LoadFile(file.string());
-  } catch (const YAML::Exception& e) {
-    throw InputError(file.string() + ":" + std::to_string(e.mark.line + 1) +
-                     ": invalid YAML: " + e.msg);
-  }
+  const YAML::Node y = load_yaml_file(file);
   if (!y.IsMap()) throw InputError(file.string() + ": expected a YAML mapping of sensor keys");
   return y;
 }
