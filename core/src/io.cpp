@@ -2,7 +2,9 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <system_error>
 #include <unistd.h>
@@ -101,11 +103,26 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where) 
     ++n;
   }
   for (; n < 9; ++n) ns *= 10;
-  // int64 nanoseconds hold up to 9223372036.854775807 s.
-  constexpr long long kMaxSec = 9223372035;
-  if (sec > kMaxSec) throw bad();
-  const long long t = sec * 1000000000LL + ns;
-  return neg ? -t : t;
+  // int64 nanoseconds hold -9223372036.854775808 .. 9223372036.854775807 s; the magnitude is
+  // formed unsigned, so that the edges are exact.
+  constexpr unsigned long long kMax = 9223372036854775807ULL;
+  if (sec > 9223372036LL) throw bad();
+  const unsigned long long mag =
+      static_cast<unsigned long long>(sec) * 1000000000ULL + static_cast<unsigned long long>(ns);
+  if (mag > kMax + (neg ? 1ULL : 0ULL)) throw bad();
+  if (!neg) return static_cast<long long>(mag);
+  return mag == kMax + 1ULL ? std::numeric_limits<long long>::min()
+                            : -static_cast<long long>(mag);
+}
+
+std::string format_seconds(long long t_ns) {
+  // The magnitude as unsigned: -t of the most negative int64 does not fit an int64.
+  const unsigned long long mag = t_ns < 0 ? 0ULL - static_cast<unsigned long long>(t_ns)
+                                          : static_cast<unsigned long long>(t_ns);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%s%llu.%09llu", t_ns < 0 ? "-" : "", mag / 1000000000ULL,
+                mag % 1000000000ULL);
+  return buf;
 }
 
 std::string read_text_file(const fs::path& file) {

@@ -406,10 +406,9 @@ void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
   char buf[256];
   for (const auto& sp : poses) {
     const Quat& q = sp.T.q;
-    std::snprintf(buf, sizeof buf, "%lld.%09lld %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
-                  static_cast<long long>(sp.t_ns / 1000000000),
-                  static_cast<long long>(sp.t_ns % 1000000000), sp.T.p.x(), sp.T.p.y(),
-                  sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
+    std::snprintf(buf, sizeof buf, " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", sp.T.p.x(),
+                  sp.T.p.y(), sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
+    s += format_seconds(sp.t_ns);
     s += buf;
   }
   write_text_file(file, s);

@@ -290,8 +290,13 @@ int run(int argc, char** argv) {
     const Eigen::Vector4d q = state->_imu->quat();
     const Eigen::Vector3d p = state->_imu->pos();
     const long long ts = static_cast<long long>(std::llround(state->_timestamp * 1e9));
-    std::snprintf(buf, sizeof buf, "%lld.%09lld %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
-                  ts / 1000000000LL, ts % 1000000000LL, p(0), p(1), p(2), q(0), q(1), q(2), q(3));
+    // Sign first, then the magnitude's seconds and nanoseconds ("-1.500000000", never
+    // "-1.-500000000"), as vifault's parse_seconds_to_ns reads it.
+    const unsigned long long mag = ts < 0 ? 0ULL - static_cast<unsigned long long>(ts)
+                                          : static_cast<unsigned long long>(ts);
+    std::snprintf(buf, sizeof buf, "%s%llu.%09llu %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
+                  ts < 0 ? "-" : "", mag / 1000000000ULL, mag % 1000000000ULL, p(0), p(1), p(2),
+                  q(0), q(1), q(2), q(3));
     traj << buf;
     traj.flush();
     if (!poses++) first_pose_s = 1e-9 * static_cast<double>(t_ns - frames.begin()->first);

@@ -19,7 +19,11 @@ std::string_view trim(std::string_view s);
 double parse_double(std::string_view field, const std::string& where, bool allow_nonfinite = false);
 /// Parses a decimal time in seconds ("1403715273.262142976") exactly into nanoseconds
 /// (a double would lose the nanoseconds of a Unix time stamp).
+/// Every int64 nanosecond time is accepted (-9223372036.854775808 .. 9223372036.854775807 s).
 long long parse_seconds_to_ns(std::string_view field, const std::string& where);
+/// The inverse of parse_seconds_to_ns: "-1.500000000" for -1500000000 ns (sign, whole
+/// seconds, nine decimals), exact for every int64.
+std::string format_seconds(long long t_ns);
 long long parse_int64(std::string_view field, const std::string& where);
 
 std::string read_text_file(const std::filesystem::path& file);
