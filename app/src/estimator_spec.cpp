@@ -46,13 +46,15 @@ EstimatorSpec parse_estimator(const Json& j, const std::string& source) {
   r.get_enum("frame", e.frame, {"body", "cam0"});
   if (r.has("timeout_s")) {
     r.get("timeout_s", e.timeout_s);
-    if (!(e.timeout_s > 0.0) || !std::isfinite(e.timeout_s))
-      r.fail("timeout_s", "expected a positive number of seconds");
+    if (!(e.timeout_s > 0.0) || !(e.timeout_s <= kMaxTimeoutS))
+      r.fail("timeout_s", "expected a positive number of seconds, at most 1e7 (116 days)");
   }
   if (r.has("memory_mb")) {
     r.get("memory_mb", e.memory_mb);
-    if (!(e.memory_mb >= 0.0) || !std::isfinite(e.memory_mb))
-      r.fail("memory_mb", "expected a non-negative number of MiB (0: no limit)");
+    // The limit becomes an rlim_t of bytes (memory_mb * 2^20): bounded, it cannot overflow.
+    if (!(e.memory_mb >= 0.0) || !(e.memory_mb <= kMaxMemoryMb))
+      r.fail("memory_mb",
+             "expected a number of MiB from 0 (no limit) to 2^40 (1099511627776, 1 EiB)");
   }
   if (const Json* env = r.raw("env")) {
     if (!env->is_object()) r.fail("env", "expected an object of strings");

@@ -181,7 +181,7 @@ DetectionLog read_detections(const std::filesystem::path& file) {
 
 std::vector<std::string> DetectionScoreOptions::validate() const {
   std::vector<std::string> p;
-  if (!std::isfinite(grace_s) || grace_s < 0.0 || grace_s > 3600.0)
+  if (!std::isfinite(grace_s) || grace_s < 0.0 || grace_s > kMaxGraceS)
     p.push_back("grace_s must be a number in [0, 3600]");
   return p;
 }

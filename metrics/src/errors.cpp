@@ -89,6 +89,8 @@ RpeDelta parse_rpe_delta(const std::string& text, const std::string& where) {
     throw InputError(where + ": RPE delta '" + text + "' is not valid, " + valid);
   }
   if (!(d.value > 0.0)) throw InputError(where + ": RPE delta '" + text + "' must be positive");
+  // Seconds become int64 nanoseconds, frames an index: both bounded (kMaxDurationS).
+  if (d.value > 1e9) throw InputError(where + ": RPE delta '" + text + "' must be at most 1e9");
   if (d.unit == DeltaUnit::frames && d.value != std::floor(d.value))
     throw InputError(where + ": RPE delta '" + text + "': frames must be a whole number");
   char buf[64];

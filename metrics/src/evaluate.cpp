@@ -43,11 +43,17 @@ std::vector<std::string> string_list(JsonReader& r, const std::string& key,
 
 std::vector<std::string> EvalOptions::validate() const {
   std::vector<std::string> p;
-  auto finite_ge0 = [&](double x, const char* key) {
+  auto finite_ge0 = [&](double x, const char* key, double hi) {
     if (!std::isfinite(x) || x < 0.0) p.push_back(std::string(key) + " must be a finite number >= 0");
+    else if (x > hi) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%g", hi);
+      p.push_back(std::string(key) + " must be at most " + buf);
+    }
   };
-  finite_ge0(max_dt_s, "max_dt_s");
+  finite_ge0(max_dt_s, "max_dt_s", kMaxDurationS);
   if (!std::isfinite(offset_s)) p.push_back("offset_s must be finite");
+  else if (std::abs(offset_s) > kMaxOffsetS) p.push_back("offset_s must lie within +-4e9 s");
   if (align.empty())
     p.push_back("align must name at least one method (none|origin|se3|sim3|posyaw)");
   for (std::size_t i = 0; i < align.size(); ++i) {
@@ -79,13 +85,14 @@ std::vector<std::string> EvalOptions::validate() const {
       p.push_back(e.what());
     }
   }
-  if (!(growth_window_s > 0.0) || !std::isfinite(growth_window_s))
-    p.push_back("growth_window_s must be > 0");
-  if (!(divergence_threshold_m > 0.0)) p.push_back("divergence_threshold_m must be > 0");
-  finite_ge0(fault.pre_window_s, "fault.pre_window_s");
-  finite_ge0(fault.post_window_s, "fault.post_window_s");
-  finite_ge0(fault.recover_add_m, "fault.recover_add_m");
-  finite_ge0(fault.recover_hold_s, "fault.recover_hold_s");
+  if (!(growth_window_s > 0.0) || !(growth_window_s <= kMaxDurationS))
+    p.push_back("growth_window_s must be > 0 and at most 1e9 s");
+  if (!(divergence_threshold_m > 0.0) || !(divergence_threshold_m <= kMaxDistanceM))
+    p.push_back("divergence_threshold_m must be > 0 and at most 1e9 m");
+  finite_ge0(fault.pre_window_s, "fault.pre_window_s", kMaxDurationS);
+  finite_ge0(fault.post_window_s, "fault.post_window_s", kMaxDurationS);
+  finite_ge0(fault.recover_add_m, "fault.recover_add_m", kMaxDistanceM);
+  finite_ge0(fault.recover_hold_s, "fault.recover_hold_s", kMaxDurationS);
   if (!(fault.recover_factor >= 1.0) || !std::isfinite(fault.recover_factor))
     p.push_back("fault.recover_factor must be >= 1");
   for (const auto& w : fault_windows)

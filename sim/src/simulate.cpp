@@ -93,6 +93,25 @@ Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj) {
   ImuSynthesis s = synthesize_imu(traj, cfg.imu, cfg.seed, cfg.start_time_ns, n, true);
   seq.imu = std::move(s.imu);
   seq.groundtruth = std::move(s.groundtruth);
+  // What is written must read back (read_euroc refuses NaN and Inf): parse_simulate_config
+  // bounds every value so that this holds; this check names a sample that still overflowed.
+  for (std::size_t i = 0; i < seq.imu.size(); ++i) {
+    const ImuSample& m = seq.imu[i];
+    if (!m.omega_B.allFinite() || !m.a_B.allFinite())
+      throw InputError("simulate: IMU sample " + std::to_string(i) + " (t " +
+                       std::to_string(m.t_ns) +
+                       " ns) is not finite: the config's 'imu' values (scale, bias_init, "
+                       "vibration) or its trajectory are too extreme");
+  }
+  for (std::size_t i = 0; i < seq.groundtruth.size(); ++i) {
+    const GroundTruthState& g = seq.groundtruth[i];
+    if (!g.T_W_B.p.allFinite() || !g.T_W_B.q.coeffs().allFinite() || !g.v_W_B.allFinite() ||
+        !g.bg.allFinite() || !g.ba.allFinite())
+      throw InputError("simulate: ground-truth pose " + std::to_string(i) + " (t " +
+                       std::to_string(g.t_ns) +
+                       " ns) is not finite: the config's trajectory or 'imu' values are too "
+                       "extreme");
+  }
   const std::size_t dec = camera_decimation(cfg);
   for (std::size_t k = 0; k < n; k += dec) {
     const TimeNs t = seq.imu[k].t_ns;

@@ -1,5 +1,6 @@
 // SimulateConfig: strict JSON parsing, effective config, validation.
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "vifault/core/error.hpp"
@@ -8,24 +9,45 @@
 namespace vifault::sim {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+// Bounds that keep every simulated sample finite (what simulate writes, run and inject read
+// back): far beyond any real sensor, far below overflow.
+constexpr double kMaxBias = 1e3;        // |bias_init| [rad/s, m/s^2]
+constexpr double kMaxScale = 1.0;       // |scale-factor error| (1: twice the true value)
+constexpr double kMaxTurnOn = 1e3;      // turn-on bias sigma [rad/s, m/s^2]
+constexpr double kMaxSaturation = 1e6;  // [rad/s, m/s^2]
+constexpr double kMaxResolution = 1e3;  // quantization step [rad/s, m/s^2]
+constexpr double kMaxVibAccel = 1e3;    // vibration RMS [m/s^2] (100 g)
+constexpr double kMaxVibGyro = 1e2;     // vibration RMS [rad/s]
+constexpr double kMaxPosition = 1e6;    // positions and box corners [m]
+// The first IMU time: a Unix time up to 2^62 ns (year 2116), so that every later stamp of the
+// longest sequence stays within int64 nanoseconds.
+constexpr long long kMaxStartTimeNs = 4611686018427387904LL;
 
-void get_vec3(JsonReader& r, const std::string& key, Vec3& out) {
+std::string fmt_g(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
+
+void get_vec3(JsonReader& r, const std::string& key, Vec3& out, double max_abs = kMaxPosition) {
   if (!r.has(key)) return;
   std::vector<double> v;
   r.get(key, v);
   if (v.size() != 3) r.fail(key, "expected an array of 3 numbers, got " + std::to_string(v.size()));
   for (double x : v)
     if (!std::isfinite(x)) r.fail(key, "expected finite numbers");
+  for (double x : v)
+    if (!(std::abs(x) <= max_abs))
+      r.fail(key, "expected numbers with |x| <= " + fmt_g(max_abs));
   out = Vec3(v[0], v[1], v[2]);
 }
 
 Json vec3_json(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
 void read_triad(JsonReader r, TriadModel& t) {
-  get_vec3(r, "bias_init", t.bias_init);
-  r.get_in("turn_on_sigma", t.turn_on_sigma, 0.0, kInf);
-  get_vec3(r, "scale", t.scale);
+  get_vec3(r, "bias_init", t.bias_init, kMaxBias);
+  r.get_in("turn_on_sigma", t.turn_on_sigma, 0.0, kMaxTurnOn);
+  get_vec3(r, "scale", t.scale, kMaxScale);
   if (r.has("misalignment")) {
     std::vector<double> v;
     r.get("misalignment", v);
@@ -38,8 +60,8 @@ void read_triad(JsonReader r, TriadModel& t) {
       t.misalignment[i] = v[i];
     }
   }
-  r.get_in("saturation", t.saturation, 0.0, kInf);
-  r.get_in("resolution", t.resolution, 0.0, kInf);
+  r.get_in("saturation", t.saturation, 0.0, kMaxSaturation);
+  r.get_in("resolution", t.resolution, 0.0, kMaxResolution);
   r.finish();
 }
 
@@ -61,7 +83,7 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
                                      const std::filesystem::path& base_dir) {
   SimulateConfig c;
   JsonReader r(j, source);
-  r.get_in("duration_s", c.duration_s, 1e-3, 7.0 * 86400.0);
+  r.get_in("duration_s", c.duration_s, kMinDurationS, kMaxDurationS);
   {
     unsigned long long s = c.seed;
     r.get("seed", s);
@@ -70,7 +92,8 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
   {
     long long t = c.start_time_ns;
     r.get("start_time_ns", t);
-    if (t < 0) r.fail("start_time_ns", "expected a non-negative time in ns");
+    if (t < 0 || t > kMaxStartTimeNs)
+      r.fail("start_time_ns", "expected a time in ns from 0 to 2^62 (4611686018427387904)");
     c.start_time_ns = t;
   }
   {
@@ -148,8 +171,8 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
     {
       JsonReader v = m.child("vibration");
       ImuModel::Vibration& vib = c.imu.vibration;
-      v.get_in("accel_rms_m_s2", vib.accel_rms, 0.0, kInf);
-      v.get_in("gyro_rms_rad_s", vib.gyro_rms, 0.0, kInf);
+      v.get_in("accel_rms_m_s2", vib.accel_rms, 0.0, kMaxVibAccel);
+      v.get_in("gyro_rms_rad_s", vib.gyro_rms, 0.0, kMaxVibGyro);
       v.get("frequency_hz", vib.frequency_hz);  // ranges in validate(): they depend on rate_hz
       v.get("bandwidth_hz", vib.bandwidth_hz);
       v.finish();

@@ -27,6 +27,15 @@ std::vector<std::string> MsckfConfig::validate() const {
   auto pos = [&](double v, const char* k) {
     if (!(v > 0.0)) e.push_back(std::string(k) + " must be > 0");
   };
+  // A duration that becomes int64 nanoseconds (s_to_ns) beside a time stamp: at most 1e9 s
+  // (~31.7 years), so that neither the conversion nor the sum overflows.
+  auto seconds = [&](double v, const char* k) {
+    if (!(v <= 1e9)) e.push_back(std::string(k) + " must be at most 1e9 s");
+  };
+  seconds(imu_gap_max_s, "imu_gap_max_s");
+  seconds(static_window_s, "static_window_s");
+  seconds(static_init_timeout_s, "static_init_timeout_s");
+  seconds(dynamic_window_s, "dynamic_window_s");
   if (max_clones < 3 || max_clones > 40) e.push_back("max_clones must be in [3, 40]");
   if (min_track_clones < 2 || min_track_clones > max_clones)
     e.push_back("min_track_clones must be in [2, max_clones]");

@@ -27,6 +27,11 @@ struct EstimatorSpec {
   bool internal = false;             ///< our MSCKF in process (the name "internal")
 };
 
+/// Bounds of an estimator file's numbers: the wall-clock limit [s], and the address-space
+/// limit [MiB] (2^40 MiB = 2^60 bytes: its rlim_t of bytes cannot overflow).
+inline constexpr double kMaxTimeoutS = 1e7;
+inline constexpr double kMaxMemoryMb = 1099511627776.0;
+
 /// The name of the built-in estimator (our MSCKF, run in process by `vifault run`).
 inline constexpr const char* kInternalEstimator = "internal";
 

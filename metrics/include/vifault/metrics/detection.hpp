@@ -35,6 +35,9 @@
 
 namespace vifault::metrics {
 
+/// The largest detection grace [s] (DetectionScoreOptions::grace_s, eval --detection-grace).
+inline constexpr double kMaxGraceS = 3600.0;
+
 /// One detection interval [onset_ns, offset_ns] on one stream.
 struct DetectionInterval {
   std::string stream;  ///< cam0 | cam1 | gyro | accel
@@ -59,7 +62,7 @@ DetectionLog read_detections(const std::filesystem::path& file);
 struct DetectionScoreOptions {
   /// A detection may come up to grace_s after a fault window ends and still count; windows are
   /// widened by grace_s on both sides when false alarms and fault-free time are counted.
-  double grace_s = 0.5;
+  double grace_s = 0.5;  ///< [s], in [0, kMaxGraceS]
 
   /// Lists every problem (empty when valid).
   std::vector<std::string> validate() const;

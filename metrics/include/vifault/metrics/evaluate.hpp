@@ -15,6 +15,14 @@
 
 namespace vifault::metrics {
 
+/// Bounds of the evaluation's numbers, so that every time converts to int64 nanoseconds and
+/// a shifted stamp stays in range: a duration or tolerance [s] (max_dt_s, growth_window_s,
+/// fault.*_s, an RPE delta) at most ~31.7 years, an offset [s] within +-4e9 s (a Unix epoch
+/// up to the year 2096 each way; int64 ns end at 9.2e9 s), a distance [m] at most 1e9 m.
+inline constexpr double kMaxDurationS = 1e9;
+inline constexpr double kMaxOffsetS = 4e9;
+inline constexpr double kMaxDistanceM = 1e9;
+
 /// Which matched poses the alignment is fitted on (all poses are scored).
 struct AlignFit {
   std::string mode = "all";  ///< "all" | "first_n" | "window"

@@ -22,6 +22,10 @@ inline constexpr const char* kSimGeneratorVersion = "vifault-sim 2";  // 2: smoo
 /// EuRoC-like start time of simulated sequences (V1_01_easy starts at 1403715273.26 s).
 inline constexpr TimeNs kDefaultStartTimeNs = 1403715273000000000LL;
 
+/// The range of a simulated duration [s] (config key duration_s, simulate --duration).
+inline constexpr double kMinDurationS = 1e-3;
+inline constexpr double kMaxDurationS = 7.0 * 86400.0;
+
 /// Which trajectory to follow. The trajectory has its own seed: changing the master seed
 /// changes only the sensor noise (and true biases), never the motion.
 struct TrajectoryConfig {
