@@ -52,7 +52,8 @@ void add_campaign_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<Args>();
   cmd->add_option("file", a->file, "Campaign file (JSON), e.g. campaigns/paper_table1.json");
   cmd->add_option("--out", a->out, "Output folder (resumed if it holds an earlier run of the same campaign)");
-  cmd->add_option("--jobs,-j", a->jobs, "Parallel runs (default: number of cores)");
+  cmd->add_option("--jobs,-j", a->jobs, "Parallel runs (default: number of cores)")
+      ->transform(integer_in(1, 4096));
   cmd->add_option("--shard", a->shard, "Run only shard i of N (i/N, 0-based), for clusters");
   cmd->add_option("--cache", a->cache, "Cache for simulated sequences (default $VIFAULT_CACHE or ~/.cache/vifault)");
   cmd->add_flag("--force", a->force, "Start over: delete earlier results in --out");

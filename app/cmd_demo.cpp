@@ -46,18 +46,24 @@ void add_demo_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("demo", "Write a short teaching video (MP4) of one campaign run");
   struct Args {
     std::string campaign, run = "duration_camera_drop/50 frames", out;
-    double start_s = -1, duration_s = 20;
+    double start_s = 0, duration_s = 20;
     bool force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--campaign", a->campaign, "Campaign output folder (from `vifault campaign`)")->required();
   cmd->add_option("--run", a->run, "Run id as in results.csv")->capture_default_str();
   cmd->add_option("--out", a->out, "Output MP4 file")->required();
-  cmd->add_option("--start", a->start_s, "Start [s from the sequence start] (default: 5 s before the first fault)");
-  cmd->add_option("--duration", a->duration_s, "Length [s]")->capture_default_str();
+  auto* start_opt =
+      cmd->add_option("--start", a->start_s,
+                      "Start [s from the sequence start] (default: 5 s before the first fault)")
+          ->transform(real_in(0.0, 1e6));
+  cmd->add_option("--duration", a->duration_s, "Length [s]")
+      ->capture_default_str()
+      ->transform(real_in(0.0, 1e6, true));
   cmd->add_flag("--force", a->force, "Overwrite an existing --out");
-  cmd->callback([a, &action] {
-    action = [a] {
+  cmd->callback([a, start_opt, &action] {
+    const bool start_given = start_opt->count() > 0;
+    action = [a, start_given] {
       const fs::path camp = a->campaign;
       const fs::path out = a->out;
       if (fs::exists(out) && !a->force) throw InputError(out.string() + ": already exists (use --force)");
@@ -83,7 +89,7 @@ void add_demo_command(CLI::App& app, Action& action) {
 
       const TimeNs t0 = seq.cam0.t_ns.front();
       double start = a->start_s;
-      if (start < 0) {
+      if (!start_given) {
         start = 0;
         if (!inj.windows().empty()) start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
       }

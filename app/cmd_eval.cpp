@@ -7,6 +7,7 @@
 // detection section is scored.
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <utility>
@@ -29,11 +30,11 @@ namespace {
 struct EvalArgs {
   std::string est, ref, out, series, faults, config, align_window, convention, detections;
   std::vector<std::string> align, rpe_deltas;
-  int align_first = 0;
+  // A number given on the command line overrides the --config file (std::nullopt: not given).
+  std::optional<int> align_first;
   bool all_pairs = false, force = false;
-  double max_dt_s = std::nan(""), offset_s = std::nan(""), growth_window_s = std::nan("");
-  double divergence_threshold_m = std::nan("");
-  double detection_grace_s = std::nan("");
+  std::optional<double> max_dt_s, offset_s, growth_window_s, divergence_threshold_m;
+  std::optional<double> detection_grace_s;
 };
 
 void refuse_existing(const std::string& path, bool force, const char* flag) {
@@ -44,18 +45,18 @@ void refuse_existing(const std::string& path, bool force, const char* flag) {
 metrics::EvalOptions build_options(const EvalArgs& a) {
   metrics::EvalOptions o;
   if (!a.config.empty()) o = metrics::parse_eval_options(load_json_file(a.config), a.config);
-  if (!std::isnan(a.max_dt_s)) o.max_dt_s = a.max_dt_s;
-  if (!std::isnan(a.offset_s)) o.offset_s = a.offset_s;
-  if (!std::isnan(a.growth_window_s)) o.growth_window_s = a.growth_window_s;
-  if (!std::isnan(a.divergence_threshold_m)) o.divergence_threshold_m = a.divergence_threshold_m;
-  if (!std::isnan(a.detection_grace_s)) o.detection.grace_s = a.detection_grace_s;
+  if (a.max_dt_s) o.max_dt_s = *a.max_dt_s;
+  if (a.offset_s) o.offset_s = *a.offset_s;
+  if (a.growth_window_s) o.growth_window_s = *a.growth_window_s;
+  if (a.divergence_threshold_m) o.divergence_threshold_m = *a.divergence_threshold_m;
+  if (a.detection_grace_s) o.detection.grace_s = *a.detection_grace_s;
   if (!a.align.empty()) o.align = a.align;
   if (!a.rpe_deltas.empty()) o.rpe_deltas = a.rpe_deltas;
   if (a.all_pairs) o.rpe_all_pairs = true;
   if (!a.convention.empty()) o.convention = a.convention;
-  if (a.align_first > 0) {
+  if (a.align_first) {
     o.align_fit.mode = "first_n";
-    o.align_fit.first_n = a.align_first;
+    o.align_fit.first_n = *a.align_first;
   }
   if (!a.align_window.empty()) {
     const auto colon = a.align_window.find(':');
@@ -132,26 +133,32 @@ void add_eval_command(CLI::App& app, Action& action) {
   cmd->add_option("--est", a->est, "Estimated trajectory (TUM, or EuRoC ground-truth CSV); required unless --detections");
   cmd->add_option("--ref", a->ref, "Reference trajectory (TUM, or EuRoC ground-truth CSV); required unless --detections");
   cmd->add_option("--align", a->align, "Alignment(s): none|origin|se3|sim3|posyaw (repeatable; the first drives growth and fault windows; default se3; origin = evo's --align_origin)");
-  auto* first = cmd->add_option("--align-first", a->align_first, "Fit the alignment on the first N matched poses only");
+  auto* first = cmd->add_option("--align-first", a->align_first, "Fit the alignment on the first N matched poses only")
+                    ->transform(integer_in(2, std::numeric_limits<int>::max()));
   auto* win = cmd->add_option("--align-window", a->align_window, "Fit the alignment on poses in t0:t1 [s after the first reference stamp]");
   first->excludes(win);
   cmd->add_option("--rpe-delta", a->rpe_deltas, "RPE step(s): <n>f frames, <x>s seconds, <x>m metres (repeatable; default 1f 1s)");
   cmd->add_flag("--all-pairs", a->all_pairs, "RPE over all (overlapping) pairs instead of consecutive ones");
-  cmd->add_option("--max-dt", a->max_dt_s, "Association tolerance [s] (default 0.01)");
-  cmd->add_option("--offset", a->offset_s, "Time offset added to estimate stamps [s] (default 0)");
+  cmd->add_option("--max-dt", a->max_dt_s, "Association tolerance [s] (default 0.01)")
+      ->transform(real_in(0.0, metrics::kMaxDurationS));
+  cmd->add_option("--offset", a->offset_s, "Time offset added to estimate stamps [s] (default 0)")
+      ->transform(real_in(-metrics::kMaxOffsetS, metrics::kMaxOffsetS));
   cmd->add_option("--convention", a->convention,
                   "vifault (default) | evo: evo reproduces evo_ape/evo_rpe exactly: the shorter "
                   "trajectory is matched into the longer, the RPE is taken after the first "
                   "--align (as evo_rpe -a / -as / --align_origin, sim3 scale included), and a "
                   "metre delta walks that aligned estimate's path by evo's rule (docs/metrics.md)");
-  cmd->add_option("--growth-window", a->growth_window_s, "Error growth regression window [s] (default 2)");
-  cmd->add_option("--divergence-threshold", a->divergence_threshold_m, "Error that counts as divergence [m] (default 10)");
+  cmd->add_option("--growth-window", a->growth_window_s, "Error growth regression window [s] (default 2)")
+      ->transform(real_in(0.0, metrics::kMaxDurationS, true));
+  cmd->add_option("--divergence-threshold", a->divergence_threshold_m, "Error that counts as divergence [m] (default 10)")
+      ->transform(real_in(0.0, metrics::kMaxDistanceM, true));
   cmd->add_option("--faults", a->faults, "Fault event log CSV (columns t_ns, fault_id by header)");
   cmd->add_option("--detections", a->detections,
                   "Fault monitor output detections.csv to score against --faults (adds the "
                   "detection section; docs/metrics.md)");
   cmd->add_option("--detection-grace", a->detection_grace_s,
-                  "Detections up to this long after a fault window still count [s] (default 0.5)");
+                  "Detections up to this long after a fault window still count [s] (default 0.5)")
+      ->transform(real_in(0.0, metrics::kMaxGraceS));
   cmd->add_option("--config", a->config, "Evaluation options JSON (flags given here override it)");
   cmd->add_option("--out", a->out, "Metrics JSON to write")->required();
   cmd->add_option("--series", a->series, "Per-pose error series CSV to write");

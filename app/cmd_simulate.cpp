@@ -26,7 +26,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
       "moving through the room");
   struct Args {
     std::string config, trajectory, out;
-    double duration_s = -1.0;
+    double duration_s = 0.0;
     unsigned long long seed = 0;
     bool seed_set = false, duration_set = false, no_images = false, depth = false, force = false;
   };
@@ -34,8 +34,12 @@ void add_simulate_command(CLI::App& app, Action& action) {
   cmd->add_option("--config", a->config, "Simulate config (JSON); default: built in (60 s, EuRoC rig)");
   cmd->add_option("--trajectory", a->trajectory,
                   "xr_walk, circle, static, or a TUM / EuRoC ground-truth file to replay");
-  auto* duration_opt = cmd->add_option("--duration", a->duration_s, "Duration [s] (overrides the config)");
-  auto* seed_opt = cmd->add_option("--seed", a->seed, "Master seed of the sensor noise (overrides the config)");
+  auto* duration_opt =
+      cmd->add_option("--duration", a->duration_s, "Duration [s] (overrides the config)")
+          ->transform(real_in(sim::kMinDurationS, sim::kMaxDurationS));
+  auto* seed_opt =
+      cmd->add_option("--seed", a->seed, "Master seed of the sensor noise (overrides the config)")
+          ->transform(unsigned_in());
   cmd->add_flag("--no-images", a->no_images, "Write no images (IMU, timestamps and ground truth only)");
   cmd->add_flag("--depth", a->depth,
                 "Also write 16-bit depth PNGs [mm] into mav0/depth0/ and mav0/depth1/ (render.depth)");
@@ -45,7 +49,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
 
   cmd->callback([a, seed_opt, duration_opt, &action] {
     a->seed_set = seed_opt->count() > 0;
-    a->duration_set = duration_opt->count() > 0;  // (-1 used to mean "not given")
+    a->duration_set = duration_opt->count() > 0;
     action = [a] {
       Json j = Json::object();
       std::string source = "built-in default config";
@@ -69,12 +73,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
           j["trajectory"]["file"] = fs::absolute(a->trajectory).string();
         }
       }
-      if (a->duration_set) {
-        if (!(a->duration_s > 0.0) || !std::isfinite(a->duration_s))
-          throw InputError("--duration " + std::to_string(a->duration_s) +
-                           ": expected a positive number of seconds");
-        j["duration_s"] = a->duration_s;
-      }
+      if (a->duration_set) j["duration_s"] = a->duration_s;  // range checked by real_in
       if (a->seed_set) j["seed"] = a->seed;
       if (a->depth) {
         if (a->no_images) throw InputError("--depth: needs images (drop --no-images)");

@@ -274,6 +274,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   AtomicOutputDir dir(out, force);
   auto t = Clock::now();
   const Sequence seq = read_euroc(in);
+  if (opt.eval && seq.groundtruth.empty()) require_groundtruth(in);  // throws, naming the file
   std::unique_ptr<FrameStore> store;
   ImageLoader load;
   if (!opt.frame_store.empty()) {
@@ -320,6 +321,17 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   write_text_file(dir.path() / "timing.json", tj.dump(2) + "\n");
   write_text_file(dir.path() / "timing.csv", run_timing_csv(run));
 
+  // Fewer than two poses: the filter never initialized (e.g. no rest to start from). The run is
+  // complete, with no estimate: exit 3 and one line, with or without --eval, as an external
+  // estimator's run with status no_output.
+  const bool no_estimate = poses.size() < 2;
+  const auto report_no_estimate = [&] {
+    std::fprintf(stderr,
+                 "vifault: run: no estimate: the filter gave %zu poses, it did not initialize "
+                 "(see %s)\n",
+                 poses.size(), (out / "health.csv").c_str());
+    return 3;
+  };
   if (opt.eval) {
     std::vector<StampedPose> ref;
     ref.reserve(seq.groundtruth.size());
@@ -330,9 +342,8 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
     // Scored as written to estimate.tum, so that `vifault eval` of that file, and the same
     // trajectory from an external estimator, give these numbers to the last digit.
     const std::vector<StampedPose> est = read_tum(dir.path() / "estimate.tum");
-    if (est.size() < 2 && !ref.empty()) {
-      // Never initialized (e.g. no rest to start from): a complete run with nothing to score,
-      // recorded as an external estimator's would be (exit 3, status no_output).
+    if (no_estimate) {
+      // Nothing to score, recorded as an external estimator's run would be.
       Json mj;
       mj["error"] = "the filter gave " + std::to_string(est.size()) +
                     " poses: it did not initialize (see health.csv)";
@@ -340,9 +351,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
                          {"time_to_first_pose_s", nullptr}};
       write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
       dir.commit();
-      std::fprintf(stderr, "vifault: run: no pose to score: the filter did not initialize (%s)\n",
-                   (out / "health.csv").c_str());
-      return 3;
+      return report_no_estimate();
     }
     const metrics::Evaluation ev = metrics::evaluate(est, ref, eo);
     Json mj = metrics::to_json(ev);
@@ -362,7 +371,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
     write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
   }
   dir.commit();
-  return 0;
+  return no_estimate ? report_no_estimate() : 0;
 }
 
 }  // namespace vifault::app
