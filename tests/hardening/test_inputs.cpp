@@ -280,7 +280,7 @@ TEST_CASE("hardening: vifault simulate config, trajectory file and flags") {
   b.expect_failure("--config missing", "simulate --config " + q((d.path / "no.json").string()) + " --out @OUT@",
                  {"no.json", "cannot open"});
   b.expect_failure("--duration negative", "simulate --no-images --duration -1 --out @OUT@",
-                 {"--duration", "positive number of seconds"});
+                 {"--duration", "out of range"});
   b.expect_failure("--duration NaN", "simulate --no-images --duration nan --out @OUT@",
                  {"duration"});
   // Trajectory files to replay (TUM).
