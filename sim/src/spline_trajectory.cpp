@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "vifault/core/error.hpp"
+#include "vifault/core/io.hpp"
 #include "vifault/sim/generators.hpp"
 
 namespace vifault::sim {
@@ -376,6 +377,18 @@ std::unique_ptr<Trajectory> make_file_trajectory(const std::filesystem::path& fi
   if (!std::filesystem::is_regular_file(file))
     throw InputError(file.string() + ": trajectory file not found");
   const std::vector<StampedPose> poses = read_trajectory(file);
+  // read_trajectory keeps NaN / Inf poses (a diverged estimate is scored, not refused); a
+  // trajectory to simulate along needs finite ones, or the sequence would hold NaN.
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    if (!poses[i].T.p.allFinite() || !poses[i].T.q.coeffs().allFinite())
+      throw InputError(file.string() + ": pose " + std::to_string(i + 1) + " (t " +
+                       format_seconds(poses[i].t_ns) +
+                       " s) is not finite; a trajectory to simulate needs finite poses");
+  // Positions far beyond any room: the IMU samples derived from them would overflow.
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    if (!(poses[i].T.p.lpNorm<Eigen::Infinity>() <= 1e6))
+      throw InputError(file.string() + ": pose " + std::to_string(i + 1) + " (t " +
+                       format_seconds(poses[i].t_ns) + " s) lies beyond 1e6 m");
   return std::make_unique<SplineTrajectory>(poses, fit, file.string());
 }
 
