@@ -66,11 +66,13 @@ void add_demo_command(CLI::App& app, Action& action) {
     action = [a, start_given] {
       const fs::path camp = a->campaign;
       const fs::path out = a->out;
-      if (fs::exists(out) && !a->force) throw InputError(out.string() + ": already exists (use --force)");
+      if (fs::exists(out) && !a->force)
+        throw InputError(out.string() + ": already exists (use --force)");
       if (!fs::exists(camp / "sequence.txt"))
         throw InputError(camp.string() + ": not a campaign output folder (no sequence.txt)");
       std::string seq_dir = read_text_file(camp / "sequence.txt");
-      while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' ')) seq_dir.pop_back();
+      while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' '))
+        seq_dir.pop_back();
       const Sequence seq = read_euroc(seq_dir);
       if (!seq.has_images) throw InputError(seq_dir + ": the sequence has no images to show");
       const std::string name = safe_file_name(a->run);
@@ -91,7 +93,8 @@ void add_demo_command(CLI::App& app, Action& action) {
       double start = a->start_s;
       if (!start_given) {
         start = 0;
-        if (!inj.windows().empty()) start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
+        if (!inj.windows().empty())
+          start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
       }
       const TimeNs t_begin = t0 + s_to_ns(start), t_end = t_begin + s_to_ns(a->duration_s);
 

@@ -133,7 +133,8 @@ void add_eval_command(CLI::App& app, Action& action) {
   cmd->add_option("--est", a->est, "Estimated trajectory (TUM, or EuRoC ground-truth CSV); required unless --detections");
   cmd->add_option("--ref", a->ref, "Reference trajectory (TUM, or EuRoC ground-truth CSV); required unless --detections");
   cmd->add_option("--align", a->align, "Alignment(s): none|origin|se3|sim3|posyaw (repeatable; the first drives growth and fault windows; default se3; origin = evo's --align_origin)");
-  auto* first = cmd->add_option("--align-first", a->align_first, "Fit the alignment on the first N matched poses only")
+  auto* first = cmd->add_option("--align-first", a->align_first,
+                                "Fit the alignment on the first N matched poses only")
                     ->transform(integer_in(2, std::numeric_limits<int>::max()));
   auto* win = cmd->add_option("--align-window", a->align_window, "Fit the alignment on poses in t0:t1 [s after the first reference stamp]");
   first->excludes(win);
@@ -148,9 +149,11 @@ void add_eval_command(CLI::App& app, Action& action) {
                   "trajectory is matched into the longer, the RPE is taken after the first "
                   "--align (as evo_rpe -a / -as / --align_origin, sim3 scale included), and a "
                   "metre delta walks that aligned estimate's path by evo's rule (docs/metrics.md)");
-  cmd->add_option("--growth-window", a->growth_window_s, "Error growth regression window [s] (default 2)")
+  cmd->add_option("--growth-window", a->growth_window_s,
+                  "Error growth regression window [s] (default 2)")
       ->transform(real_in(0.0, metrics::kMaxDurationS, true));
-  cmd->add_option("--divergence-threshold", a->divergence_threshold_m, "Error that counts as divergence [m] (default 10)")
+  cmd->add_option("--divergence-threshold", a->divergence_threshold_m,
+                  "Error that counts as divergence [m] (default 10)")
       ->transform(real_in(0.0, metrics::kMaxDistanceM, true));
   cmd->add_option("--faults", a->faults, "Fault event log CSV (columns t_ns, fault_id by header)");
   cmd->add_option("--detections", a->detections,

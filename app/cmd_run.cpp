@@ -27,21 +27,22 @@ void add_run_command(CLI::App& app, Action& action) {
   c->add_option("--faults", a->faults, "fault plan JSON injected into the sensor streams");
   // The options of our filter only: refused with an external --estimator (not silently dropped).
   std::vector<CLI::Option*> internal_only;
-  internal_only.push_back(c->add_option("--frontend", a->frontend,
-                "feature source: images (KLT tracker), simulated (tracks from ground truth) or "
-                "auto (images when the sequence has them; default)")
-      ->check(CLI::IsMember({"auto", "images", "simulated"})));
-  internal_only.push_back(c->add_option("--init", a->init,
-                "initialization: auto (rest detection at rest, the visual-inertial alignment "
-                "otherwise; default), static (rest only), dynamic (alignment only) or truth "
-                "(from the ground truth, to isolate a fault from the start)")
-      ->check(CLI::IsMember({"static", "truth", "auto", "dynamic"})));
-  internal_only.push_back(c->add_option(
-      "--vio", a->vio,
-      "JSON config {\"frontend\": {...}, \"msckf\": {...}, \"feature_sim\": {...}}"));
   internal_only.push_back(
-      c->add_option("--seed", a->seed, "seed of the simulated feature tracks")
-          ->transform(unsigned_in()));
+      c->add_option("--frontend", a->frontend,
+                    "feature source: images (KLT tracker), simulated (tracks from ground truth) or "
+                    "auto (images when the sequence has them; default)")
+          ->check(CLI::IsMember({"auto", "images", "simulated"})));
+  internal_only.push_back(
+      c->add_option("--init", a->init,
+                    "initialization: auto (rest detection at rest, the visual-inertial alignment "
+                    "otherwise; default), static (rest only), dynamic (alignment only) or truth "
+                    "(from the ground truth, to isolate a fault from the start)")
+          ->check(CLI::IsMember({"static", "truth", "auto", "dynamic"})));
+  internal_only.push_back(
+      c->add_option("--vio", a->vio,
+                    "JSON config {\"frontend\": {...}, \"msckf\": {...}, \"feature_sim\": {...}}"));
+  internal_only.push_back(c->add_option("--seed", a->seed, "seed of the simulated feature tracks")
+                              ->transform(unsigned_in()));
   internal_only.push_back(
       c->add_flag("--no-gyro-prior", a->no_gyro_prior,
                   "images: do not predict the KLT tracks with the gyro-integrated rotation"));
@@ -69,8 +70,10 @@ void add_run_command(CLI::App& app, Action& action) {
     action = [a, given] {
       const EstimatorSpec est = load_estimator(a->estimator);
       if (!est.internal && !given.empty())
-        throw InputError(given.front() + ": applies to the internal estimator only, not to "
-                         "--estimator " + a->estimator);
+        throw InputError(given.front() +
+                         ": applies to the internal estimator only, not to "
+                         "--estimator " +
+                         a->estimator);
       // --eval scores against the sequence's ground truth: refused before anything runs.
       if (a->eval) require_groundtruth(a->in);
       if (!est.internal) {

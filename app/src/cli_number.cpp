@@ -46,12 +46,14 @@ CLI::Validator integer_check(T lo, T hi) {
         if (!parse_decimal(s, v, overflow)) {
           // A digit string too long for the type is out of range; a minus sign for an
           // unsigned option is below it (CLI11 would read "-1" as 2^64-1).
-          const bool digits = !s.empty() && s.find_first_not_of("+-0123456789") == std::string::npos;
+          const bool digits =
+              !s.empty() && s.find_first_not_of("+-0123456789") == std::string::npos;
           if (overflow || (digits && s.front() == '-'))
             return in_quotes(s) + " is out of range, expected an integer in " + range;
           return in_quotes(s) + " is not a decimal integer, expected one in " + range;
         }
-        if (v < lo || v > hi) return in_quotes(s) + " is out of range, expected an integer in " + range;
+        if (v < lo || v > hi)
+          return in_quotes(s) + " is out of range, expected an integer in " + range;
         s = std::to_string(v);
         return {};
       },
@@ -73,7 +75,8 @@ CLI::Validator real_in(double lo, double hi, bool lo_open) {
         if (s.empty() || end != b + s.size() || std::isspace(static_cast<unsigned char>(s[0])))
           return in_quotes(s) + " is not a number, expected one in " + range;
         const double v = static_cast<double>(ld);
-        if (!std::isfinite(v)) return in_quotes(s) + " is not a finite number, expected one in " + range;
+        if (!std::isfinite(v))
+          return in_quotes(s) + " is not a finite number, expected one in " + range;
         if (s.find_first_of("xX") != std::string::npos)
           return in_quotes(s) + " is not a decimal number, expected one in " + range;
         if (v < lo || v > hi || (lo_open && v == lo))

@@ -51,7 +51,8 @@ void require_groundtruth(const std::filesystem::path& in) {
   if (!std::filesystem::is_directory(mav)) return;
   const std::filesystem::path gt = mav / "state_groundtruth_estimate0" / "data.csv";
   if (!std::filesystem::exists(gt))
-    throw InputError(gt.string() + ": file not found; --eval scores against the sequence's ground truth");
+    throw InputError(gt.string() +
+                     ": file not found; --eval scores against the sequence's ground truth");
   if (read_groundtruth_csv(gt).empty())
     throw InputError(gt.string() + ": no ground-truth poses; --eval scores against them");
 }

@@ -22,7 +22,8 @@ std::size_t line_of_key(const std::string& text, std::size_t ordinal) {
     std::size_t j = i + 1;
     while (j < text.size() && text[j] != '"') j += text[j] == '\\' ? 2 : 1;
     std::size_t k = j + 1;
-    while (k < text.size() && (text[k] == ' ' || text[k] == '\t' || text[k] == '\r' || text[k] == '\n'))
+    while (k < text.size() &&
+           (text[k] == ' ' || text[k] == '\t' || text[k] == '\r' || text[k] == '\n'))
       ++k;
     if (k < text.size() && text[k] == ':' && ++n == ordinal) return line;
     i = j;
@@ -43,8 +44,10 @@ std::string frame_path(const std::vector<JsonFrame>& frames, const std::string& 
   std::string p;
   for (std::size_t i = 0; i + 1 < frames.size(); ++i) {
     const JsonFrame& f = frames[i];
-    if (f.object) p += (p.empty() ? "" : ".") + f.key;
-    else p += "[" + std::to_string(f.index) + "]";
+    if (f.object)
+      p += (p.empty() ? "" : ".") + f.key;
+    else
+      p += "[" + std::to_string(f.index) + "]";
   }
   return p + (p.empty() ? "" : ".") + key;
 }

@@ -111,8 +111,7 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where) 
       static_cast<unsigned long long>(sec) * 1000000000ULL + static_cast<unsigned long long>(ns);
   if (mag > kMax + (neg ? 1ULL : 0ULL)) throw bad();
   if (!neg) return static_cast<long long>(mag);
-  return mag == kMax + 1ULL ? std::numeric_limits<long long>::min()
-                            : -static_cast<long long>(mag);
+  return mag == kMax + 1ULL ? std::numeric_limits<long long>::min() : -static_cast<long long>(mag);
 }
 
 std::string format_seconds(long long t_ns) {

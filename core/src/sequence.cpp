@@ -406,8 +406,8 @@ void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
   char buf[256];
   for (const auto& sp : poses) {
     const Quat& q = sp.T.q;
-    std::snprintf(buf, sizeof buf, " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", sp.T.p.x(),
-                  sp.T.p.y(), sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
+    std::snprintf(buf, sizeof buf, " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", sp.T.p.x(), sp.T.p.y(),
+                  sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
     s += format_seconds(sp.t_ns);
     s += buf;
   }

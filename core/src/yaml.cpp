@@ -11,8 +11,7 @@ namespace {
 
 /// The first mapping key given twice under `n` (depth first, in file order): its dotted path
 /// and line; false if none.
-bool find_duplicate_key(const YAML::Node& n, const std::string& path, std::string& key,
-                        int& line) {
+bool find_duplicate_key(const YAML::Node& n, const std::string& path, std::string& key, int& line) {
   if (n.IsMap()) {
     std::set<std::string> seen;
     for (const auto& kv : n) {

@@ -44,7 +44,8 @@ std::vector<std::string> string_list(JsonReader& r, const std::string& key,
 std::vector<std::string> EvalOptions::validate() const {
   std::vector<std::string> p;
   auto finite_ge0 = [&](double x, const char* key, double hi) {
-    if (!std::isfinite(x) || x < 0.0) p.push_back(std::string(key) + " must be a finite number >= 0");
+    if (!std::isfinite(x) || x < 0.0)
+      p.push_back(std::string(key) + " must be a finite number >= 0");
     else if (x > hi) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%g", hi);
@@ -53,7 +54,8 @@ std::vector<std::string> EvalOptions::validate() const {
   };
   finite_ge0(max_dt_s, "max_dt_s", kMaxDurationS);
   if (!std::isfinite(offset_s)) p.push_back("offset_s must be finite");
-  else if (std::abs(offset_s) > kMaxOffsetS) p.push_back("offset_s must lie within +-4e9 s");
+  else if (std::abs(offset_s) > kMaxOffsetS)
+    p.push_back("offset_s must lie within +-4e9 s");
   if (align.empty())
     p.push_back("align must name at least one method (none|origin|se3|sim3|posyaw)");
   for (std::size_t i = 0; i < align.size(); ++i) {

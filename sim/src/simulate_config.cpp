@@ -37,8 +37,7 @@ void get_vec3(JsonReader& r, const std::string& key, Vec3& out, double max_abs =
   for (double x : v)
     if (!std::isfinite(x)) r.fail(key, "expected finite numbers");
   for (double x : v)
-    if (!(std::abs(x) <= max_abs))
-      r.fail(key, "expected numbers with |x| <= " + fmt_g(max_abs));
+    if (!(std::abs(x) <= max_abs)) r.fail(key, "expected numbers with |x| <= " + fmt_g(max_abs));
   out = Vec3(v[0], v[1], v[2]);
 }
 

@@ -24,7 +24,9 @@ std::string error_of(const std::function<void()>& f) {
   }
   return "";
 }
-bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool has(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 }  // namespace
 
 TEST_CASE("JSON: a key given twice in one object is an error naming file, line and key path") {
@@ -32,23 +34,24 @@ TEST_CASE("JSON: a key given twice in one object is an error naming file, line a
   const std::string top = error_of([] { parse_json_text(R"({"a": 1, "a": 2})", "c.json"); });
   CHECK(has(top, "c.json:1: key 'a' given twice"));
   const std::string nested = error_of([] {
-    parse_json_text("{\"msckf\": {\n  \"max_clones\": 10,\n  \"sigma_px\": 1,\n  \"max_clones\": 20}}",
-                    "vio.json");
+    parse_json_text(
+        "{\"msckf\": {\n  \"max_clones\": 10,\n  \"sigma_px\": 1,\n  \"max_clones\": 20}}",
+        "vio.json");
   });
   CHECK(has(nested, "vio.json:4: key 'msckf.max_clones' given twice"));
   const std::string in_array = error_of([] {
     parse_json_text(R"({"faults": [{"id": "a"}, {"id": "b", "type": "x",
-  "type": "y"}]})", "plan.json");
+  "type": "y"}]})",
+                    "plan.json");
   });
   CHECK(has(in_array, "plan.json:2: key 'faults[1].type' given twice"));
   // A key named like a value, or escaped quotes inside strings, do not confuse the line.
-  const std::string tricky = error_of([] {
-    parse_json_text("{\"s\": \"k\\\": \",\n \"k\": [\"k\"],\n \"k\": 1}", "t.json");
-  });
+  const std::string tricky = error_of(
+      [] { parse_json_text("{\"s\": \"k\\\": \",\n \"k\": [\"k\"],\n \"k\": 1}", "t.json"); });
   CHECK(has(tricky, "t.json:3: key 'k' given twice"));
   // The same key in different objects, in sibling array elements, or as a value is fine.
-  CHECK_NOTHROW(parse_json_text(R"({"a": {"x": 1}, "b": {"x": 2}, "l": [{"x": 1}, {"x": 2}], "v": "a"})",
-                                "ok.json"));
+  CHECK_NOTHROW(parse_json_text(
+      R"({"a": {"x": 1}, "b": {"x": 2}, "l": [{"x": 1}, {"x": 2}], "v": "a"})", "ok.json"));
   // The parse itself is unchanged (order kept, numbers exact).
   const Json j = parse_json_text(R"({"z": 1, "a": [1.5, {"b": null}]})", "ok.json");
   CHECK(j.dump() == R"({"z":1,"a":[1.5,{"b":null}]})");
@@ -83,9 +86,9 @@ TEST_CASE("times in seconds: every int64 nanosecond time is written so that it r
   CHECK(format_seconds(-1LL) == "-0.000000001");
   CHECK(format_seconds(kMax) == "9223372036.854775807");
   CHECK(format_seconds(kMin) == "-9223372036.854775808");
-  for (long long t : {0LL, 1LL, -1LL, -500000000LL, -1500000000LL, 999999999LL, -999999999LL,
-                      1403715273262142976LL, -1403715273262142976LL, kMax, kMin, kMax - 1,
-                      kMin + 1})
+  for (long long t :
+       {0LL, 1LL, -1LL, -500000000LL, -1500000000LL, 999999999LL, -999999999LL,
+        1403715273262142976LL, -1403715273262142976LL, kMax, kMin, kMax - 1, kMin + 1})
     CHECK(parse_seconds_to_ns(format_seconds(t), "t") == t);
   // One past either end is refused.
   CHECK(has(error_of([] { parse_seconds_to_ns("9223372036.854775808", "x:1"); }), "not a time"));

@@ -42,8 +42,7 @@ fs::path copy_sequence(const fs::path& where, const std::string& name) {
 }
 
 std::string run_args(const fs::path& seq, const std::string& extra = "") {
-  return "run --in " + q(seq.string()) + " --out @OUT@ --frontend simulated --init truth " +
-         extra;
+  return "run --in " + q(seq.string()) + " --out @OUT@ --frontend simulated --init truth " + extra;
 }
 
 /// The numeric options of a (sub)command as its --help lists them: long name -> type
@@ -155,11 +154,11 @@ TEST_CASE("hardening: every numeric option refuses NaN, Inf and values out of ra
   b.run();
 
   // The boundaries themselves are accepted, and an octal-looking "010" is ten.
-  const Result ok = run_vifault(
-      "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out " +
-          q((d.path / "m.json").string()) +
-          " --max-dt 0 --detection-grace 3600 --offset -0 --align-first 010",
-      d.path, 60, "ok");
+  const Result ok =
+      run_vifault("eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --out " +
+                      q((d.path / "m.json").string()) +
+                      " --max-dt 0 --detection-grace 3600 --offset -0 --align-first 010",
+                  d.path, 60, "ok");
   CHECK_MESSAGE(ok.rc == 0, ok.err);
   if (ok.rc == 0) {
     const Json m = load_json_file(d.path / "m.json");
@@ -181,8 +180,9 @@ TEST_CASE("hardening: numbers in JSON configs that would overflow what they beco
   };
   // Estimator files: memory_mb becomes an rlim_t of bytes (1e14 MiB wrapped to a tiny limit).
   const std::string est = R"({"name": "x", "command": ["true"], "trajectory": "t.tum", )";
-  for (const std::string& v : {std::string(R"("memory_mb": 1e14)"), std::string(R"("memory_mb": 1e300)"),
-                               std::string(R"("timeout_s": 1e300)")}) {
+  for (const std::string& v :
+       {std::string(R"("memory_mb": 1e14)"), std::string(R"("memory_mb": 1e300)"),
+        std::string(R"("timeout_s": 1e300)")}) {
     const fs::path f = file(est + v + "}");
     const std::string key = v.substr(1, v.find('"', 1) - 1);
     b.expect_failure("estimator " + v,
@@ -212,7 +212,8 @@ TEST_CASE("hardening: numbers in JSON configs that would overflow what they beco
   // Simulate: values from which a sample overflows to Inf (then refused by every reader).
   auto sim = [&](const std::string& what, const std::string& body, const std::string& key) {
     const fs::path f = file(R"({"duration_s": 1, )" + body + "}");
-    b.expect_failure("simulate " + what, "simulate --no-images --config " + q(f.string()) + " --out @OUT@",
+    b.expect_failure("simulate " + what,
+                     "simulate --no-images --config " + q(f.string()) + " --out @OUT@",
                      {f.string(), key});
   };
   sim("vibration accel RMS 1e308", R"("imu": {"vibration": {"accel_rms_m_s2": 1e308}})",
@@ -221,7 +222,8 @@ TEST_CASE("hardening: numbers in JSON configs that would overflow what they beco
       "imu.vibration.gyro_rms_rad_s");
   sim("scale 1e300", R"("imu": {"accel": {"scale": [1e300, 0, 0]}})", "imu.accel.scale");
   sim("bias 1e308", R"("imu": {"gyro": {"bias_init": [1e308, 0, 0]}})", "imu.gyro.bias_init");
-  sim("turn-on sigma 1e300", R"("imu": {"gyro": {"turn_on_sigma": 1e300}})", "imu.gyro.turn_on_sigma");
+  sim("turn-on sigma 1e300", R"("imu": {"gyro": {"turn_on_sigma": 1e300}})",
+      "imu.gyro.turn_on_sigma");
   sim("saturation 1e300", R"("imu": {"accel": {"saturation": 1e300}})", "imu.accel.saturation");
   sim("resolution 1e300", R"("imu": {"accel": {"resolution": 1e300}})", "imu.accel.resolution");
   sim("start time at the int64 end", R"("start_time_ns": 9223372036854775807)", "start_time_ns");
@@ -232,15 +234,15 @@ TEST_CASE("hardening: numbers in JSON configs that would overflow what they beco
     tum += std::to_string(i * 0.1) + (i == 7 ? " nan 0 1 0 0 0 1\n" : " 0 0 1 0 0 0 1\n");
   write_text_file(d.path / "nan.tum", tum);
   b.expect_failure("simulate along a trajectory with a NaN pose",
-                   "simulate --no-images --duration 1 --trajectory " + q((d.path / "nan.tum").string()) +
-                       " --out @OUT@",
+                   "simulate --no-images --duration 1 --trajectory " +
+                       q((d.path / "nan.tum").string()) + " --out @OUT@",
                    {(d.path / "nan.tum").string(), "pose 8", "not finite"});
   std::string far = tum;
   far.replace(far.find(" nan "), 5, " 1e300 ");
   write_text_file(d.path / "far.tum", far);
   b.expect_failure("simulate along a trajectory 1e300 m away",
-                   "simulate --no-images --duration 1 --trajectory " + q((d.path / "far.tum").string()) +
-                       " --out @OUT@",
+                   "simulate --no-images --duration 1 --trajectory " +
+                       q((d.path / "far.tum").string()) + " --out @OUT@",
                    {(d.path / "far.tum").string(), "pose 8", "1e6 m"});
 }
 
@@ -254,21 +256,24 @@ TEST_CASE("hardening: simulate writes only what run and inject read back") {
             "accel": {"bias_init": [-1000, 1000, -1000], "scale": [-1, 1, 1], "turn_on_sigma": 1000,
                       "resolution": 1000}}})");
   const fs::path seq = d.path / "seq";
-  const Result s = run_vifault("simulate --no-images --config " + q((d.path / "extreme.json").string()) +
-                                   " --out " + q(seq.string()),
-                               d.path, 120, "sim");
+  const Result s =
+      run_vifault("simulate --no-images --config " + q((d.path / "extreme.json").string()) +
+                      " --out " + q(seq.string()),
+                  d.path, 120, "sim");
   REQUIRE_MESSAGE(s.rc == 0, s.err);
-  write_text_file(d.path / "plan.json",
-                  R"({"seed": 1, "faults": [{"id": "d", "type": "camera_drop", "start": {"time_s": 0.5}, "duration": {"frames": 2}}]})");
-  const Result inj = run_vifault("inject --in " + q(seq.string()) + " --faults " +
-                                     q((d.path / "plan.json").string()) + " --out " +
-                                     q((d.path / "inj").string()),
-                                 d.path, 120, "inj");
+  write_text_file(
+      d.path / "plan.json",
+      R"({"seed": 1, "faults": [{"id": "d", "type": "camera_drop", "start": {"time_s": 0.5}, "duration": {"frames": 2}}]})");
+  const Result inj =
+      run_vifault("inject --in " + q(seq.string()) + " --faults " +
+                      q((d.path / "plan.json").string()) + " --out " + q((d.path / "inj").string()),
+                  d.path, 120, "inj");
   CHECK_MESSAGE(inj.rc == 0, inj.err);
   // Read back by run: whatever the filter makes of it, never an input error (status 2).
-  const Result run = run_vifault("run --in " + q(seq.string()) + " --out " + q((d.path / "run").string()) +
-                                     " --frontend simulated --init truth --eval",
-                                 d.path, 300, "run");
+  const Result run =
+      run_vifault("run --in " + q(seq.string()) + " --out " + q((d.path / "run").string()) +
+                      " --frontend simulated --init truth --eval",
+                  d.path, 300, "run");
   CHECK_MESSAGE((run.rc == 0 || run.rc == 3), run.err);
   CHECK(count_error_lines(run.err) == 0);
 }
@@ -286,7 +291,8 @@ TEST_CASE("hardening: keys given twice in JSON configs and YAML files") {
   };
   {
     const fs::path f = file("{\"duration_s\": 2,\n \"duration_s\": 3}");
-    b.expect_failure("simulate config", "simulate --no-images --config " + q(f.string()) + " --out @OUT@",
+    b.expect_failure("simulate config",
+                     "simulate --no-images --config " + q(f.string()) + " --out @OUT@",
                      {f.string() + ":2", "'duration_s' given twice"});
   }
   {
@@ -295,29 +301,35 @@ TEST_CASE("hardening: keys given twice in JSON configs and YAML files") {
                      {f.string() + ":3", "'msckf.max_clones' given twice"});
   }
   {
-    const fs::path f = file(R"({"seed": 1, "faults": [{"id": "d", "type": "camera_drop", "type": "imu_dropout",
+    const fs::path f =
+        file(R"({"seed": 1, "faults": [{"id": "d", "type": "camera_drop", "type": "imu_dropout",
       "start": {"time_s": 0.5}, "duration": {"frames": 2}}]})");
-    b.expect_failure("fault plan", "inject --in " + q(seq.string()) + " --faults " + q(f.string()) + " --out @OUT@",
-                     {f.string() + ":1", "'faults[0].type' given twice"});
+    b.expect_failure(
+        "fault plan",
+        "inject --in " + q(seq.string()) + " --faults " + q(f.string()) + " --out @OUT@",
+        {f.string() + ":1", "'faults[0].type' given twice"});
     b.expect_failure("fault plan of run", run_args(seq, "--faults " + q(f.string())),
                      {f.string() + ":1", "'faults[0].type' given twice"});
   }
   {
     const fs::path f = file(R"({"max_dt_s": 0.01, "max_dt_s": 5})");
-    b.expect_failure("eval options", "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) +
-                                         " --config " + q(f.string()) + " --out @OUT@",
+    b.expect_failure("eval options",
+                     "eval --est " + q(gt.string()) + " --ref " + q(gt.string()) + " --config " +
+                         q(f.string()) + " --out @OUT@",
                      {f.string() + ":1", "'max_dt_s' given twice"});
   }
   {
     const fs::path f = file(R"({"name": "x", "name": "y", "families": []})");
-    b.expect_failure("campaign file", "campaign " + q(f.string()) + " --out @OUT@ --cache " +
-                                          q((d.path / "cache").string()),
-                     {f.string() + ":1", "'name' given twice"});
+    b.expect_failure(
+        "campaign file",
+        "campaign " + q(f.string()) + " --out @OUT@ --cache " + q((d.path / "cache").string()),
+        {f.string() + ":1", "'name' given twice"});
   }
   {
     const fs::path f = file(
         R"({"name": "x", "command": ["true"], "trajectory": "t.tum", "env": {"A": "1", "A": "2"}})");
-    b.expect_failure("estimator file", "run --in " + q(seq.string()) + " --out @OUT@ --estimator " + q(f.string()),
+    b.expect_failure("estimator file",
+                     "run --in " + q(seq.string()) + " --out @OUT@ --estimator " + q(f.string()),
                      {f.string() + ":1", "'env.A' given twice"});
   }
   // Files of a sequence: vifault.json and the sensor.yaml files.
@@ -328,19 +340,22 @@ TEST_CASE("hardening: keys given twice in JSON configs and YAML files") {
     replace_text(s / rel, from, to);
     b.expect_failure(what, run_args(s), {(s / rel).string() + ":", "'" + key + "' given twice"});
   };
-  seq_case("vifault.json", "vifault.json", "\"has_images\": false", "\"has_images\": false, \"has_images\": true",
-           "has_images");
-  seq_case("camera sensor.yaml", "mav0/cam0/sensor.yaml", "\nrate_hz:", "\nrate_hz: 200\nrate_hz:", "rate_hz");
-  seq_case("camera sensor.yaml, nested", "mav0/cam1/sensor.yaml", "  rows: 4\n", "  rows: 4\n  rows: 4\n",
-           "T_BS.rows");
+  seq_case("vifault.json", "vifault.json", "\"has_images\": false",
+           "\"has_images\": false, \"has_images\": true", "has_images");
+  seq_case("camera sensor.yaml", "mav0/cam0/sensor.yaml",
+           "\nrate_hz:", "\nrate_hz: 200\nrate_hz:", "rate_hz");
+  seq_case("camera sensor.yaml, nested", "mav0/cam1/sensor.yaml", "  rows: 4\n",
+           "  rows: 4\n  rows: 4\n", "T_BS.rows");
   seq_case("IMU sensor.yaml", "mav0/imu0/sensor.yaml", "\ngyroscope_noise_density:",
            "\ngyroscope_noise_density: 1\ngyroscope_noise_density:", "gyroscope_noise_density");
 }
 
-TEST_CASE("hardening: vifault run refuses up front what it cannot do, and says when it made nothing") {
+TEST_CASE(
+    "hardening: vifault run refuses up front what it cannot do, and says when it made nothing") {
   test::TempDir d("hostile_run");
   const fs::path seq = base_sequence();
-  write_text_file(d.path / "est.json", R"({"name": "x", "command": ["true"], "trajectory": "t.tum"})");
+  write_text_file(d.path / "est.json",
+                  R"({"name": "x", "command": ["true"], "trajectory": "t.tum"})");
   const std::string ext = " --estimator " + q((d.path / "est.json").string());
   write_text_file(d.path / "vio.json", R"({"msckf": {}})");
   {
@@ -349,7 +364,8 @@ TEST_CASE("hardening: vifault run refuses up front what it cannot do, and says w
     const fs::path no_gt = copy_sequence(d.path, "no_gt");
     const fs::path gt_file = no_gt / "mav0/state_groundtruth_estimate0/data.csv";
     fs::remove(gt_file);
-    b.expect_failure("--eval, ground truth missing", run_args(no_gt, "--eval"), {gt_file.string(), "--eval"});
+    b.expect_failure("--eval, ground truth missing", run_args(no_gt, "--eval"),
+                     {gt_file.string(), "--eval"});
     b.expect_failure("--eval, ground truth missing (estimator)",
                      "run --in " + q(no_gt.string()) + " --out @OUT@ --eval" + ext,
                      {gt_file.string(), "--eval"});
@@ -359,11 +375,11 @@ TEST_CASE("hardening: vifault run refuses up front what it cannot do, and says w
     b.expect_failure("--eval, ground truth header only", run_args(empty_gt, "--eval"),
                      {eg.string(), "no ground-truth poses"});
     // Options of our filter with an external estimator: refused, not silently dropped.
-    for (const std::string& opt : {std::string("--vio ") + q((d.path / "vio.json").string()),
-                                   std::string("--resilience on"), std::string("--init static"),
-                                   std::string("--frontend simulated"), std::string("--seed 3"),
-                                   std::string("--frame-store ") + q((d.path / "fs").string()),
-                                   std::string("--no-gyro-prior")}) {
+    for (const std::string& opt :
+         {std::string("--vio ") + q((d.path / "vio.json").string()), std::string("--resilience on"),
+          std::string("--init static"), std::string("--frontend simulated"),
+          std::string("--seed 3"), std::string("--frame-store ") + q((d.path / "fs").string()),
+          std::string("--no-gyro-prior")}) {
       const std::string name = opt.substr(0, opt.find(' '));
       b.expect_failure("external estimator with " + name,
                        "run --in " + q(seq.string()) + " --out @OUT@" + ext + " " + opt,
@@ -371,24 +387,29 @@ TEST_CASE("hardening: vifault run refuses up front what it cannot do, and says w
     }
   }
   // The same options with --estimator internal are taken.
-  const Result internal = run_vifault(
-      "run --in " + q(seq.string()) + " --out " + q((d.path / "int").string()) +
-          " --frontend simulated --init truth --seed 3 --estimator internal --resilience on --vio " +
-          q((d.path / "vio.json").string()),
-      d.path, 120, "internal");
+  const Result internal =
+      run_vifault("run --in " + q(seq.string()) + " --out " + q((d.path / "int").string()) +
+                      " --frontend simulated --init truth --seed 3 --estimator internal "
+                      "--resilience on --vio " +
+                      q((d.path / "vio.json").string()),
+                  d.path, 120, "internal");
   CHECK_MESSAGE(internal.rc == 0, internal.err);
 
   // A filter that never initializes: exit 3 and one line, with or without --eval (it was 0
   // without and 3 with), the complete run folder written.
   const fs::path seq6 = d.path / "seq6";
-  REQUIRE(run_vifault("simulate --duration 6 --no-images --out " + q(seq6.string()), d.path, 120, "s6").rc == 0);
-  write_text_file(d.path / "drift.json", R"({"seed": 1, "faults": [{"id": "d", "type": "imu_bias_drift",
+  REQUIRE(
+      run_vifault("simulate --duration 6 --no-images --out " + q(seq6.string()), d.path, 120, "s6")
+          .rc == 0);
+  write_text_file(d.path / "drift.json",
+                  R"({"seed": 1, "faults": [{"id": "d", "type": "imu_bias_drift",
       "start": {"sample": 0}, "duration": "end", "gyro_rate": 0.1}]})");
   for (const std::string& eval : {std::string(""), std::string(" --eval")}) {
     const fs::path out = d.path / ("noinit" + std::to_string(eval.size()));
-    const Result r = run_vifault("run --in " + q(seq6.string()) + " --out " + q(out.string()) +
-                                     " --init static --faults " + q((d.path / "drift.json").string()) + eval,
-                                 d.path, 300, "noinit");
+    const Result r =
+        run_vifault("run --in " + q(seq6.string()) + " --out " + q(out.string()) +
+                        " --init static --faults " + q((d.path / "drift.json").string()) + eval,
+                    d.path, 300, "noinit");
     INFO("eval: '" << eval << "' stderr: " << r.err);
     CHECK(r.rc == 3);
     CHECK(r.err.find("vifault: run: no estimate") != std::string::npos);
