@@ -74,8 +74,10 @@ void add_run_command(CLI::App& app, Action& action) {
                          ": applies to the internal estimator only, not to "
                          "--estimator " +
                          a->estimator);
-      // --eval scores against the sequence's ground truth: refused before anything runs.
-      if (a->eval) require_groundtruth(a->in);
+      // --eval scores against the sequence's ground truth and --init truth starts from it:
+      // refused before anything runs.
+      if (a->eval) require_groundtruth(a->in, "--eval");
+      if (est.internal && a->init == "truth") require_groundtruth(a->in, "--init truth");
       if (!est.internal) {
         ExternalRunOptions eo;
         eo.faults = a->faults;

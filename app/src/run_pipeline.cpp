@@ -46,15 +46,15 @@ const GroundTruthState* gt_at(const std::vector<GroundTruthState>& gt, TimeNs t)
 
 }  // namespace
 
-void require_groundtruth(const std::filesystem::path& in) {
+void require_groundtruth(const std::filesystem::path& in, const std::string& option) {
   const std::filesystem::path mav = in / "mav0";
   if (!std::filesystem::is_directory(mav)) return;
   const std::filesystem::path gt = mav / "state_groundtruth_estimate0" / "data.csv";
   if (!std::filesystem::exists(gt))
-    throw InputError(gt.string() +
-                     ": file not found; --eval scores against the sequence's ground truth");
+    throw InputError(gt.string() + ": file not found; " + option +
+                     " needs the sequence's ground truth");
   if (read_groundtruth_csv(gt).empty())
-    throw InputError(gt.string() + ": no ground-truth poses; --eval scores against them");
+    throw InputError(gt.string() + ": no ground-truth poses; " + option + " needs them");
 }
 
 void initialize_from_truth(vio::Msckf& filter, const Sequence& seq, TimeNs t0) {

@@ -274,7 +274,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   AtomicOutputDir dir(out, force);
   auto t = Clock::now();
   const Sequence seq = read_euroc(in);
-  if (opt.eval && seq.groundtruth.empty()) require_groundtruth(in);  // throws, naming the file
+  if (opt.eval && seq.groundtruth.empty()) require_groundtruth(in, "--eval");  // names the file
   std::unique_ptr<FrameStore> store;
   ImageLoader load;
   if (!opt.frame_store.empty()) {

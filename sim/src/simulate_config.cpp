@@ -288,6 +288,11 @@ std::vector<std::string> SimulateConfig::validate() const {
       add("key 'camera.rate_hz' must divide 'imu.rate_hz' (camera times are IMU times)");
   }
   if (!(duration_s > 0.0)) add("key 'duration_s' must be > 0");
+  // The whole sequence is held in memory (~200 bytes per IMU sample with its ground truth):
+  // beyond 2^27 samples (7 days at 200 Hz, ~27 GB) it cannot be, and would fail mid-way.
+  if (duration_s > 0.0 && imu.rate_hz > 0.0 && !(duration_s * imu.rate_hz <= kMaxImuSamples))
+    add("keys 'duration_s' and 'imu.rate_hz' give " + std::to_string(duration_s * imu.rate_hz) +
+        " IMU samples, at most 134217728 (7 days at 200 Hz)");
   return problems;
 }
 

@@ -226,6 +226,13 @@ TEST_CASE("hardening: numbers in JSON configs that would overflow what they beco
       "imu.gyro.turn_on_sigma");
   sim("saturation 1e300", R"("imu": {"accel": {"saturation": 1e300}})", "imu.accel.saturation");
   sim("resolution 1e300", R"("imu": {"accel": {"resolution": 1e300}})", "imu.accel.resolution");
+  {
+    // 7 days at 10 kHz: 6e9 samples to hold in memory (it failed with bad_alloc, exit 1).
+    const fs::path f = file(R"({"duration_s": 604800, "imu": {"rate_hz": 10000}})");
+    b.expect_failure("simulate 6e9 IMU samples",
+                     "simulate --no-images --config " + q(f.string()) + " --out @OUT@",
+                     {f.string(), "'duration_s' and 'imu.rate_hz'", "IMU samples"});
+  }
   sim("start time at the int64 end", R"("start_time_ns": 9223372036854775807)", "start_time_ns");
   sim("box corner 1e300", R"("trajectory": {"box_max_m": [1e300, 3, 3]})", "trajectory.box_max_m");
   // A trajectory file to replay: read_trajectory keeps NaN poses (for eval), simulate may not.
@@ -373,7 +380,9 @@ TEST_CASE(
     const fs::path eg = empty_gt / "mav0/state_groundtruth_estimate0/data.csv";
     write_text_file(eg, line_of(eg, 1) + "\n");
     b.expect_failure("--eval, ground truth header only", run_args(empty_gt, "--eval"),
-                     {eg.string(), "no ground-truth poses"});
+                     {eg.string(), "no ground-truth poses", "--eval"});
+    b.expect_failure("--init truth, ground truth missing", run_args(no_gt),
+                     {gt_file.string(), "--init truth"});
     // Options of our filter with an external estimator: refused, not silently dropped.
     for (const std::string& opt :
          {std::string("--vio ") + q((d.path / "vio.json").string()), std::string("--resilience on"),

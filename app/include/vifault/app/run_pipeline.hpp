@@ -135,10 +135,11 @@ Json run_timing_json(const RunOutput& run);
 /// backend_ms,total_ms,total_cpu_ms` (wall time but the last).
 std::string run_timing_csv(const RunOutput& run);
 
-/// What `run --eval` scores against: InputError naming the sequence's ground-truth file
-/// (mav0/state_groundtruth_estimate0/data.csv) when it is missing or holds no pose, or when
-/// a row is malformed. A folder that is no EuRoC sequence is left to read_euroc to report.
-void require_groundtruth(const std::filesystem::path& in);
+/// What `run --eval` scores against and `--init truth` starts from: InputError naming the
+/// sequence's ground-truth file (mav0/state_groundtruth_estimate0/data.csv) and `option` when
+/// it is missing or holds no pose, or when a row is malformed. A folder that is no EuRoC
+/// sequence is left to read_euroc to report.
+void require_groundtruth(const std::filesystem::path& in, const std::string& option = "--eval");
 
 /// The whole command: reads SEQ, runs, writes DIR atomically. Returns the exit status.
 int run_command(const std::filesystem::path& in, const std::filesystem::path& out,

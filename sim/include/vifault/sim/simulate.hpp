@@ -25,6 +25,8 @@ inline constexpr TimeNs kDefaultStartTimeNs = 1403715273000000000LL;
 /// The range of a simulated duration [s] (config key duration_s, simulate --duration).
 inline constexpr double kMinDurationS = 1e-3;
 inline constexpr double kMaxDurationS = 7.0 * 86400.0;
+/// The most IMU samples (duration_s * imu.rate_hz) a simulation holds in memory: 2^27.
+inline constexpr double kMaxImuSamples = 134217728.0;
 
 /// Which trajectory to follow. The trajectory has its own seed: changing the master seed
 /// changes only the sensor noise (and true biases), never the motion.
