@@ -125,27 +125,26 @@ void add_demo_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("demo", "Write a short teaching video (MP4) of one campaign run");
   struct Args {
     std::string campaign, run = "duration_camera_drop/50 frames", out;
-    double start_s = -1, duration_s = 20;
+    double start_s = 0, duration_s = 20;
     bool force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--campaign", a->campaign, "Campaign output folder (from `vifault campaign`)")->required();
   cmd->add_option("--run", a->run, "Run id as in results.csv")->capture_default_str();
   cmd->add_option("--out", a->out, "Output MP4 file")->required();
-  cmd->add_option("--start", a->start_s, "Start [s from the sequence start] (default: 5 s before the first fault)");
-  cmd->add_option("--duration", a->duration_s, "Length [s]")->capture_default_str();
+  auto* start_opt =
+      cmd->add_option("--start", a->start_s,
+                      "Start [s from the sequence start] (default: 5 s before the first fault)")
+          ->transform(real_in(0.0, 1e6));
+  cmd->add_option("--duration", a->duration_s, "Length [s]")
+      ->capture_default_str()
+      ->transform(real_in(0.0, 1e6, true));
   cmd->add_flag("--force", a->force, "Overwrite an existing --out");
-  cmd->callback([a, &action] {
-    action = [a] {
+  cmd->callback([a, start_opt, &action] {
+    const bool start_given = start_opt->count() > 0;
+    action = [a, start_given] {
       const fs::path camp = a->campaign;
       const fs::path out = a->out;
-      if (!(std::isfinite(a->duration_s) && a->duration_s > 0))
-        throw InputError("--duration: " + std::to_string(a->duration_s) +
-                         " must be a positive number of seconds");
-      // -1 (the default): 5 s before the first fault.
-      if (!(std::isfinite(a->start_s) && (a->start_s >= 0 || a->start_s == -1)))
-        throw InputError("--start: " + std::to_string(a->start_s) +
-                         " must be a time in seconds from the sequence start (>= 0)");
       std::error_code ec;
       if (fs::is_directory(out, ec))
         throw InputError(out.string() + ": is a folder, expected an MP4 file");
@@ -154,7 +153,8 @@ void add_demo_command(CLI::App& app, Action& action) {
       if (!fs::exists(camp / "sequence.txt"))
         throw InputError(camp.string() + ": not a campaign output folder (no sequence.txt)");
       std::string seq_dir = read_text_file(camp / "sequence.txt");
-      while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' ')) seq_dir.pop_back();
+      while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' '))
+        seq_dir.pop_back();
       const Sequence seq = read_euroc(seq_dir);
       if (!seq.has_images) throw InputError(seq_dir + ": the sequence has no images to show");
       const std::string base_name = baseline_dir_name(camp, a->run);
@@ -174,9 +174,10 @@ void add_demo_command(CLI::App& app, Action& action) {
 
       const TimeNs t0 = seq.cam0.t_ns.front();
       double start = a->start_s;
-      if (start < 0) {
+      if (!start_given) {
         start = 0;
-        if (!inj.windows().empty()) start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
+        if (!inj.windows().empty())
+          start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
       }
       const double length_s = ns_to_s(seq.cam0.t_ns.back() - t0);
       if (start > length_s)

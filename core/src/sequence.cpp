@@ -8,12 +8,11 @@
 #include <sstream>
 #include <unordered_map>
 
-#include <yaml-cpp/yaml.h>
-
 #include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/png_io.hpp"
+#include "vifault/core/yaml.hpp"
 
 namespace fs = std::filesystem;
 
@@ -89,14 +88,7 @@ T yaml_get(const YAML::Node& root, const std::string& key, const std::string& wh
 }
 
 YAML::Node load_yaml(const fs::path& file) {
-  if (!fs::exists(file)) throw InputError(file.string() + ": file not found");
-  YAML::Node y;
-  try {
-    y = YAML::LoadFile(file.string());
-  } catch (const YAML::Exception& e) {
-    throw InputError(file.string() + ":" + std::to_string(e.mark.line + 1) +
-                     ": invalid YAML: " + e.msg);
-  }
+  const YAML::Node y = load_yaml_file(file);
   if (!y.IsMap()) throw InputError(file.string() + ": expected a YAML mapping of sensor keys");
   return y;
 }
@@ -449,10 +441,9 @@ void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
   char buf[256];
   for (const auto& sp : poses) {
     const Quat& q = sp.T.q;
-    std::snprintf(buf, sizeof buf, "%lld.%09lld %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
-                  static_cast<long long>(sp.t_ns / 1000000000),
-                  static_cast<long long>(sp.t_ns % 1000000000), sp.T.p.x(), sp.T.p.y(),
+    std::snprintf(buf, sizeof buf, " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", sp.T.p.x(), sp.T.p.y(),
                   sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
+    s += format_seconds(sp.t_ns);
     s += buf;
   }
   write_text_file(file, s);
