@@ -29,9 +29,18 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
     check_sequence_folder(spec.sequence["path"].get<std::string>());
   else if (fs::exists(opt.cache_dir, ec) && !fs::is_directory(opt.cache_dir, ec))
     throw InputError(opt.cache_dir.string() + ": the sequence cache (--cache) is not a folder");
-  if (opt.force)
+  if (opt.force) {
+    // Starting over must not delete an input.
+    std::vector<fs::path> inputs{campaign_file};
+    if (spec.sequence.contains("path")) inputs.emplace_back(spec.sequence["path"].get<std::string>());
+    for (const auto& e : spec.estimators)
+      if (!e.file.empty()) inputs.push_back(e.file);
+    for (const fs::path& p : inputs)
+      if (fs::exists(opt.out, ec) && lies_within(p, opt.out))
+        throw InputError(opt.out.string() + ": holds " + p.string() +
+                         ", which --force would delete; use another --out");
     fs::remove_all(opt.out);
-  else
+  } else
     check_campaign_output(opt.out, campaign_file, opt.cache_dir);
   const fs::path seq = prepare_sequence(spec, opt);
 

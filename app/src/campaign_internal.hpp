@@ -45,6 +45,9 @@ void clear_stop_signal();
 /// only for the given folder names (other shards may be writing theirs right now).
 void remove_partials(const std::filesystem::path& dir, const std::set<std::string>& names);
 
+/// True when `p` is `dir` or lies inside it (links resolved).
+bool lies_within(const std::filesystem::path& p, const std::filesystem::path& dir);
+
 /// InputError unless `p` is a EuRoC ASL folder (holds mav0/).
 void check_sequence_folder(const std::filesystem::path& p);
 /// Resolves the campaign's sequence: an existing folder, or a simulated one cached by the hash

@@ -101,6 +101,16 @@ void gather_shards(const CampaignSpec& spec, const std::vector<fs::path>& shards
 
 }  // namespace
 
+namespace campaign_internal {
+
+bool lies_within(const fs::path& p, const fs::path& dir) {
+  std::error_code ec;
+  const fs::path rel = fs::weakly_canonical(p, ec).lexically_relative(fs::weakly_canonical(dir, ec));
+  return !rel.empty() && *rel.begin() != "..";
+}
+
+}  // namespace campaign_internal
+
 void check_campaign_output(const fs::path& out, const fs::path& campaign_file,
                            const fs::path& cache_dir) {
   std::error_code ec;
@@ -159,16 +169,11 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
     }
   }
   // Replacing OUT must not delete a shard inside it.
-  if (!in_place && fs::exists(out, ec)) {
-    const fs::path o = fs::weakly_canonical(out, ec);
-    for (const fs::path& sd : shards) {
-      const fs::path s = fs::weakly_canonical(sd, ec);
-      const auto rel = s.lexically_relative(o);
-      if (!rel.empty() && *rel.begin() != "..")
+  if (!in_place && fs::exists(out, ec))
+    for (const fs::path& sd : shards)
+      if (lies_within(sd, out))
         throw InputError(out.string() + ": holds the shard folder " + sd.string() +
                          ", which replacing it would delete; use another --out");
-    }
-  }
   // Every run must be complete somewhere (checked here, so that the message names OUT and not
   // the temporary folder).
   std::vector<std::string> missing;

@@ -6,6 +6,7 @@
 
 #include "campaign_internal.hpp"
 #include "vifault/app/command.hpp"
+#include "vifault/app/util.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 
@@ -187,7 +188,6 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.
-  write_text_file(out / "results.csv", csv);
   Json res;
   res["campaign"] = spec.name;
   res["description"] = spec.description;
@@ -200,7 +200,8 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
   for (const auto& e : spec.estimators) res["estimators"].push_back(to_json(e));
   if (with_resilience) res["resilience"] = spec.resilience;
   res["runs"] = rows;
-  write_text_file(out / "results.json", res.dump(2) + "\n");
+  // The two tables are one output: both are written, or neither.
+  write_text_files({{out / "results.csv", csv}, {out / "results.json", res.dump(2) + "\n"}});
 }
 
 }  // namespace vifault::app
