@@ -32,7 +32,8 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
   if (opt.force) {
     // Starting over must not delete an input.
     std::vector<fs::path> inputs{campaign_file};
-    if (spec.sequence.contains("path")) inputs.emplace_back(spec.sequence["path"].get<std::string>());
+    if (spec.sequence.contains("path"))
+      inputs.emplace_back(spec.sequence["path"].get<std::string>());
     for (const auto& e : spec.estimators)
       if (!e.file.empty()) inputs.push_back(e.file);
     for (const fs::path& p : inputs)

@@ -105,7 +105,8 @@ namespace campaign_internal {
 
 bool lies_within(const fs::path& p, const fs::path& dir) {
   std::error_code ec;
-  const fs::path rel = fs::weakly_canonical(p, ec).lexically_relative(fs::weakly_canonical(dir, ec));
+  const fs::path rel =
+      fs::weakly_canonical(p, ec).lexically_relative(fs::weakly_canonical(dir, ec));
   return !rel.empty() && *rel.begin() != "..";
 }
 

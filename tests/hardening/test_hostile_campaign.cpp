@@ -244,15 +244,15 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
     // --force starts over, but never by deleting the campaign file or its sequence.
     const fs::path holder = d.path / "holder";
     put(holder / "c.json", two_drops());
-    b.expect_failure("--force would delete the campaign file",
-                     "campaign " + q((holder / "c.json").string()) + " --out " +
-                         q(holder.string()) + " --force",
-                     {holder.string(), (holder / "c.json").string(), "--force would delete"}, 2,
-                     d.path / "none3");
-    b.expect_failure("--force would delete the sequence",
-                     "campaign " + q(c.string()) + " --out " +
-                         q(hostile_sequence().string()) + " --force",
-                     {hostile_sequence().string(), "--force would delete"}, 2, d.path / "none4");
+    b.expect_failure(
+        "--force would delete the campaign file",
+        "campaign " + q((holder / "c.json").string()) + " --out " + q(holder.string()) + " --force",
+        {holder.string(), (holder / "c.json").string(), "--force would delete"}, 2,
+        d.path / "none3");
+    b.expect_failure(
+        "--force would delete the sequence",
+        "campaign " + q(c.string()) + " --out " + q(hostile_sequence().string()) + " --force",
+        {hostile_sequence().string(), "--force would delete"}, 2, d.path / "none4");
     const fs::path cache_file = d.path / "cache_file";
     write_text_file(cache_file, "mine");
     const fs::path sim = d.path / "sim.json";
