@@ -409,23 +409,34 @@ def main():
         if r.family != "baseline" and r.family not in fams:
             fams.append(r.family)
 
-    import_plotting()
     # The page and its figures go into a temporary sibling of report/ that replaces it when
-    # complete (removed on any error): no half-written report.
+    # complete (removed on any error): no half-written report. An earlier report is replaced;
+    # a report/ holding anything the report does not write is left alone and refused.
     final = os.path.join(camp, "report")
+    check_report_folder(final)
+    import_plotting()
     out = os.path.join(camp, f".report.partial{os.getpid()}")
     shutil.rmtree(out, ignore_errors=True)
     os.makedirs(out)
     try:
         draw_report(camp, res, runs, ests, multi, by_est, bases, fams, paper, camp_cfg, gt_p, t0_s, out)
-        if os.path.isdir(final) and not os.path.islink(final):
+        if os.path.lexists(final):
             shutil.rmtree(final)
-        elif os.path.lexists(final):
-            os.remove(final)
         os.rename(out, final)
     finally:
         shutil.rmtree(out, ignore_errors=True)
     print(os.path.join(final, "index.html"))
+
+
+def check_report_folder(final):
+    """InputProblem unless `final` is absent or a folder of what the report writes."""
+    if not os.path.lexists(final):
+        return
+    if not os.path.isdir(final) or os.path.islink(final):
+        raise InputProblem(final, "not a folder, so not an earlier report; move it away")
+    for n in sorted(os.listdir(final)):
+        if n not in ("index.html", "summary.json") and not n.endswith((".png", ".pdf")):
+            raise InputProblem(final, f"holds '{n}', which the report does not write; move it away")
 
 
 def draw_report(camp, res, runs, ests, multi, by_est, bases, fams, paper, camp_cfg, gt_p, t0_s, out):

@@ -489,12 +489,22 @@ TEST_CASE("hardening: vifault report: no traceback, no half-written page") {
   CHECK(fs::exists(camp / "report/index.html"));
   for (const auto& e : fs::directory_iterator(camp))
     CHECK_MESSAGE(e.path().filename().string().rfind(".report.partial", 0) != 0, e.path());
-  // A report/ that is in the way as a file is replaced by the page.
-  fs::remove_all(camp / "report");
-  write_text_file(camp / "report", "stale");
+  // An earlier report is replaced (a stale figure goes with it); a report/ that holds anything
+  // else, or is a file, is refused and left as it was.
+  write_text_file(camp / "report/traj_gone.png", "stale");
   const Result again = run_vifault("report " + q(camp.string()), d.path, 120, "again");
   CHECK_MESSAGE(again.rc == 0, again.err);
   CHECK(fs::is_regular_file(camp / "report/index.html"));
+  CHECK_FALSE(fs::exists(camp / "report/traj_gone.png"));
+  Batch b(d.path);
+  write_text_file(camp / "report/notes.txt", "mine");
+  b.expect_failure("report/ holds other files", "report " + q(camp.string()),
+                   {(camp / "report").string(), "'notes.txt'"});
+  const fs::path camp2 = d.path / "camp2";
+  fs::copy(f.full, camp2, fs::copy_options::recursive);
+  write_text_file(camp2 / "report", "mine");
+  b.expect_failure("report is a file", "report " + q(camp2.string()),
+                   {(camp2 / "report").string(), "not a folder"});
 }
 
 TEST_CASE("hardening: vifault demo into a missing folder, and without ffmpeg") {
