@@ -7,6 +7,7 @@
 #include <cmath>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <tuple>
@@ -698,4 +699,76 @@ TEST_CASE("monitor: jittered frame time stamps are camera jitter; regular ones a
   MESSAGE("2 ms jitter named " << (first - 1) * 50 << " ms after the first frame");
   CHECK(first >= 1);
   CHECK((first - 1) * 50 <= 200);
+}
+
+TEST_CASE("slow: mitigation on the default 60 s sequence (simulated tracks, seed 1): every IMU "
+          "family of Table 1 stays near the fault-free run, camera faults run as without it") {
+  // The sequence and the plans of campaigns/paper_table1_tracks_resilience.json (plans/paper/).
+  const Sequence seq = sim::simulate_sequence(sim::SimulateConfig());
+  app::RunOptions opt;
+  opt.frontend = "simulated";
+  opt.init = app::InitMode::kStatic;
+  opt.seed = 1;
+  app::RunConfig on;
+  on.msckf.resilience.mitigation = true;
+  const app::RunConfig off;
+  auto plan = [](const std::string& fault) {
+    return faults::parse_fault_plan(Json::parse(R"({"seed": 1, "faults": [)" + fault + "]}"),
+                                    "plan.json");
+  };
+  // ATE rmse of a run against the fault-free run of the same setting [m], as the campaign
+  // scores it; infinite without a pose.
+  auto vs_baseline = [&](const app::RunOutput& r, const app::RunOutput& base) {
+    const auto est = app::estimate_poses(r.results);
+    if (est.size() < 2) return std::numeric_limits<double>::infinity();
+    return metrics::evaluate(est, app::estimate_poses(base.results), metrics::EvalOptions())
+        .ate.at(0).translation_m.rmse;
+  };
+  const app::RunOutput base_on = app::run_sequence(seq, on, opt, nullptr, {}, "");
+  const app::RunOutput base_off = app::run_sequence(seq, off, opt, nullptr, {}, "");
+  CHECK(app::estimate_csv(base_on.results) == app::estimate_csv(base_off.results));
+  struct Row {
+    std::string name, fault;
+    double bound_on_m;   // mitigation on: within this of the fault-free run
+    double off_beyond_m;  // the control: without mitigation (0: not a control)
+  };
+  // Bounds: docs/results.md's medians over seeds 1-3 for these rows, mitigation on, are 0.37,
+  // 0.13, 0.34, 1.11 and 0.34 cm; seed 1 here gave 0.39, 0.13, 0.34, 1.17 and 0.36 cm. Each bound
+  // is about 1.5 times its row's figure. Without mitigation the scale and drift rows are off by
+  // 1.3 km and 3.6 km (the controls); the noise x5 row by 0.38 cm, past its bound too.
+  const std::vector<Row> rows = {
+      {"imu_scale x5", R"({"id": "a", "type": "imu_scale", "start": {"time_s": 25},
+        "duration": {"samples": 200}, "factor": 5})", 0.006, 10.0},
+      {"imu_noise x5 at 30 s", R"({"id": "a", "type": "imu_noise", "start": {"sample": 6000},
+        "duration": {"samples": 200}, "factor": 5})", 0.002, 0.0},
+      {"imu_noise x10", R"({"id": "a", "type": "imu_noise", "start": {"time_s": 25},
+        "duration": {"samples": 200}, "factor": 10})", 0.005, 0.0},
+      {"imu_bias_drift 0.01", R"({"id": "a", "type": "imu_bias_drift", "start": {"sample": 0},
+        "duration": "end", "gyro_rate": 0.01})", 0.017, 10.0},
+      {"imu_dropout 200", R"({"id": "a", "type": "imu_dropout", "start": {"time_s": 25},
+        "duration": {"samples": 200}})", 0.005, 0.0},
+  };
+  for (const Row& row : rows) {
+    CAPTURE(row.name);
+    const faults::FaultPlan p = plan(row.fault);
+    const double e_on = vs_baseline(app::run_sequence(seq, on, opt, &p, {}, "plan.json"), base_on);
+    const double e_off = vs_baseline(app::run_sequence(seq, off, opt, &p, {}, "plan.json"), base_off);
+    MESSAGE(row.name << ": " << e_on * 100 << " cm with mitigation, " << e_off * 100 << " cm without");
+    CHECK(e_on <= row.bound_on_m);
+    if (row.off_beyond_m > 0) CHECK(e_off > row.off_beyond_m);
+  }
+  // Camera faults: mitigation acts on detections only, and these call for none, so the run is
+  // the unprotected one to the bit.
+  for (const std::string& fault :
+       {std::string(R"({"id": "b", "type": "camera_drop", "start": {"time_s": 25}, "duration": {"frames": 50}})"),
+        std::string(R"({"id": "r", "type": "camera_random_drop", "start": {"frame": 0}, "duration": "end", "probability": 0.2})")}) {
+    CAPTURE(fault);
+    const faults::FaultPlan p = plan(fault);
+    CHECK(app::estimate_csv(app::run_sequence(seq, on, opt, &p, {}, "plan.json").results) ==
+          app::estimate_csv(app::run_sequence(seq, off, opt, &p, {}, "plan.json").results));
+  }
+  // The control of the comparison: an IMU fault makes the two differ.
+  const faults::FaultPlan scale = plan(rows[0].fault);
+  CHECK(app::estimate_csv(app::run_sequence(seq, on, opt, &scale, {}, "plan.json").results) !=
+        app::estimate_csv(app::run_sequence(seq, off, opt, &scale, {}, "plan.json").results));
 }
