@@ -91,7 +91,8 @@ TEST_CASE("hardening: every numeric option refuses NaN, Inf and values out of ra
   // Every numeric option of every command, found in its --help: an option added later is
   // covered without touching this test.
   std::map<std::string, std::map<std::string, std::string>> found;
-  for (const auto& [cmd, args] : base) {
+  for (const auto& entry : base) {
+    const std::string& cmd = entry.first;  // not a structured binding: doctest's macros capture it
     const Result h = run_vifault(cmd + " --help", d.path, 60, "help");
     REQUIRE_MESSAGE(h.rc == 0, cmd << ": " << h.err);
     found[cmd] = numeric_options(h.out);
