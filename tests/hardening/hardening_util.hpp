@@ -243,6 +243,31 @@ inline std::vector<fs::path>& watched_roots() {
   return r;
 }
 
+/// A 3 s sequence without images, simulated once per test process and shared by the suites;
+/// every Batch watches its folder: no case may write into it.
+inline const fs::path& shared_sequence() {
+  static test::TempDir dir("hard_base");
+  static bool made = false;
+  if (!made) {
+    const Result r = run_vifault(
+        "simulate --no-images --duration 3 --out " + q((dir.path / "seq").string()), dir.path);
+    REQUIRE_MESSAGE(r.rc == 0, r.err);
+    fs::remove(dir.path / "r.stderr.txt");
+    fs::remove(dir.path / "r.stdout.txt");
+    watched_roots().push_back(dir.path);
+    made = true;
+  }
+  static const fs::path p = dir.path / "seq";
+  return p;
+}
+
+/// A private copy of shared_sequence() for one case: WHERE/NAME.
+inline fs::path copy_sequence(const fs::path& where, const std::string& name = "seq") {
+  const fs::path dst = where / name;
+  fs::copy(shared_sequence(), dst, fs::copy_options::recursive);
+  return dst;
+}
+
 /// The absolute paths among the single-quoted words of a shell command line.
 inline std::vector<fs::path> quoted_paths(const std::string& args) {
   std::vector<fs::path> out;

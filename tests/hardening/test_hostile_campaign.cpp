@@ -19,23 +19,6 @@ using namespace vifault::hardening;
 
 namespace {
 
-/// A 3 s sequence without images, simulated once per test process; every Batch watches it.
-const fs::path& hostile_sequence() {
-  static test::TempDir dir("hostile_base");
-  static bool made = false;
-  if (!made) {
-    const Result r = run_vifault(
-        "simulate --no-images --duration 3 --out " + q((dir.path / "seq").string()), dir.path);
-    REQUIRE_MESSAGE(r.rc == 0, r.err);
-    fs::remove(dir.path / "r.stderr.txt");
-    fs::remove(dir.path / "r.stdout.txt");
-    watched_roots().push_back(dir.path);
-    made = true;
-  }
-  static const fs::path p = dir.path / "seq";
-  return p;
-}
-
 const char* kDrop5 =
     R"({"id": "d", "type": "camera_drop", "start": {"time_s": 1}, "duration": {"frames": 5}})";
 const char* kDrop10 =
@@ -44,7 +27,7 @@ const char* kDrop10 =
 /// A campaign on the shared 3 s sequence (simulated tracks, initialized from the truth) with
 /// the given families (JSON array text).
 std::string campaign_text(const std::string& name, const std::string& families) {
-  return R"({"name": ")" + name + R"(", "sequence": {"path": ")" + hostile_sequence().string() +
+  return R"({"name": ")" + name + R"(", "sequence": {"path": ")" + shared_sequence().string() +
          R"("}, "frontend": "simulated", "init": "truth", "families": )" + families + "}";
 }
 
@@ -236,7 +219,7 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
     // be left behind with campaign.json in it).
     const fs::path bad_seq = d.path / "bad_seq.json";
     std::string text = two_drops();
-    text.replace(text.find(hostile_sequence().string()), hostile_sequence().string().size(),
+    text.replace(text.find(shared_sequence().string()), shared_sequence().string().size(),
                  (d.path / "nowhere").string());
     write_text_file(bad_seq, text);
     b.expect_failure("sequence folder missing", "campaign " + q(bad_seq.string()) + " --out @OUT@",
@@ -251,8 +234,8 @@ TEST_CASE("hardening: vifault campaign writes only into an absent, empty or its 
         d.path / "none3");
     b.expect_failure(
         "--force would delete the sequence",
-        "campaign " + q(c.string()) + " --out " + q(hostile_sequence().string()) + " --force",
-        {hostile_sequence().string(), "--force would delete"}, 2, d.path / "none4");
+        "campaign " + q(c.string()) + " --out " + q(shared_sequence().string()) + " --force",
+        {shared_sequence().string(), "--force would delete"}, 2, d.path / "none4");
     const fs::path cache_file = d.path / "cache_file";
     write_text_file(cache_file, "mine");
     const fs::path sim = d.path / "sim.json";
@@ -411,7 +394,7 @@ TEST_CASE("hardening: vifault report on a damaged campaign folder gives one erro
           {"not found"});
   damaged("ground truth garbage", "seq/mav0/state_groundtruth_estimate0/data.csv:3",
           [](const fs::path& c) {
-            fs::copy(hostile_sequence(), c / "seq", fs::copy_options::recursive);
+            fs::copy(shared_sequence(), c / "seq", fs::copy_options::recursive);
             replace_line(c / "seq/mav0/state_groundtruth_estimate0/data.csv", 3, "12a,garbage,,");
             write_text_file(c / "sequence.txt", (c / "seq").string() + "\n");
           });

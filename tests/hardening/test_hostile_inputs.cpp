@@ -18,29 +18,6 @@ using namespace vifault::hardening;
 
 namespace {
 
-/// A 3 s sequence without images, simulated once per test process; every Batch watches it.
-const fs::path& base_sequence() {
-  static test::TempDir dir("hostile_base");
-  static bool made = false;
-  if (!made) {
-    const Result r = run_vifault(
-        "simulate --no-images --duration 3 --out " + q((dir.path / "seq").string()), dir.path);
-    REQUIRE_MESSAGE(r.rc == 0, r.err);
-    fs::remove(dir.path / "r.stderr.txt");
-    fs::remove(dir.path / "r.stdout.txt");
-    watched_roots().push_back(dir.path);
-    made = true;
-  }
-  static const fs::path p = dir.path / "seq";
-  return p;
-}
-
-fs::path copy_sequence(const fs::path& where, const std::string& name) {
-  const fs::path dst = where / name;
-  fs::copy(base_sequence(), dst, fs::copy_options::recursive);
-  return dst;
-}
-
 std::string run_args(const fs::path& seq, const std::string& extra = "") {
   return "run --in " + q(seq.string()) + " --out @OUT@ --frontend simulated --init truth " + extra;
 }
@@ -71,7 +48,7 @@ std::map<std::string, std::string> numeric_options(const std::string& help) {
 
 TEST_CASE("hardening: every numeric option refuses NaN, Inf and values out of range") {
   test::TempDir d("hostile_cli");
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
   // Arguments that let each command reach its options (the numbers are refused while the
   // command line is parsed, before any input is read).
@@ -171,7 +148,7 @@ TEST_CASE("hardening: every numeric option refuses NaN, Inf and values out of ra
 TEST_CASE("hardening: numbers in JSON configs that would overflow what they become") {
   test::TempDir d("hostile_json_num");
   Batch b(d.path);
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
   int n = 0;
   auto file = [&](const std::string& text) {
@@ -289,7 +266,7 @@ TEST_CASE("hardening: simulate writes only what run and inject read back") {
 TEST_CASE("hardening: keys given twice in JSON configs and YAML files") {
   test::TempDir d("hostile_dup");
   Batch b(d.path);
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
   int n = 0;
   auto file = [&](const std::string& text) {
@@ -361,7 +338,7 @@ TEST_CASE("hardening: keys given twice in JSON configs and YAML files") {
 TEST_CASE(
     "hardening: vifault run refuses up front what it cannot do, and says when it made nothing") {
   test::TempDir d("hostile_run");
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   write_text_file(d.path / "est.json",
                   R"({"name": "x", "command": ["true"], "trajectory": "t.tum"})");
   const std::string ext = " --estimator " + q((d.path / "est.json").string());

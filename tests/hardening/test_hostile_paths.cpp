@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -21,24 +22,6 @@ using namespace vifault;
 using namespace vifault::hardening;
 
 namespace {
-
-/// A 3 s sequence without images, simulated once per test process.
-const fs::path& small_sequence() {
-  static test::TempDir dir("hostile_base");
-  static const fs::path p = dir.path / "seq";
-  static bool made = false;
-  if (!made) {
-    const Result r = run_vifault("simulate --no-images --duration 3 --out " + q(p.string()), dir.path);
-    REQUIRE_MESSAGE(r.rc == 0, r.err);
-    made = true;
-  }
-  return p;
-}
-
-fs::path copy_of(const fs::path& seq, const fs::path& dst) {
-  fs::copy(seq, dst, fs::copy_options::recursive);
-  return dst;
-}
 
 /// The pids of the live processes (not zombies) whose environment holds `marker`.
 std::vector<int> processes_with(const std::string& marker) {
@@ -102,7 +85,7 @@ TEST_CASE("hostile: data.csv file names are file names, never paths") {
   const std::string cam = "mav0/cam0/data.csv";
   int k = 0;
   auto name_case = [&](const std::string& what, const std::string& name, const std::string& expect) {
-    const fs::path seq = copy_of(small_sequence(), d.path / ("s" + std::to_string(k++)));
+    const fs::path seq = copy_sequence(d.path, ("s" + std::to_string(k++)));
     replace_text(seq / cam, line_of(seq / cam, 3).substr(line_of(seq / cam, 3).find(',') + 1), name);
     const fs::path plan = d.path / "plan.json";
     if (!fs::exists(plan))
@@ -120,19 +103,19 @@ TEST_CASE("hostile: data.csv file names are file names, never paths") {
   name_case("file name '..'", "..", "not a plain file name");
   name_case("file name that is a folder path", "sub/f.png", "not a plain file name");
   b.run();
-  watched_roots().pop_back();
+  watched_roots().erase(std::find(watched_roots().begin(), watched_roots().end(), decoy.path));
 }
 
 TEST_CASE("hostile: duplicate data.csv file names and control bytes in them") {
   test::TempDir d("hostile_dup");
   Batch b(d.path);
   const std::string cam = "mav0/cam1/data.csv";
-  const fs::path seq = copy_of(small_sequence(), d.path / "dup");
+  const fs::path seq = copy_sequence(d.path, "dup");
   const std::string second = line_of(seq / cam, 2).substr(line_of(seq / cam, 2).find(',') + 1);
   replace_text(seq / cam, line_of(seq / cam, 4).substr(line_of(seq / cam, 4).find(',') + 1), second);
   b.expect_failure("two frames, one file", "run --in " + q(seq.string()) + " --out @OUT@ --frontend simulated --init truth",
                    {(seq / cam).string() + ":4", "also that of", ":2"});
-  const fs::path esc = copy_of(small_sequence(), d.path / "esc");
+  const fs::path esc = copy_sequence(d.path, "esc");
   replace_text(esc / cam, line_of(esc / cam, 3).substr(line_of(esc / cam, 3).find(',') + 1),
                "x\x1b[2Jy.png");
   b.expect_failure("escape sequence in a file name",
@@ -152,7 +135,7 @@ TEST_CASE("hostile: the error line stays one line whatever the path holds") {
   CHECK(r.err.find("a\\nvifault: error: forged\\n\\x1b[31mred") != std::string::npos);
   // A path with control bytes is still a path: a sequence there is read and exported, and the
   // Kalibr files stay the YAML they should be (the path is only in a comment, escaped).
-  const fs::path seq = copy_of(small_sequence(), d.path / "s\nT_cam_imu: injected");
+  const fs::path seq = copy_sequence(d.path, "s\nT_cam_imu: injected");
   const Result k = run_vifault("export kalibr --in " + q(seq.string()) + " --out " +
                                    q((d.path / "kal").string()), d.path);
   REQUIRE_MESSAGE(k.rc == 0, k.err);
@@ -190,7 +173,7 @@ TEST_CASE("hostile: an estimator's links never take vifault's writes or reads ou
     const fs::path est = estimator_file(d.path, c.name, c.script, 20);
     const fs::path out = d.path / ("o_" + c.name);
     const Result r = run_vifault("run --estimator " + q(est.string()) + " --in " +
-                                     q(small_sequence().string()) + " --out " + q(out.string()),
+                                     q(shared_sequence().string()) + " --out " + q(out.string()),
                                  d.path, 60, c.name);
     CHECK_MESSAGE(r.rc == c.rc, r.err);
     const Json ej = load_json_file(out / "estimator.json");
@@ -213,7 +196,7 @@ TEST_CASE("hostile: an estimator's links never take vifault's writes or reads ou
 
 TEST_CASE("hostile: nothing an estimator starts outlives the run") {
   test::TempDir d("hostile_procs");
-  const fs::path seq = small_sequence();
+  const fs::path seq = shared_sequence();
   struct Case {
     std::string name, script;
     double timeout;
@@ -246,7 +229,7 @@ TEST_CASE("hostile: nothing an estimator starts outlives the run") {
 
 TEST_CASE("hostile: killing vifault (SIGKILL) takes its estimator and all it started along") {
   test::TempDir d("hostile_kill");
-  const fs::path seq = small_sequence();
+  const fs::path seq = shared_sequence();
   const std::string started = (d.path / "started").string();
   const fs::path est = estimator_file(
       d.path, "victim",
@@ -277,7 +260,7 @@ TEST_CASE("hostile: killing vifault (SIGKILL) takes its estimator and all it sta
 TEST_CASE("hostile: placeholders in a shell script are words, expanded once") {
   test::TempDir d("hostile_subst");
   // A sequence folder whose name holds shell syntax and a placeholder.
-  const fs::path seq = copy_of(small_sequence(), d.path / "s $(touch PWNED) `touch PWNED2` ' \" {out}");
+  const fs::path seq = copy_sequence(d.path, "s $(touch PWNED) `touch PWNED2` ' \" {out}");
   const fs::path est = estimator_file(
       d.path, "subst",
       "printf '%s' {sequence} > seen.txt; cp {sequence}/mav0/state_groundtruth_estimate0/data.csv est.csv");
@@ -298,7 +281,7 @@ TEST_CASE("hostile: an estimator's text reaches the terminal escaped") {
       d.path, "term",
       "printf '1000,\\033[2J\\033]0;owned\\007,0,0,1,0,0,0\\n' > est.csv; printf '\\033[31m\\n'");
   const Result r = run_vifault("run --estimator " + q(est.string()) + " --in " +
-                                   q(small_sequence().string()) + " --out " + q((d.path / "o").string()),
+                                   q(shared_sequence().string()) + " --out " + q((d.path / "o").string()),
                                d.path);
   CHECK(r.rc == 3);
   CHECK(r.err.find('\x1b') == std::string::npos);
@@ -315,7 +298,7 @@ TEST_CASE("hostile: a trajectory that shares no time with the sequence is not a 
       "sed -E 's/^1([0-9]{18}),/2\\1,/' {sequence}/mav0/state_groundtruth_estimate0/data.csv > est.csv");
   const fs::path out = d.path / "o";
   const Result r = run_vifault("run --estimator " + q(est.string()) + " --in " +
-                                   q(small_sequence().string()) + " --eval --out " + q(out.string()),
+                                   q(shared_sequence().string()) + " --eval --out " + q(out.string()),
                                d.path);
   CHECK_MESSAGE(r.rc == 3, r.err);
   const Json ej = load_json_file(out / "estimator.json");
@@ -324,7 +307,7 @@ TEST_CASE("hostile: a trajectory that shares no time with the sequence is not a 
   // Control: the same poses unshifted are a result.
   const fs::path ok = estimator_file(d.path, "truth", kTruth);
   const Result r2 = run_vifault("run --estimator " + q(ok.string()) + " --in " +
-                                    q(small_sequence().string()) + " --eval --out " +
+                                    q(shared_sequence().string()) + " --eval --out " +
                                     q((d.path / "o2").string()), d.path);
   CHECK_MESSAGE(r2.rc == 0, r2.err);
   CHECK(load_json_file(d.path / "o2" / "estimator.json")["status"] == "ok");
@@ -339,7 +322,7 @@ TEST_CASE("hostile: killing a campaign (SIGKILL) ends its runs and their estimat
       ">/dev/null 2>&1 & while :; do sleep 0.05; done", 120);
   const Json camp = {
       {"name", "tie"},
-      {"sequence", {{"path", small_sequence().string()}}},
+      {"sequence", {{"path", shared_sequence().string()}}},
       {"frontend", "simulated"},
       {"estimators", {est.string()}},
       {"families",

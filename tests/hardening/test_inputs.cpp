@@ -19,30 +19,6 @@ using namespace vifault::hardening;
 
 namespace {
 
-/// A 3 s sequence without images, simulated once per test process.
-/// Every Batch watches its folder: no case may write into the shared sequence.
-const fs::path& base_sequence() {
-  static test::TempDir dir("hard_base");
-  static bool made = false;
-  if (!made) {
-    const Result r = run_vifault("simulate --no-images --duration 3 --out " + q((dir.path / "seq").string()), dir.path);
-    REQUIRE_MESSAGE(r.rc == 0, r.err);
-    fs::remove(dir.path / "r.stderr.txt");
-    fs::remove(dir.path / "r.stdout.txt");
-    watched_roots().push_back(dir.path);
-    made = true;
-  }
-  static const fs::path p = dir.path / "seq";
-  return p;
-}
-
-/// A private copy of the base sequence for one case.
-fs::path copy_sequence(const fs::path& where, const std::string& name = "seq") {
-  const fs::path dst = where / name;
-  fs::copy(base_sequence(), dst, fs::copy_options::recursive);
-  return dst;
-}
-
 /// Field `k` (0-based, comma separated) of line `n` replaced by `value`.
 void replace_field(const fs::path& f, int n, int k, const std::string& value) {
   std::string line = line_of(f, n);
@@ -235,7 +211,7 @@ TEST_CASE("hardening: sensor.yaml files and vifault.json") {
 TEST_CASE("hardening: --vio config of vifault run") {
   test::TempDir d("hard_vio");
   Batch b(d.path);
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   int n_cfg = 0;
   auto vio_case = [&](const std::string& what, const std::string& text, std::vector<std::string> expect) {
     const fs::path cfg = d.path / ("vio" + std::to_string(n_cfg++) + ".json");
@@ -303,7 +279,7 @@ TEST_CASE("hardening: vifault simulate config, trajectory file and flags") {
 TEST_CASE("hardening: fault plans (vifault inject)") {
   test::TempDir d("hard_plan");
   Batch b(d.path);
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   int n_plan = 0;
   auto plan_case = [&](const std::string& what, const std::string& text, std::vector<std::string> expect) {
     const fs::path plan = d.path / ("plan" + std::to_string(n_plan++) + ".json");
@@ -355,7 +331,7 @@ TEST_CASE("hardening: fault plans (vifault inject)") {
 TEST_CASE("hardening: vifault eval inputs (TUM, EuRoC ground truth, options, fault log)") {
   test::TempDir d("hard_eval");
   Batch b(d.path);
-  const fs::path gt = base_sequence() / "mav0/state_groundtruth_estimate0/data.csv";
+  const fs::path gt = shared_sequence() / "mav0/state_groundtruth_estimate0/data.csv";
   int n_est = 0;
   auto tum_case = [&](const std::string& what, const std::string& text, std::vector<std::string> expect) {
     const fs::path est = d.path / ("est" + std::to_string(n_est++) + ".tum");
@@ -496,7 +472,7 @@ TEST_CASE("hardening: images of the wrong size or depth, unreadable and missing 
 
 TEST_CASE("hardening: the command line itself (subcommands, options)") {
   test::TempDir d("hard_cli");
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
   {
     Batch b(d.path);
@@ -546,7 +522,7 @@ TEST_CASE("hardening: the command line itself (subcommands, options)") {
 
 TEST_CASE("hardening: outputs are never overwritten without --force, never half-written") {
   test::TempDir d("hard_out");
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   write_text_file(d.path / "plan.json", kPlanOk);
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
   const std::vector<fs::path> roots{d.path, seq.parent_path()};
@@ -629,7 +605,7 @@ bool nobody_ids(unsigned& uid, unsigned& gid) {
 void output_cases(Batch& b, const fs::path& work, const fs::path& out_dir, int rc_folder,
                   int rc_file, const std::vector<std::string>& expect_folder,
                   const std::vector<std::string>& expect_file) {
-  const fs::path seq = base_sequence();
+  const fs::path seq = shared_sequence();
   const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
   write_text_file(work / "plan.json", kPlanOk);
   b.expect_failure("simulate", "simulate --no-images --duration 3 --out @OUT@", expect_folder,
@@ -675,7 +651,7 @@ void fill_file_system(const fs::path& dir, const std::string& name, std::uintmax
 
 TEST_CASE("hardening: read-only output folder") {
   test::TempDir d("hard_ro");
-  base_sequence();
+  shared_sequence();
   const fs::path ro = d.path / "readonly";
   fs::create_directories(ro);
   fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
@@ -700,7 +676,7 @@ TEST_CASE("hardening: read-only output folder") {
           (as + "sh -c " + q(": > " + q((ro / "probe").string())) + " 2>/dev/null").c_str()) != 0,
       "the folder is writable for the command's user");
   REQUIRE(std::system(
-              (as + "cat " + q((base_sequence() / "mav0/imu0/data.csv").string()) + " >/dev/null")
+              (as + "cat " + q((shared_sequence() / "mav0/imu0/data.csv").string()) + " >/dev/null")
                   .c_str()) == 0);
   REQUIRE(std::system((as + q(exe()) + " --version >/dev/null").c_str()) == 0);
   {
@@ -718,7 +694,7 @@ TEST_CASE("hardening: full file system (small tmpfs)") {
   if (::geteuid() != 0)
     VIFAULT_SKIP("full file system: mounting a small tmpfs needs root (uid " << ::geteuid() << ")");
   test::TempDir d("hard_full");
-  base_sequence();
+  shared_sequence();
   Mount m{d.path / "small"};
   fs::create_directories(m.at);
   const std::string mount =
@@ -742,7 +718,7 @@ TEST_CASE("hardening: full file system (small tmpfs)") {
   fill_file_system(m.at, "filler", 16 * 1024);
   {
     Batch b(d.path, RunEnv{}, 1);
-    const fs::path seq = base_sequence();
+    const fs::path seq = shared_sequence();
     const fs::path gt = seq / "mav0/state_groundtruth_estimate0/data.csv";
     REQUIRE(fs::file_size(seq / "mav0/imu0/data.csv") > 16 * 1024);
     write_text_file(d.path / "plan.json", kPlanOk);
@@ -766,7 +742,7 @@ TEST_CASE("hardening: file-size limit (RLIMIT_FSIZE) while writing outputs") {
   // SIGXFSZ, whose default action kills the binary before it removes its temporary files;
   // vifault ignores it, so the write fails (EFBIG) and is reported.
   test::TempDir d("hard_fsize");
-  base_sequence();
+  shared_sequence();
   const fs::path out = d.path / "limited";
   fs::create_directories(out);
   Batch b(d.path, RunEnv{d.path, "ulimit -f 2", ""});
