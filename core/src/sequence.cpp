@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "csv_rows.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
@@ -17,6 +18,9 @@
 namespace fs = std::filesystem;
 
 namespace vifault {
+
+using detail::check_increasing;
+using detail::for_each_csv_row;
 
 namespace {
 
@@ -35,31 +39,6 @@ std::string fmt(double v) {
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
-}
-
-// Calls fn(fields, where) for every non-comment, non-empty line of a CSV file.
-template <typename Fn>
-void for_each_csv_row(const fs::path& file, char sep, Fn&& fn) {
-  const std::string text = read_text_file(file);  // a regular file, size-limited
-  std::size_t lineno = 0;
-  for (std::size_t pos = 0; pos < text.size();) {
-    std::size_t eol = text.find('\n', pos);
-    if (eol == std::string::npos) eol = text.size();
-    const std::string_view line(text.data() + pos, eol - pos);
-    pos = eol + 1;
-    ++lineno;
-    const std::string_view t = trim(line);
-    if (t.empty() || t.front() == '#') continue;
-    const auto fields = sep == ' ' ? split_ws(t) : split_fields(t, sep);
-    fn(fields, file.string() + ":" + std::to_string(lineno));
-  }
-}
-
-void check_increasing(TimeNs prev, TimeNs t, bool first, const std::string& where) {
-  if (!first && t <= prev)
-    throw InputError(where + ": timestamp " + std::to_string(t) +
-                     " is not after the previous one (" + std::to_string(prev) +
-                     "), timestamps must increase strictly");
 }
 
 Pose read_T_BS(const YAML::Node& root, const std::string& where) {
@@ -411,60 +390,6 @@ Sequence read_euroc(const fs::path& dir_in) {
     }
   }
   return seq;
-}
-
-std::vector<StampedPose> read_tum(const fs::path& file) {
-  std::vector<StampedPose> out;
-  for_each_csv_row(file, ' ', [&](const auto& f, const std::string& where) {
-    if (f.size() != 8)
-      throw InputError(where + ": expected 8 fields (t tx ty tz qx qy qz qw), got " +
-                       std::to_string(f.size()));
-    double v[8];
-    for (int i = 1; i < 8; ++i) v[i] = parse_double(f[i], where, true);
-    StampedPose sp;
-    sp.t_ns = parse_seconds_to_ns(f[0], where);
-    check_increasing(out.empty() ? 0 : out.back().t_ns, sp.t_ns, out.empty(), where);
-    const Quat q(v[7], v[4], v[5], v[6]);  // TUM order x y z w
-    const bool finite = std::isfinite(q.norm()) && Vec3(v[1], v[2], v[3]).allFinite();
-    if (finite && std::abs(q.norm() - 1.0) > 1e-2)
-      throw InputError(where + ": quaternion (qx qy qz qw) does not have unit norm");
-    // Non-finite poses (a diverged estimate) are kept as they are, so metrics can flag them.
-    sp.T.q = finite ? q.normalized() : q;
-    sp.T.p = Vec3(v[1], v[2], v[3]);
-    out.push_back(sp);
-  });
-  return out;
-}
-
-void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
-  std::string s = "# timestamp tx ty tz qx qy qz qw\n";
-  char buf[256];
-  for (const auto& sp : poses) {
-    const Quat& q = sp.T.q;
-    std::snprintf(buf, sizeof buf, " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", sp.T.p.x(), sp.T.p.y(),
-                  sp.T.p.z(), q.x(), q.y(), q.z(), q.w());
-    s += format_seconds(sp.t_ns);
-    s += buf;
-  }
-  write_text_file(file, s);
-}
-
-std::vector<StampedPose> read_trajectory(const fs::path& file) {
-  const std::string text = read_text_file(file);
-  for (std::size_t pos = 0; pos < text.size();) {
-    std::size_t eol = text.find('\n', pos);
-    if (eol == std::string::npos) eol = text.size();
-    const auto t = trim(std::string_view(text).substr(pos, eol - pos));
-    pos = eol + 1;
-    if (t.empty() || t.front() == '#') continue;
-    if (t.find(',') != std::string_view::npos) {
-      std::vector<StampedPose> out;
-      for (const auto& g : read_groundtruth_csv(file)) out.push_back({g.t_ns, g.T_W_B});
-      return out;
-    }
-    break;
-  }
-  return read_tum(file);
 }
 
 }  // namespace vifault
