@@ -6,17 +6,11 @@
 #include <string>
 
 #include "vifault/app/command.hpp"
+#include "vifault/core/io.hpp"
 
 namespace vifault::app {
 
 namespace {
-
-/// The shortest text that reads back as v (what the messages quote for a range).
-std::string num(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
 
 std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
 
@@ -63,7 +57,8 @@ CLI::Validator integer_check(T lo, T hi) {
 }  // namespace
 
 CLI::Validator real_in(double lo, double hi, bool lo_open) {
-  const std::string range = (lo_open ? "(" : "[") + num(lo) + ", " + num(hi) + "]";
+  const std::string range =
+      (lo_open ? "(" : "[") + format_double(lo) + ", " + format_double(hi) + "]";
   return CLI::Validator(
       [lo, hi, lo_open, range](std::string& s) -> std::string {
         // The reading CLI11 makes afterwards (strtold, then double), so the value checked is

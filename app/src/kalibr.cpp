@@ -15,11 +15,8 @@ namespace vifault::app {
 
 namespace {
 
-std::string num(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+// Short: the numbers of the YAML files (format_double).
+std::string num(double v) { return format_double(v); }
 
 std::string matrix_rows(const Pose& T, const char* indent) {
   const Mat4 M = T.matrix();

@@ -119,6 +119,12 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where) 
   return mag == kMax + 1ULL ? std::numeric_limits<long long>::min() : -static_cast<long long>(mag);
 }
 
+std::string format_double(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
 std::string format_seconds(long long t_ns) {
   // The magnitude as unsigned: -t of the most negative int64 does not fit an int64.
   const unsigned long long mag = t_ns < 0 ? 0ULL - static_cast<unsigned long long>(t_ns)

@@ -24,6 +24,9 @@ using detail::for_each_csv_row;
 
 namespace {
 
+// Short: the numbers of the CSV and YAML files (format_double).
+std::string fmt(double v) { return format_double(v); }
+
 const char* kImuHeader =
     "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
     "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]";
@@ -33,13 +36,6 @@ const char* kGtHeader =
     "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
     "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
     "b_a_RS_S_z [m s^-2]";
-
-// Shortest representation that round-trips a double exactly (std::to_chars, C++17).
-std::string fmt(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
 
 Pose read_T_BS(const YAML::Node& root, const std::string& where) {
   const YAML::Node t = root["T_BS"];

@@ -25,6 +25,9 @@ long long parse_seconds_to_ns(std::string_view field, const std::string& where);
 /// The inverse of parse_seconds_to_ns: "-1.500000000" for -1500000000 ns (sign, whole
 /// seconds, nine decimals), exact for every int64.
 std::string format_seconds(long long t_ns);
+/// The shortest text that reads back as exactly `v` (std::to_chars): what every file vifault
+/// writes holds for a double, and what messages quote.
+std::string format_double(double v);
 long long parse_int64(std::string_view field, const std::string& where);
 
 /// Reads a whole file, which must be a regular file (a link to one is followed) of at most
