@@ -46,7 +46,9 @@ def paper_families(imu_readings=("imu_noise", "imu_scale")):
                      "runs": [{"label": f"factor {k}", "params": {"factor": k},
                                "faults": [fault("imu_amp", reading, {"time_s": 25}, {"samples": 200}, factor=k)]}
                               for k in [2, 5, 10]]})
-    fams.append({"family": "imu_bias_drift", "paper_family": "imu_bias_drift",
+    # A gyro ramp from the first sample never looks like rest: a rest start never comes, so
+    # this family starts from the ground truth (against a baseline started the same way).
+    fams.append({"family": "imu_bias_drift", "paper_family": "imu_bias_drift", "init": "truth",
                  "runs": [{"label": f"rate {r}", "params": {"rate_rad_s2": r},
                            "faults": [fault("drift", "imu_bias_drift", {"sample": 0}, "end", gyro_rate=r)]}
                           for r in [0.01, 0.05, 0.1]]})
@@ -75,7 +77,10 @@ CHOICES = {
     "camera_noise_window": "throughout the sequence (Table 1: 'throughout'), both cameras, "
                            "independent noise per camera.",
     "random_camera_drop": "throughout, both cameras drop together; repeated over the campaign seeds.",
-    "imu_bias_drift": "gyro bias ramp rate * (t - t_start) on all three gyro axes from sample 0.",
+    "imu_bias_drift": "gyro bias ramp rate * (t - t_start) on all three gyro axes from sample 0. "
+                      "The family starts from the ground truth (init truth): a drifting gyro never "
+                      "looks like rest, so a rest start never comes; its runs are scored against a "
+                      "baseline started the same way.",
     "combined": "10% random camera drop throughout plus 5x imu_noise for 200 samples from 25 s.",
     "reference": "every run is scored against the exact ground truth and against the fault-free "
                  "baseline run of the same pipeline (the paper's reference).",

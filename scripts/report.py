@@ -196,7 +196,7 @@ def check_results(res, path):
         _expect(isinstance(r, dict), path, f"key 'runs[{i}]': expected an object")
         for k in ("id", "family", "label"):
             _expect(isinstance(r.get(k), str) and r.get(k), path, f"key 'runs[{i}].{k}': expected a non-empty string")
-        for k in ("estimator", "resilience", "status"):
+        for k in ("estimator", "resilience", "init", "status"):
             _expect(_opt(r, k, str), path, f"key 'runs[{i}].{k}': expected a string")
         _expect(_opt(r, "params", dict), path, f"key 'runs[{i}].params': expected an object")
 
@@ -252,6 +252,8 @@ class Run:
         if row.get("resilience"):
             self.estimator += " resilience-" + str(row["resilience"])
         self.status = row.get("status") or "ok"
+        # How the run started (results column `init`, only when some family sets its own).
+        self.init = row.get("init")
         name = safe_file_name(self.id)
         self.dir = os.path.join(camp, "runs", name)
         self.t, self.p = read_tum(os.path.join(camp, "runs", name, "estimate.tum"))
@@ -453,7 +455,7 @@ def draw_report(camp, res, runs, ests, multi, by_est, bases, fams, paper, camp_c
                 labels.append(r.label)
         if not multi:
             e = ests[0]
-            base = bases[e]
+            base = base_for(runs, e, bases[e], fr[0].init)
             first = {lab: next(r for r in fr if r.label == lab) for lab in labels}
             fig, ax = plt.subplots(figsize=(6.4, 5.2))
             traj_panel(ax, base, labels, first, gt_p, t0_s,
@@ -474,7 +476,7 @@ def draw_report(camp, res, runs, ests, multi, by_est, bases, fams, paper, camp_c
                 r = next((r for r in fe if r.label == lab), None)
                 if r is not None:
                     first[lab] = r
-            b = bases[e]
+            b = base_for(runs, e, bases[e], fe[0].init if fe else None)
             if any(r.has_poses() for r in first.values()) or (b is not None and b.has_poses()):
                 drawn.append((e, b, first))
             else:
@@ -613,6 +615,24 @@ def estimator_names(res, runs):
         if r.estimator not in names:
             names.append(r.estimator)
     return [n for n in names if any(r.estimator == n for r in runs)]
+
+
+def base_for(runs, e, default, init):
+    """The baseline of estimator `e` started as `init` (a family that sets its own start is
+    scored against such a baseline); `default` when the runs carry no init."""
+    if init is None:
+        return default
+    return next((r for r in runs if r.estimator == e and r.family == "baseline" and r.init == init),
+                default)
+
+
+def starts_text(rr):
+    """The starts the runs `rr` used ('truth', 'static / own'), '' when they carry none."""
+    seen = []
+    for r in rr:
+        if r.init is not None and r.init not in seen:
+            seen.append(r.init)
+    return " / ".join(seen)
 
 
 def traj_panel(ax, base, labels, first, gt_p, t0_s, title, legend=True):
@@ -913,6 +933,7 @@ def write_summary(out, runs, ests, fams, findings, paper_by_family, setup, detec
                          "max_m": nan_none(hi),
                          "paper_ate_m": paper_ate,
                          "status": status_text(rr),
+                         **({"init": starts_text(rr)} if starts_text(rr) else {}),
                          "pose_coverage": nan_none(median_over_seeds(rr, "pose_coverage")[0]),
                          "first_pose_s": nan_none(median_over_seeds(rr, "first_pose_s")[0])})
     doc = {"estimators": ests, "init": setup["init"], "frontend": setup["frontend"],
@@ -1081,7 +1102,11 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
          f"<p id='setup'>Initialization <b>{html.escape(str(setup['init']))}</b>, frontend "
          f"<b>{html.escape(str(setup['frontend']))}</b>"
          + (" (those of the internal estimator; an external estimator reads the sequence folder and "
-            "starts as its own command says)" if external else "") + ".</p>"]
+            "starts as its own command says)" if external else "") + "." +
+         (" Some families start otherwise (column <i>start</i> of the results: <i>truth</i> is the "
+          "ground-truth pose, velocity and zero biases at the first camera frame, <i>own</i> an external "
+          "estimator's own start); each such run is scored against a fault-free baseline started the "
+          "same way." if any(r.init is not None for r in runs) else "") + "</p>"]
     if multi or external:
         h.append("<h2>Estimators</h2><table><tr><th>estimator</th><th>runs ok</th><th>how it runs</th></tr>")
         for e in ests:
@@ -1123,8 +1148,10 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
                                  f"<div class='why'>{html.escape(why)}</div></td>")
             h.append(f"<tr><td>{html.escape(f)}</td>{''.join(cells)}</tr>")
         h.append("</table>")
+    with_start = any(r.init is not None for r in runs)
+    start_th = "<th>start</th>" if with_start else ""
     if not multi:
-        h.append("<h2>Results beside the paper</h2><table><tr><th>family</th><th>run</th><th>seeds</th>"
+        h.append("<h2>Results beside the paper</h2><table><tr><th>family</th><th>run</th>" + start_th + "<th>seeds</th>"
                  "<th>ATE vs baseline (median)</th><th>RPE vs baseline</th><th>ATE vs truth</th>"
                  "<th>paper ATE</th><th>paper RPE</th><th>diverged</th></tr>")
     else:
@@ -1133,12 +1160,14 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
                  "(median over seeds, min-max), how its runs ended, its pose coverage (the fraction of camera "
                  "times with a pose within one frame period) and the time from the first camera frame to its "
                  "first pose (medians over seeds).</p>"
-                 "<div style='overflow-x:auto'><table class='est'><tr><th rowspan='2'>family</th><th rowspan='2'>run</th><th rowspan='2'>seeds</th>" +
+                 "<div style='overflow-x:auto'><table class='est'><tr><th rowspan='2'>family</th><th rowspan='2'>run</th>" +
+                 start_th.replace("<th>", "<th rowspan='2'>") + "<th rowspan='2'>seeds</th>" +
                  "".join(f"<th colspan='4'>{html.escape(e)}</th>" for e in ests) +
                  "<th rowspan='2'>paper ATE</th><th rowspan='2'>paper RPE</th></tr><tr>" +
                  "<th>ATE vs baseline</th><th>status</th><th>coverage</th><th>first pose</th>" * len(ests) +
                  "</tr>")
     for fam, lab, rr, prow in label_groups(runs, ["baseline"] + fams, paper_by_family):
+        start_td = f"<td>{html.escape(starts_text(rr))}</td>" if with_start else ""
         pa = pr = "–"
         if prow is not None:
             pa = fmt_m(prow.get("ate_m"))
@@ -1149,7 +1178,7 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
             at = median_over_seeds(rr, "ate_m")[0]
             spread = f" ({fmt_m(a[1])}–{fmt_m(a[2])})" if len(rr) > 1 else ""
             div = sum(1 for r in rr if r.row.get("diverged"))
-            h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{len(rr)}</td>"
+            h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td>{start_td}<td>{len(rr)}</td>"
                      f"<td>{fmt_m(a[0])}{spread}</td><td>{fmt_m(rp)}</td><td>{fmt_m(at)}</td>"
                      f"<td>{pa}</td><td>{pr}</td><td>{div}/{len(rr)}</td></tr>")
             continue
@@ -1165,7 +1194,7 @@ def write_html(out, res, runs, ests, fams, figures, findings, paper_by_family, s
                          f"{html.escape(st)}</td>"
                          f"<td>{fmt_frac(median_over_seeds(er, 'pose_coverage')[0])}</td>"
                          f"<td>{fmt_s(median_over_seeds(er, 'first_pose_s')[0])}</td>")
-        h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td><td>{n_seeds}</td>"
+        h.append(f"<tr><td>{html.escape(fam)}</td><td>{html.escape(lab)}</td>{start_td}<td>{n_seeds}</td>"
                  f"{''.join(cells)}<td>{pa}</td><td>{pr}</td></tr>")
     h.append("</table></div>" if multi else "</table>")
     bad = [r for r in runs if r.status != "ok"]

@@ -109,7 +109,8 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
       std::string("id,family,label,seed,params,ate_m,ate_rmse_m,ate_rot_deg,rpe_m,rpe_rot_deg,"
                   "ate_vs_baseline_m,rpe_vs_baseline_m,growth_mean_m_s,growth_peak_m_s,"
                   "final_error_m,recovery_s,diverged,coverage,estimator,") +
-      (with_resilience ? "resilience," : "") + "status,pose_coverage,first_pose_s\n";
+      (with_resilience ? "resilience," : "") + (spec.family_init ? "init," : "") +
+      "status,pose_coverage,first_pose_s\n";
   for (const auto& r : spec.runs) {
     const std::string name = run_dir_name(r);
     const EstimatorSpec& est = spec.estimators[r.estimator];
@@ -174,6 +175,10 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     const PoseCoverage pc = pose_coverage(poses, cam_t);
     row["estimator"] = est.name;
     if (with_resilience) row["resilience"] = r.resilience;
+    // The start a run used: only when some family sets its own (the tables keep their columns
+    // otherwise); an external estimator starts itself.
+    const std::string init = !est.internal ? "own" : r.init.empty() ? spec.init : r.init;
+    if (spec.family_init) row["init"] = init;
     row["status"] = status;
     const double pose_cov = put("pose_coverage", cam_t.empty() ? std::nan("") : pc.coverage);
     const double first = put("first_pose_s", cam_t.empty() ? std::nan("") : pc.time_to_first_pose_s);
@@ -184,7 +189,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     for (double x : v) csv += "," + csv_num(x);
     csv += std::string(",") + (diverged ? "true" : "false") + "," + csv_num(cov) + "," +
            csv_field(est.name) + "," + (with_resilience ? r.resilience + "," : "") +
-           csv_field(status) + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
+           (spec.family_init ? init + "," : "") + csv_field(status) + "," + csv_num(pose_cov) + "," + csv_num(first) + "\n";
   }
   // results.csv holds only what the runs determine, so a rerun reproduces it byte for byte;
   // run times (which vary) go to results.json only.

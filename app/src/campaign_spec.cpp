@@ -41,7 +41,7 @@ void check_run_dir_names(const CampaignSpec& spec, const std::vector<std::string
   for (std::size_t i = 0; i < spec.runs.size(); ++i) {
     const CampaignRun& run = spec.runs[i];
     const std::string name = run_dir_name(run);
-    const std::string& from = origin[i % origin.size()];
+    const std::string& from = origin[i];
     if (name.size() > kMaxRunDirName)
       throw InputError(src + ": run '" + run.id + "' (" + from + "): its folder name has " +
                        std::to_string(name.size()) + " characters, at most " +
@@ -52,12 +52,108 @@ void check_run_dir_names(const CampaignSpec& spec, const std::vector<std::string
     const auto [it, fresh] = seen.emplace(name, i);
     if (!fresh) {
       const CampaignRun& other = spec.runs[it->second];
-      throw InputError(src + ": runs '" + other.id + "' (" + origin[it->second % origin.size()] +
+      throw InputError(src + ": runs '" + other.id + "' (" + origin[it->second] +
                        ") and '" + run.id + "' (" + from + ") would share the run folder '" + name +
                        "' (characters other than letters, digits, '-', '_' and '.' "
                        "become '_'); rename one of them");
     }
   }
+}
+
+// One entry of `families`: its runs (one per seed when stochastic) appended to spec.runs, with
+// where each comes from in `origin`; a family init other than the campaign's into extra_inits.
+void parse_family(const Json& fam, const std::string& src, const std::string& fpath,
+                  CampaignSpec& spec, std::vector<std::string>& origin,
+                  std::set<std::string>& ids, std::set<std::string>& extra_inits) {
+  JsonReader fr(fam, src, fpath);
+  std::string family, paper_family, note, init;
+  bool stochastic = false;
+  fr.get("family", family);
+  if (family.empty() || family == "baseline") fr.fail("family", "needs a name other than 'baseline'");
+  fr.get("paper_family", paper_family);
+  fr.get("note", note);
+  fr.get("stochastic", stochastic);
+  if (fr.raw("init") != nullptr) {
+    fr.get_enum("init", init, {"static", "truth", "auto", "dynamic"});
+    spec.family_init = true;
+    if (init == spec.init) init.clear();
+    else extra_inits.insert(init);
+  }
+  const Json* runs = fr.raw("runs");
+  if (!runs || !runs->is_array() || runs->empty()) fr.fail("runs", "expected a non-empty array");
+  for (std::size_t ri = 0; ri < runs->size(); ++ri) {
+    JsonReader rr((*runs)[ri], src, fpath + ".runs[" + std::to_string(ri) + "]");
+    std::string label;
+    rr.get("label", label);
+    if (label.empty()) rr.fail("label", "every run needs a label");
+    Json params = Json::object();
+    if (const Json* p = rr.raw("params")) params = *p;
+    const Json* faults = rr.raw("faults");
+    if (!faults || !faults->is_array()) rr.fail("faults", "expected an array of faults (a fault plan's faults)");
+    rr.finish();
+    const std::vector<std::uint64_t> seeds =
+        stochastic ? spec.seeds : std::vector<std::uint64_t>{spec.seeds.front()};
+    for (std::uint64_t seed : seeds) {
+      CampaignRun run;
+      run.family = family;
+      run.label = label;
+      run.params = params;
+      run.seed = stochastic ? seed : 0;
+      run.init = init;
+      run.id = family + "/" + label + (stochastic ? "-s" + std::to_string(seed) : "");
+      if (!ids.insert(run.id).second) rr.fail("label", "duplicate run '" + run.id + "'");
+      run.plan = Json{{"seed", seed}, {"faults", *faults}};
+      if (!paper_family.empty()) run.params["paper_family"] = paper_family;
+      spec.runs.push_back(std::move(run));
+      origin.push_back("key '" + fpath + ".runs[" + std::to_string(ri) + "].label'");
+    }
+  }
+  fr.finish();
+}
+
+// A family started otherwise than the campaign is scored against a baseline started as it is:
+// one more baseline per such init, after the campaign's.
+void add_init_baselines(CampaignSpec& spec, std::vector<std::string>& origin,
+                        const std::set<std::string>& extra_inits) {
+  std::size_t at = 1;
+  for (const std::string& m : extra_inits) {
+    CampaignRun b = spec.runs.front();
+    b.id = "baseline-init-" + m;
+    b.label = "fault-free, init " + m;
+    b.init = m;
+    spec.runs.insert(spec.runs.begin() + static_cast<std::ptrdiff_t>(at), std::move(b));
+    origin.insert(origin.begin() + static_cast<std::ptrdiff_t>(at++),
+                  "the baseline with init " + m);
+  }
+}
+
+// With the keys `estimators` or `resilience`, every run once per estimator and value, its id
+// prefixed (id_prefix).
+void expand_passes(CampaignSpec& spec, std::vector<std::string>& origin) {
+  if (!spec.estimators_given && spec.resilience.empty()) return;
+  const std::vector<std::string> passes =
+      spec.resilience.empty() ? std::vector<std::string>{""} : spec.resilience;
+  std::vector<CampaignRun> all;
+  std::vector<std::string> all_origin;
+  for (std::size_t ei = 0; ei < spec.estimators.size(); ++ei) {
+    for (const std::string& res : passes) {
+      for (std::size_t i = 0; i < spec.runs.size(); ++i) {
+        CampaignRun run = spec.runs[i];
+        // An external estimator starts itself: a family's init does not apply to it.
+        if (!spec.estimators[ei].internal) {
+          if (!run.init.empty() && run.family == "baseline") continue;
+          run.init.clear();
+        }
+        run.estimator = ei;
+        run.resilience = res;
+        run.id = id_prefix(spec, ei, res) + run.id;
+        all.push_back(std::move(run));
+        all_origin.push_back(origin[i]);
+      }
+    }
+  }
+  spec.runs = std::move(all);
+  origin = std::move(all_origin);
 }
 
 }  // namespace
@@ -187,69 +283,19 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
   if (const Json* p = r.raw("paper")) spec.paper = *p;
 
   spec.runs.push_back({"baseline", "baseline", "fault-free", Json::object(),
-                       Json{{"seed", 0}, {"faults", Json::array()}}, 0, 0, ""});
+                       Json{{"seed", 0}, {"faults", Json::array()}}, 0, 0, "", ""});
   // Where each run of one pass comes from in the file, for the folder-name check below.
   std::vector<std::string> origin{"the baseline"};
   std::set<std::string> ids{"baseline"};
+  std::set<std::string> extra_inits;
   const Json* fams = r.raw("families");
   if (!fams || !fams->is_array()) r.fail("families", "expected an array of fault families");
-  for (std::size_t fi = 0; fi < fams->size(); ++fi) {
-    const std::string fpath = "families[" + std::to_string(fi) + "]";
-    JsonReader fr((*fams)[fi], src, fpath);
-    std::string family, paper_family, note;
-    bool stochastic = false;
-    fr.get("family", family);
-    if (family.empty() || family == "baseline") fr.fail("family", "needs a name other than 'baseline'");
-    fr.get("paper_family", paper_family);
-    fr.get("note", note);
-    fr.get("stochastic", stochastic);
-    const Json* runs = fr.raw("runs");
-    if (!runs || !runs->is_array() || runs->empty()) fr.fail("runs", "expected a non-empty array");
-    for (std::size_t ri = 0; ri < runs->size(); ++ri) {
-      JsonReader rr((*runs)[ri], src, fpath + ".runs[" + std::to_string(ri) + "]");
-      std::string label;
-      rr.get("label", label);
-      if (label.empty()) rr.fail("label", "every run needs a label");
-      Json params = Json::object();
-      if (const Json* p = rr.raw("params")) params = *p;
-      const Json* faults = rr.raw("faults");
-      if (!faults || !faults->is_array()) rr.fail("faults", "expected an array of faults (a fault plan's faults)");
-      rr.finish();
-      const std::vector<std::uint64_t> seeds =
-          stochastic ? spec.seeds : std::vector<std::uint64_t>{spec.seeds.front()};
-      for (std::uint64_t seed : seeds) {
-        CampaignRun run;
-        run.family = family;
-        run.label = label;
-        run.params = params;
-        run.seed = stochastic ? seed : 0;
-        run.id = family + "/" + label + (stochastic ? "-s" + std::to_string(seed) : "");
-        if (!ids.insert(run.id).second) rr.fail("label", "duplicate run '" + run.id + "'");
-        run.plan = Json{{"seed", seed}, {"faults", *faults}};
-        if (!paper_family.empty()) run.params["paper_family"] = paper_family;
-        spec.runs.push_back(std::move(run));
-        origin.push_back("key '" + fpath + ".runs[" + std::to_string(ri) + "].label'");
-      }
-    }
-    fr.finish();
-  }
+  for (std::size_t fi = 0; fi < fams->size(); ++fi)
+    parse_family((*fams)[fi], src, "families[" + std::to_string(fi) + "]", spec, origin, ids,
+                 extra_inits);
   r.finish();
-  if (spec.estimators_given || !spec.resilience.empty()) {
-    const std::vector<std::string> passes =
-        spec.resilience.empty() ? std::vector<std::string>{""} : spec.resilience;
-    std::vector<CampaignRun> all;
-    for (std::size_t ei = 0; ei < spec.estimators.size(); ++ei) {
-      for (const std::string& res : passes) {
-        for (CampaignRun run : spec.runs) {
-          run.estimator = ei;
-          run.resilience = res;
-          run.id = id_prefix(spec, ei, res) + run.id;
-          all.push_back(std::move(run));
-        }
-      }
-    }
-    spec.runs = std::move(all);
-  }
+  add_init_baselines(spec, origin, extra_inits);
+  expand_passes(spec, origin);
   check_run_dir_names(spec, origin, src);
   return spec;
 }
@@ -259,7 +305,8 @@ CampaignSpec load_campaign(const fs::path& file) {
 }
 
 std::string baseline_id(const CampaignSpec& spec, const CampaignRun& run) {
-  return id_prefix(spec, run.estimator, run.resilience) + "baseline";
+  return id_prefix(spec, run.estimator, run.resilience) +
+         (run.init.empty() ? "baseline" : "baseline-init-" + run.init);
 }
 
 }  // namespace vifault::app

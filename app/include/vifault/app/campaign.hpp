@@ -28,6 +28,10 @@ struct CampaignRun {
   std::size_t estimator = 0;  ///< index into CampaignSpec::estimators
   /// "off" / "on", passed to the run as --resilience; empty: the run's default (no key).
   std::string resilience;
+  /// The family's own initialization (its key `init`, internal estimator only); empty: the
+  /// campaign's. Such runs are scored against a baseline started the same way
+  /// ("baseline-init-<mode>").
+  std::string init;
 };
 
 struct CampaignSpec {
@@ -51,8 +55,11 @@ struct CampaignSpec {
   /// without the key: one pass with the run's default, ids and outputs as before. The internal
   /// estimator only: the key with an external estimator is refused.
   std::vector<std::string> resilience;
-  /// Per estimator and resilience value: baseline first, then every family run in file order.
+  /// Per estimator and resilience value: baseline first (then one baseline per family
+  /// initialization other than `init`), then every family run in file order.
   std::vector<CampaignRun> runs;
+  /// Some family sets its own `init`: the result tables get the column `init`.
+  bool family_init = false;
 };
 
 /// Parses and validates a campaign (strict: unknown keys are errors naming `source` and the
