@@ -124,7 +124,12 @@ TEST_CASE("dynamic alignment: velocity, gravity and pose of a moving start from 
   }
 }
 
-TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within twice the "
+// The bounds below are the measured figures plus one frame (0.05 s) or about 10 %: every start
+// of the first case initializes at 0.8 s with an ATE 1.27-1.53x the truth start's; the wrong
+// velocity is flagged lost at 0.45 s and re-initialized 0.8 s later; the blackout is flagged
+// 0.3 s into it and recovered at the first frame after it; the vibrating rest starts at 0.8 s,
+// 1.30x the truth start's ATE.
+TEST_CASE("slow: init auto: a start in motion initializes within 0.85 s, ATE within 1.7x the "
           "truth start's; static never starts") {
   // Walking (start mid-walk) and head-turn starts, over seeds.
   int n = 0;
@@ -151,7 +156,7 @@ TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within
                       << app::initialization_summary(aut.results, app::InitMode::kAuto)["started"]
                       << ", speed then "
                       << speed_at(m.seq, m.frames[static_cast<std::size_t>(first)].t_ns));
-      CHECK(t_init <= 1.0);
+      CHECK(t_init <= 0.85 + 1e-9);
       const Json sum = app::initialization_summary(aut.results, app::InitMode::kAuto);
       // The alignment, or rest seen by the cameras where the walk came to a stop in the window
       // (then the true speed at that frame is zero).
@@ -163,7 +168,7 @@ TEST_CASE("slow: init auto: a start in motion initializes within 1 s, ATE within
       CHECK(sum["losses"] == 0);
       CHECK((aut.results[static_cast<std::size_t>(first)].health.flags &
              (vio::kFlagDynamicInit | vio::kFlagStillInit)) != 0);
-      CHECK(a_auto <= std::max(2.0 * a_truth, 0.005));
+      CHECK(a_auto <= 1.7 * a_truth);
       CHECK(a_auto < 0.05);
       if (speed_at_start(m.seq) > 0.2) {
         ++n;
@@ -251,7 +256,7 @@ LossRun run_with_loss(const Moving& m, const Vec3& dv, bool recover, double blac
 }  // namespace
 
 TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s and the filter "
-          "re-initializes within 2 s; without recovery it stays wrong") {
+          "re-initializes within 0.85 s; without recovery it stays wrong") {
   const Moving m(10.0, 12.0, 31);
   REQUIRE(speed_at_start(m.seq) > 0.2);
   const double dt = 0.05;  // frame period
@@ -261,7 +266,7 @@ TEST_CASE("lost and recovered: a wrong start velocity is detected within 0.5 s a
   MESSAGE("lost at " << r.lost * dt << " s, re-initialized " << (r.reinit - r.lost) * dt
                      << " s later; ATE " << test::ate_se3(r.results, m.seq) << " m");
   CHECK(r.lost * dt <= 0.5 + 1e-9);
-  CHECK((r.reinit - r.lost) * dt <= 2.0 + 1e-9);
+  CHECK((r.reinit - r.lost) * dt <= 0.85 + 1e-9);
   CHECK(r.results[static_cast<std::size_t>(r.lost + 1)].health.mode == vio::Mode::kReinitializing);
   // metrics.json's summary counts it: one loss, one re-initialization, the frames in between.
   const Json sum = app::initialization_summary(r.results, app::InitMode::kTruth);
@@ -300,8 +305,8 @@ TEST_CASE("slow: no false loss: fault-free runs from truth and from a moving sta
   }
 }
 
-TEST_CASE("a 3 s camera blackout while walking: lost within 0.5 s (dead reckoning on the IMU), "
-          "recovered within 2 s of the images' return") {
+TEST_CASE("a 3 s camera blackout while walking: lost within 0.35 s (dead reckoning on the IMU), "
+          "recovered within one frame of the images' return") {
   const Moving m(8.5, 15.0, 23);
   const double dt = 0.05, from = 4.0, to = 7.0;
   const LossRun r = run_with_loss(m, Vec3::Zero(), true, from, to);
@@ -313,9 +318,9 @@ TEST_CASE("a 3 s camera blackout while walking: lost within 0.5 s (dead reckonin
                   << back * dt - to
                   << " s after it; ATE " << test::ate_se3(r.results, m.seq) << " m");
   CHECK(r.lost * dt >= from);
-  CHECK(r.lost * dt - from <= 0.5 + 1e-9);
+  CHECK(r.lost * dt - from <= 0.35 + 1e-9);
   CHECK(back * dt >= to);
-  CHECK(back * dt - to <= 2.0 + 1e-9);
+  CHECK(back * dt - to <= 0.05 + 1e-9);
   // Meanwhile: mode lost, a pose every frame (dead reckoning); after it, visual-inertial again.
   for (int i = r.lost; i < back; ++i) {
     CAPTURE(i);
@@ -333,7 +338,7 @@ TEST_CASE("a 3 s camera blackout while walking: lost within 0.5 s (dead reckonin
 }
 
 TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest; auto starts "
-          "within 1 s, never while moving") {
+          "within 0.85 s, never while moving") {
   // 0.15 m/s^2 and 0.015 rad/s per axis: 5.3x and 6.2x the rig's white noise per sample.
   const double va = 0.15, vg = 0.015, dt = 0.05;
   const Moving rest(0.0, 12.0, 51, va, vg);  // 2 s of rest, then the walk
@@ -351,8 +356,8 @@ TEST_CASE("vibration at rest: the IMU fails the rest test, the cameras see rest;
   MESSAGE("vibration at rest: auto started at " << i0 * dt << " s (rest seen by the cameras), ATE "
                                                 << ate_a << " m against " << ate_t
                                                 << " m from truth");
-  CHECK(i0 * dt <= 1.0 + 1e-9);
-  CHECK(ate_a <= 2.0 * ate_t);
+  CHECK(i0 * dt <= 0.85 + 1e-9);
+  CHECK(ate_a <= 1.5 * ate_t);
   for (const auto& r : a.results) CHECK((r.health.flags & vio::kFlagLost) == 0);
   // Moving from the first frame with the same vibration: the tracks move, so no start at
   // rest; the alignment starts it.
