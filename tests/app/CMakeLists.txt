@@ -2,6 +2,8 @@ file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 # Cases that may skip (a tool missing, not root) or that start daemons get entries of their own.
 vifault_test(app SOURCES ${_src} DEPS vifault::app vifault_test_main TIMEOUT 900
              SEPARATE "report=slow: the report page renders*"
+                      "main_job=slow: make demo's paper campaign*"
+                      "demo_video=slow: vifault demo on the demo_video*"
                       "scaleout_parallel=slow: scale-out: GNU parallel*"
                       "scaleout_slurm=slow: scale-out: a Slurm job array*")
 target_include_directories(test_app PRIVATE ${PROJECT_SOURCE_DIR}/tests)
