@@ -4,6 +4,7 @@ vifault_test(app SOURCES ${_src} DEPS vifault::app vifault_test_main TIMEOUT 900
              SEPARATE "report=slow: the report page renders*"
                       "main_job=slow: make demo's paper campaign*"
                       "demo_video=slow: vifault demo on the demo_video*"
+                      "detection_rendered=slow: detection and mitigation per fault type*"
                       "scaleout_parallel=slow: scale-out: GNU parallel*"
                       "scaleout_slurm=slow: scale-out: a Slurm job array*")
 target_include_directories(test_app PRIVATE ${PROJECT_SOURCE_DIR}/tests)
