@@ -30,7 +30,9 @@ double ms_since(Clock::time_point t0) {
 }
 
 /// R_Bk_Br from the gyro samples over [t0, t1] (piecewise constant rate minus the bias
-/// estimate). Empty when the samples do not cover the interval or leave a gap > 50 ms.
+/// estimate). Empty when the samples do not cover the interval or leave a gap > 50 ms: a
+/// sample is held at most 50 ms, also where the gap around it reaches beyond the interval (a
+/// rate held through an IMU dropout is no prior: it misleads the tracker in a head turn).
 std::optional<Mat3> gyro_rotation(const std::vector<ImuSample>& imu, TimeNs t0, TimeNs t1,
                                   const Vec3& bg) {
   constexpr TimeNs kMaxGap = 50'000'000;
@@ -40,15 +42,23 @@ std::optional<Mat3> gyro_rotation(const std::vector<ImuSample>& imu, TimeNs t0, 
   --it;  // the last sample at or before t0
   Mat3 R_Br_B = Mat3::Identity();
   TimeNs covered = t0;
+  // A stuck gyro repeats its last reading bit for bit (real readings carry noise): over a
+  // whole interval of such samples the rate is unknown, as in a gap.
+  int samples = 0;
+  bool stuck = true;
+  const Vec3 first = it->omega_B;
   for (; it != imu.end() && it->t_ns < t1; ++it) {
+    ++samples;
+    stuck = stuck && it->omega_B == first;
     const TimeNs a = std::max(it->t_ns, t0);
-    const TimeNs b = std::next(it) == imu.end() ? t1 : std::min(std::next(it)->t_ns, t1);
-    if (b - a > kMaxGap || a - covered > kMaxGap) return std::nullopt;
+    const TimeNs next_t = std::next(it) == imu.end() ? t1 : std::next(it)->t_ns;
+    const TimeNs b = std::min(next_t, t1);
+    if (next_t - it->t_ns > kMaxGap || a - covered > kMaxGap) return std::nullopt;
     if (!it->omega_B.allFinite()) return std::nullopt;
     R_Br_B = R_Br_B * so3_exp((it->omega_B - bg) * (static_cast<double>(b - a) * 1e-9));
     covered = b;
   }
-  if (t1 - covered > kMaxGap) return std::nullopt;
+  if (t1 - covered > kMaxGap || (stuck && samples > 2)) return std::nullopt;
   return Mat3(R_Br_B.transpose());
 }
 

@@ -66,14 +66,15 @@ TEST_CASE("slow: detection and mitigation per fault type on a rendered 20 s sequ
   const std::map<std::string, int> max_false_alarms = {
       {"camera_desync", 8}, {"camera_drop", 1}, {"camera_time_offset", 9}, {"imu_freeze", 1},
       {"imu_time_offset", 4}};
-  // Mean ATE against the truth with mitigation on, measured x 1.25. Not contained, and left
-  // without a bound: an IMU gap in mid-walk (imu_dropout 1 s: 42 m; imu_freeze 0.5 s: 23 m).
+  // Mean ATE against the truth with mitigation on, measured x 1.25. The IMU gap and freeze in
+  // the head turn at 10 s gave 42 m and 23 m while the tracker took the gyro rate held through
+  // them as its rotation prior.
   const std::map<std::string, double> max_ate_m = {
       {"camera_blur", 0.0049}, {"camera_desync", 0.139}, {"camera_drop", 0.005},
       {"camera_exposure", 0.0042}, {"camera_freeze", 0.0037}, {"camera_jitter", 0.0058},
       {"camera_noise", 0.0048}, {"camera_occlusion", 0.0033}, {"camera_random_drop", 0.0052},
       {"camera_time_offset", 0.0635}, {"imu_bias_drift", 0.0379}, {"imu_bias_step", 0.026},
-      {"imu_jitter", 0.0052}, {"imu_noise", 0.004}, {"imu_saturation", 0.006},
+      {"imu_dropout", 0.0049}, {"imu_freeze", 0.0048}, {"imu_jitter", 0.0052}, {"imu_noise", 0.004}, {"imu_saturation", 0.006},
       {"imu_scale", 0.0682}, {"imu_spike", 0.004}, {"imu_time_offset", 0.0327}};
   const app::CampaignSpec spec = app::load_campaign(d.path / "c.json");
   int faulted = 0;

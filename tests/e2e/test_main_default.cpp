@@ -27,7 +27,7 @@ double ate_rmse(const fs::path& metrics) {
 }  // namespace
 
 TEST_CASE("slow: the rendered 60 s default through vifault run: ATE RMSE below 15 mm; with a "
-          "5 s camera blackout above it") {
+          "5 s camera blackout above it, with a 1.5 s IMU dropout and mitigation below") {
   test::TempDir d("main_default");
   const fs::path seq = d.path / "seq", run = d.path / "run", drop = d.path / "drop";
   REQUIRE(test::shell_status(kExe + " simulate --out " + seq.string() + " > " +
@@ -52,4 +52,18 @@ TEST_CASE("slow: the rendered 60 s default through vifault run: ATE RMSE below 1
   const double ate_drop = ate_rmse(drop / "metrics.json");
   MESSAGE("with a 5 s blackout: ATE se3 RMSE " << ate_drop * 1e3 << " mm");
   CHECK(ate_drop > kAteRmseBound_m);
+  // A 1.5 s IMU dropout from 40 s, in a head turn, with mitigation: within the same bound
+  // (measured 12.7 mm; 853 mm while the tracker took the gyro rate held through the gap as its
+  // rotation prior, and the filter judged itself lost after it).
+  write_text_file(d.path / "gap.json",
+                  R"({"faults": [{"id": "g", "type": "imu_dropout", "start": {"time_s": 40},)"
+                  R"( "duration": {"samples": 300}}]})");
+  const fs::path gap = d.path / "gap";
+  REQUIRE(test::shell_status(kExe + " run --in " + seq.string() + " --faults " +
+                             (d.path / "gap.json").string() + " --resilience on --eval --out " +
+                             gap.string() + " > " + (d.path / "gap.log").string() + " 2>&1") == 0);
+  const double ate_gap = ate_rmse(gap / "metrics.json");
+  MESSAGE("with a 1.5 s IMU dropout from 40 s: ATE se3 RMSE " << ate_gap * 1e3 << " mm");
+  CHECK(ate_gap < kAteRmseBound_m);
+  CHECK(load_json_file(gap / "metrics.json")["initialization"]["losses"] == 0);
 }
