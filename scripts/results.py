@@ -132,6 +132,24 @@ def bench_section(b):
     return lines
 
 
+def start_note(pairs):
+    """'Started from the truth: F (...)' for the families whose runs started otherwise than
+    most (campaign key families[].init); '' when every run started the same way."""
+    starts = [i for _, i in pairs if i]
+    if not starts:
+        return ""
+    main = max(set(starts), key=starts.count)
+    other = {}
+    for fam, i in pairs:
+        if i and i != main and fam != "baseline":
+            other.setdefault(i, []).append(fam)
+    if not other:
+        return ""
+    parts = [f"{', '.join(dict.fromkeys(f))} started `{i}`" for i, f in sorted(other.items())]
+    return (" " + "; ".join(parts) + f", against a baseline started the same way (the rest `{main}`; "
+            "the campaign's `choices` say why).")
+
+
 def paper_section(name, camp_dir, cmd, dur):
     summary = os.path.join(camp_dir, "report", "summary.json")
     if not os.path.exists(summary):
@@ -141,7 +159,8 @@ def paper_section(name, camp_dir, cmd, dur):
         f"## The paper's Table 1, {name}",
         f"`{cmd}` then `vifault report OUT`" + (f" ({minutes(dur)} for the campaign)" if dur else "") +
         ". ATE of each faulted run against the fault-free baseline (median over seeds where "
-        "stochastic), beside the paper's (OpenVINS on EuRoC V1_01):",
+        "stochastic), beside the paper's (OpenVINS on EuRoC V1_01)." +
+        start_note([(r["family"], r.get("init")) for r in s["families"]]),
         "",
         "| family | run | vifault | paper |",
         "|---|---|---|---|",
@@ -174,8 +193,8 @@ def mitigation_section(camp_dir, cmd, dur):
     lines = [
         "## Fault monitors and mitigation, Table 1 on simulated tracks",
         f"`{cmd}` ({minutes(dur) if dur else 'time not recorded'}). ATE against the fault-free "
-        "baseline of the same setting (median over seeds; `-` = no pose: the static start found "
-        "no rest):",
+        "baseline of the same setting (median over seeds; `-` = no pose)." +
+        start_note([(r["family"], r.get("init")) for r in rows]),
         "",
         "| family | run | mitigation off | on |",
         "|---|---|---|---|",
