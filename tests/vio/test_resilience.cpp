@@ -732,8 +732,9 @@ TEST_CASE("slow: mitigation on the default 60 s sequence (simulated tracks, seed
     double bound_on_m;   // mitigation on: within this of the fault-free run
     double off_beyond_m;  // the control: without mitigation (0: not a control)
   };
-  // Bounds: docs/results.md's medians over seeds 1-3 for these rows, mitigation on, are 0.37,
-  // 0.13, 0.34, 1.11 and 0.34 cm; seed 1 here gave 0.39, 0.13, 0.34, 1.17 and 0.36 cm. Each bound
+  // Bounds: with this static start seed 1 gave 0.39, 0.13, 0.34, 1.17 and 0.36 cm (the medians
+  // over seeds 1-3 were 0.37, 0.13, 0.34, 1.11 and 0.34 cm; docs/results.md now starts the
+  // drift rows from the truth, where the drift is contained worse: 9.1 cm). Each bound
   // is about 1.5 times its row's figure. Without mitigation the scale and drift rows are off by
   // 1.3 km and 3.6 km (the controls); the noise x5 row by 0.38 cm, past its bound too.
   const std::vector<Row> rows = {
