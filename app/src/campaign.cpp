@@ -94,7 +94,7 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
                                        "--eval", "--force"};
       if (est.internal) {
         for (const std::string& a : {std::string("--frontend"), spec.frontend,
-                                     std::string("--init"), r.init.empty() ? spec.init : r.init})
+                                     std::string("--init"), run_init(spec, r)})
           args.push_back(a);
         if (!frames.empty()) {
           args.push_back("--frame-store");

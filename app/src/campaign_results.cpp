@@ -177,7 +177,7 @@ void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::pa
     if (with_resilience) row["resilience"] = r.resilience;
     // The start a run used: only when some family sets its own (the tables keep their columns
     // otherwise); an external estimator starts itself.
-    const std::string init = !est.internal ? "own" : r.init.empty() ? spec.init : r.init;
+    const std::string init = est.internal ? run_init(spec, r) : "own";
     if (spec.family_init) row["init"] = init;
     row["status"] = status;
     const double pose_cov = put("pose_coverage", cam_t.empty() ? std::nan("") : pc.coverage);

@@ -300,6 +300,10 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
   return spec;
 }
 
+std::string run_init(const CampaignSpec& spec, const CampaignRun& run) {
+  return run.init.empty() ? spec.init : run.init;
+}
+
 CampaignSpec load_campaign(const fs::path& file) {
   return parse_campaign(load_json_file(file), file.string(), file.parent_path());
 }

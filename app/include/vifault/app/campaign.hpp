@@ -122,6 +122,9 @@ std::pair<int, int> parse_shard(const std::string& s);
 /// resilience value ("baseline", "<estimator>/baseline" when the campaign names its estimators,
 /// "[<estimator>/]resilience-<value>/baseline" with the key `resilience`).
 std::string baseline_id(const CampaignSpec& spec, const CampaignRun& run);
+/// The start a run of the internal estimator uses (`vifault run --init`): its family's, else the
+/// campaign's.
+std::string run_init(const CampaignSpec& spec, const CampaignRun& run);
 
 /// Folder name of a run inside DIR/runs/.
 std::string run_dir_name(const CampaignRun& r);
