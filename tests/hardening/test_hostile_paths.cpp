@@ -41,6 +41,18 @@ std::vector<int> processes_with(const std::string& marker) {
   return pids;
 }
 
+/// Waits up to `s` seconds for at least `n` live processes with `marker` (a background child
+/// of a shell starts a moment after the shell's next command may have run).
+std::vector<int> wait_for_processes(const std::string& marker, std::size_t n, double s = 10.0) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<int> p = processes_with(marker);
+  while (p.size() < n && std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(s)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    p = processes_with(marker);
+  }
+  return p;
+}
+
 /// Waits up to `s` seconds for no process with `marker` (a SIGKILLed one takes a moment).
 std::vector<int> survivors(const std::string& marker, double s = 3.0) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -248,7 +260,7 @@ TEST_CASE("hostile: killing vifault (SIGKILL) takes its estimator and all it sta
   while (!fs::exists(started) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   REQUIRE(fs::exists(started));
-  REQUIRE(processes_with(marker_of("victim")).size() >= 2);  // the estimator and its child
+  REQUIRE(wait_for_processes(marker_of("victim"), 2).size() >= 2);  // the estimator and its child
   ::kill(pid, SIGKILL);
   int st = 0;
   ::waitpid(pid, &st, 0);
@@ -318,8 +330,8 @@ TEST_CASE("hostile: killing a campaign (SIGKILL) ends its runs and their estimat
   const std::string started = (d.path / "started").string();
   const fs::path est = estimator_file(
       d.path, "slow",
-      "touch '" + started + "'; setsid sh -c 'while :; do sleep 0.05; done' </dev/null "
-      ">/dev/null 2>&1 & while :; do sleep 0.05; done", 120);
+      "setsid sh -c 'while :; do sleep 0.05; done' </dev/null >/dev/null 2>&1 & "
+      "touch '" + started + "'; while :; do sleep 0.05; done", 120);
   const Json camp = {
       {"name", "tie"},
       {"sequence", {{"path", shared_sequence().string()}}},
@@ -346,7 +358,7 @@ TEST_CASE("hostile: killing a campaign (SIGKILL) ends its runs and their estimat
   while (!fs::exists(started) && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   REQUIRE(fs::exists(started));
-  REQUIRE(processes_with(marker_of("slow")).size() >= 2);
+  REQUIRE(wait_for_processes(marker_of("slow"), 2).size() >= 2);
   ::kill(pid, SIGKILL);
   int st = 0;
   ::waitpid(pid, &st, 0);
