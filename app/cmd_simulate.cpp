@@ -1,4 +1,4 @@
-// vifault simulate [--config FILE] [--trajectory xr_walk|FILE] [--duration S] [--seed N]
+// vifault simulate [--config FILE] [--rig DIR] [--trajectory xr_walk|FILE] [--duration S] [--seed N]
 //                  [--no-images] [--depth] [--force] --out DIR
 #include <cmath>
 #include <cstdio>
@@ -25,13 +25,16 @@ void add_simulate_command(CLI::App& app, Action& action) {
       "Simulate a EuRoC ASL sequence (IMU, camera timestamps, exact ground truth) for a headset "
       "moving through the room");
   struct Args {
-    std::string config, trajectory, out;
+    std::string config, rig, trajectory, out;
     double duration_s = 0.0;
     unsigned long long seed = 0;
     bool seed_set = false, duration_set = false, no_images = false, depth = false, force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--config", a->config, "Simulate config (JSON); default: built in (60 s, EuRoC rig)");
+  cmd->add_option("--rig", a->rig,
+                  "Kalibr rig folder (camchain-imucam.yaml, imu.yaml), e.g. rigs/xr_headset; "
+                  "overrides the config's 'rig'");
   cmd->add_option("--trajectory", a->trajectory,
                   "xr_walk, circle, static, or a TUM / EuRoC ground-truth file to replay");
   auto* duration_opt =
@@ -73,6 +76,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
           j["trajectory"]["file"] = fs::absolute(a->trajectory).string();
         }
       }
+      if (!a->rig.empty()) j["rig"] = fs::absolute(a->rig).string();
       if (a->duration_set) j["duration_s"] = a->duration_s;  // range checked by real_in
       if (a->seed_set) j["seed"] = a->seed;
       if (a->depth) {

@@ -70,7 +70,13 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
   // kSequenceCacheVersion changes whenever the defaults that shape a simulated sequence change
   // (trajectory, IMU, renderer), so that an older cached sequence is not reused for a new one.
   constexpr const char* kSequenceCacheVersion = "3";  // 2: MSAA 4 by default; 3: stored PNGs
-  const std::string text = cfg.dump() + (images ? "" : "|no-images") + "|cache " + kSequenceCacheVersion;
+  std::string text = cfg.dump() + (images ? "" : "|no-images") + "|cache " + kSequenceCacheVersion;
+  // A rig is part of the key by its files' contents, not only by its folder's name.
+  if (cfg.contains("rig") && cfg["rig"].is_string() && !cfg["rig"].get<std::string>().empty()) {
+    const fs::path rig = cfg["rig"].get<std::string>();
+    for (const char* f : {"camchain-imucam.yaml", "imu.yaml"})
+      if (fs::is_regular_file(rig / f)) text += std::string("|") + f + "\n" + read_text_file(rig / f);
+  }
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx",
                 static_cast<unsigned long long>(fnv1a64(text + "|" + kVersion)));

@@ -194,6 +194,13 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
     spec.sequence = *s;
     if (s->contains("path") && !fs::path(path).is_absolute())
       spec.sequence["path"] = (base_dir / path).lexically_normal().string();
+    // A rig folder in a simulate config is relative to the campaign file.
+    if (s->contains("simulate") && (*s)["simulate"].is_object() &&
+        (*s)["simulate"].contains("rig") && (*s)["simulate"]["rig"].is_string()) {
+      const fs::path rf = (*s)["simulate"]["rig"].get<std::string>();
+      if (!rf.empty() && !rf.is_absolute())
+        spec.sequence["simulate"]["rig"] = fs::absolute(base_dir / rf).lexically_normal().string();
+    }
     // A trajectory file in a simulate config is relative to the campaign file.
     if (s->contains("simulate") && (*s)["simulate"].is_object() &&
         (*s)["simulate"].contains("trajectory") && (*s)["simulate"]["trajectory"].is_object() &&

@@ -1,13 +1,9 @@
 #include "vifault/app/kalibr.hpp"
 
-#include <charconv>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
-#include "vifault/core/yaml.hpp"
 
 namespace fs = std::filesystem;
 
@@ -51,57 +47,6 @@ std::string camera_block(const char* name, const CameraCalib& c, const Pose& T_C
   return s.str();
 }
 
-// A yaml-cpp read with the file and key in the error.
-template <typename T>
-T need(const YAML::Node& n, const std::string& key, const std::string& where) {
-  const YAML::Node v = n[key];
-  if (!v) throw InputError(where + ": key '" + key + "' missing");
-  try {
-    return v.as<T>();
-  } catch (const YAML::Exception&) {
-    throw InputError(where + ": key '" + key + "' has the wrong type");
-  }
-}
-
-Pose need_matrix(const YAML::Node& n, const std::string& key, const std::string& where) {
-  const auto rows = need<std::vector<std::vector<double>>>(n, key, where);
-  if (rows.size() != 4) throw InputError(where + ": key '" + key + "' must be a 4x4 matrix");
-  Mat4 M;
-  for (int r = 0; r < 4; ++r) {
-    if (rows[static_cast<std::size_t>(r)].size() != 4)
-      throw InputError(where + ": key '" + key + "' must be a 4x4 matrix");
-    for (int c = 0; c < 4; ++c) M(r, c) = rows[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)];
-  }
-  const Mat3 R = M.topLeftCorner<3, 3>();
-  if (!M.allFinite() || (R * R.transpose() - Mat3::Identity()).norm() > 1e-6 ||
-      R.determinant() < 0.0)
-    throw InputError(where + ": key '" + key + "' is not a rigid transform");
-  return Pose::from_matrix(M);
-}
-
-CameraCalib read_camera(const YAML::Node& root, const char* name, const std::string& file) {
-  const std::string where = file + ": " + name;
-  const YAML::Node n = root[name];
-  if (!n) throw InputError(file + ": key '" + name + "' missing");
-  CameraCalib c;
-  c.T_B_C = need_matrix(n, "T_cam_imu", where).inverse();
-  if (need<std::string>(n, "camera_model", where) != "pinhole")
-    throw InputError(where + ": key 'camera_model': only pinhole is supported");
-  const auto k = need<std::vector<double>>(n, "intrinsics", where);
-  const auto d = need<std::vector<double>>(n, "distortion_coeffs", where);
-  const auto res = need<std::vector<int>>(n, "resolution", where);
-  if (k.size() != 4) throw InputError(where + ": key 'intrinsics' needs 4 numbers");
-  if (d.size() != 4) throw InputError(where + ": key 'distortion_coeffs' needs 4 numbers");
-  if (res.size() != 2 || res[0] <= 0 || res[1] <= 0)
-    throw InputError(where + ": key 'resolution' needs 2 positive integers");
-  const std::string dm = need<std::string>(n, "distortion_model", where);
-  c.model = CameraModel(res[0], res[1], Vec4(k[0], k[1], k[2], k[3]),
-                        distortion_model_from_string(dm), Vec4(d[0], d[1], d[2], d[3]));
-  return c;
-}
-
-YAML::Node load(const fs::path& file) { return load_yaml_file(file); }
-
 }  // namespace
 
 void write_kalibr(const Sequence& seq, const fs::path& dir) {
@@ -131,25 +76,6 @@ void write_kalibr(const Sequence& seq, const fs::path& dir) {
     << "  time_offset: 0.0\n"
     << "  update_rate: " << num(seq.imu_calib.rate_hz) << "\n";
   write_text_file(dir / "imu.yaml", s.str());
-}
-
-KalibrRig read_kalibr(const fs::path& dir) {
-  KalibrRig rig;
-  const fs::path cf = dir / "camchain-imucam.yaml";
-  const YAML::Node cams = load(cf);
-  rig.cam0 = read_camera(cams, "cam0", cf.string());
-  rig.cam1 = read_camera(cams, "cam1", cf.string());
-  const fs::path imf = dir / "imu.yaml";
-  const YAML::Node imu_root = load(imf);
-  const YAML::Node imu = imu_root["imu0"];
-  if (!imu) throw InputError(imf.string() + ": key 'imu0' missing");
-  const std::string where = imf.string() + ": imu0";
-  rig.imu.noise.accel_noise_density = need<double>(imu, "accelerometer_noise_density", where);
-  rig.imu.noise.accel_random_walk = need<double>(imu, "accelerometer_random_walk", where);
-  rig.imu.noise.gyro_noise_density = need<double>(imu, "gyroscope_noise_density", where);
-  rig.imu.noise.gyro_random_walk = need<double>(imu, "gyroscope_random_walk", where);
-  rig.imu.rate_hz = need<double>(imu, "update_rate", where);
-  return rig;
 }
 
 }  // namespace vifault::app

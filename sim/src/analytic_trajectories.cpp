@@ -87,6 +87,30 @@ class TimeShifted final : public Trajectory {
   TimeNs shift_ns_;
 };
 
+// The same motion of a body frame turned by a constant R_B_Bn about its origin.
+class BodyRotated final : public Trajectory {
+ public:
+  BodyRotated(std::unique_ptr<Trajectory> inner, const Mat3& R_B_Bn)
+      : inner_(std::move(inner)), R_B_Bn_(R_B_Bn), q_B_Bn_(R_B_Bn) {
+    q_B_Bn_.normalize();
+  }
+  Kinematics at(TimeNs t_ns) const override {
+    Kinematics k = inner_->at(t_ns);
+    k.T_W_B = Pose(k.T_W_B.q * q_B_Bn_, k.T_W_B.p);
+    k.omega_B = R_B_Bn_.transpose() * k.omega_B;
+    k.alpha_B = R_B_Bn_.transpose() * k.alpha_B;
+    return k;
+  }
+  TimeNs t_begin_ns() const override { return inner_->t_begin_ns(); }
+  TimeNs t_end_ns() const override { return inner_->t_end_ns(); }
+  std::string name() const override { return inner_->name(); }
+
+ private:
+  std::unique_ptr<Trajectory> inner_;
+  Mat3 R_B_Bn_;
+  Quat q_B_Bn_;
+};
+
 }  // namespace
 
 std::unique_ptr<Trajectory> make_time_shifted(std::unique_ptr<Trajectory> inner, double start_s) {
@@ -97,6 +121,24 @@ std::unique_ptr<Trajectory> make_time_shifted(std::unique_ptr<Trajectory> inner,
                      " s is not within the trajectory's " +
                      std::to_string(ns_to_s(inner->t_end_ns() - inner->t_begin_ns())) + " s");
   return std::make_unique<TimeShifted>(std::move(inner), shift);
+}
+
+std::unique_ptr<Trajectory> make_body_rotated(std::unique_ptr<Trajectory> inner, const Mat3& R_B_Bn) {
+  if (!inner) throw InputError("make_body_rotated: no trajectory");
+  return std::make_unique<BodyRotated>(std::move(inner), R_B_Bn);
+}
+
+Mat3 R_level_of(const CameraCalib& cam0, const CameraCalib& cam1) {
+  const Mat3 R0 = cam0.T_B_C.q.toRotationMatrix(), R1 = cam1.T_B_C.q.toRotationMatrix();
+  const Vec3 f = (R0.col(2) + R1.col(2)).normalized();  // mean optical axis, in B
+  const Vec3 d = R0.col(1) + R1.col(1);                  // mean image-down direction, in B
+  const Vec3 down = (d - d.dot(f) * f).normalized();
+  const Vec3 up = -down, left = up.cross(f);
+  Mat3 M;  // columns: forward, left, up, in B
+  M.col(0) = f;
+  M.col(1) = left;
+  M.col(2) = up;
+  return M.transpose();
 }
 
 }  // namespace vifault::sim

@@ -63,6 +63,11 @@ std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
   const TrajectoryConfig& tc = cfg.trajectory;
   auto t = make_unshifted(cfg);
   if (tc.start_s > 0.0) t = make_time_shifted(std::move(t), tc.start_s);
+  // A rig's cameras look where the head looks: its body turned so that the head frame of its
+  // cameras (R_level_of) takes the place of EuRoC's (R_level).
+  if (cfg.rig_calib)
+    t = make_body_rotated(std::move(t),
+                          R_level().transpose() * R_level_of(cfg.rig_calib->cam0, cfg.rig_calib->cam1));
   if (tc.type == "file") {
     const TimeNs need =
         static_cast<TimeNs>(imu_sample_count(cfg) - 1) * imu_period_ns(cfg.imu.rate_hz);
@@ -84,8 +89,8 @@ Sequence simulate_sequence(const SimulateConfig& cfg) {
 Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj) {
   Sequence seq;
   seq.has_images = false;
-  seq.cam0.calib = euroc_cam0();
-  seq.cam1.calib = euroc_cam1();
+  seq.cam0.calib = cfg.rig_calib ? cfg.rig_calib->cam0 : euroc_cam0();
+  seq.cam1.calib = cfg.rig_calib ? cfg.rig_calib->cam1 : euroc_cam1();
   seq.cam0.calib.rate_hz = seq.cam1.calib.rate_hz = cfg.camera_rate_hz;
   seq.imu_calib.rate_hz = cfg.imu.rate_hz;
   seq.imu_calib.noise = cfg.imu.noise;

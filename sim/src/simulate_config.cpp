@@ -76,6 +76,29 @@ Json triad_json(const TriadModel& t) {
   return j;
 }
 
+// Key "rig": the Kalibr folder, relative to base_dir; its IMU rate and noise become the
+// config's (check_rig_imu refuses an "imu" block that says otherwise).
+void read_rig(JsonReader& r, const std::filesystem::path& base_dir, SimulateConfig& c) {
+  r.get("rig", c.rig);
+  if (c.rig.empty()) return;
+  if (!base_dir.empty() && std::filesystem::path(c.rig).is_relative())
+    c.rig = (base_dir / c.rig).string();
+  c.rig_calib = read_kalibr_rig(c.rig);
+  c.imu.rate_hz = c.rig_calib->imu.rate_hz;
+  c.imu.noise = c.rig_calib->imu.noise;
+}
+
+void check_rig_imu(JsonReader& m, const SimulateConfig& c) {
+  const ImuCalib& ri = c.rig_calib->imu;
+  if (c.imu.rate_hz != ri.rate_hz)
+    m.fail("rate_hz", "differs from the rig's imu.yaml update_rate " + fmt_g(ri.rate_hz));
+  const ImuNoise& a = c.imu.noise;
+  const ImuNoise& b = ri.noise;
+  if (a.gyro_noise_density != b.gyro_noise_density || a.gyro_random_walk != b.gyro_random_walk ||
+      a.accel_noise_density != b.accel_noise_density || a.accel_random_walk != b.accel_random_walk)
+    m.fail("noise", "differs from the rig's imu.yaml noise densities and random walks");
+}
+
 }  // namespace
 
 SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
@@ -95,6 +118,7 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
       r.fail("start_time_ns", "expected a time in ns from 0 to 2^62 (4611686018427387904)");
     c.start_time_ns = t;
   }
+  read_rig(r, base_dir, c);
   {
     JsonReader t = r.child("trajectory");
     TrajectoryConfig& tc = c.trajectory;
@@ -176,6 +200,7 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
       v.get("bandwidth_hz", vib.bandwidth_hz);
       v.finish();
     }
+    if (c.rig_calib) check_rig_imu(m, c);
     m.finish();
   }
   {
@@ -252,6 +277,7 @@ Json to_json(const SimulateConfig& c) {
                     {"bandwidth_hz", vib.bandwidth_hz}};
   j["imu"] = m;
   j["camera"] = {{"rate_hz", c.camera_rate_hz}};
+  if (!c.rig.empty()) j["rig"] = c.rig;  // absent by default: the default config's bytes stay
   j["render"] = c.render;
   return j;
 }

@@ -14,6 +14,7 @@
 #include "vifault/app/estimator.hpp"
 #include "vifault/app/kalibr.hpp"
 #include "vifault/core/config.hpp"
+#include "vifault/core/rig.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/core/sequence.hpp"
@@ -280,7 +281,7 @@ TEST_CASE("vifault export kalibr round-trips through our own reader") {
   test::TempDir d("kalibr");
   REQUIRE(sh(kExe + " export kalibr --in " + rendered_sequence().string() + " --out " +
              (d.path / "k").string() + " > /dev/null") == 0);
-  const app::KalibrRig rig = app::read_kalibr(d.path / "k");
+  const Rig rig = read_kalibr_rig(d.path / "k");
   const CameraCalib* want[2] = {&seq.cam0.calib, &seq.cam1.calib};
   const CameraCalib* got[2] = {&rig.cam0, &rig.cam1};
   for (int c = 0; c < 2; ++c) {
@@ -301,7 +302,7 @@ TEST_CASE("vifault export kalibr round-trips through our own reader") {
   // A broken file is an error naming it and the key.
   write(d.path / "k" / "imu.yaml", "imu0:\n  update_rate: 200\n");
   try {
-    app::read_kalibr(d.path / "k");
+    read_kalibr_rig(d.path / "k");
     FAIL("no error");
   } catch (const InputError& e) {
     CHECK(std::string(e.what()).find("imu.yaml") != std::string::npos);

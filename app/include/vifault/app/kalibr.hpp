@@ -3,7 +3,7 @@
 // cameras: T_cam_imu, intrinsics, distortion, resolution, T_cn_cnm1 for cam1) and imu.yaml
 // (noise densities and random walks, rate), the format OpenVINS, Basalt, VINS-Fusion and
 // ORB-SLAM3 configurations are made from. `vifault export kalibr` writes them; estimators get
-// them through {calib}.
+// them through {calib}; vifault::read_kalibr_rig (core/rig.hpp) reads them back.
 #include <filesystem>
 
 #include "vifault/core/camera.hpp"
@@ -15,12 +15,5 @@ namespace vifault::app {
 /// Writes DIR/camchain-imucam.yaml and DIR/imu.yaml (DIR is created). Numbers are written in
 /// the shortest form that reads back to the same double.
 void write_kalibr(const Sequence& seq, const std::filesystem::path& dir);
-
-/// What the two files hold, read back (InputError naming the file and key on a bad file).
-struct KalibrRig {
-  CameraCalib cam0, cam1;  ///< T_B_C expressed with the IMU as the body
-  ImuCalib imu;            ///< T_B_S identity (Kalibr's IMU frame is the body)
-};
-KalibrRig read_kalibr(const std::filesystem::path& dir);
 
 }  // namespace vifault::app

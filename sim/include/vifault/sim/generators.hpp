@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "vifault/core/camera.hpp"
 #include "vifault/core/sequence.hpp"
 #include "vifault/sim/trajectory.hpp"
 
@@ -129,5 +130,15 @@ std::unique_ptr<Trajectory> make_static(const Pose& T_W_B, double duration_s);
 /// `inner` from start_s on: the same poses at the same times, its beginning moved start_s later
 /// (InputError if that is past its end).
 std::unique_ptr<Trajectory> make_time_shifted(std::unique_ptr<Trajectory> inner, double start_s);
+
+/// `inner` with its body frame B turned by the constant R_B_Bn about its origin: the same path,
+/// the new body Bn at R_W_B R_B_Bn (angular rates re-expressed in Bn).
+std::unique_ptr<Trajectory> make_body_rotated(std::unique_ptr<Trajectory> inner, const Mat3& R_B_Bn);
+
+/// The head frame of a rig: the level orientation R_W_B (yaw 0) at which the mean optical
+/// axis of the two cameras looks along world +x and their mean image-down direction (made
+/// orthogonal to it) points along world -z. EuRoC's rig with its cameras exactly along the
+/// body axes gives R_level().
+Mat3 R_level_of(const CameraCalib& cam0, const CameraCalib& cam1);
 
 }  // namespace vifault::sim

@@ -5,12 +5,14 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
 #include "vifault/core/config.hpp"
+#include "vifault/core/rig.hpp"
 #include "vifault/core/sequence.hpp"
 #include "vifault/sim/generators.hpp"
 #include "vifault/sim/imu_synth.hpp"
@@ -51,6 +53,10 @@ struct SimulateConfig {
   TrajectoryConfig trajectory;
   ImuModel imu;
   double camera_rate_hz = 20.0;  ///< must divide the IMU rate (camera times are IMU times)
+  /// Kalibr rig folder (key "rig"; empty: EuRoC's VI-Sensor). parse_simulate_config reads it
+  /// into rig_calib and takes the IMU's rate and noise from it.
+  std::string rig;
+  std::optional<Rig> rig_calib;
   Json render = Json::object();  ///< passed through to the renderer untouched
 
   /// Every problem of the values (cross-field checks included), empty if valid.
