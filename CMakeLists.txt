@@ -27,7 +27,7 @@ option(VIFAULT_WERROR "Treat warnings as errors on our targets" ON)
 option(VIFAULT_BUILD_BENCH "Build benchmarks" ON)
 
 # AVX2 + FMA (x86-64-v3) for all of our code, when the build machine has them: Eigen's
-# kernels then run 1.4-2.1x faster (bench_vio, docs/vio.md). Project-wide, not per target:
+# kernels then run 1.4-2.1x faster (bench_vio, docs/experiments.md). Project-wide, not per target:
 # Eigen's fixed-size types are aligned differently with AVX, so every object file must agree.
 # The binaries then need a CPU with AVX2 and FMA (2013 on); OFF builds for baseline x86-64.
 # Outputs are byte-identical for the same build; the two settings differ in the last bits.

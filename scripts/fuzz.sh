@@ -16,7 +16,7 @@ jobs="${FUZZ_JOBS:-2}"
 max_len="${FUZZ_MAX_LEN:-4096}"
 all=(imu_csv groundtruth_csv tum camera_yaml imu_yaml simulate_config fault_plan campaign
      eval_options fault_log png estimator detections vio_config scene camera_csv vifault_json
-     estimator_output frame_store)
+     estimator_output frame_store kalibr_rig)
 if [ $# -gt 0 ]; then harnesses=("$@"); else harnesses=("${all[@]}"); fi
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }

@@ -18,6 +18,7 @@ namespace {
 // A yaml-cpp read with the file and key in the error.
 template <typename T>
 T need(const YAML::Node& n, const std::string& key, const std::string& where) {
+  if (!n.IsMap()) throw InputError(where + ": expected a mapping with key '" + key + "'");
   const YAML::Node v = n[key];
   if (!v) throw InputError(where + ": key '" + key + "' missing");
   try {
@@ -54,6 +55,7 @@ CameraCalib read_camera(const YAML::Node& root, const char* name, const std::str
   const std::string where = file + ": " + name;
   const YAML::Node n = root[name];
   if (!n) throw InputError(file + ": key '" + name + "' missing");
+  if (!n.IsMap()) throw InputError(file + ": key '" + name + "': expected a mapping");
   CameraCalib c;
   c.comment = std::string("rig ") + name;
   c.T_B_C = need_matrix(n, "T_cam_imu", where).inverse();
@@ -77,7 +79,7 @@ CameraCalib read_camera(const YAML::Node& root, const char* name, const std::str
   } catch (const InputError& e) {
     throw InputError(where + ": key 'distortion_model': " + e.what());
   }
-  if (const YAML::Node ts = n["timeshift_cam_imu"]) {
+  if (n["timeshift_cam_imu"]) {
     const double shift = need<double>(n, "timeshift_cam_imu", where);
     if (!std::isfinite(shift) || shift != 0.0)
       throw InputError(where + ": key 'timeshift_cam_imu': only 0 is supported (the simulated "
@@ -118,7 +120,7 @@ Rig read_kalibr_rig(const fs::path& dir) {
   rig.cam0 = read_camera(cams, "cam0", cfs);
   rig.cam1 = read_camera(cams, "cam1", cfs);
   if (cams["cam2"]) throw InputError(cfs + ": key 'cam2': only a stereo pair is supported");
-  if (const YAML::Node n = cams["cam1"]["T_cn_cnm1"]) {
+  if (cams["cam1"]["T_cn_cnm1"]) {
     const Pose given = need_matrix(cams["cam1"], "T_cn_cnm1", cfs + ": cam1");
     const Pose implied = rig.cam1.T_B_C.inverse() * rig.cam0.T_B_C;
     const Pose e = implied.inverse() * given;
@@ -133,6 +135,7 @@ Rig read_kalibr_rig(const fs::path& dir) {
   const YAML::Node imu_root = load_yaml_file(imf);
   const YAML::Node imu = imu_root.IsMap() ? imu_root["imu0"] : YAML::Node();
   if (!imu) throw InputError(imf.string() + ": key 'imu0' missing");
+  if (!imu.IsMap()) throw InputError(imf.string() + ": key 'imu0': expected a mapping");
   const std::string where = imf.string() + ": imu0";
   rig.imu.noise.accel_noise_density = need_positive(imu, "accelerometer_noise_density", where);
   rig.imu.noise.accel_random_walk = need_positive(imu, "accelerometer_random_walk", where);

@@ -18,7 +18,7 @@ function(vifault_fuzzer name)
   add_dependencies(fuzz_all fuzz_${name})
 endfunction()
 
-foreach(h imu_csv groundtruth_csv tum camera_yaml imu_yaml png)
+foreach(h imu_csv groundtruth_csv tum camera_yaml imu_yaml png kalibr_rig)
   vifault_fuzzer(${h} DEPS vifault::core)
 endforeach()
 vifault_fuzzer(fault_plan DEPS vifault::faults)

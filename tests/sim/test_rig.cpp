@@ -99,6 +99,8 @@ TEST_CASE("rig: a bad rig is an error naming the file and the key") {
       {"imu rate", "imu.yaml", "update_rate: 1000.0", "update_rate: -1000.0", "imu0: key 'update_rate'"},
       {"imu noise", "imu.yaml", "gyroscope_noise_density: 0.00008", "gyroscope_noise_density: nan", "key 'gyroscope_noise_density'"},
       {"yaml", "imu.yaml", "imu0:", "imu0: [", "imu.yaml:"},
+      {"camera not a mapping", "camchain-imucam.yaml", "cam0:\n", "cam0: 5\ncamZ:\n", "key 'cam0': expected a mapping"},
+      {"matrix row not a list", "camchain-imucam.yaml", "    - [0.0, -1.0, 0.0, 0.0]", "    - {a: 1}", "cam0: key 'T_cam_imu' has the wrong type"},
   };
   int i = 0;
   for (const Case& c : cases) {
