@@ -29,6 +29,29 @@ std::size_t camera_decimation(const SimulateConfig& cfg) {
   return static_cast<std::size_t>(std::llround(cfg.imu.rate_hz / cfg.camera_rate_hz));
 }
 
+bool camera_on_imu_times(const SimulateConfig& cfg) {
+  const double ratio = cfg.imu.rate_hz / cfg.camera_rate_hz;
+  const long long r = std::llround(ratio);
+  return r >= 1 && std::abs(ratio - static_cast<double>(r)) <= 1e-9 &&
+         imu_period_ns(cfg.imu.rate_hz) * r == std::llround(1e9 / cfg.camera_rate_hz);
+}
+
+std::vector<TimeNs> camera_times(const SimulateConfig& cfg, TimeNs t_first, TimeNs t_last) {
+  std::vector<TimeNs> t;
+  if (camera_on_imu_times(cfg)) {
+    const TimeNs step = imu_period_ns(cfg.imu.rate_hz) * static_cast<TimeNs>(camera_decimation(cfg));
+    for (TimeNs x = t_first; x <= t_last; x += step) t.push_back(x);
+    return t;
+  }
+  const double period_ns = 1e9 / cfg.camera_rate_hz;
+  for (long long k = 0;; ++k) {
+    const TimeNs x = t_first + std::llround(static_cast<double>(k) * period_ns);
+    if (x > t_last) break;
+    t.push_back(x);
+  }
+  return t;
+}
+
 namespace {
 
 std::unique_ptr<Trajectory> make_unshifted(const SimulateConfig& cfg) {
@@ -80,6 +103,35 @@ std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg) {
   return t;
 }
 
+namespace {
+
+// Camera times between IMU samples get ground-truth rows of their own (the exact pose and
+// velocity of the trajectory there, the biases of the IMU sample before), so that the
+// renderer, the feature simulator and the metrics find the truth at every camera time.
+void add_camera_time_truth(Sequence& seq, const Trajectory& traj) {
+  const TimeNs traj_t0 = traj.t_begin_ns(), seq_t0 = seq.imu.front().t_ns;
+  std::vector<GroundTruthState> extra;
+  std::size_t j = 0;
+  const auto& gt = seq.groundtruth;
+  for (const TimeNs t : seq.cam0.t_ns) {
+    while (j + 1 < gt.size() && gt[j + 1].t_ns <= t) ++j;
+    if (gt[j].t_ns == t) continue;
+    const Kinematics kin = traj.at(traj_t0 + (t - seq_t0));
+    GroundTruthState g = gt[j];
+    g.t_ns = t;
+    g.T_W_B = kin.T_W_B;
+    g.v_W_B = kin.v_W;
+    extra.push_back(g);
+  }
+  std::vector<GroundTruthState> all;
+  all.reserve(gt.size() + extra.size());
+  std::merge(gt.begin(), gt.end(), extra.begin(), extra.end(), std::back_inserter(all),
+             [](const GroundTruthState& a, const GroundTruthState& b) { return a.t_ns < b.t_ns; });
+  seq.groundtruth = std::move(all);
+}
+
+}  // namespace
+
 Sequence simulate_sequence(const SimulateConfig& cfg) {
   require_valid(cfg);
   const auto traj = make_trajectory(cfg);
@@ -117,15 +169,14 @@ Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj) {
                        " ns) is not finite: the config's trajectory or 'imu' values are too "
                        "extreme");
   }
-  const std::size_t dec = camera_decimation(cfg);
-  for (std::size_t k = 0; k < n; k += dec) {
-    const TimeNs t = seq.imu[k].t_ns;
+  for (const TimeNs t : camera_times(cfg, seq.imu.front().t_ns, seq.imu.back().t_ns)) {
     const std::string f = std::to_string(t) + ".png";
     for (CameraStream* c : {&seq.cam0, &seq.cam1}) {
       c->t_ns.push_back(t);
       c->filenames.push_back(f);
     }
   }
+  if (!camera_on_imu_times(cfg)) add_camera_time_truth(seq, traj);
   return seq;
 }
 

@@ -305,13 +305,8 @@ std::vector<std::string> SimulateConfig::validate() const {
   for (const auto& p : vibration_problems(imu)) add(p);
   if (!(camera_rate_hz > 0.0)) {
     add("key 'camera.rate_hz' must be > 0");
-  } else if (imu.rate_hz > 0.0) {
-    const double ratio = imu.rate_hz / camera_rate_hz;
-    const TimeNs dt = imu_period_ns(imu.rate_hz);
-    const long long r = std::llround(ratio);
-    if (r < 1 || std::abs(ratio - static_cast<double>(r)) > 1e-9 ||
-        std::llabs(dt * r - static_cast<TimeNs>(std::llround(1e9 / camera_rate_hz))) > 0)
-      add("key 'camera.rate_hz' must divide 'imu.rate_hz' (camera times are IMU times)");
+  } else if (imu.rate_hz > 0.0 && camera_rate_hz > imu.rate_hz) {
+    add("key 'camera.rate_hz' must not exceed 'imu.rate_hz'");
   }
   if (!(duration_s > 0.0)) add("key 'duration_s' must be > 0");
   // The whole sequence is held in memory (~200 bytes per IMU sample with its ground truth):

@@ -214,3 +214,44 @@ TEST_CASE("vifault simulate --rig: writes the rig's sensor.yaml; a bad rig exits
   CHECK_FALSE(fs::exists(d.path / "o2"));
 }
 #endif
+
+TEST_CASE("any rates: a 30 Hz camera with a 1 kHz IMU, times between samples, truth at each") {
+  const Json j = {{"duration_s", 2.0},
+                  {"rig", (kRigs / "xr_headset").string()},
+                  {"camera", {{"rate_hz", 30.0}}}};
+  const sim::SimulateConfig cfg = sim::parse_simulate_config(j, "t.json");
+  CHECK_FALSE(sim::camera_on_imu_times(cfg));
+  const Sequence seq = sim::simulate_sequence(cfg);
+  REQUIRE(seq.cam0.t_ns.size() == 61);  // 0, 1/30, ..., 2 s
+  const TimeNs t0 = seq.imu.front().t_ns;
+  CHECK(seq.cam0.t_ns[1] - t0 == 33333333);
+  CHECK(seq.cam0.t_ns[2] - t0 == 66666667);
+  CHECK(seq.cam0.t_ns.back() - t0 == 2000000000);
+  CHECK(seq.imu.size() == 2001);
+  // A ground-truth row at every camera time, the rows still in order, and at a camera time
+  // between samples the exact pose of the trajectory.
+  const auto traj = sim::make_trajectory(cfg);
+  std::size_t between = 0;
+  for (TimeNs t : seq.cam0.t_ns) {
+    const auto it = std::lower_bound(seq.groundtruth.begin(), seq.groundtruth.end(), t,
+                                     [](const GroundTruthState& g, TimeNs x) { return g.t_ns < x; });
+    REQUIRE(it != seq.groundtruth.end());
+    CHECK(it->t_ns == t);
+    if ((t - t0) % 1000000 != 0) {
+      ++between;
+      const sim::Kinematics k = traj->at(traj->t_begin_ns() + (t - t0));
+      CHECK((it->T_W_B.p - k.T_W_B.p).norm() == 0.0);
+    }
+  }
+  CHECK(between == 40);  // two of every three frames fall between IMU samples
+  CHECK(seq.groundtruth.size() == 2001 + 40);
+  for (std::size_t i = 1; i < seq.groundtruth.size(); ++i)
+    REQUIRE(seq.groundtruth[i].t_ns > seq.groundtruth[i - 1].t_ns);
+  // Rates that divide keep the camera on IMU times and the truth at the IMU's rows only.
+  const sim::SimulateConfig def;
+  CHECK(sim::camera_on_imu_times(def));
+  const Json j20 = {{"duration_s", 2.0}, {"rig", (kRigs / "xr_headset").string()}};
+  const Sequence s20 = sim::simulate_sequence(sim::parse_simulate_config(j20, "t.json"));
+  CHECK(s20.groundtruth.size() == 2001);
+  CHECK(s20.cam0.t_ns[1] - t0 == 50000000);
+}

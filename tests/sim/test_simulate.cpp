@@ -89,7 +89,7 @@ TEST_CASE("config errors name the key") {
         std::string::npos);
   CHECK(error_of(Json{{"imu", {{"rate_hz", -200}}}}).find("'imu.rate_hz'") !=
         std::string::npos);
-  CHECK(error_of(Json{{"camera", {{"rate_hz", 30}}}}).find("'camera.rate_hz' must divide") !=
+  CHECK(error_of(Json{{"camera", {{"rate_hz", 300}}}}).find("'camera.rate_hz' must not exceed") !=
         std::string::npos);
   CHECK(error_of(Json{{"trajectory", {{"type", "spiral"}}}}).find("'trajectory.type'") !=
         std::string::npos);

@@ -52,7 +52,9 @@ struct SimulateConfig {
   TimeNs start_time_ns = kDefaultStartTimeNs;  ///< time of the first IMU sample [ns]
   TrajectoryConfig trajectory;
   ImuModel imu;
-  double camera_rate_hz = 20.0;  ///< must divide the IMU rate (camera times are IMU times)
+  /// At most the IMU rate. When it divides the IMU rate the camera times are IMU times; when
+  /// not (30 Hz with 1 kHz), they fall between samples and the ground truth gets a row at each.
+  double camera_rate_hz = 20.0;
   /// Kalibr rig folder (key "rig"; empty: EuRoC's VI-Sensor). parse_simulate_config reads it
   /// into rig_calib and takes the IMU's rate and noise from it.
   std::string rig;
@@ -84,6 +86,12 @@ std::unique_ptr<Trajectory> make_trajectory(const SimulateConfig& cfg);
 /// camera frame).
 std::size_t imu_sample_count(const SimulateConfig& cfg);
 std::size_t camera_decimation(const SimulateConfig& cfg);
+/// Whether every camera time is an IMU sample time (the camera rate divides the IMU rate,
+/// and the periods in ns agree exactly).
+bool camera_on_imu_times(const SimulateConfig& cfg);
+/// The camera times from t_first to t_last: every camera_decimation()-th IMU time when
+/// camera_on_imu_times(), else t_first + round(k * 1e9 / camera.rate_hz) ns.
+std::vector<TimeNs> camera_times(const SimulateConfig& cfg, TimeNs t_first, TimeNs t_last);
 
 /// Simulates IMU, camera timestamps (EuRoC rig calibration) and ground truth in memory.
 /// has_images is false: images come from an ImageSource at write time.
