@@ -39,7 +39,10 @@ FaultMonitor::FaultMonitor(const ResilienceConfig& cfg, const ImuCalib& imu,
   noise_n_ = static_cast<std::size_t>(std::max(8.0, std::round(cfg.noise_window_s * imu.rate_hz)));
   // Step: x = a + b t + c t^2 + s H(t) over the window (t centred, H = 1 on its second half);
   // s is the weights' dot product with the samples, with std sigma |w| for white noise.
-  const int n = 2 * std::max(2, static_cast<int>(std::round(cfg.step_half_window_s * imu.rate_hz)));
+  step_block_ = std::max(1, static_cast<int>(std::floor(imu.rate_hz / 200.0 + 1e-9)));
+  step_sigma_scale_ = step_block_ == 1 ? 1.0 : 1.0 / std::sqrt(static_cast<double>(step_block_));
+  const double step_rate_hz = imu.rate_hz / step_block_;
+  const int n = 2 * std::max(2, static_cast<int>(std::round(cfg.step_half_window_s * step_rate_hz)));
   Eigen::MatrixXd A(n, 4);
   for (int i = 0; i < n; ++i) {
     const double t = (i - 0.5 * (n - 1)) / n;
@@ -53,7 +56,21 @@ FaultMonitor::FaultMonitor(const ResilienceConfig& cfg, const ImuCalib& imu,
   step_q_ = qr.householderQ() * Eigen::MatrixXd::Identity(n, 4);
 }
 
-void FaultMonitor::push_step(Sensor& s, const Vec3& x, TimeNs t_ns) {
+void FaultMonitor::reset_step(Sensor& s) {
+  s.recent.clear();
+  s.block_sum.setZero();
+  s.block_n = 0;
+}
+
+void FaultMonitor::push_step(Sensor& s, const Vec3& sample, TimeNs t_ns) {
+  Vec3 x = sample;
+  if (step_block_ > 1) {
+    s.block_sum += sample;
+    if (++s.block_n < step_block_) return;
+    x = s.block_sum / static_cast<double>(step_block_);
+    s.block_sum.setZero();
+    s.block_n = 0;
+  }
   const auto n = static_cast<std::size_t>(step_w_.size());
   s.recent.push_back(x);
   if (s.recent.size() > n) s.recent.pop_front();
@@ -68,7 +85,8 @@ void FaultMonitor::push_step(Sensor& s, const Vec3& x, TimeNs t_ns) {
   double z = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double res2 = std::max(0.0, X.col(k).squaredNorm() - c.col(k).squaredNorm()) / dof;
-    z = std::max(z, std::abs(step[k]) / (std::max(std::sqrt(res2), s.sigma) * step_w_norm_));
+    z = std::max(z, std::abs(step[k]) /
+                        (std::max(std::sqrt(res2), s.sigma * step_sigma_scale_) * step_w_norm_));
   }
   // The window slides over a step for several samples: keep the best fit of this one.
   if (z >= cfg_.step_alarm_z &&
@@ -141,8 +159,8 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
     const double dt = ns_to_s(smp.t_ns - last_t_);
     max_spacing_s_ = std::max(max_spacing_s_, dt);
     if (dt > 1.5 * period_s_) {  // the step fit needs evenly spaced samples
-      gyro_.recent.clear();
-      accel_.recent.clear();
+      reset_step(gyro_);
+      reset_step(accel_);
     }
     if (std::abs(dt - period_s_) > cfg_.timestamp_tolerance * period_s_) ++n_irregular_;
   }
@@ -172,8 +190,8 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
       gain = gain_sum_ / gain_n_;
       ++n_gain_;
       gain_in_frame_ = true;
-      gyro_.recent.clear();  // (the step fit sees raw samples only)
-      accel_.recent.clear();
+      reset_step(gyro_);  // (the step fit sees raw samples only)
+      reset_step(accel_);
       return SampleUse::kRescale;
     }
   }
@@ -191,8 +209,8 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
     // The second differences and the step fit need evenly spaced accepted samples.
     gyro_.ok.clear();
     accel_.ok.clear();
-    gyro_.recent.clear();
-    accel_.recent.clear();
+    reset_step(gyro_);
+    reset_step(accel_);
   }
   return keep ? SampleUse::kKeep : SampleUse::kDrop;
 }

@@ -82,6 +82,8 @@ class FaultMonitor {
     double noise_ratio = 1.0;
     // Step: the last accepted samples (evenly spaced) and the last step found in them.
     std::deque<Vec3> recent;
+    Vec3 block_sum = Vec3::Zero();  ///< samples of the block being averaged (push_step)
+    int block_n = 0;
     TimeNs step_t_ns = 0;
     bool have_step = false;
     bool step_new = false;      ///< found since the previous frame
@@ -98,6 +100,8 @@ class FaultMonitor {
                     double clip_min, bool& drop);
   void push_noise(Sensor& s, const Vec3& x);
   void push_step(Sensor& s, const Vec3& x, TimeNs t_ns);
+  /// Forgets the step fit's samples (after a gap, a rescaled or a dropped sample).
+  static void reset_step(Sensor& s);
   /// The bias kind of a sensor at t_ns: a step if one was found in its samples lately.
   FaultKind bias_kind(const Sensor& s, TimeNs t_ns) const;
   void set(int stream, double p, FaultKind kind, Verdicts& inst) const;
@@ -112,6 +116,11 @@ class FaultMonitor {
   TimeNs last_frame_t_ = 0;
   bool have_frame_ = false;
   std::size_t noise_n_;
+  /// The step fit runs at 200 Hz or the IMU's rate if lower: above it on the means of
+  /// step_block_ consecutive samples (a head turn is as far from a quadratic over the window
+  /// at any rate, so more samples would only make its misfit look like a step).
+  int step_block_ = 1;
+  double step_sigma_scale_ = 1.0;  ///< 1 / sqrt(step_block_): the white std of a block's mean
   Eigen::VectorXd step_w_;  ///< least-squares weights of the step in a window (push_step)
   double step_w_norm_ = 0.0;
   Eigen::Matrix<double, Eigen::Dynamic, 4> step_q_;  ///< orthonormal basis of the model
