@@ -22,6 +22,21 @@ RunConfig parse_run_config(const Json& j, const std::string& source) {
   return c;
 }
 
+int clones_for_rate(double camera_rate_hz) {
+  if (!(camera_rate_hz > 0.0)) return vio::MsckfConfig{}.max_clones;
+  const long long n = std::llround(13.0 * camera_rate_hz / 20.0);
+  return static_cast<int>(std::clamp<long long>(n, 3, 40));
+}
+
+RunConfig for_sequence(RunConfig c, const Sequence& seq) {
+  if (!c.msckf.max_clones_given) {
+    c.msckf.max_clones = clones_for_rate(seq.cam0.calib.rate_hz);
+    c.msckf.min_track_clones = std::min(c.msckf.min_track_clones, c.msckf.max_clones);
+    c.msckf.max_clones_given = true;
+  }
+  return c;
+}
+
 RunConfig load_run_config(const std::filesystem::path& file) {
   return parse_run_config(load_json_file(file), file.string());
 }

@@ -111,9 +111,10 @@ std::string resolve_frontend(const std::string& requested, const Sequence& seq) 
   throw InputError("--frontend '" + requested + "': expected images, simulated or auto");
 }
 
-RunOutput run_sequence(const Sequence& seq, const RunConfig& cfg, const RunOptions& opt,
+RunOutput run_sequence(const Sequence& seq, const RunConfig& given_cfg, const RunOptions& opt,
                        const faults::FaultPlan* plan, const ImageLoader& load,
                        const std::string& plan_source) {
+  const RunConfig cfg = for_sequence(given_cfg, seq);
   RunOutput out;
   const std::vector<FrameObservations>* given = opt.tracks;
   out.frontend = given ? "simulated" : resolve_frontend(opt.frontend, seq);
@@ -323,7 +324,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
   eff["seed"] = opt.seed;
   eff["gyro_prior"] = opt.gyro_prior;
   eff["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());
-  eff["vio"] = to_json(cfg);
+  eff["vio"] = to_json(for_sequence(cfg, seq));
   write_text_file(dir.path() / "config.json", eff.dump(2) + "\n");
   if (run.has_faults) {
     write_text_file(dir.path() / "fault_events.csv", run.fault_events_csv);

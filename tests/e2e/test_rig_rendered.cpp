@@ -66,3 +66,32 @@ TEST_CASE("slow: rigs/xr_headset rendered 20 s through vifault run: ATE below 1 
   MESSAGE("the lens taken for radial-tangential: ATE se3 RMSE " << ate_ctl * 1e3 << " mm");
   CHECK(ate_ctl > kAteBound_m);
 }
+
+TEST_CASE("a 30 Hz camera between the samples of a 1 kHz IMU: simulated tracks within 5 mm ATE; "
+          "the filter told 0.6 px noise fails it") {
+  // Measured over seeds 1-3: 3.6-3.7 mm (25 Hz, on IMU times: 4.6-5.7 mm); told 0.6 px: 45 mm.
+  test::TempDir d("rig_rates");
+  const fs::path seq = d.path / "seq";
+  write_text_file(d.path / "c30.json", R"({"camera": {"rate_hz": 30}})");
+  REQUIRE(test::shell_status(kExe + " simulate --config " + (d.path / "c30.json").string() +
+                             " --rig " + (kRigs / "xr_headset").string() +
+                             " --duration 20 --no-images --out " + seq.string() + " > " +
+                             (d.path / "sim.log").string() + " 2>&1") == 0);
+  const auto run = [&](const std::string& name, const std::string& extra) {
+    const fs::path out = d.path / name;
+    REQUIRE(test::shell_status(kExe + " run --in " + seq.string() +
+                               " --frontend simulated --seed 1 --eval --out " + out.string() +
+                               extra + " > " + (d.path / (name + ".log")).string() + " 2>&1") == 0);
+    return load_json_file(out / "metrics.json");
+  };
+  const Json m = run("run", "");
+  const double ate = ate_rmse(m);
+  MESSAGE("30 Hz / 1 kHz on tracks: ATE se3 RMSE " << ate * 1e3 << " mm");
+  CHECK(ate < 0.005);
+  CHECK(m["initialization"]["time_to_first_pose_s"].get<double>() <= kFirstPoseBound_s);
+  CHECK(load_json_file(d.path / "run" / "config.json")["vio"]["msckf"]["max_clones"] == 20);
+  write_text_file(d.path / "s06.json", R"({"msckf": {"sigma_px": 0.6}})");
+  const double ate_ctl = ate_rmse(run("ctl", " --vio " + (d.path / "s06.json").string()));
+  MESSAGE("told 0.6 px: ATE se3 RMSE " << ate_ctl * 1e3 << " mm");
+  CHECK(ate_ctl > 0.005);
+}

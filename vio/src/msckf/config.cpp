@@ -101,6 +101,7 @@ std::vector<std::string> MsckfConfig::validate() const {
 MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   MsckfConfig c;
   JsonReader r(j, source);
+  c.max_clones_given = j.is_object() && j.contains("max_clones");
   r.get_in("max_clones", c.max_clones, 3, 40);
   r.get("sigma_px", c.sigma_px);
   r.get("chi2_multiplier", c.chi2_multiplier);

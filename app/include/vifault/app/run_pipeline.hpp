@@ -29,6 +29,13 @@ struct RunConfig {
   sim::FeatureSimConfig feature_sim;
 };
 RunConfig parse_run_config(const Json& j, const std::string& source);
+/// The clone window for a camera rate: 13 clones at 20 Hz (0.65 s), the same time at other
+/// rates (round(13 rate / 20), within [3, 40]). On the 1 kHz headset rig rendered over 20 s,
+/// 13 clones at 30 and 40 Hz gave 18.7 and 18.9 mm ATE, 20 and 26 clones 10.6 and 8.6 mm.
+int clones_for_rate(double camera_rate_hz);
+/// `c` with the clone window of the sequence's camera rate unless its msckf config gave
+/// max_clones (the 20 Hz default is left as it is).
+RunConfig for_sequence(RunConfig c, const Sequence& seq);
 RunConfig load_run_config(const std::filesystem::path& file);
 Json to_json(const RunConfig& c);
 

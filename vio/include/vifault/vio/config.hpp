@@ -25,7 +25,10 @@ struct MsckfConfig {
   /// with the landmarks. 20 lower the ATE on simulated tracks further (with the near-zero
   /// given_init_sigma: under 1 cm on 59 of 60 runs, 13: 55) but raise it on rendered images
   /// (mean of 5 seeds 13.3 mm, 13: 10.2 mm), whose KLT tracks carry correlated errors.
+  /// This is the count at 20 Hz: unless a config gives the key, app::run_sequence scales it
+  /// with the camera rate to keep the window's 0.65 s (clones_for_rate).
   int max_clones = 13;
+  bool max_clones_given = false;  ///< whether the config gave max_clones (not serialized)
   double sigma_px = 1.0;            ///< pixel noise per coordinate [px]
   double chi2_multiplier = 1.0;     ///< scales the 95% chi-square threshold
   int min_track_clones = 2;         ///< a track needs observations in this many clones
