@@ -262,6 +262,34 @@ def init_section(path, dur):
     return lines + [""]
 
 
+def rig_section(path, dur):
+    """The shipped rigs (scripts/rig_study.sh): render cost, ATE and first pose per rig."""
+    if not os.path.exists(path):
+        return []
+    a = load(path)
+    lines = ["## Shipped rigs", "",
+             f"`scripts/rig_study.sh BUILD OUT`: per folder of `rigs/` (and the headset at 30 Hz), "
+             f"`vifault simulate --rig RIG` of the {a['duration_s']:g} s `xr_walk` with rendered "
+             "images, then `vifault run --eval` with its defaults (image frontend, init auto)"
+             + (f"; {minutes(dur)}" if dur else "") + ". Render: wall time of the whole "
+             "simulation per stereo frame (rendering, noise and PNG writing on 2 cores). "
+             "Detections: intervals the fault monitors opened on this fault-free run.", "",
+             "| rig | cameras | IMU [Hz] | camera [Hz] | render [ms / stereo frame] | ATE [mm] | "
+             "first pose [s] | detections |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in a["cases"]:
+        c = r["cameras"][0]
+        cams = f"{c['resolution']} {c['distortion_model']}"
+        ini = r.get("initialization") or {}
+        ate = "-" if r.get("ate_rmse_m") is None else mm(r["ate_rmse_m"])
+        first = ini.get("time_to_first_pose_s")
+        det = ", ".join(f"{k} {v}" for k, v in sorted(r["fault_free_detections"].items())) or "none"
+        lines.append(f"| {r['rig']} | {cams} | {r['imu_rate_hz']:g} | {r['camera_rate_hz']:g} | "
+                     f"{r['simulate_ms_per_stereo_frame']:.0f} | {ate} | "
+                     f"{'-' if first is None else f'{first:.2f}'} | {det} |")
+    return lines + [""]
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: results.py OUT")
@@ -292,6 +320,7 @@ def main():
                                 "--out OUT", d.get("campaign_tracks_resilience"))
     lines += init_section(os.path.join(out, "init_study", "init_study.json"),
                           d.get("init_study"))
+    lines += rig_section(os.path.join(out, "rig_study", "rig_study.json"), d.get("rig_study"))
     lines += paper_section("on rendered images", os.path.join(out, "paper_images"),
                            "vifault campaign campaigns/paper_table1.json --out OUT (fresh cache: "
                            "rendering included)", d.get("campaign_images"))

@@ -6,7 +6,8 @@
 #   scripts/results.sh [BUILD_DIR] [OUT]      # make results
 # Defaults: build, out/results. Takes about 30 minutes on a 2-core machine (RESULTS_IMAGES=1:
 # about 8 more). Env: RESULTS_SEEDS (rendered acceptance seeds, default 1,2,3,4,5),
-# RESULTS_INIT=0 leaves out the initialization study (about 30 minutes).
+# RESULTS_INIT=0 leaves out the initialization study (about 30 minutes), RESULTS_RIGS=0 the
+# shipped rigs (about 2 minutes).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build=${1:-build}
@@ -54,6 +55,10 @@ timed campaign_tracks_resilience "$vf" campaign \
 if [ "${RESULTS_INIT:-1}" = 1 ]; then
   echo "results.sh: the initialization study (rendered sequences at rest and in motion)"
   timed init_study "$root/scripts/init_study.sh" "$build" "$out/init_study" >"$out/init_study.log"
+fi
+if [ "${RESULTS_RIGS:-1}" = 1 ]; then
+  echo "results.sh: the shipped rigs (rendered 20 s walks)"
+  timed rig_study "$root/scripts/rig_study.sh" "$build" "$out/rig_study" >"$out/rig_study.log"
 fi
 if [ "${RESULTS_IMAGES:-0}" = 1 ]; then
   echo "results.sh: the paper's Table 1 on rendered images (rendering included, fresh cache)"
