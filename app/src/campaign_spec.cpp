@@ -176,6 +176,13 @@ std::pair<int, int> parse_shard(const std::string& s) {
   return {static_cast<int>(i), static_cast<int>(n)};
 }
 
+// obj[key], a non-empty relative path string, made absolute against base_dir.
+static void resolve_path_key(Json& obj, const char* key, const fs::path& base_dir) {
+  if (!obj.contains(key) || !obj[key].is_string()) return;
+  const fs::path p = obj[key].get<std::string>();
+  if (!p.empty() && !p.is_absolute()) obj[key] = fs::absolute(base_dir / p).lexically_normal().string();
+}
+
 CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::path& base_dir) {
   const std::string& src = source;
   JsonReader r(j, src);
@@ -194,22 +201,12 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
     spec.sequence = *s;
     if (s->contains("path") && !fs::path(path).is_absolute())
       spec.sequence["path"] = (base_dir / path).lexically_normal().string();
-    // A rig folder in a simulate config is relative to the campaign file.
-    if (s->contains("simulate") && (*s)["simulate"].is_object() &&
-        (*s)["simulate"].contains("rig") && (*s)["simulate"]["rig"].is_string()) {
-      const fs::path rf = (*s)["simulate"]["rig"].get<std::string>();
-      if (!rf.empty() && !rf.is_absolute())
-        spec.sequence["simulate"]["rig"] = fs::absolute(base_dir / rf).lexically_normal().string();
-    }
-    // A trajectory file in a simulate config is relative to the campaign file.
-    if (s->contains("simulate") && (*s)["simulate"].is_object() &&
-        (*s)["simulate"].contains("trajectory") && (*s)["simulate"]["trajectory"].is_object() &&
-        (*s)["simulate"]["trajectory"].contains("file") &&
-        (*s)["simulate"]["trajectory"]["file"].is_string()) {
-      const fs::path tf = (*s)["simulate"]["trajectory"]["file"].get<std::string>();
-      if (!tf.empty() && !tf.is_absolute())
-        spec.sequence["simulate"]["trajectory"]["file"] =
-            fs::absolute(base_dir / tf).lexically_normal().string();
+    // A rig folder and a trajectory file in a simulate config are relative to the campaign file.
+    if (spec.sequence.contains("simulate") && spec.sequence["simulate"].is_object()) {
+      Json& sim = spec.sequence["simulate"];
+      resolve_path_key(sim, "rig", base_dir);
+      if (sim.contains("trajectory") && sim["trajectory"].is_object())
+        resolve_path_key(sim["trajectory"], "file", base_dir);
     }
   } else {
     spec.sequence = Json{{"simulate", Json::object()}};
