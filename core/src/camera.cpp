@@ -1,5 +1,6 @@
 #include "vifault/core/camera.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "vifault/core/error.hpp"
@@ -17,9 +18,31 @@ DistortionModel distortion_model_from_string(const std::string& s) {
                    "', expected radial-tangential or equidistant");
 }
 
+namespace {
+// Equidistant theta_d(theta) = theta (1 + k1 th^2 + k2 th^4 + k3 th^6 + k4 th^8) and its slope.
+double theta_d_of(const Vec4& d, double th, double* slope) {
+  const double th2 = th * th;
+  if (slope) {
+    *slope = 1.0 + th2 * (3.0 * d[0] + th2 * (5.0 * d[1] + th2 * (7.0 * d[2] + th2 * 9.0 * d[3])));
+  }
+  return th * (1.0 + th2 * (d[0] + th2 * (d[1] + th2 * (d[2] + th2 * d[3]))));
+}
+}  // namespace
+
 CameraModel::CameraModel(int width, int height, const Vec4& fxfycxcy, DistortionModel model,
                          const Vec4& dist)
-    : width_(width), height_(height), k_(fxfycxcy), model_(model), d_(dist) {}
+    : width_(width), height_(height), k_(fxfycxcy), model_(model), d_(dist) {
+  if (model_ != DistortionModel::kEquidistant) return;
+  // The largest angle up to which theta_d increases (in 1 mrad steps, at most 180 degrees).
+  for (double th = 1e-3; th < M_PI; th += 1e-3) {
+    double slope = 0.0;
+    theta_d_of(d_, th, &slope);
+    if (!(slope > 0.0)) {
+      theta_max_ = th - 1e-3;
+      return;
+    }
+  }
+}
 
 Vec2 CameraModel::distort(const Vec2& m, Mat22* J) const {
   const double x = m.x(), y = m.y();
@@ -105,6 +128,48 @@ bool CameraModel::bearing(const Vec2& uv, Vec3& f) const {
   if (!unproject(uv, m)) return false;
   f = Vec3(m.x(), m.y(), 1.0).normalized();
   return true;
+}
+
+
+bool CameraModel::ray(const Vec2& uv, Vec3& f) const {
+  if (model_ != DistortionModel::kEquidistant) return bearing(uv, f);
+  const Vec2 md((uv.x() - k_[2]) / k_[0], (uv.y() - k_[3]) / k_[1]);
+  const double thd = md.norm();
+  if (!std::isfinite(thd)) return false;
+  if (thd < 1e-12) {
+    f = Vec3(0.0, 0.0, 1.0);
+    return true;
+  }
+  // theta_d increases on [0, theta_max_]: the root is bracketed there. Newton's steps, falling
+  // back to bisection when a step leaves the bracket.
+  double lo = 0.0, hi = theta_max_;
+  if (!(theta_d_of(d_, hi, nullptr) >= thd)) return false;
+  double th = std::min(thd, hi);
+  for (int it = 0; it < 100; ++it) {
+    double slope = 0.0;
+    const double r = theta_d_of(d_, th, &slope) - thd;
+    (r > 0.0 ? hi : lo) = th;
+    double next = slope > 0.0 ? th - r / slope : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    const bool done = std::abs(next - th) < 1e-15 || hi - lo < 1e-15;
+    th = next;
+    if (done) break;
+  }
+  if (!(std::abs(theta_d_of(d_, th, nullptr) - thd) < 1e-12) || th >= M_PI) return false;
+  const double sn = std::sin(th) / thd;
+  f = Vec3(sn * md.x(), sn * md.y(), std::cos(th));
+  return f.allFinite();
+}
+
+bool CameraModel::project_ray(const Vec3& f, Vec2& uv) const {
+  if (model_ != DistortionModel::kEquidistant) return project(f, uv);
+  const double rxy = std::hypot(f.x(), f.y());
+  const double th = std::atan2(rxy, f.z());
+  if (!(th < M_PI - 1e-9) || th > theta_max_) return false;
+  const double thd = theta_d_of(d_, th, nullptr);
+  const Vec2 md = rxy < 1e-15 ? Vec2(0.0, 0.0) : Vec2(f.x(), f.y()) * (thd / rxy);
+  uv = Vec2(k_[0] * md.x() + k_[2], k_[1] * md.y() + k_[3]);
+  return uv.allFinite();
 }
 
 bool CameraModel::in_image(const Vec2& uv, double margin) const {

@@ -1,5 +1,6 @@
 #include "lens_warp.hpp"
 
+#include <cmath>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
@@ -17,7 +18,108 @@ inline int bilinear(int p00, int p01, int p10, int p11, int fx, int fy) {
   return (r0 * (32 - fy) + r1 * fy + 512) >> 10;
 }
 
+// The six cube faces: z axis of face k in the camera frame, and the face's rotation.
+constexpr int kFaces = 6;
+Mat3 face_rotation(int k) {
+  // Columns x_F, y_F, z_F (right-handed) in the camera frame.
+  static const double cols[kFaces][9] = {
+      {1, 0, 0, 0, 1, 0, 0, 0, 1},    // +z
+      {0, 0, -1, 0, 1, 0, 1, 0, 0},   // +x
+      {0, 0, 1, 0, 1, 0, -1, 0, 0},   // -x
+      {1, 0, 0, 0, 0, -1, 0, 1, 0},   // +y
+      {1, 0, 0, 0, 0, 1, 0, -1, 0},   // -y
+      {-1, 0, 0, 0, 1, 0, 0, 0, -1},  // -z
+  };
+  Mat3 R;
+  for (int c = 0; c < 3; ++c) R.col(c) = Vec3(cols[k][3 * c], cols[k][3 * c + 1], cols[k][3 * c + 2]);
+  return R;
+}
+
+// Face of a ray: its largest component (ties to the earlier face in the order above).
+int face_of(const Vec3& f) {
+  const double ax = std::abs(f.x()), ay = std::abs(f.y()), az = std::abs(f.z());
+  if (az >= ax && az >= ay) return f.z() >= 0 ? 0 : 5;
+  if (ax >= ay) return f.x() >= 0 ? 1 : 2;
+  return f.y() >= 0 ? 3 : 4;
+}
+
+// Calls fn(u2, v2, ray) for every sub-sample of the s x s grid of each pixel.
+template <class Fn>
+void for_each_ray(const CameraModel& model, int s, const std::string& camera, Fn&& fn) {
+  for (int v2 = 0; v2 < model.height() * s; ++v2) {
+    const double v = (v2 + 0.5) / s - 0.5;
+    for (int u2 = 0; u2 < model.width() * s; ++u2) {
+      const double u = (u2 + 0.5) / s - 0.5;
+      Vec3 f;
+      if (!model.ray(Vec2(u, v), f)) {
+        throw InputError("render: camera '" + camera + "': pixel (" + std::to_string(u) + ", " +
+                         std::to_string(v) + ") has no ray through the lens model");
+      }
+      fn(u2, v2, f);
+    }
+  }
+}
+
 }  // namespace
+
+std::vector<ViewFace> plan_cube_faces(const CameraModel& model, double focal, int samples,
+                                      const std::string& camera) {
+  double lo[kFaces][2], hi[kFaces][2];
+  for (int k = 0; k < kFaces; ++k) {
+    lo[k][0] = lo[k][1] = 1e9;
+    hi[k][0] = hi[k][1] = -1e9;
+  }
+  Mat3 Rt[kFaces];
+  for (int k = 0; k < kFaces; ++k) Rt[k] = face_rotation(k).transpose();
+  for (const int s : {1, samples}) {
+    for_each_ray(model, s, camera, [&](int, int, const Vec3& f) {
+      const int k = face_of(f);
+      const Vec3 q = Rt[k] * f;
+      for (int a = 0; a < 2; ++a) {
+        lo[k][a] = std::min(lo[k][a], q[a] / q.z());
+        hi[k][a] = std::max(hi[k][a], q[a] / q.z());
+      }
+    });
+  }
+  std::vector<ViewFace> faces;
+  int y0 = 0;
+  for (int k = 0; k < kFaces; ++k) {
+    if (hi[k][0] < lo[k][0]) continue;  // no ray on this face
+    ViewFace face;
+    face.R_C_F = face_rotation(k);
+    PinholeView& p = face.pin;
+    p.fx = p.fy = focal;
+    // One pixel of margin on each side for the bilinear neighbours, as the single pinhole has.
+    p.cx = -lo[k][0] * focal + 1.0;
+    p.cy = -lo[k][1] * focal + 1.0;
+    p.width = static_cast<int>(std::ceil((hi[k][0] - lo[k][0]) * focal)) + 3;
+    p.height = static_cast<int>(std::ceil((hi[k][1] - lo[k][1]) * focal)) + 3;
+    face.y0 = y0;
+    y0 += p.height;
+    faces.push_back(face);
+  }
+  return faces;
+}
+
+void build_cube_warp_maps(const CameraModel& model, const std::vector<ViewFace>& faces, int s,
+                          const std::string& camera, cv::Mat& map_x, cv::Mat& map_y) {
+  const ViewFace* by_axis[kFaces] = {};
+  for (const auto& face : faces) {
+    for (int k = 0; k < kFaces; ++k) {
+      if (face.R_C_F.col(2) == face_rotation(k).col(2)) by_axis[k] = &face;
+    }
+  }
+  map_x.create(model.height() * s, model.width() * s, CV_32FC1);
+  map_y.create(model.height() * s, model.width() * s, CV_32FC1);
+  for_each_ray(model, s, camera, [&](int u2, int v2, const Vec3& f) {
+    const ViewFace* face = by_axis[face_of(f)];
+    if (!face) throw InputError("render: camera '" + camera + "': a ray falls on no cube face");
+    const Vec3 q = face->R_C_F.transpose() * f;
+    map_x.ptr<float>(v2)[u2] = static_cast<float>(face->pin.fx * q.x() / q.z() + face->pin.cx);
+    map_y.ptr<float>(v2)[u2] =
+        static_cast<float>(face->pin.fy * q.y() / q.z() + face->pin.cy + face->y0);
+  });
+}
 
 void build_warp_maps(const CameraModel& model, const PinholeView& p, int s,
                      const std::string& camera, cv::Mat& map_x, cv::Mat& map_y) {

@@ -18,6 +18,26 @@ namespace vifault::render::detail {
 void build_warp_maps(const CameraModel& model, const PinholeView& pin, int s,
                      const std::string& camera, cv::Mat& map_x, cv::Mat& map_y);
 
+/// One view of a multi-view (cube map) render: a pinhole looking along the z axis of R_C_F (its
+/// frame in the camera's), drawn at rows [y0, y0 + pin.height) of one atlas image.
+struct ViewFace {
+  PinholeView pin;
+  Mat3 R_C_F = Mat3::Identity();
+  int y0 = 0;
+};
+
+/// Faces of a cube map around the camera (axes +z, +x, -x, +y, -y, -z, each cropped to the rays
+/// that fall on it) covering every ray of the sub-samples s = 1 and s = `samples` of the image,
+/// through CameraModel::ray at any angle the lens sees; focal length `focal` [px] on every face.
+/// A ray goes to the face of its largest component. Faces stacked top to bottom in the atlas.
+/// Throws InputError naming `camera` where a pixel has no ray.
+std::vector<ViewFace> plan_cube_faces(const CameraModel& model, double focal, int samples,
+                                      const std::string& camera);
+
+/// As build_warp_maps, into the atlas of `faces` (plan_cube_faces with the same model and s).
+void build_cube_warp_maps(const CameraModel& model, const std::vector<ViewFace>& faces, int s,
+                          const std::string& camera, cv::Mat& map_x, cv::Mat& map_y);
+
 /// Output pixel = mean of its s x s (s = 1 or 2) bilinear samples of the pinhole image, with the
 /// same pixels as cv::remap on the fixed-point maps of cv::convertMaps(map_x, map_y, CV_16SC2)
 /// (INTER_LINEAR, BORDER_CONSTANT 0: 1/32 px positions, weights summing to 1024, each sample

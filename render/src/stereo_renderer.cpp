@@ -110,8 +110,9 @@ struct Fbo {
 /// Per camera: pinhole render target, warp maps and photometric maps.
 struct CameraRig {
   CameraCalib calib;
-  PinholeView pin;
-  Eigen::Matrix4f proj;  ///< camera frame -> clip space of the pinhole image
+  PinholeView pin;                  ///< the image drawn: the pinhole, or the atlas of faces
+  std::vector<detail::ViewFace> faces;  ///< one (the pinhole, unrotated) or a cube map's
+  std::vector<Eigen::Matrix4f> proj;    ///< per face: face frame -> clip space of its viewport
   detail::LensWarp warp;           ///< bilinear warp, warp_samples^2 samples per pixel
   cv::Mat map_x, map_y;            ///< CV_32FC1, for nearest-neighbour depth remap
   cv::Mat vignette;                ///< CV_32FC1 factor per output pixel
@@ -201,19 +202,21 @@ struct StereoRenderer::Impl {
   }
 
   // Pinhole covering the distorted image (plus a margin for the bilinear warp) at
-  // pinhole_scale times the camera's focal length; warp maps from core's unproject().
+  // pinhole_scale times the camera's focal length, warp maps from core's unproject(); where the
+  // view reaches beyond 75 degrees from the axis along an image axis (or beyond 90 anywhere), a
+  // cube map instead, warp maps from core's ray().
   void setup_camera(CameraRig& cam) const {
     const CameraModel& model = cam.calib.model;
     const int W = model.width();
     const int H = model.height();
     const Vec4& k = model.intrinsics();
     double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
+    bool wide = false;
     auto extend = [&](double u, double v) {
       Vec2 m;
       if (!model.unproject(Vec2(u, v), m) || !m.allFinite()) {
-        throw InputError("render: camera '" + cam.calib.comment + "': pixel (" +
-                         std::to_string(u) + ", " + std::to_string(v) +
-                         ") cannot be unprojected, so no pinhole image can cover the view");
+        wide = true;  // beyond 90 degrees, or where undistortion fails: the cube map's rays
+        return;
       }
       xmin = std::min(xmin, m.x());
       xmax = std::max(xmax, m.x());
@@ -230,33 +233,37 @@ struct StereoRenderer::Impl {
       extend(W - 1 + margin, v);
     }
     const double max_tan = std::tan(75.0 * M_PI / 180.0);
-    if (xmax - xmin > 2 * max_tan || ymax - ymin > 2 * max_tan || xmin < -max_tan ||
-        xmax > max_tan || ymin < -max_tan || ymax > max_tan) {
-      throw InputError("render: camera '" + cam.calib.comment +
-                       "': field of view wider than the 150 degrees a pinhole render covers");
+    const bool fits = !wide && xmax - xmin <= 2 * max_tan && ymax - ymin <= 2 * max_tan &&
+                      xmin >= -max_tan && xmax <= max_tan && ymin >= -max_tan && ymax <= max_tan;
+    cam.faces.clear();
+    if (fits) {
+      detail::ViewFace face;
+      PinholeView& p = face.pin;
+      p.fx = cfg.pinhole_scale * k[0];
+      p.fy = cfg.pinhole_scale * k[1];
+      p.cx = -xmin * p.fx + 1.0;
+      p.cy = -ymin * p.fy + 1.0;
+      p.width = static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3;
+      p.height = static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3;
+      cam.faces.push_back(face);
+      cam.pin = p;
+    } else {
+      // Wider than a pinhole covers: a cube map, each face cropped to the rays on it, at the
+      // larger focal length.
+      cam.faces = detail::plan_cube_faces(model, cfg.pinhole_scale * std::max(k[0], k[1]),
+                                          cfg.warp_samples, cam.calib.comment);
+      cam.pin = cam.faces.front().pin;
+      cam.pin.width = 0;
+      for (const auto& f : cam.faces) cam.pin.width = std::max(cam.pin.width, f.pin.width);
+      cam.pin.height = cam.faces.back().y0 + cam.faces.back().pin.height;
     }
-    PinholeView& p = cam.pin;
-    p.fx = cfg.pinhole_scale * k[0];
-    p.fy = cfg.pinhole_scale * k[1];
-    p.cx = -xmin * p.fx + 1.0;
-    p.cy = -ymin * p.fy + 1.0;
-    p.width = static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3;
-    p.height = static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3;
-    if (p.width > 8192 || p.height > 8192) {
-      throw InputError("render: pinhole image " + std::to_string(p.width) + "x" +
-                       std::to_string(p.height) + " too large; lower pinhole_scale");
+    if (cam.pin.width > 8192 || cam.pin.height > 8192) {
+      throw InputError("render: camera '" + cam.calib.comment + "': pinhole image " +
+                       std::to_string(cam.pin.width) + "x" + std::to_string(cam.pin.height) +
+                       " too large; lower pinhole_scale");
     }
-    const double n = cfg.near_m;
-    const double f = cfg.far_m;
-    Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
-    P(0, 0) = 2 * p.fx / p.width;
-    P(0, 2) = 2 * (p.cx + 0.5) / p.width - 1;
-    P(1, 1) = 2 * p.fy / p.height;
-    P(1, 2) = 2 * (p.cy + 0.5) / p.height - 1;
-    P(2, 2) = (f + n) / (f - n);
-    P(2, 3) = -2 * f * n / (f - n);
-    P(3, 2) = 1;
-    cam.proj = P.cast<float>();
+    cam.proj.clear();
+    for (const auto& face : cam.faces) cam.proj.push_back(projection(face.pin));
 
     const double r_corner =
         std::max({Vec2(k[2], k[3]).norm(), Vec2(W - 1 - k[2], k[3]).norm(),
@@ -269,15 +276,40 @@ struct StereoRenderer::Impl {
         vg[u] = static_cast<float>(1.0 - cfg.vignetting * r * r);
       }
     }
-    // Warp maps: output pixel -> pinhole pixel through core's unproject (exact to the model).
-    detail::build_warp_maps(model, p, 1, cam.calib.comment, cam.map_x, cam.map_y);  // depth: nearest
+    // Warp maps: output pixel -> pinhole pixel through core's unproject (exact to the model),
+    // or -> atlas pixel through its ray().
+    auto maps = [&](int s, cv::Mat& mx, cv::Mat& my) {
+      if (fits) {
+        detail::build_warp_maps(model, cam.pin, s, cam.calib.comment, mx, my);
+      } else {
+        detail::build_cube_warp_maps(model, cam.faces, s, cam.calib.comment, mx, my);
+      }
+    };
+    const cv::Size size(cam.pin.width, cam.pin.height);
+    maps(1, cam.map_x, cam.map_y);  // depth: nearest
     if (cfg.warp_samples > 1) {
       cv::Mat sx, sy;
-      detail::build_warp_maps(model, p, cfg.warp_samples, cam.calib.comment, sx, sy);
-      cam.warp = detail::LensWarp(sx, sy, cfg.warp_samples, cv::Size(p.width, p.height));
+      maps(cfg.warp_samples, sx, sy);
+      cam.warp = detail::LensWarp(sx, sy, cfg.warp_samples, size);
     } else {
-      cam.warp = detail::LensWarp(cam.map_x, cam.map_y, 1, cv::Size(p.width, p.height));
+      cam.warp = detail::LensWarp(cam.map_x, cam.map_y, 1, size);
     }
+  }
+
+  /// Camera frame -> clip space of a pinhole image of p (OpenGL's y up: row v of the read-back
+  /// image is the pinhole's row v).
+  Eigen::Matrix4f projection(const PinholeView& p) const {
+    const double n = cfg.near_m;
+    const double f = cfg.far_m;
+    Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
+    P(0, 0) = 2 * p.fx / p.width;
+    P(0, 2) = 2 * (p.cx + 0.5) / p.width - 1;
+    P(1, 1) = 2 * p.fy / p.height;
+    P(1, 2) = 2 * (p.cy + 0.5) / p.height - 1;
+    P(2, 2) = (f + n) / (f - n);
+    P(2, 3) = -2 * f * n / (f - n);
+    P(3, 2) = 1;
+    return P.cast<float>();
   }
 
   Program make_program(const char* vs, const char* fs, const std::vector<std::string>& uniforms) {
@@ -427,12 +459,12 @@ struct StereoRenderer::Impl {
     check_gl("creating framebuffers");
   }
 
+  /// Draws every face of the camera at T_W_C into the bound framebuffer, each into its own
+  /// viewport of the atlas; v_z is the camera's z, whichever face.
   void draw(const CameraRig& cam, const Pose& T_W_C, const Program& prog, bool shaded) const {
     const auto& gl = ctx->gl();
     const Eigen::Matrix4f view = T_W_C.inverse().matrix().cast<float>();
-    const Eigen::Matrix4f view_proj = cam.proj * view;
     gl.glUseProgram(prog.id);
-    gl.glUniformMatrix4fv(prog["u_view_proj"], 1, GL_FALSE, view_proj.data());
     gl.glUniformMatrix4fv(prog["u_view"], 1, GL_FALSE, view.data());
     if (shaded) {
       const float eye[4] = {static_cast<float>(T_W_C.p.x()), static_cast<float>(T_W_C.p.y()),
@@ -457,17 +489,28 @@ struct StereoRenderer::Impl {
       gl.glUniform1i(prog["u_tex"], 0);
       gl.glActiveTexture(GL_TEXTURE0);
     }
-    for (const auto& m : meshes) {
-      if (shaded) {
-        const SceneMaterial& mat = scene.materials[static_cast<std::size_t>(m.material)];
-        gl.glUniform1f(prog["u_albedo"], static_cast<float>(mat.albedo));
-        gl.glUniform1f(prog["u_emissive"], static_cast<float>(mat.emissive));
-        const bool tex = mat.texture >= 0 && mat.texture < static_cast<int>(textures.size());
-        gl.glUniform1i(prog["u_has_tex"], tex ? 1 : 0);
-        if (tex) gl.glBindTexture(GL_TEXTURE_2D, textures[static_cast<std::size_t>(mat.texture)]);
+    for (std::size_t i = 0; i < cam.faces.size(); ++i) {
+      const detail::ViewFace& face = cam.faces[i];
+      const bool rotated = face.R_C_F != Mat3::Identity();
+      const Eigen::Matrix4f view_face =
+          rotated ? Eigen::Matrix4f(
+                        (T_W_C * Pose(face.R_C_F, Vec3::Zero())).inverse().matrix().cast<float>())
+                  : view;
+      const Eigen::Matrix4f view_proj = cam.proj[i] * view_face;
+      gl.glViewport(0, face.y0, face.pin.width, face.pin.height);
+      gl.glUniformMatrix4fv(prog["u_view_proj"], 1, GL_FALSE, view_proj.data());
+      for (const auto& m : meshes) {
+        if (shaded) {
+          const SceneMaterial& mat = scene.materials[static_cast<std::size_t>(m.material)];
+          gl.glUniform1f(prog["u_albedo"], static_cast<float>(mat.albedo));
+          gl.glUniform1f(prog["u_emissive"], static_cast<float>(mat.emissive));
+          const bool tex = mat.texture >= 0 && mat.texture < static_cast<int>(textures.size());
+          gl.glUniform1i(prog["u_has_tex"], tex ? 1 : 0);
+          if (tex) gl.glBindTexture(GL_TEXTURE_2D, textures[static_cast<std::size_t>(mat.texture)]);
+        }
+        gl.glBindVertexArray(m.vao);
+        gl.glDrawElements(GL_TRIANGLES, m.n_indices, GL_UNSIGNED_INT, nullptr);
       }
-      gl.glBindVertexArray(m.vao);
-      gl.glDrawElements(GL_TRIANGLES, m.n_indices, GL_UNSIGNED_INT, nullptr);
     }
     gl.glBindVertexArray(0);
   }
@@ -479,7 +522,6 @@ struct StereoRenderer::Impl {
     const auto& gl = ctx->gl();
     const Fbo& target = cfg.msaa_samples > 0 ? cam.msaa : cam.resolve;
     gl.glBindFramebuffer(GL_FRAMEBUFFER, target.fbo);
-    gl.glViewport(0, 0, cam.pin.width, cam.pin.height);
     const float bg[4] = {static_cast<float>(scene.background), 0.f, 0.f, 1.f};
     const float one = 1.f;
     gl.glClearBufferfv(GL_COLOR, 0, bg);
@@ -512,7 +554,6 @@ struct StereoRenderer::Impl {
   cv::Mat render_z(const CameraRig& cam, const Pose& T_W_C) const {
     const auto& gl = ctx->gl();
     gl.glBindFramebuffer(GL_FRAMEBUFFER, cam.zbuf.fbo);
-    gl.glViewport(0, 0, cam.pin.width, cam.pin.height);
     const float zero[4] = {0.f, 0.f, 0.f, 0.f};
     const float one = 1.f;
     gl.glClearBufferfv(GL_COLOR, 0, zero);

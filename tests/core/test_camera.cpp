@@ -49,6 +49,44 @@ TEST_CASE("unproject inverts project over the whole image") {
   }
 }
 
+TEST_CASE("ray and project_ray: inverse of each other beyond 90 degrees on an equidistant lens") {
+  // TUM-VI's cam0 (its corners see about 108 degrees off axis).
+  const CameraModel tumvi(512, 512, Vec4(190.978, 190.973, 254.932, 256.897),
+                          DistortionModel::kEquidistant, Vec4(0.00348, 0.000715, -0.00205, 0.000203));
+  double widest = 0;
+  for (double u = 0; u < 512; u += 15.5) {
+    for (double v = 0; v < 512; v += 15.5) {
+      Vec3 f;
+      REQUIRE(tumvi.ray(Vec2(u, v), f));
+      CHECK(std::abs(f.norm() - 1.0) < 1e-12);
+      widest = std::max(widest, std::acos(f.z()));
+      Vec2 uv;
+      REQUIRE(tumvi.project_ray(f, uv));
+      CHECK((uv - Vec2(u, v)).norm() < 1e-9);
+      if (f.z() > 0.2) {  // in front: the same ray as bearing()
+        Vec3 b;
+        REQUIRE(tumvi.bearing(Vec2(u, v), b));
+        CHECK((b - f).norm() < 1e-9);
+      }
+    }
+  }
+  CHECK(widest > 100.0 * M_PI / 180.0);
+  // A ray straight back, and one past where theta_d stops increasing, have no pixel.
+  Vec2 uv;
+  CHECK_FALSE(tumvi.project_ray(Vec3(0, 0, -1), uv));
+  const CameraModel folding(512, 512, Vec4(190, 190, 256, 256), DistortionModel::kEquidistant,
+                            Vec4(-0.3, 0.0, 0.0, 0.0));  // theta_d peaks at 1.05 rad
+  CHECK_FALSE(folding.project_ray(Vec3(1, 0, 0.2).normalized(), uv));
+  Vec3 f;
+  CHECK_FALSE(folding.ray(Vec2(511, 511), f));  // theta_d 2.0 rad: beyond the lens's peak
+  REQUIRE(folding.ray(Vec2(300, 256), f));
+  REQUIRE(folding.project_ray(f, uv));
+  CHECK((uv - Vec2(300, 256)).norm() < 1e-9);
+  // Radial-tangential: ray() is bearing(), and rays behind do not project.
+  REQUIRE(euroc_cam0().model.ray(Vec2(100, 100), f));
+  CHECK_FALSE(euroc_cam0().model.project_ray(-f, uv));
+}
+
 TEST_CASE("points behind the camera do not project") {
   Vec2 uv;
   CHECK_FALSE(euroc_cam0().model.project(Vec3(0, 0, -1), uv));

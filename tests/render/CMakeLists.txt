@@ -12,7 +12,8 @@ if(_src)
                SEPARATE "egl=OSMesa and EGL surfaceless*")
   target_include_directories(test_render PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(test_render PRIVATE
-    VIFAULT_RENDER_FRAME_TOOL="$<TARGET_FILE:render_frame_tool>")
+    VIFAULT_RENDER_FRAME_TOOL="$<TARGET_FILE:render_frame_tool>"
+    VIFAULT_RIGS_DIR="${PROJECT_SOURCE_DIR}/rigs")
   add_dependencies(test_render render_frame_tool)
   if(TARGET industrial_room_scene)
     add_dependencies(test_render industrial_room_scene)

@@ -2,9 +2,11 @@
 // EuRoC distortion, out to the corners) and depth maps against the scene's planes.
 #include <doctest/doctest.h>
 
+#include <filesystem>
 #include <vector>
 
 #include "render/render_test_util.hpp"
+#include "vifault/core/rig.hpp"
 #include "vifault/render/stereo_renderer.hpp"
 
 using namespace vifault;
@@ -110,6 +112,98 @@ void check_markers(bool equi) {
 TEST_CASE("marker centroids match the camera model's projection within 0.3 px in both cameras") {
   SUBCASE("radial-tangential (EuRoC)") { check_markers(false); }
   SUBCASE("equidistant") { check_markers(true); }
+}
+
+namespace {
+/// Markers 2 m out along the rays of chosen pixels of each camera of a shipped rig (corners and
+/// edges included, beyond 90 degrees off axis where the lens sees that far), their centroids
+/// against CameraModel::project_ray. Returns the number of markers checked at 80 degrees or
+/// more off axis.
+int check_rig_markers(const std::string& name, int* checked_out) {
+  const Rig rig = read_kalibr_rig(std::filesystem::path(VIFAULT_RIGS_DIR) / name);
+  const CameraCalib cams[2] = {rig.cam0, rig.cam1};
+  const Pose T_W_B(Quat(Eigen::AngleAxisd(0.3, Vec3(0.2, -0.5, 1.0).normalized())),
+                   Vec3(0.2, -0.1, 1.4));
+  render::Scene scene = test::marker_scene();
+  std::vector<Vec3> points_W;
+  for (int c = 0; c < 2; ++c) {
+    const CameraModel& m = cams[c].model;
+    const double W = m.width(), H = m.height();
+    const Pose T_W_C = T_W_B * cams[c].T_B_C;
+    const double o = c == 0 ? 0.0 : 0.37;
+    for (const Vec2& uv : std::vector<Vec2>{{W / 2, H / 2}, {12, 12}, {W - 12, 12}, {12, H - 12},
+                                            {W - 12, H - 12}, {W / 2, 14}, {W / 2, H - 14},
+                                            {14, H / 2}, {W - 14, H / 2}, {W * 0.27, H * 0.25},
+                                            {W * 0.74, H * 0.75}, {W * 0.81, H * 0.2},
+                                            {40, 40}, {W - 40, H - 40}}) {
+      Vec3 f;
+      REQUIRE(m.ray(uv + Vec2(o, 0.6 * o), f));
+      const Vec3 p_W = T_W_C * (2.0 * f);
+      // A square about 2.5 px wide where the lens is least magnifying, facing the camera.
+      const double half = 1.25 * 2.0 / m.intrinsics()[0];
+      const Vec3 n = (T_W_C.p - p_W).normalized();
+      const Vec3 a = n.cross(n.cross(Vec3::UnitZ()).norm() > 0.1 ? Vec3::UnitZ() : Vec3::UnitX())
+                         .normalized() * half;
+      const Vec3 b = n.cross(a).normalized() * half;
+      test::add_quad(scene, 0, p_W, a, b);
+      points_W.push_back(p_W);
+    }
+  }
+  render::StereoRenderer r(clean_config(), scene, cams[0], cams[1]);
+  const auto img = r.render(T_W_B, 0, 1);
+  int checked = 0, wide = 0;
+  double worst = 0, widest = 0;
+  for (int c = 0; c < 2; ++c) {
+    const cv::Mat& im = c == 0 ? img.left : img.right;
+    const CameraModel& m = cams[c].model;
+    const Pose T_C_W = (T_W_B * cams[c].T_B_C).inverse();
+    for (std::size_t i = 0; i < points_W.size(); ++i) {
+      const Vec3 p_C = T_C_W * points_W[i];
+      Vec2 uv;
+      if (!m.project_ray(p_C.normalized(), uv) || !m.in_image(uv, 6.0)) continue;
+      bool crowded = false;
+      for (std::size_t j = 0; j < points_W.size(); ++j) {
+        Vec2 uvj;
+        if (j != i && m.project_ray((T_C_W * points_W[j]).normalized(), uvj) &&
+            (uvj - uv).norm() < 14) {
+          crowded = true;
+        }
+      }
+      if (crowded) continue;
+      const Vec2 got = centroid(im, uv, 4);
+      const double err = (got - uv).norm();
+      const double angle = std::acos(std::clamp(p_C.normalized().z(), -1.0, 1.0)) * 180 / M_PI;
+      worst = std::max(worst, err);
+      widest = std::max(widest, angle);
+      INFO(name << " cam" << c << " marker " << i << " at " << uv.transpose() << ", " << angle
+                << " deg off axis: centroid " << got.transpose());
+      CHECK(err < 0.3);
+      ++checked;
+      if (angle >= 80.0) ++wide;
+    }
+  }
+  MESSAGE(name << ": checked " << checked << " markers (" << wide
+               << " at 80 degrees or more off axis, the widest " << widest
+               << " deg), worst centroid error " << worst << " px");
+  *checked_out = checked;
+  return wide;
+}
+}  // namespace
+
+TEST_CASE("marker centroids on every shipped rig within 0.3 px, out to the lens's edge") {
+  int checked = 0;
+  SUBCASE("euroc") {
+    check_rig_markers("euroc", &checked);
+    CHECK(checked >= 20);
+  }
+  SUBCASE("xr_headset") {
+    check_rig_markers("xr_headset", &checked);
+    CHECK(checked >= 20);
+  }
+  SUBCASE("tumvi (a cube map: beyond 90 degrees off axis)") {
+    CHECK(check_rig_markers("tumvi", &checked) >= 8);
+    CHECK(checked >= 20);
+  }
 }
 
 TEST_CASE("depth maps agree with the scene geometry within 1 mm at 2 m") {

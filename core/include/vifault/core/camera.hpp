@@ -3,6 +3,7 @@
 // equidistant (Kannala-Brandt k1..k4) distortion, as Kalibr and EuRoC define them.
 // Pixels: (0, 0) is the centre of the top-left pixel (OpenCV convention).
 #include <array>
+#include <cmath>
 #include <string>
 
 #include <Eigen/Core>
@@ -44,6 +45,13 @@ class CameraModel {
   bool unproject(const Vec2& uv, Vec2& m) const;
   /// Unit bearing vector in the camera frame.
   bool bearing(const Vec2& uv, Vec3& f) const;
+  /// Unit ray of a pixel at any angle the lens sees, beyond 90 degrees from the axis for an
+  /// equidistant lens (theta from theta_d by Newton's method, where theta_d(theta) increases);
+  /// radial-tangential lenses as bearing(). False where no such ray exists.
+  bool ray(const Vec2& uv, Vec3& f) const;
+  /// Pixel of a ray at any angle below 180 degrees from the axis (equidistant; theta from
+  /// atan2), or of a ray in front of the camera (radial-tangential, as project()).
+  bool project_ray(const Vec3& f, Vec2& uv) const;
   bool in_image(const Vec2& uv, double margin = 0.0) const;
 
  private:
@@ -52,6 +60,7 @@ class CameraModel {
   Vec4 k_ = Vec4(458.654, 457.296, 367.215, 248.375);
   DistortionModel model_ = DistortionModel::kRadTan;
   Vec4 d_ = Vec4::Zero();
+  double theta_max_ = M_PI;  ///< equidistant: theta_d increases on [0, theta_max_]
 };
 
 /// One camera of the rig as in EuRoC's camN/sensor.yaml.

@@ -45,7 +45,7 @@ struct PinholeView {
 class StereoRenderer {
  public:
   /// Loads config.scene (or the default room) and creates the GL context. Throws InputError for
-  /// a bad config, scene or camera (field of view too wide for a pinhole), RuntimeFailure if no
+  /// a bad config, scene or camera (a pixel with no ray through its lens), RuntimeFailure if no
   /// GL context can be made.
   StereoRenderer(const RenderConfig& config, const CameraCalib& cam0, const CameraCalib& cam1);
   /// Same with a scene already in memory (config.scene is ignored).
