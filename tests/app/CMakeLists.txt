@@ -8,7 +8,8 @@ vifault_test(app SOURCES ${_src} DEPS vifault::app vifault_test_main TIMEOUT 900
                       "scaleout_parallel=slow: scale-out: GNU parallel*"
                       "scaleout_slurm=slow: scale-out: a Slurm job array*")
 target_include_directories(test_app PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_compile_definitions(test_app PRIVATE VIFAULT_EXE="$<TARGET_FILE:vifault>")
+target_compile_definitions(test_app PRIVATE VIFAULT_EXE="$<TARGET_FILE:vifault>"
+                           VIFAULT_RIGS_DIR="${PROJECT_SOURCE_DIR}/rigs")
 add_dependencies(test_app vifault)
 # The scale-out entries take about a minute; a hung daemon or shard should not hold CTest longer.
 foreach(_t app.scaleout_parallel app.scaleout_slurm)

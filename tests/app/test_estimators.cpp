@@ -310,6 +310,35 @@ TEST_CASE("vifault export kalibr round-trips through our own reader") {
   }
 }
 
+TEST_CASE("vifault export kalibr of a sequence of each shipped rig gives the rig back") {
+  for (const char* name : {"euroc", "xr_headset", "tumvi"}) {
+    CAPTURE(name);
+    const fs::path rig_dir = fs::path(VIFAULT_RIGS_DIR) / name;
+    test::TempDir d(std::string("kalibr_") + name);
+    REQUIRE(sh(kExe + " simulate --rig " + rig_dir.string() + " --duration 1 --no-images --out " +
+               (d.path / "seq").string() + " > /dev/null 2>&1") == 0);
+    REQUIRE(sh(kExe + " export kalibr --in " + (d.path / "seq").string() + " --out " +
+               (d.path / "k").string() + " > /dev/null") == 0);
+    const Rig want = read_kalibr_rig(rig_dir), got = read_kalibr_rig(d.path / "k");
+    const CameraCalib* w[2] = {&want.cam0, &want.cam1};
+    const CameraCalib* g[2] = {&got.cam0, &got.cam1};
+    for (int c = 0; c < 2; ++c) {
+      CAPTURE(c);
+      CHECK(g[c]->model.width() == w[c]->model.width());
+      CHECK(g[c]->model.height() == w[c]->model.height());
+      CHECK(g[c]->model.model() == w[c]->model.model());
+      CHECK((g[c]->model.intrinsics() - w[c]->model.intrinsics()).norm() < 1e-12);
+      CHECK((g[c]->model.distortion() - w[c]->model.distortion()).norm() < 1e-12);
+      CHECK((g[c]->T_B_C.matrix() - w[c]->T_B_C.matrix()).norm() < 1e-12);
+    }
+    CHECK(got.imu.rate_hz == want.imu.rate_hz);
+    CHECK(std::abs(got.imu.noise.gyro_noise_density - want.imu.noise.gyro_noise_density) < 1e-12);
+    CHECK(std::abs(got.imu.noise.accel_noise_density - want.imu.noise.accel_noise_density) < 1e-12);
+    CHECK(std::abs(got.imu.noise.gyro_random_walk - want.imu.noise.gyro_random_walk) < 1e-12);
+    CHECK(std::abs(got.imu.noise.accel_random_walk - want.imu.noise.accel_random_walk) < 1e-12);
+  }
+}
+
 TEST_CASE("our filter without a start (no rest) completes its run with status no_output") {
   test::TempDir d("est_noinit");
   // A gyro bias ramp from the first sample: the IMU never looks at rest, and a static start

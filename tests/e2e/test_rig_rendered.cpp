@@ -1,6 +1,7 @@
 // The user's own rig end to end: `vifault simulate --rig rigs/xr_headset` (a canted
-// equidistant stereo pair, 1 kHz IMU) rendered over the 20 s walk, then `vifault run --eval`
-// with its defaults (image frontend, init auto), scored against the exact truth.
+// equidistant stereo pair, 1 kHz IMU) and `--rig rigs/tumvi` (TUM-VI's 195-degree lenses)
+// rendered over the 20 s walk, then `vifault run --eval` with its defaults (image frontend,
+// init auto), scored against the exact truth.
 #include <doctest/doctest.h>
 
 #include <string>
@@ -17,8 +18,7 @@ namespace {
 const std::string kExe = VIFAULT_EXE;
 const fs::path kRigs = VIFAULT_RIGS_DIR;
 
-// The target for every shipped rig: ATE at most 1 cm, first pose within 1 s (measured on
-// xr_headset: 6.2 mm, 0.8 s).
+// The target for every shipped rig: ATE at most 1 cm, first pose within 1 s.
 constexpr double kAteBound_m = 0.01;
 constexpr double kFirstPoseBound_s = 1.0;
 
@@ -26,13 +26,13 @@ double ate_rmse(const Json& m) {
   return m.at(Json::json_pointer("/ate/se3/translation_m/rmse")).get<double>();
 }
 
-}  // namespace
-
-TEST_CASE("slow: rigs/xr_headset rendered 20 s through vifault run: ATE below 1 cm, first pose "
-          "within 1 s; the lens taken for a pinhole fails it") {
-  test::TempDir d("rig_rendered");
+/// The rig's rendered 20 s walk through `vifault run --eval`: ATE below 1 cm, first pose within
+/// 1 s, no loss; the control, the same images with the lens described as radial-tangential (the
+/// same coefficients), must exceed the ATE bound.
+void check_rendered_rig(const std::string& rig) {
+  test::TempDir d("rig_rendered_" + rig);
   const fs::path seq = d.path / "seq", run = d.path / "run";
-  REQUIRE(test::shell_status(kExe + " simulate --rig " + (kRigs / "xr_headset").string() +
+  REQUIRE(test::shell_status(kExe + " simulate --rig " + (kRigs / rig).string() +
                              " --duration 20 --out " + seq.string() + " > " +
                              (d.path / "sim.log").string() + " 2>&1") == 0);
   REQUIRE(test::shell_status(kExe + " run --in " + seq.string() + " --eval --out " +
@@ -40,13 +40,11 @@ TEST_CASE("slow: rigs/xr_headset rendered 20 s through vifault run: ATE below 1 
   const Json m = load_json_file(run / "metrics.json");
   const double ate = ate_rmse(m);
   const double first = m["initialization"]["time_to_first_pose_s"].get<double>();
-  MESSAGE("xr_headset: ATE se3 RMSE " << ate * 1e3 << " mm, first pose at " << first << " s ("
-                                      << m["initialization"]["started"] << ")");
+  MESSAGE(rig << ": ATE se3 RMSE " << ate * 1e3 << " mm, first pose at " << first << " s ("
+              << m["initialization"]["started"] << ")");
   CHECK(ate < kAteBound_m);
   CHECK(first <= kFirstPoseBound_s);
   CHECK(m["initialization"]["losses"] == 0);
-  // Control: the same images with the fisheye lens described as radial-tangential (the same
-  // coefficients): the filter's geometry is wrong at the image edges (measured 0.68 m).
   const fs::path ctl = d.path / "ctl";
   REQUIRE(test::shell_status("cp -r " + seq.string() + " " + ctl.string()) == 0);
   for (const char* c : {"cam0", "cam1"}) {
@@ -63,8 +61,18 @@ TEST_CASE("slow: rigs/xr_headset rendered 20 s through vifault run: ATE below 1 
                                     (d.path / "ctl.log").string() + " 2>&1");
   REQUIRE(rc == 0);
   const double ate_ctl = ate_rmse(load_json_file(d.path / "ctl_run" / "metrics.json"));
-  MESSAGE("the lens taken for radial-tangential: ATE se3 RMSE " << ate_ctl * 1e3 << " mm");
+  MESSAGE(rig << ", the lens taken for radial-tangential: ATE se3 RMSE " << ate_ctl * 1e3 << " mm");
   CHECK(ate_ctl > kAteBound_m);
+}
+
+}  // namespace
+
+// Measured: xr_headset 6.2 mm, first pose 0.8 s (control 0.68 m); tumvi 6.0 mm, 0.8 s
+// (control 1.25 m).
+TEST_CASE("slow: the shipped fisheye rigs rendered 20 s through vifault run: ATE below 1 cm, "
+          "first pose within 1 s; the lens taken for a pinhole fails it") {
+  SUBCASE("xr_headset (canted, 1 kHz IMU)") { check_rendered_rig("xr_headset"); }
+  SUBCASE("tumvi (about 195 degrees: a cube-map render)") { check_rendered_rig("tumvi"); }
 }
 
 TEST_CASE("a 30 Hz camera between the samples of a 1 kHz IMU: simulated tracks within 5 mm ATE; "
