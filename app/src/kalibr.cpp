@@ -43,7 +43,8 @@ std::string camera_block(const char* name, const CameraCalib& c, const Pose& T_C
     << num(k[3]) << "]\n"
     << "  resolution: [" << c.model.width() << ", " << c.model.height() << "]\n"
     << "  rostopic: " << topic << "\n"
-    << "  timeshift_cam_imu: 0.0\n";
+    << "  timeshift_cam_imu: "
+    << (c.timeshift_cam_imu_s == 0.0 ? std::string("0.0") : num(c.timeshift_cam_imu_s)) << "\n";
   return s.str();
 }
 

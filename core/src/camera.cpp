@@ -177,6 +177,10 @@ bool CameraModel::in_image(const Vec2& uv, double margin) const {
          uv.y() <= height_ - 0.5 - margin;
 }
 
+TimeNs timeshift_ns(const CameraCalib& c) {
+  return static_cast<TimeNs>(std::llround(c.timeshift_cam_imu_s * 1e9));
+}
+
 static Pose pose_from_row_major(const double* d) {
   Mat4 T;
   for (int r = 0; r < 4; ++r)

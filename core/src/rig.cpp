@@ -79,14 +79,14 @@ CameraCalib read_camera(const YAML::Node& root, const char* name, const std::str
   } catch (const InputError& e) {
     throw InputError(where + ": key 'distortion_model': " + e.what());
   }
-  if (n["timeshift_cam_imu"]) {
-    const double shift = need<double>(n, "timeshift_cam_imu", where);
-    if (!std::isfinite(shift) || shift != 0.0)
-      throw InputError(where + ": key 'timeshift_cam_imu': only 0 is supported (the simulated "
-                       "camera times are IMU times)");
-  }
   c.model = CameraModel(res[0], res[1], Vec4(k[0], k[1], k[2], k[3]), dm,
                         Vec4(d[0], d[1], d[2], d[3]));
+  if (n["timeshift_cam_imu"]) {
+    c.timeshift_cam_imu_s = need<double>(n, "timeshift_cam_imu", where);
+    if (!(std::abs(c.timeshift_cam_imu_s) <= kMaxTimeshift_s))
+      throw InputError(where + ": key 'timeshift_cam_imu' must be finite, at most 0.1 s in "
+                       "magnitude");
+  }
   return c;
 }
 
@@ -129,6 +129,9 @@ Rig read_kalibr_rig(const fs::path& dir) {
                        std::to_string(e.p.norm()) + " m, " +
                        std::to_string(Eigen::AngleAxisd(e.q).angle()) + " rad)");
   }
+  if (rig.cam1.timeshift_cam_imu_s != rig.cam0.timeshift_cam_imu_s)
+    throw InputError(cfs + ": cam1: key 'timeshift_cam_imu' differs from cam0's (a stereo frame "
+                     "has one timestamp)");
   if (!cameras_overlap(rig.cam0, rig.cam1))
     throw InputError(cfs + ": cam0 and cam1 see nothing in common (at 1, 3 or 10 m)");
   const fs::path imf = dir / "imu.yaml";

@@ -110,7 +110,7 @@ CameraStream read_camera_stream(const fs::path& dir) {
     check_increasing(prev, t, first, where);
     first = false;
     prev = t;
-    cs.t_ns.push_back(t);
+    cs.t_ns.push_back(imu_time_ns(cs.calib, t));
     // A file name, not a path: images are read from (and written to) DIR/data/ only.
     if (!is_plain_file_name(f[1]))
       throw InputError(where + ": '" + escape_control(f[1]) +
@@ -184,7 +184,12 @@ std::string camera_sensor_yaml(const CameraCalib& c) {
     << fmt(k[3]) << "] #fu, fv, cu, cv\n"
     << "distortion_model: " << to_string(c.model.model()) << "\n"
     << "distortion_coefficients: [" << fmt(d[0]) << ", " << fmt(d[1]) << ", " << fmt(d[2])
-    << ", " << fmt(d[3]) << "]\n\n";
+    << ", " << fmt(d[3]) << "]\n";
+  // Not in EuRoC's files: written only for a rig with a camera-IMU time shift.
+  if (c.timeshift_cam_imu_s != 0.0) {
+    s << "timeshift_cam_imu: " << fmt(c.timeshift_cam_imu_s) << " # [s], t_imu = t_cam + shift\n";
+  }
+  s << "\n";
   return s.str();
 }
 
@@ -237,6 +242,12 @@ CameraCalib read_camera_sensor_yaml(const fs::path& file) {
   if (!(k[0] > 0.0 && k[1] > 0.0))
     throw InputError(w + ": key 'intrinsics': focal lengths fu, fv must be positive");
   c.model = CameraModel(res[0], res[1], k, dm, finite4(dist, w, "distortion_coefficients"));
+  if (y["timeshift_cam_imu"]) {
+    c.timeshift_cam_imu_s = yaml_get<double>(y, "timeshift_cam_imu", w);
+    if (!(std::abs(c.timeshift_cam_imu_s) <= kMaxTimeshift_s))
+      throw InputError(w + ": key 'timeshift_cam_imu' must be finite, at most " +
+                       fmt(kMaxTimeshift_s) + " s in magnitude");
+  }
   return c;
   });
 }
@@ -290,7 +301,7 @@ std::vector<ImuSample> read_imu_csv(const fs::path& file) {
 void write_camera_csv(const fs::path& file, const CameraStream& cam) {
   std::string s = std::string(kCamHeader) + "\n";
   for (std::size_t i = 0; i < cam.t_ns.size(); ++i)
-    s += std::to_string(cam.t_ns[i]) + "," + cam.filenames[i] + "\n";
+    s += std::to_string(camera_stamp_ns(cam.calib, cam.t_ns[i])) + "," + cam.filenames[i] + "\n";
   write_text_file(file, s);
 }
 

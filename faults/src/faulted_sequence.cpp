@@ -98,7 +98,9 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
       if (outm[c]->empty()) continue;
       const CameraStream& src = c == 0 ? seq.cam0 : seq.cam1;
       const bool same_time = f.t_ns == seq.cam0.t_ns[i];
-      const std::string name = same_time ? src.filenames[i] : std::to_string(f.t_ns) + ".png";
+      const std::string name =
+          same_time ? src.filenames[i]
+                    : std::to_string(camera_stamp_ns(src.calib, f.t_ns)) + ".png";
       cams[c]->t_ns.push_back(f.t_ns);
       cams[c]->filenames.push_back(name);
       if (!images) continue;

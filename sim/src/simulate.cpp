@@ -170,7 +170,7 @@ Sequence simulate_sequence(const SimulateConfig& cfg, const Trajectory& traj) {
                        "extreme");
   }
   for (const TimeNs t : camera_times(cfg, seq.imu.front().t_ns, seq.imu.back().t_ns)) {
-    const std::string f = std::to_string(t) + ".png";
+    const std::string f = std::to_string(camera_stamp_ns(seq.cam0.calib, t)) + ".png";
     for (CameraStream* c : {&seq.cam0, &seq.cam1}) {
       c->t_ns.push_back(t);
       c->filenames.push_back(f);

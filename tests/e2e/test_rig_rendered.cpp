@@ -103,3 +103,59 @@ TEST_CASE("a 30 Hz camera between the samples of a 1 kHz IMU: simulated tracks w
   MESSAGE("told 0.6 px: ATE se3 RMSE " << ate_ctl * 1e3 << " mm");
   CHECK(ate_ctl > 0.005);
 }
+
+TEST_CASE("slow: a rig's camera-IMU time shift: stamps on the camera clock, applied by vifault "
+          "run; ignored, the run fails the bound") {
+  // rigs/euroc with timeshift_cam_imu 20 ms (Kalibr: t_imu = t_cam + shift). Measured over 20 s:
+  // applied 5.09 mm (as without a shift), ignored 142 mm with 10 losses.
+  test::TempDir d("rig_timeshift");
+  const fs::path rig = d.path / "rig";
+  fs::create_directories(rig);
+  for (const char* f : {"camchain-imucam.yaml", "imu.yaml"}) {
+    std::string text = read_text_file(kRigs / "euroc" / f);
+    const std::string zero = "timeshift_cam_imu: 0.0\n", shift = "timeshift_cam_imu: 0.02\n";
+    for (auto at = text.find(zero); at != std::string::npos; at = text.find(zero, at)) {
+      text.replace(at, zero.size(), shift);
+    }
+    write_text_file(rig / f, text);
+  }
+  const fs::path seq = d.path / "seq";
+  REQUIRE(test::shell_status(kExe + " simulate --rig " + rig.string() + " --duration 20 --out " +
+                             seq.string() + " > " + (d.path / "sim.log").string() + " 2>&1") == 0);
+  // The first frame is exposed at the first IMU time; its stamp is 20 ms earlier.
+  const std::string cams = read_text_file(seq / "mav0" / "cam0" / "data.csv");
+  const std::string imu = read_text_file(seq / "mav0" / "imu0" / "data.csv");
+  const auto first_field = [](const std::string& csv) {
+    const auto line = csv.find('\n') + 1;
+    return std::stoll(csv.substr(line, csv.find(',', line) - line));
+  };
+  CHECK(first_field(imu) - first_field(cams) == 20'000'000);
+  CHECK(read_text_file(seq / "mav0" / "cam1" / "sensor.yaml").find("timeshift_cam_imu: 0.02") !=
+        std::string::npos);
+  const auto run = [&](const fs::path& in, const std::string& name) {
+    REQUIRE(test::shell_status(kExe + " run --in " + in.string() + " --eval --out " +
+                               (d.path / name).string() + " > " +
+                               (d.path / (name + ".log")).string() + " 2>&1") == 0);
+    return load_json_file(d.path / name / "metrics.json");
+  };
+  const Json m = run(seq, "run");
+  MESSAGE("20 ms shift applied: ATE se3 RMSE " << ate_rmse(m) * 1e3 << " mm, "
+                                               << m["initialization"]["losses"] << " losses");
+  CHECK(ate_rmse(m) < kAteBound_m);
+  CHECK(m["initialization"]["losses"] == 0);
+  // Control: the shift removed from sensor.yaml, so the frames are taken 20 ms early.
+  const fs::path ctl = d.path / "ctl";
+  REQUIRE(test::shell_status("cp -r " + seq.string() + " " + ctl.string()) == 0);
+  for (const char* c : {"cam0", "cam1"}) {
+    const fs::path y = ctl / "mav0" / c / "sensor.yaml";
+    std::string text = read_text_file(y);
+    const auto at = text.find("timeshift_cam_imu:");
+    REQUIRE(at != std::string::npos);
+    text.erase(at, text.find('\n', at) + 1 - at);
+    write_text_file(y, text);
+  }
+  const Json c = run(ctl, "ctl_run");
+  MESSAGE("the shift ignored: ATE se3 RMSE " << ate_rmse(c) * 1e3 << " mm, "
+                                             << c["initialization"]["losses"] << " losses");
+  CHECK(ate_rmse(c) > kAteBound_m);
+}

@@ -94,7 +94,8 @@ TEST_CASE("rig: a bad rig is an error naming the file and the key") {
       {"resolution", "camchain-imucam.yaml", "[640, 480]", "[-640, 480]", "cam0: key 'resolution'"},
       {"not rigid", "camchain-imucam.yaml", "[0.0, -1.0, 0.0, 0.0]", "[0.0, -2.0, 0.0, 0.0]", "cam0: key 'T_cam_imu' is not a rigid"},
       {"stereo extrinsic", "camchain-imucam.yaml", "-0.093969262078591]", "-0.083969262078591]", "key 'T_cn_cnm1' disagrees"},
-      {"time shift", "camchain-imucam.yaml", "timeshift_cam_imu: 0.0", "timeshift_cam_imu: 0.002", "key 'timeshift_cam_imu'"},
+      {"time shift", "camchain-imucam.yaml", "timeshift_cam_imu: 0.0", "timeshift_cam_imu: 0.5", "cam0: key 'timeshift_cam_imu' must be finite, at most 0.1 s"},
+      {"time shifts differ", "camchain-imucam.yaml", "timeshift_cam_imu: 0.0", "timeshift_cam_imu: 0.002", "cam1: key 'timeshift_cam_imu' differs from cam0's"},
       {"no cam1", "camchain-imucam.yaml", "cam1:", "camX:", "key 'cam1' missing"},
       {"imu rate", "imu.yaml", "update_rate: 1000.0", "update_rate: -1000.0", "imu0: key 'update_rate'"},
       {"imu noise", "imu.yaml", "gyroscope_noise_density: 0.00008", "gyroscope_noise_density: nan", "key 'gyroscope_noise_density'"},
@@ -254,4 +255,37 @@ TEST_CASE("any rates: a 30 Hz camera with a 1 kHz IMU, times between samples, tr
   const Sequence s20 = sim::simulate_sequence(sim::parse_simulate_config(j20, "t.json"));
   CHECK(s20.groundtruth.size() == 2001);
   CHECK(s20.cam0.t_ns[1] - t0 == 50000000);
+}
+
+TEST_CASE("rig: a camera-IMU time shift: camera times stay IMU times in memory, the written "
+          "stamps are on the camera clock, and read back as IMU times") {
+  test::TempDir d("rig_shift");
+  const fs::path rig = d.path / "rig";
+  mutated(rig, "xr_headset", "camchain-imucam.yaml", "timeshift_cam_imu: 0.0",
+          "timeshift_cam_imu: -0.0125");
+  std::string text = slurp(rig / "camchain-imucam.yaml");
+  text.replace(text.find("timeshift_cam_imu: 0.0"), 22, "timeshift_cam_imu: -0.0125");
+  spit(rig / "camchain-imucam.yaml", text);
+  const sim::SimulateConfig cfg =
+      sim::parse_simulate_config({{"duration_s", 1.0}, {"rig", rig.string()}}, "t.json");
+  CHECK(cfg.rig_calib->cam1.timeshift_cam_imu_s == -0.0125);
+  const Sequence seq = sim::simulate_sequence(cfg);
+  REQUIRE(seq.cam0.t_ns.size() == 21);
+  CHECK(seq.cam0.t_ns.front() == seq.imu.front().t_ns);  // exposed at IMU times
+  CHECK(seq.cam0.filenames.front() == std::to_string(seq.imu.front().t_ns + 12'500'000) + ".png");
+  sim::write_sequence(d.path / "seq", seq, cfg, {});
+  const std::string csv = slurp(d.path / "seq" / "mav0" / "cam0" / "data.csv");
+  CHECK(csv.find("\n" + std::to_string(seq.imu.front().t_ns + 12'500'000) + ",") !=
+        std::string::npos);
+  const Sequence back = read_euroc(d.path / "seq");
+  CHECK(back.cam0.t_ns == seq.cam0.t_ns);
+  CHECK(back.cam1.t_ns == seq.cam1.t_ns);
+  CHECK(back.cam0.calib.timeshift_cam_imu_s == -0.0125);
+  // Without a shift, sensor.yaml has no such key (EuRoC's files do not).
+  sim::SimulateConfig def;
+  def.duration_s = 1.0;
+  const Sequence plain = sim::simulate_sequence(def);
+  sim::write_sequence(d.path / "plain", plain, def, {});
+  CHECK(slurp(d.path / "plain" / "mav0" / "cam0" / "sensor.yaml").find("timeshift") ==
+        std::string::npos);
 }

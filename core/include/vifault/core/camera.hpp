@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "vifault/core/lie.hpp"
+#include "vifault/core/time.hpp"
 
 namespace vifault {
 
@@ -69,7 +70,17 @@ struct CameraCalib {
   Pose T_B_C;  ///< camera in body (EuRoC T_BS)
   double rate_hz = 20.0;
   CameraModel model;
+  /// Kalibr's timeshift_cam_imu [s]: t_imu = t_cam + shift. In memory every camera time is an
+  /// IMU time; the written stamps (data.csv, file names) are on the camera's clock.
+  double timeshift_cam_imu_s = 0.0;
 };
+
+/// The camera-clock stamp of IMU time t, and back (the shift rounded to whole nanoseconds).
+TimeNs timeshift_ns(const CameraCalib& c);
+inline TimeNs camera_stamp_ns(const CameraCalib& c, TimeNs t_imu) { return t_imu - timeshift_ns(c); }
+inline TimeNs imu_time_ns(const CameraCalib& c, TimeNs stamp) { return stamp + timeshift_ns(c); }
+/// The largest |timeshift_cam_imu| a rig or sensor.yaml may give [s].
+constexpr double kMaxTimeshift_s = 0.1;
 
 /// EuRoC's VI-Sensor calibration (cam0 left, cam1 right), the default rig.
 CameraCalib euroc_cam0();

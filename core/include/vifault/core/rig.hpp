@@ -17,8 +17,9 @@ struct Rig {
 /// Reads and checks a rig. InputError "FILE: camN: key 'K' ..." for a missing or malformed
 /// key, an unknown camera or distortion model, a coefficient count other than 4, zero or
 /// negative resolution or intrinsics, a T_cam_imu that is not rigid, a T_cn_cnm1 that
-/// disagrees with the two T_cam_imu (1e-6 rad, 1e-6 m), a nonzero timeshift_cam_imu (not
-/// supported), non-positive IMU noise or rate, or two cameras that see nothing in common.
+/// disagrees with the two T_cam_imu (1e-6 rad, 1e-6 m), a timeshift_cam_imu beyond 0.1 s or
+/// different in the two cameras, non-positive IMU noise or rate, or two cameras that see
+/// nothing in common.
 Rig read_kalibr_rig(const std::filesystem::path& dir);
 
 /// Whether two cameras share any view: bearings on a 9x9 grid of cam0's image, at 1, 3 and
