@@ -233,25 +233,37 @@ struct StereoRenderer::Impl {
       extend(W - 1 + margin, v);
     }
     const double max_tan = std::tan(75.0 * M_PI / 180.0);
-    const bool fits = !wide && xmax - xmin <= 2 * max_tan && ymax - ymin <= 2 * max_tan &&
-                      xmin >= -max_tan && xmax <= max_tan && ymin >= -max_tan && ymax <= max_tan;
+    bool fits = !wide && xmax - xmin <= 2 * max_tan && ymax - ymin <= 2 * max_tan &&
+                xmin >= -max_tan && xmax <= max_tan && ymin >= -max_tan && ymax <= max_tan;
+    detail::ViewFace single;
+    PinholeView& p = single.pin;
+    p.fx = cfg.pinhole_scale * k[0];
+    p.fy = cfg.pinhole_scale * k[1];
+    p.cx = -xmin * p.fx + 1.0;
+    p.cy = -ymin * p.fy + 1.0;
+    p.width = fits ? static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3 : 0;
+    p.height = fits ? static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3 : 0;
+    std::vector<detail::ViewFace> cube;
+    // A cube map where one pinhole cannot cover the view, or where that pinhole would draw
+    // more pixels than the cube's faces (each cropped to the rays on it, at the larger focal
+    // length): xr_headset's pinhole 1391x1046, its cube 756k pixels in five faces, 74 instead
+    // of 105 ms per stereo frame (bench_pipeline). The cube is only planned where the pinhole
+    // draws more than three times the image's (scaled) pixels: EuRoC's draws 1.9 times.
+    const double scaled = cfg.pinhole_scale * cfg.pinhole_scale * W * H;
+    if (!fits || static_cast<double>(p.width) * p.height > 3.0 * scaled) {
+      cube = detail::plan_cube_faces(model, cfg.pinhole_scale * std::max(k[0], k[1]),
+                                     cfg.warp_samples, cam.calib.comment);
+      double drawn = 0;
+      for (const auto& f : cube) drawn += static_cast<double>(f.pin.width) * f.pin.height;
+      if (fits && drawn >= static_cast<double>(p.width) * p.height) cube.clear();
+      fits = cube.empty();
+    }
     cam.faces.clear();
     if (fits) {
-      detail::ViewFace face;
-      PinholeView& p = face.pin;
-      p.fx = cfg.pinhole_scale * k[0];
-      p.fy = cfg.pinhole_scale * k[1];
-      p.cx = -xmin * p.fx + 1.0;
-      p.cy = -ymin * p.fy + 1.0;
-      p.width = static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3;
-      p.height = static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3;
-      cam.faces.push_back(face);
+      cam.faces.push_back(single);
       cam.pin = p;
     } else {
-      // Wider than a pinhole covers: a cube map, each face cropped to the rays on it, at the
-      // larger focal length.
-      cam.faces = detail::plan_cube_faces(model, cfg.pinhole_scale * std::max(k[0], k[1]),
-                                          cfg.warp_samples, cam.calib.comment);
+      cam.faces = std::move(cube);
       cam.pin = cam.faces.front().pin;
       cam.pin.width = 0;
       for (const auto& f : cam.faces) cam.pin.width = std::max(cam.pin.width, f.pin.width);

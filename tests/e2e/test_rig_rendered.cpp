@@ -67,7 +67,7 @@ void check_rendered_rig(const std::string& rig) {
 
 }  // namespace
 
-// Measured: xr_headset 6.2 mm, first pose 0.8 s (control 0.68 m); tumvi 6.0 mm, 0.8 s
+// Measured: xr_headset 5.7 mm, first pose 0.8 s (control 0.92 m); tumvi 6.0 mm, 0.8 s
 // (control 1.25 m).
 TEST_CASE("slow: the shipped fisheye rigs rendered 20 s through vifault run: ATE below 1 cm, "
           "first pose within 1 s; the lens taken for a pinhole fails it") {
