@@ -103,6 +103,44 @@ Json machine_json() {
   return m;
 }
 
+// Rendering per shipped rig (rigs/*): the rig's head-frame walk, consecutive frames from
+// t = 10 s; wall time of render + warp + noise per stereo frame (a row each), and the pixels
+// drawn (the JSON).
+Json rig_render_rows(bool quick, std::vector<Row>& rows) {
+  Json out = Json::array();
+  std::vector<std::filesystem::path> rigs;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(VIFAULT_SOURCE_DIR) / "rigs"))
+    if (e.is_directory()) rigs.push_back(e.path());
+  std::sort(rigs.begin(), rigs.end());
+  for (const auto& dir : rigs) {
+    const sim::SimulateConfig rc =
+        sim::parse_simulate_config(Json{{"duration_s", 20.0}, {"rig", dir.string()}}, "bench");
+    const auto traj = sim::make_trajectory(rc);
+    const CameraCalib& c0 = rc.rig_calib->cam0;
+    render::StereoRenderer rr(render::RenderConfig{}, c0, rc.rig_calib->cam1);
+    const TimeNs t0 = traj->t_begin_ns() + 10'000'000'000LL;
+    rr.render(traj->at(t0).T_W_B, t0, 0);  // warm-up
+    std::vector<double> tot;
+    for (int i = 0; i < (quick ? 10 : 30); ++i) {
+      const TimeNs t = t0 + i * 50'000'000LL;
+      rr.render(traj->at(t).T_W_B, t, static_cast<std::uint64_t>(i));
+      const auto& tm = rr.last_timings();
+      tot.push_back(tm.render_ms + tm.warp_ms + tm.noise_ms);
+    }
+    const std::string name = dir.filename().string();
+    const int W = c0.model.width(), H = c0.model.height();
+    const render::PinholeView& p = rr.pinhole(0);
+    rows.push_back({"render: rig " + name + " (" + std::to_string(W) + "x" + std::to_string(H) +
+                        " " + to_string(c0.model.model()) + ", drawn " +
+                        std::to_string(p.width) + "x" + std::to_string(p.height) + ")",
+                    "stereo frame", stats(tot), stats(tot), 0});
+    out.push_back({{"rig", name}, {"output_pixels_per_camera", W * H},
+                   {"drawn_pixels_cam0", p.width * p.height},
+                   {"render_warp_noise_wall_ms_median", stats(tot).median}});
+  }
+  return out;
+}
+
 // Backend over a whole sequence on simulated tracks (start from truth): per-update times.
 std::pair<std::vector<double>, std::vector<double>> run_backend(const Sequence& seq, int features) {
   sim::FeatureSimConfig fc;
@@ -218,42 +256,9 @@ int main(int argc, char** argv) {
   rows.push_back({"render: total incl. PNG encode (wall)", "stereo frame", stats(r_tot), stats(r_tot), 50.0});
   rows.push_back({"io: PNG decode", "stereo frame", stats(d_c), stats(d_c), 50.0});
 
-  // 2b. Rendering per shipped rig (rigs/*): the rig's head-frame walk, consecutive frames from
-  // t = 10 s; wall time of render + warp + noise per stereo frame, and the pixels drawn.
+  // 2b. Rendering per shipped rig.
   std::fprintf(stderr, "bench: rendering per rig\n");
-  Json rig_rows = Json::array();
-  {
-    std::vector<std::filesystem::path> rigs;
-    for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(VIFAULT_SOURCE_DIR) / "rigs"))
-      if (e.is_directory()) rigs.push_back(e.path());
-    std::sort(rigs.begin(), rigs.end());
-    for (const auto& dir : rigs) {
-      const sim::SimulateConfig rc =
-          sim::parse_simulate_config(Json{{"duration_s", 20.0}, {"rig", dir.string()}}, "bench");
-      const auto traj = sim::make_trajectory(rc);
-      const CameraCalib& c0 = rc.rig_calib->cam0;
-      render::StereoRenderer rr(render::RenderConfig{}, c0, rc.rig_calib->cam1);
-      const TimeNs t0 = traj->t_begin_ns() + 10'000'000'000LL;
-      rr.render(traj->at(t0).T_W_B, t0, 0);  // warm-up
-      std::vector<double> tot;
-      for (int i = 0; i < (quick ? 10 : 30); ++i) {
-        const TimeNs t = t0 + i * 50'000'000LL;
-        rr.render(traj->at(t).T_W_B, t, static_cast<std::uint64_t>(i));
-        const auto& tm = rr.last_timings();
-        tot.push_back(tm.render_ms + tm.warp_ms + tm.noise_ms);
-      }
-      const std::string name = dir.filename().string();
-      const int W = c0.model.width(), H = c0.model.height();
-      const render::PinholeView& p = rr.pinhole(0);
-      rows.push_back({"render: rig " + name + " (" + std::to_string(W) + "x" + std::to_string(H) +
-                          " " + to_string(c0.model.model()) + ", drawn " +
-                          std::to_string(p.width) + "x" + std::to_string(p.height) + ")",
-                      "stereo frame", stats(tot), stats(tot), 0});
-      rig_rows.push_back({{"rig", name}, {"output_pixels_per_camera", W * H},
-                          {"drawn_pixels_cam0", p.width * p.height},
-                          {"render_warp_noise_wall_ms_median", stats(tot).median}});
-    }
-  }
+  const Json rig_rows = rig_render_rows(quick, rows);
 
   // 3. Fault layer: the paper's combined plan on the IMU (per sample) and frames (per frame).
   std::fprintf(stderr, "bench: fault layer\n");

@@ -4,6 +4,7 @@
 // init auto), scored against the exact truth.
 #include <doctest/doctest.h>
 
+#include <functional>
 #include <string>
 
 #include "test_util.hpp"
@@ -26,6 +27,19 @@ double ate_rmse(const Json& m) {
   return m.at(Json::json_pointer("/ate/se3/translation_m/rmse")).get<double>();
 }
 
+/// A copy of the sequence at `to` with edit() applied to the text of both cameras' sensor.yaml.
+fs::path control_copy(const fs::path& seq, const fs::path& to,
+                      const std::function<void(std::string&)>& edit) {
+  REQUIRE(test::shell_status("cp -r " + seq.string() + " " + to.string()) == 0);
+  for (const char* c : {"cam0", "cam1"}) {
+    const fs::path y = to / "mav0" / c / "sensor.yaml";
+    std::string text = read_text_file(y);
+    edit(text);
+    write_text_file(y, text);
+  }
+  return to;
+}
+
 /// The rig's rendered 20 s walk through `vifault run --eval`: ATE below 1 cm, first pose within
 /// 1 s, no loss; the control, the same images with the lens described as radial-tangential (the
 /// same coefficients), must exceed the ATE bound.
@@ -45,17 +59,12 @@ void check_rendered_rig(const std::string& rig) {
   CHECK(ate < kAteBound_m);
   CHECK(first <= kFirstPoseBound_s);
   CHECK(m["initialization"]["losses"] == 0);
-  const fs::path ctl = d.path / "ctl";
-  REQUIRE(test::shell_status("cp -r " + seq.string() + " " + ctl.string()) == 0);
-  for (const char* c : {"cam0", "cam1"}) {
-    const fs::path y = ctl / "mav0" / c / "sensor.yaml";
-    std::string text = read_text_file(y);
-    const auto at = text.find("distortion_model: equidistant");
+  const fs::path ctl = control_copy(seq, d.path / "ctl", [](std::string& text) {
+    const std::string from = "distortion_model: equidistant";
+    const auto at = text.find(from);
     REQUIRE(at != std::string::npos);
-    text.replace(at, std::string("distortion_model: equidistant").size(),
-                 "distortion_model: radial-tangential");
-    write_text_file(y, text);
-  }
+    text.replace(at, from.size(), "distortion_model: radial-tangential");
+  });
   const int rc = test::shell_status(kExe + " run --in " + ctl.string() + " --eval --out " +
                                     (d.path / "ctl_run").string() + " > " +
                                     (d.path / "ctl.log").string() + " 2>&1");
@@ -144,16 +153,11 @@ TEST_CASE("slow: a rig's camera-IMU time shift: stamps on the camera clock, appl
   CHECK(ate_rmse(m) < kAteBound_m);
   CHECK(m["initialization"]["losses"] == 0);
   // Control: the shift removed from sensor.yaml, so the frames are taken 20 ms early.
-  const fs::path ctl = d.path / "ctl";
-  REQUIRE(test::shell_status("cp -r " + seq.string() + " " + ctl.string()) == 0);
-  for (const char* c : {"cam0", "cam1"}) {
-    const fs::path y = ctl / "mav0" / c / "sensor.yaml";
-    std::string text = read_text_file(y);
+  const fs::path ctl = control_copy(seq, d.path / "ctl", [](std::string& text) {
     const auto at = text.find("timeshift_cam_imu:");
     REQUIRE(at != std::string::npos);
     text.erase(at, text.find('\n', at) + 1 - at);
-    write_text_file(y, text);
-  }
+  });
   const Json c = run(ctl, "ctl_run");
   MESSAGE("the shift ignored: ATE se3 RMSE " << ate_rmse(c) * 1e3 << " mm, "
                                              << c["initialization"]["losses"] << " losses");

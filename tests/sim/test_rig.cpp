@@ -281,6 +281,14 @@ TEST_CASE("rig: a camera-IMU time shift: camera times stay IMU times in memory, 
   CHECK(back.cam0.t_ns == seq.cam0.t_ns);
   CHECK(back.cam1.t_ns == seq.cam1.t_ns);
   CHECK(back.cam0.calib.timeshift_cam_imu_s == -0.0125);
+  // A shift beyond 0.1 s in a sensor.yaml is an error naming the file and the key.
+  const fs::path y = d.path / "seq" / "mav0" / "cam1" / "sensor.yaml";
+  std::string yaml = slurp(y);
+  yaml.replace(yaml.find("timeshift_cam_imu: -0.0125"), 26, "timeshift_cam_imu: .nan");
+  spit(y, yaml);
+  CHECK_THROWS_WITH_AS(read_euroc(d.path / "seq"),
+                       doctest::Contains("cam1/sensor.yaml: key 'timeshift_cam_imu' must be finite"),
+                       InputError);
   // Without a shift, sensor.yaml has no such key (EuRoC's files do not).
   sim::SimulateConfig def;
   def.duration_s = 1.0;
