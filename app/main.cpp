@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
   // A vifault started by `vifault campaign` ends with the campaign (app/supervise.hpp).
   if (!app::apply_parent_tie()) {
     std::fprintf(stderr, "vifault: error: the campaign that started this run is gone\n");
-    return 1;
+    return kExitRuntimeFailure;
   }
   CLI::App cli(
       "vifault: synthetic visual-inertial data, sensor faults and VIO for XR tracking studies",
@@ -112,19 +112,19 @@ int main(int argc, char** argv) {
     return cli.exit(e);  // --help, --version
   } catch (const CLI::ParseError& e) {
     print_error(describe_parse_error(cli, e));
-    return 2;
+    return kExitInputError;
   }
   if (!action) {
     std::fprintf(stderr, "vifault: error: nothing to do (see vifault --help)\n");
-    return 2;
+    return kExitInputError;
   }
   try {
     return action();
   } catch (const InputError& e) {
     print_error(e.what());
-    return 2;
+    return kExitInputError;
   } catch (const std::exception& e) {  // RuntimeFailure and the rest
     print_error(e.what());
-    return 1;
+    return kExitRuntimeFailure;
   }
 }

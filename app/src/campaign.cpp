@@ -137,9 +137,8 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
     const double dt = now_s() - it->second.second;
     running.erase(it);
     const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    // Exit 3: the estimator failed (an external one crashed, hung, wrote nothing or garbage;
-    // ours never initialized); the run is complete, with its status in metrics.json.
-    const bool ok = (rc == 0 || rc == 3) &&
+    // The estimator failed, but the run is complete, with its status in metrics.json.
+    const bool ok = (rc == 0 || rc == kExitEstimatorFailed) &&
                     fs::exists(opt.out / "runs" / run_dir_name(r) / "metrics.json");
     if (!ok && !stop_signal()) {
       ++failed;

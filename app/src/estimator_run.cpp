@@ -369,7 +369,7 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
     std::fprintf(stderr, "vifault: estimator %s: %s (%s); see %s\n", e.name.c_str(),
                  o.status.c_str(), escape_control(o.detail).c_str(),
                  escape_control((out / "estimator.log").string()).c_str());
-    return 3;
+    return kExitEstimatorFailed;
   }
   return 0;
 }

@@ -346,7 +346,7 @@ int run_command(const std::filesystem::path& in, const std::filesystem::path& ou
                  "vifault: run: no estimate: the filter gave %zu poses, it did not initialize "
                  "(see %s)\n",
                  poses.size(), (out / "health.csv").c_str());
-    return 3;
+    return kExitEstimatorFailed;
   };
   if (opt.eval) {
     std::vector<StampedPose> ref;

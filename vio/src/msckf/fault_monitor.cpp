@@ -395,7 +395,7 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
         set(stream, pn, FaultKind::kCameraNoise, inst);
         set(stream, pb, FaultKind::kCameraBlur, inst);
         set(stream, po, FaultKind::kCameraOcclusion, inst);
-        if (std::max({pn, pb, po}) >= 0.5) {
+        if (std::max({pn, pb, po}) >= kDetectedP) {
           suspect = true;
         } else if (images->sharpness[ic] > 0.0) {
           sharp_level_[c] = sharp_level_[c] > 0.0
@@ -478,7 +478,7 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     bool quiet = clean_imu;
     for (const Verdicts* vs : {&inst, &v_})
       for (const StreamVerdict& x : *vs)
-        quiet = quiet && (x.p < 0.5 || x.kind == FaultKind::kCameraTimeOffset);
+        quiet = quiet && (!detected(x) || x.kind == FaultKind::kCameraTimeOffset);
     if (!quiet || !have_quiet_) {
       quiet_since_ = f.t_ns;
       have_quiet_ = true;
@@ -493,7 +493,7 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
       const double p = ramp(std::abs(z), 0.5 * cfg_.time_offset_alarm_z, cfg_.time_offset_alarm_z);
       set(0, p, FaultKind::kCameraTimeOffset, inst);
       set(1, p, FaultKind::kCameraTimeOffset, inst);
-      if (p >= 0.5) td_seen_ = true;
+      if (p >= kDetectedP) td_seen_ = true;
     }
     score_g_ = score_info_ = 0.0;
   }
@@ -516,17 +516,17 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
     }
     if (v_[k].p < 1e-3) v_[k] = StreamVerdict{};
   }
-  camera_suspect_ = v_[0].p >= 0.5 || v_[1].p >= 0.5;
+  camera_suspect_ = detected(v_[0]) || detected(v_[1]);
   // A bias alarm named a step: the step's size is the bias change; its variance is added once
   // (mitigation), and the alarm keeps the name until it closes.
   for (int k : {kGyro, kAccel}) {
     Sensor& s = k == kGyro ? gyro_ : accel_;
     const StreamVerdict& v = v_[static_cast<std::size_t>(k)];
     s.step_var = 0.0;
-    if (v.p >= 0.5 && v.kind == FaultKind::kImuBiasStep) {
+    if (detected(v) && v.kind == FaultKind::kImuBiasStep) {
       if (!s.step_episode) s.step_var = s.step_size.cwiseAbs2().maxCoeff();
       s.step_episode = true;
-    } else if (v.p < 0.5 && s.step_episode) {
+    } else if (!detected(v) && s.step_episode) {
       s.step_episode = false;
       s.have_step = false;
     }
@@ -536,26 +536,26 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
 }
 
 double FaultMonitor::gyro_bias_variance(double dt_s) const {
-  // Only once detected (p >= 0.5): a clean run's corrections leave the filter as it is.
-  const double p = is_bias(v_[kGyro].kind) && v_[kGyro].p >= 0.5 ? v_[kGyro].p : 0.0;
+  // Only once detected: a clean run's corrections leave the filter as it is.
+  const double p = is_bias(v_[kGyro].kind) && detected(v_[kGyro]) ? v_[kGyro].p : 0.0;
   // While a camera is suspect, the visual corrections that measured the rate are suspect too
   // (a jittered or late camera looks like a moving bias): only a drift seen at rest counts.
   const double rate =
       camera_suspect_ ? init_drift_.norm() : std::max(gyro_rate_err_.norm(), init_drift_.norm());
   const double s = cfg_.bias_inflation_gain * rate * p;
-  const double gs = gate_p_ >= 0.5 && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
+  const double gs = gate_p_ >= kDetectedP && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
   return s * s * dt_s + gs * gs + gyro_.step_var;
 }
 
 double FaultMonitor::orientation_variance() const {
-  if (gate_p_ < 0.5 || camera_suspect_) return 0.0;
+  if (gate_p_ < kDetectedP || camera_suspect_) return 0.0;
   const double s = cfg_.gate_inflation_sigma * gate_p_;
   return s * s;
 }
 
 double FaultMonitor::accel_bias_variance(double dt_s) const {
   if (camera_suspect_) return accel_.step_var;  // as for the gyro (a step is seen in the samples)
-  const double p = is_bias(v_[kAccel].kind) && v_[kAccel].p >= 0.5 ? v_[kAccel].p : 0.0;
+  const double p = is_bias(v_[kAccel].kind) && detected(v_[kAccel]) ? v_[kAccel].p : 0.0;
   const double s = cfg_.bias_inflation_gain * accel_err_.norm() * p;
   return s * s * dt_s + accel_.step_var;
 }

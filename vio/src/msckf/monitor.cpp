@@ -159,7 +159,7 @@ std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Ve
     };
     for (std::size_t i = 0; i < t_ns.size(); ++i) {
       const StreamVerdict& x = v[i][static_cast<std::size_t>(s)];
-      if (x.p >= 0.5) {
+      if (detected(x)) {
         in = true;
         sum[static_cast<std::size_t>(x.kind)] += x.p;
       } else if (in) {
@@ -177,12 +177,12 @@ std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Ve
     for (int s = 0; s < kNumStreams; ++s) {
       const StreamVerdict& x = v[i][static_cast<std::size_t>(s)];
       auto& o = open[static_cast<std::size_t>(s)];
-      if (!o && x.p >= 0.5) {
+      if (!o && detected(x)) {
         const FaultKind kind = interval_kind[static_cast<std::size_t>(s)][next[static_cast<std::size_t>(s)]++];
         row(t_ns[i], stream_name(s), "onset", fault_kind_name(kind), x.p);
         o = true;
         open_kind[static_cast<std::size_t>(s)] = kind;
-      } else if (o && x.p < 0.5) {
+      } else if (o && !detected(x)) {
         row(t_ns[i], stream_name(s), "offset", fault_kind_name(open_kind[static_cast<std::size_t>(s)]), x.p);
         o = false;
       }

@@ -248,14 +248,14 @@ bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
   }
   if (estimate_td_ && !td_dir.isZero(0.0)) {
     const auto& v = monitor_->verdicts();
-    const bool imu_ok = v[static_cast<int>(Stream::kGyro)].p < 0.5 &&
-                        v[static_cast<int>(Stream::kAccel)].p < 0.5 &&
+    const bool imu_ok = !detected(v[static_cast<int>(Stream::kGyro)]) &&
+                        !detected(v[static_cast<int>(Stream::kAccel)]) &&
                         !(h.flags & (kFlagImuGap | kFlagImuSuspect | kFlagNoImu));
     // Frame stamps that jitter, or a right camera not of the left one's time, are no constant
     // offset either.
     bool stamps_ok = true;
     for (int c = 0; c < 2; ++c)
-      stamps_ok = stamps_ok && !(v[static_cast<std::size_t>(c)].p >= 0.5 &&
+      stamps_ok = stamps_ok && !(detected(v[static_cast<std::size_t>(c)]) &&
                                  (v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraJitter ||
                                   v[static_cast<std::size_t>(c)].kind == FaultKind::kCameraDesync));
     if (imu_ok && stamps_ok) J_td = td_dir;

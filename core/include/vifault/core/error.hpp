@@ -17,4 +17,11 @@ struct RuntimeFailure : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Exit statuses of the CLI.
+constexpr int kExitRuntimeFailure = 1;
+constexpr int kExitInputError = 2;
+/// The run is complete but the estimator gave no estimate or failed (an external one crashed,
+/// hung, wrote nothing or garbage; ours never initialized): its status is in metrics.json.
+constexpr int kExitEstimatorFailed = 3;
+
 }  // namespace vifault

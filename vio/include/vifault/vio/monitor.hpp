@@ -152,6 +152,10 @@ struct StreamVerdict {
   double p = 0.0;
   FaultKind kind = FaultKind::kNone;
 };
+/// A verdict at or above this p is a detection (an interval of detections.csv is open; the
+/// mitigations that wait for a detection act).
+constexpr double kDetectedP = 0.5;
+inline bool detected(const StreamVerdict& v) { return v.p >= kDetectedP; }
 using Verdicts = std::array<StreamVerdict, kNumStreams>;
 
 /// detections.csv from the per-frame verdicts (times t_ns, one per processed frame):
