@@ -197,14 +197,17 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& given_cfg, const Ru
     }
     obs.t_ns = f.t_ns;
     obs.index = f.index;
-    out.times.frontend.push_back(ms_since(t));
+    // The frontend's and the backend's wall windows meet, and the CPU window lies within them.
+    const auto t_mid = Clock::now();
+    out.times.frontend.push_back(std::chrono::duration<double, std::milli>(t_mid - t).count());
 
-    t = Clock::now();
+    t = t_mid;
     for (; k < imu.size() && imu[k].t_ns <= obs.t_ns; ++k) filter.add_imu(imu[k]);
     out.results.push_back(
         filter.process_frame(obs, images ? &out.frontend_stats.back() : nullptr));
+    const double cpu1 = thread_cpu_ms();
     out.times.backend.push_back(ms_since(t));
-    out.times.processing_cpu.push_back(thread_cpu_ms() - cpu0);
+    out.times.processing_cpu.push_back(cpu1 - cpu0);
   }
   if (inj) {
     out.fault_events_csv = inj->events_csv();
