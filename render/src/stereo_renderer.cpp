@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include <opencv2/imgproc.hpp>
 
@@ -201,15 +202,12 @@ struct StereoRenderer::Impl {
     }
   }
 
-  // Pinhole covering the distorted image (plus a margin for the bilinear warp) at
-  // pinhole_scale times the camera's focal length, warp maps from core's unproject(); where the
-  // view reaches beyond 75 degrees from the axis along an image axis (or beyond 90 anywhere), a
-  // cube map instead, warp maps from core's ray().
-  void setup_camera(CameraRig& cam) const {
-    const CameraModel& model = cam.calib.model;
+  /// The one pinhole covering the distorted image (plus 2 px for the bilinear warp) at
+  /// pinhole_scale times the camera's focal length, from core's unproject(); none where the
+  /// view reaches beyond 75 degrees from the axis along an image axis, or beyond 90 anywhere.
+  std::optional<PinholeView> covering_pinhole(const CameraModel& model) const {
     const int W = model.width();
     const int H = model.height();
-    const Vec4& k = model.intrinsics();
     double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
     bool wide = false;
     auto extend = [&](double u, double v) {
@@ -233,42 +231,64 @@ struct StereoRenderer::Impl {
       extend(W - 1 + margin, v);
     }
     const double max_tan = std::tan(75.0 * M_PI / 180.0);
-    bool fits = !wide && xmax - xmin <= 2 * max_tan && ymax - ymin <= 2 * max_tan &&
-                xmin >= -max_tan && xmax <= max_tan && ymin >= -max_tan && ymax <= max_tan;
-    detail::ViewFace single;
-    PinholeView& p = single.pin;
+    if (wide || xmax - xmin > 2 * max_tan || ymax - ymin > 2 * max_tan || xmin < -max_tan ||
+        xmax > max_tan || ymin < -max_tan || ymax > max_tan) {
+      return std::nullopt;
+    }
+    const Vec4& k = model.intrinsics();
+    PinholeView p;
     p.fx = cfg.pinhole_scale * k[0];
     p.fy = cfg.pinhole_scale * k[1];
     p.cx = -xmin * p.fx + 1.0;
     p.cy = -ymin * p.fy + 1.0;
-    p.width = fits ? static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3 : 0;
-    p.height = fits ? static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3 : 0;
-    std::vector<detail::ViewFace> cube;
-    // A cube map where one pinhole cannot cover the view, or where that pinhole would draw
-    // more pixels than the cube's faces (each cropped to the rays on it, at the larger focal
-    // length): xr_headset's pinhole 1391x1046, its cube 756k pixels in five faces, 74 instead
-    // of 105 ms per stereo frame (bench_pipeline). The cube is only planned where the pinhole
-    // draws more than three times the image's (scaled) pixels: EuRoC's draws 1.9 times.
-    const double scaled = cfg.pinhole_scale * cfg.pinhole_scale * W * H;
-    if (!fits || static_cast<double>(p.width) * p.height > 3.0 * scaled) {
-      cube = detail::plan_cube_faces(model, cfg.pinhole_scale * std::max(k[0], k[1]),
-                                     cfg.warp_samples, cam.calib.comment);
-      double drawn = 0;
-      for (const auto& f : cube) drawn += static_cast<double>(f.pin.width) * f.pin.height;
-      if (fits && drawn >= static_cast<double>(p.width) * p.height) cube.clear();
-      fits = cube.empty();
-    }
+    p.width = static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3;
+    p.height = static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3;
+    return p;
+  }
+
+  /// cam.faces and cam.pin: the covering pinhole, or a cube map (detail::plan_cube_faces)
+  /// where no pinhole covers the view or where the pinhole would draw more pixels than the
+  /// cube's faces (each cropped to the rays on it, at the larger focal length): xr_headset's
+  /// pinhole 1391x1046, its cube 756k pixels in five faces, 74 instead of 105 ms per stereo
+  /// frame (bench_pipeline). The cube is only planned where the pinhole draws more than three
+  /// times the image's (scaled) pixels: EuRoC's draws 1.9 times. Returns whether it is the
+  /// pinhole.
+  bool choose_views(CameraRig& cam) const {
+    const CameraModel& model = cam.calib.model;
+    const Vec4& k = model.intrinsics();
+    const std::optional<PinholeView> pin = covering_pinhole(model);
+    const double pin_px = pin ? static_cast<double>(pin->width) * pin->height : 0.0;
+    const double scaled = cfg.pinhole_scale * cfg.pinhole_scale * model.width() * model.height();
     cam.faces.clear();
-    if (fits) {
-      cam.faces.push_back(single);
-      cam.pin = p;
-    } else {
-      cam.faces = std::move(cube);
-      cam.pin = cam.faces.front().pin;
-      cam.pin.width = 0;
-      for (const auto& f : cam.faces) cam.pin.width = std::max(cam.pin.width, f.pin.width);
-      cam.pin.height = cam.faces.back().y0 + cam.faces.back().pin.height;
+    if (!pin || pin_px > 3.0 * scaled) {
+      cam.faces = detail::plan_cube_faces(model, cfg.pinhole_scale * std::max(k[0], k[1]),
+                                          cfg.warp_samples, cam.calib.comment);
+      double drawn = 0;
+      for (const auto& f : cam.faces) drawn += static_cast<double>(f.pin.width) * f.pin.height;
+      if (pin && drawn >= pin_px) cam.faces.clear();
     }
+    if (cam.faces.empty()) {
+      detail::ViewFace single;
+      single.pin = *pin;
+      cam.faces.push_back(single);
+      cam.pin = *pin;
+      return true;
+    }
+    cam.pin = cam.faces.front().pin;
+    cam.pin.width = 0;
+    for (const auto& f : cam.faces) cam.pin.width = std::max(cam.pin.width, f.pin.width);
+    cam.pin.height = cam.faces.back().y0 + cam.faces.back().pin.height;
+    return false;
+  }
+
+  // The views of the camera (choose_views), their projections, the vignetting map and the warp
+  // maps: through core's unproject() for the pinhole, its ray() for a cube map.
+  void setup_camera(CameraRig& cam) const {
+    const CameraModel& model = cam.calib.model;
+    const int W = model.width();
+    const int H = model.height();
+    const Vec4& k = model.intrinsics();
+    const bool fits = choose_views(cam);
     if (cam.pin.width > 8192 || cam.pin.height > 8192) {
       throw InputError("render: camera '" + cam.calib.comment + "': pinhole image " +
                        std::to_string(cam.pin.width) + "x" + std::to_string(cam.pin.height) +
