@@ -177,6 +177,12 @@ bool CameraModel::in_image(const Vec2& uv, double margin) const {
          uv.y() <= height_ - 0.5 - margin;
 }
 
+void check_timeshift(double shift_s, const std::string& where) {
+  if (!(std::abs(shift_s) <= kMaxTimeshift_s))
+    throw InputError(where + ": key 'timeshift_cam_imu' must be finite, at most 0.1 s in "
+                     "magnitude");
+}
+
 TimeNs timeshift_ns(const CameraCalib& c) {
   return static_cast<TimeNs>(std::llround(c.timeshift_cam_imu_s * 1e9));
 }

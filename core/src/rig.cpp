@@ -83,9 +83,7 @@ CameraCalib read_camera(const YAML::Node& root, const char* name, const std::str
                         Vec4(d[0], d[1], d[2], d[3]));
   if (n["timeshift_cam_imu"]) {
     c.timeshift_cam_imu_s = need<double>(n, "timeshift_cam_imu", where);
-    if (!(std::abs(c.timeshift_cam_imu_s) <= kMaxTimeshift_s))
-      throw InputError(where + ": key 'timeshift_cam_imu' must be finite, at most 0.1 s in "
-                       "magnitude");
+    check_timeshift(c.timeshift_cam_imu_s, where);
   }
   return c;
 }

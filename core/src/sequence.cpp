@@ -244,9 +244,7 @@ CameraCalib read_camera_sensor_yaml(const fs::path& file) {
   c.model = CameraModel(res[0], res[1], k, dm, finite4(dist, w, "distortion_coefficients"));
   if (y["timeshift_cam_imu"]) {
     c.timeshift_cam_imu_s = yaml_get<double>(y, "timeshift_cam_imu", w);
-    if (!(std::abs(c.timeshift_cam_imu_s) <= kMaxTimeshift_s))
-      throw InputError(w + ": key 'timeshift_cam_imu' must be finite, at most " +
-                       fmt(kMaxTimeshift_s) + " s in magnitude");
+    check_timeshift(c.timeshift_cam_imu_s, w);
   }
   return c;
   });

@@ -71,7 +71,9 @@ std::vector<ViewFace> plan_cube_faces(const CameraModel& model, double focal, in
   }
   Mat3 Rt[kFaces];
   for (int k = 0; k < kFaces; ++k) Rt[k] = face_rotation(k).transpose();
-  for (const int s : {1, samples}) {
+  // The grids of the depth maps (s = 1) and of the warp (s = samples), each once.
+  const std::vector<int> grids = samples == 1 ? std::vector<int>{1} : std::vector<int>{1, samples};
+  for (const int s : grids) {
     for_each_ray(model, s, camera, [&](int, int, const Vec3& f) {
       const int k = face_of(f);
       const Vec3 q = Rt[k] * f;
@@ -87,6 +89,7 @@ std::vector<ViewFace> plan_cube_faces(const CameraModel& model, double focal, in
     if (hi[k][0] < lo[k][0]) continue;  // no ray on this face
     ViewFace face;
     face.R_C_F = face_rotation(k);
+    face.axis = k;
     PinholeView& p = face.pin;
     p.fx = p.fy = focal;
     // One pixel of margin on each side for the bilinear neighbours, as the single pinhole has.
@@ -104,11 +107,7 @@ std::vector<ViewFace> plan_cube_faces(const CameraModel& model, double focal, in
 void build_cube_warp_maps(const CameraModel& model, const std::vector<ViewFace>& faces, int s,
                           const std::string& camera, cv::Mat& map_x, cv::Mat& map_y) {
   const ViewFace* by_axis[kFaces] = {};
-  for (const auto& face : faces) {
-    for (int k = 0; k < kFaces; ++k) {
-      if (face.R_C_F.col(2) == face_rotation(k).col(2)) by_axis[k] = &face;
-    }
-  }
+  for (const auto& face : faces) by_axis[face.axis] = &face;
   map_x.create(model.height() * s, model.width() * s, CV_32FC1);
   map_y.create(model.height() * s, model.width() * s, CV_32FC1);
   for_each_ray(model, s, camera, [&](int u2, int v2, const Vec3& f) {

@@ -24,6 +24,7 @@ struct ViewFace {
   PinholeView pin;
   Mat3 R_C_F = Mat3::Identity();
   int y0 = 0;
+  int axis = 0;  ///< cube face: 0..5 for +z, +x, -x, +y, -y, -z
 };
 
 /// Faces of a cube map around the camera (axes +z, +x, -x, +y, -y, -z, each cropped to the rays

@@ -81,6 +81,9 @@ inline TimeNs camera_stamp_ns(const CameraCalib& c, TimeNs t_imu) { return t_imu
 inline TimeNs imu_time_ns(const CameraCalib& c, TimeNs stamp) { return stamp + timeshift_ns(c); }
 /// The largest |timeshift_cam_imu| a rig or sensor.yaml may give [s].
 constexpr double kMaxTimeshift_s = 0.1;
+/// Throws InputError "WHERE: key 'timeshift_cam_imu' must be finite, at most 0.1 s in
+/// magnitude" unless |shift_s| <= kMaxTimeshift_s.
+void check_timeshift(double shift_s, const std::string& where);
 
 /// EuRoC's VI-Sensor calibration (cam0 left, cam1 right), the default rig.
 CameraCalib euroc_cam0();
