@@ -4,8 +4,11 @@
 // init auto), scored against the exact truth.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <functional>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "test_util.hpp"
 #include "vifault/core/config.hpp"
@@ -40,10 +43,27 @@ fs::path control_copy(const fs::path& seq, const fs::path& to,
   return to;
 }
 
+/// Kinds of the detection intervals a run opened (detections.csv's onsets).
+std::vector<std::string> detected_kinds(const fs::path& run) {
+  std::vector<std::string> kinds;
+  std::istringstream in(read_text_file(run / "detections.csv"));
+  std::string line;
+  while (std::getline(in, line)) {
+    // t_ns,stream,event,kind,confidence
+    std::vector<std::string> f;
+    std::istringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    if (f.size() >= 4 && f[2] == "onset") kinds.push_back(f[3]);
+  }
+  return kinds;
+}
+
 /// The rig's rendered 20 s walk through `vifault run --eval`: ATE below 1 cm, first pose within
-/// 1 s, no loss; the control, the same images with the lens described as radial-tangential (the
-/// same coefficients), must exceed the ATE bound.
-void check_rendered_rig(const std::string& rig) {
+/// 1 s, no loss, no fault detected; the control, the same images with the lens described as
+/// radial-tangential (the same coefficients), must exceed the ATE bound. With `desync_control`,
+/// a right camera one frame late from 8 s must be detected as camera_desync (the detector that
+/// stays quiet on the clean run is alive on this rig).
+void check_rendered_rig(const std::string& rig, bool desync_control = false) {
   test::TempDir d("rig_rendered_" + rig);
   const fs::path seq = d.path / "seq", run = d.path / "run";
   REQUIRE(test::shell_status(kExe + " simulate --rig " + (kRigs / rig).string() +
@@ -59,6 +79,21 @@ void check_rendered_rig(const std::string& rig) {
   CHECK(ate < kAteBound_m);
   CHECK(first <= kFirstPoseBound_s);
   CHECK(m["initialization"]["losses"] == 0);
+  const auto false_alarms = detected_kinds(run);
+  MESSAGE(rig << ": " << false_alarms.size() << " detection intervals on the fault-free run");
+  CHECK(false_alarms.empty());
+  if (desync_control) {
+    write_text_file(d.path / "desync.json",
+                    R"({"seed": 1, "faults": [{"id": "late", "type": "camera_desync",
+                        "start": {"time_s": 8}, "duration": {"time_s": 5}, "lag_frames": 1,
+                        "streams": ["cam1"]}]})");
+    REQUIRE(test::shell_status(kExe + " run --in " + seq.string() + " --faults " +
+                               (d.path / "desync.json").string() + " --out " +
+                               (d.path / "desync").string() + " > " +
+                               (d.path / "desync.log").string() + " 2>&1") == 0);
+    const auto kinds = detected_kinds(d.path / "desync");
+    CHECK(std::count(kinds.begin(), kinds.end(), "camera_desync") > 0);
+  }
   const fs::path ctl = control_copy(seq, d.path / "ctl", [](std::string& text) {
     const std::string from = "distortion_model: equidistant";
     const auto at = text.find(from);
@@ -76,11 +111,11 @@ void check_rendered_rig(const std::string& rig) {
 
 }  // namespace
 
-// Measured: xr_headset 5.7 mm, first pose 0.8 s (control 0.92 m); tumvi 6.0 mm, 0.8 s
-// (control 1.25 m).
+// Measured: xr_headset 7.1 mm, first pose 0.8 s, no detection (control 0.92 m; a one-frame
+// desync detected); tumvi 6.0 mm, 0.8 s, no detection (control 1.25 m).
 TEST_CASE("slow: the shipped fisheye rigs rendered 20 s through vifault run: ATE below 1 cm, "
-          "first pose within 1 s; the lens taken for a pinhole fails it") {
-  SUBCASE("xr_headset (canted, 1 kHz IMU)") { check_rendered_rig("xr_headset"); }
+          "first pose within 1 s, no fault detected; the lens taken for a pinhole fails it") {
+  SUBCASE("xr_headset (canted, 1 kHz IMU)") { check_rendered_rig("xr_headset", true); }
   SUBCASE("tumvi (about 195 degrees: a cube-map render)") { check_rendered_rig("tumvi"); }
 }
 

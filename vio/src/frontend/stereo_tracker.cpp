@@ -398,6 +398,26 @@ void StereoTracker::detect(const cv::Mat& img) {
   stats_.new_features = added;
 }
 
+bool StereoTracker::stereo_guess(const Vec2& m0, Vec2& uv) const {
+  const CameraModel& c1 = cam_[1].model;
+  const Vec3 x0(m0.x(), m0.y(), 1.0);
+  // The ray's point at inverse depth rho, seen by cam1: R x0 / rho + t, scaled by rho.
+  const auto seen = [&](double rho, Vec2& g) {
+    return c1.project(R_C1_C0_ * x0 + rho * p_C1_C0_, g) && c1.in_image(g);
+  };
+  Vec2 g;
+  if (seen(1.0 / cfg_.stereo_guess_depth_m, g)) {
+    uv = g;
+    return true;
+  }
+  // Anywhere on the epipolar segment, infinity to the nearest accepted depth?
+  constexpr int kSteps = 16;
+  const double rho_max = 1.0 / cfg_.stereo_min_depth_m;
+  for (int k = 0; k <= kSteps; ++k)
+    if (seen(rho_max * k / kSteps, g)) return true;
+  return false;
+}
+
 void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
                                  const std::vector<cv::Mat>& pyr1) {
   const int n = int(tracks_.size());
@@ -405,7 +425,7 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
   const CameraModel& c1 = cam_[1].model;
   std::vector<cv::Point2f> p0(n), p1(n);
   std::vector<Vec2> m0(n);
-  std::vector<char> ok0(n, 1);
+  std::vector<char> ok0(n, 1), outside(n, 0);
   for (int i = 0; i < n; ++i) {
     p0[i] = tracks_[i].uv0;
     ok0[i] = undistorted(tracks_[i]);
@@ -413,14 +433,9 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
     if (tracks_[i].has_uv1) {
       p1[i] = tracks_[i].uv1;  // previous disparity carried by track_left()
     } else {
-      // Guess: the point at stereo_guess_depth_m along the left ray, seen by cam1.
       Vec2 uv = to_vec(p0[i]);
-      if (ok0[i]) {
-        const Vec3 p_C1 =
-            R_C1_C0_ * (cfg_.stereo_guess_depth_m * Vec3(m0[i].x(), m0[i].y(), 1.0)) + p_C1_C0_;
-        Vec2 g;
-        if (c1.project(p_C1, g) && c1.in_image(g)) uv = g;
-      }
+      // A ray that cam1 cannot see at any depth is not searched for, nor judged.
+      if (ok0[i]) outside[i] = !stereo_guess(m0[i], uv);
       p1[i] = to_pt(uv);
     }
   }
@@ -440,7 +455,7 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
   for (const bool guided : {true, false}) {
     std::vector<int> idx;
     for (int i = 0; i < n; ++i)
-      if (tracks_[i].has_uv1 == guided) idx.push_back(i);
+      if (tracks_[i].has_uv1 == guided && !outside[i]) idx.push_back(i);
     if (idx.empty()) continue;
     const int levels = guided ? cfg_.stereo_guided_levels : cfg_.pyramid_levels;
     std::vector<cv::Point2f> q0, q1, qb;

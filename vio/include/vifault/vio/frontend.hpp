@@ -175,6 +175,11 @@ class StereoTracker {
   void reject_ransac(std::vector<Track>& prev, std::vector<Track>& cur);
   void detect(const cv::Mat& img);
   void match_stereo(const std::vector<cv::Mat>& pyr0, const std::vector<cv::Mat>& pyr1);
+  /// First right-image guess for the left ray `m0` (normalized): its point at
+  /// stereo_guess_depth_m seen by cam1 where that lies in the image (else `uv` is left as
+  /// given). False where no depth between infinity and stereo_min_depth_m puts the ray in
+  /// cam1's image: outside the stereo overlap, as much of a canted pair's view is.
+  bool stereo_guess(const Vec2& m0, Vec2& uv) const;
 
   FrontendConfig cfg_;
   CameraCalib cam_[2];
