@@ -24,7 +24,8 @@ test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) -LE openvins
 
 # Opt-in: builds the OpenVINS runner from a checkout (estimators/openvins/build.sh) and runs the
-# CTest entry `openvins` (docs/estimators.md). Not part of `make test`: CI cannot fetch OpenVINS.
+# CTest entries `openvins` and `openvins.rigs` (docs/estimators.md). Not part of `make test`:
+# CI cannot fetch OpenVINS.
 test-openvins: build
 	@test -n "$(OPENVINS_DIR)" || { echo "make test-openvins: set OPENVINS_DIR to an OpenVINS checkout" >&2; exit 2; }
 	OPENVINS_DIR="$(OPENVINS_DIR)" ./estimators/openvins/build.sh

@@ -15,4 +15,9 @@ if(VIFAULT_OPENVINS_TEST)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/openvins/test_openvins.sh $<TARGET_FILE:vifault>
                    ${PROJECT_SOURCE_DIR}/estimators/openvins/openvins.json)
   set_tests_properties(openvins PROPERTIES LABELS openvins TIMEOUT 900)
+  add_test(NAME openvins.rigs
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/openvins/test_openvins_rigs.sh $<TARGET_FILE:vifault>
+                   ${PROJECT_SOURCE_DIR}/estimators/openvins/openvins.json
+                   ${PROJECT_SOURCE_DIR}/rigs)
+  set_tests_properties(openvins.rigs PROPERTIES LABELS openvins TIMEOUT 1200)
 endif()
