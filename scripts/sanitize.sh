@@ -5,7 +5,9 @@
 #   scripts/sanitize.sh configure   # configure only (fuzz.sh calls this)
 #   scripts/sanitize.sh test        # configure, build everything, run every suite under CTest
 # Env: SAN_BUILD (default build-san), SAN_JOBS (default nproc). The long accuracy cases
-# (doctest names starting with "slow:") are skipped: they would take hours under ASan.
+# (doctest names starting with "slow:") are skipped: they would take hours under ASan. So is
+# the filter's Monte Carlo consistency case (12 runs of code the vio suite already runs under
+# the sanitizers; 430 s of the sanitized suites' CPU time).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${SAN_BUILD:-$root/build-san}"
@@ -19,7 +21,7 @@ configure() {
   CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Sanitize \
     -DVIFAULT_WERROR=OFF -DVIFAULT_BUILD_BENCH=OFF \
     -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
-    '-DVIFAULT_TEST_EXCLUDE=slow:*' >"$build/configure.log" 2>&1 ||
+    '-DVIFAULT_TEST_EXCLUDE=slow:*;filter from truth: not overconfident*' >"$build/configure.log" 2>&1 ||
     { cat "$build/configure.log" >&2; echo "sanitize.sh: configure failed" >&2; exit 1; }
 }
 
