@@ -119,17 +119,204 @@ std::string baseline_dir_name(const fs::path& camp, const std::string& run) {
   throw InputError(res_file.string() + ": no baseline run for '" + run + "'");
 }
 
+struct DemoArgs {
+  std::string campaign, run = "duration_camera_drop/50 frames", out;
+  double start_s = 0, duration_s = 20;
+  bool force = false;
+};
+
+/// The campaign's sequence (its sequence.txt), which must have images.
+Sequence campaign_sequence(const fs::path& camp) {
+  if (!fs::exists(camp / "sequence.txt"))
+    throw InputError(camp.string() + ": not a campaign output folder (no sequence.txt)");
+  std::string seq_dir = read_text_file(camp / "sequence.txt");
+  while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' ')) seq_dir.pop_back();
+  Sequence seq = read_euroc(seq_dir);
+  if (!seq.has_images) throw InputError(seq_dir + ": the sequence has no images to show");
+  return seq;
+}
+
+/// The clip [t_begin, t_end]: from --start (default 5 s before the first fault window) for
+/// --duration, within the sequence.
+std::pair<TimeNs, TimeNs> clip_window(const DemoArgs& a, bool start_given, const Sequence& seq,
+                                      const faults::FaultInjector& inj) {
+  const TimeNs t0 = seq.cam0.t_ns.front();
+  double start = a.start_s;
+  if (!start_given) {
+    start = 0;
+    if (!inj.windows().empty())
+      start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
+  }
+  const double length_s = ns_to_s(seq.cam0.t_ns.back() - t0);
+  if (start > length_s)
+    throw InputError("--start: " + std::to_string(start) +
+                     " s is past the end of the sequence (" + std::to_string(length_s) + " s)");
+  const TimeNs t_begin = t0 + s_to_ns(start);
+  return {t_begin, t_begin + s_to_ns(std::min(a.duration_s, length_s - start + 1.0))};
+}
+
+constexpr int kCamW = 752, kCamH = 480, kPlotW = 480;  // panel sizes [px]
+
+/// The trajectory panel: a top view scaled to the truth's bounding box with a margin, drawn
+/// incrementally as the clip advances.
+class TopView {
+ public:
+  explicit TopView(const std::vector<StampedPose>& gt)
+      : img_(kCamH, kPlotW, CV_8UC3, cv::Scalar(255, 255, 255)) {
+    for (const auto& g : gt) {
+      lo_ = lo_.cwiseMin(g.T.p.head<2>());
+      hi_ = hi_.cwiseMax(g.T.p.head<2>());
+    }
+    lo_ -= Vec2(1, 1);
+    hi_ += Vec2(1, 1);
+    scale_ = std::min((kPlotW - 20) / (hi_.x() - lo_.x()), (kCamH - 60) / (hi_.y() - lo_.y()));
+  }
+  /// Draws the segments of `tr` from index k up to time t.
+  void advance(const std::vector<StampedPose>& tr, std::size_t& k, TimeNs t, const cv::Scalar& c,
+               int w) {
+    while (k + 1 < tr.size() && tr[k + 1].t_ns <= t) {
+      if (metrics::is_finite(tr[k].T) && metrics::is_finite(tr[k + 1].T))
+        cv::line(img_, px(tr[k].T.p), px(tr[k + 1].T.p), c, w, cv::LINE_AA);
+      ++k;
+    }
+  }
+  const cv::Mat& image() const { return img_; }
+
+ private:
+  cv::Point px(const Vec3& p) const {
+    return cv::Point(static_cast<int>(10 + (p.x() - lo_.x()) * scale_),
+                     static_cast<int>(kCamH - 30 - (p.y() - lo_.y()) * scale_));
+  }
+  cv::Mat img_;
+  Vec2 lo_{1e9, 1e9}, hi_{-1e9, -1e9};
+  double scale_ = 1.0;
+};
+
+/// The ids of the plan's faults active at t, joined by " + " (empty: none).
+std::string active_faults(const faults::FaultInjector& inj, const faults::FaultPlan& plan,
+                          TimeNs t) {
+  std::string text;
+  for (std::size_t w = 0; w < inj.windows().size(); ++w) {
+    const auto& win = inj.windows()[w];
+    if (t >= win.t_start_ns && t <= win.t_end_ns)
+      text += (text.empty() ? "" : " + ") + plan.faults[w].id;
+  }
+  return text;
+}
+
+/// The camera panel: the left image as the VIO saw it, its features, the time and the fault.
+cv::Mat camera_panel(const StereoFrame& f, const FrameObservations& obs, double t_s,
+                     const std::string& fault_text) {
+  cv::Mat left;
+  if (f.left.empty()) {
+    left = cv::Mat(kCamH, kCamW, CV_8UC3, cv::Scalar(40, 0, 0));
+    cv::putText(left, "NO FRAME", cv::Point(270, 250), cv::FONT_HERSHEY_SIMPLEX, 1.2,
+                cv::Scalar(255, 255, 255), 2);
+  } else {
+    cv::cvtColor(f.left, left, cv::COLOR_GRAY2BGR);
+  }
+  for (const auto& o : obs.obs)
+    if (o.cam == 0)
+      cv::circle(left, cv::Point(static_cast<int>(o.uv.x()), static_cast<int>(o.uv.y())), 3,
+                 cv::Scalar(0, 220, 0), 1, cv::LINE_AA);
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "t = %.2f s   features %zu", t_s, obs.obs.size());
+  cv::putText(left, buf, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 255),
+              2);
+  if (!fault_text.empty())
+    cv::putText(left, "FAULT: " + fault_text, cv::Point(10, 52), cv::FONT_HERSHEY_SIMPLEX, 0.7,
+                cv::Scalar(0, 0, 255), 2);
+  return left;
+}
+
+/// The video of one campaign run (the command's action).
+int demo_video(const DemoArgs& a, bool start_given) {
+  const fs::path camp = a.campaign;
+  const fs::path out = a.out;
+  std::error_code ec;
+  if (fs::is_directory(out, ec))
+    throw InputError(out.string() + ": is a folder, expected an MP4 file");
+  if (fs::exists(out, ec) && !a.force)
+    throw InputError(out.string() + ": already exists (use --force)");
+  const Sequence seq = campaign_sequence(camp);
+  const std::string base_name = baseline_dir_name(camp, a.run);
+  const std::string name = safe_file_name(a.run);
+  const fs::path run_dir = camp / "runs" / name;
+  if (!fs::exists(run_dir / "estimate.tum"))
+    throw InputError(run_dir.string() + ": no such complete run (see results.csv for run ids)");
+  const fs::path plan_file = camp / "plans" / (name + ".json");
+  const faults::FaultPlan plan =
+      fs::exists(plan_file)
+          ? faults::load_fault_plan(plan_file)
+          : faults::parse_fault_plan(Json::parse(R"({"faults": []})"), "empty plan");
+  faults::FaultInjector inj = faults::FaultInjector::for_sequence(plan, seq, plan_file.string());
+
+  std::vector<StampedPose> gt;
+  for (const auto& g : seq.groundtruth) gt.push_back({g.t_ns, g.T_W_B});
+  const auto est = aligned_to(read_tum(run_dir / "estimate.tum"), gt);
+  const auto base = aligned_to(read_tum(camp / "runs" / base_name / "estimate.tum"), gt);
+  const TimeNs t0 = seq.cam0.t_ns.front();
+  const auto [t_begin, t_end] = clip_window(a, start_given, seq, inj);
+  TopView top(gt);
+
+  // The output's folder is made as every output folder is (AtomicOutputDir).
+  const fs::path parent = fs::absolute(out).parent_path();
+  fs::create_directories(parent, ec);
+  if (ec) throw InputError(parent.string() + ": cannot create output folder: " + ec.message());
+  const fs::path tmp = out.string() + ".partial.mp4";
+  const std::string ff = "ffmpeg -loglevel error -y -f rawvideo -pix_fmt bgr24 -s " +
+                         std::to_string(kCamW + kPlotW) + "x" + std::to_string(kCamH) +
+                         " -r 20 -i - -c:v libx264 -pix_fmt yuv420p -preset veryfast " +
+                         shell_quote(tmp.string());
+  FfmpegPipe pipe(ff, tmp, out.string() + ".partial.log");
+
+  vio::StereoTracker tracker(vio::FrontendConfig{}, seq.cam0.calib, seq.cam1.calib);
+  std::size_t k_est = 0, k_base = 0, k_gt = 0;
+  cv::Mat canvas(kCamH, kCamW + kPlotW, CV_8UC3);
+  int frames = 0;
+  for (std::size_t i = 0; i < seq.cam0.t_ns.size(); ++i) {
+    const TimeNs t = seq.cam0.t_ns[i];
+    if (t > t_end) break;
+    StereoFrame f;
+    f.t_ns = t;
+    f.index = static_cast<std::int64_t>(i);
+    f.left = seq.load_image(0, i);
+    f.right = seq.load_image(1, i);
+    inj.apply_frame(f);
+    const FrameObservations obs = tracker.track(f);
+    // Trajectory lines up to t (drawn incrementally, also before the clip starts).
+    const std::string fault_text = active_faults(inj, plan, t);
+    top.advance(gt, k_gt, t, cv::Scalar(170, 170, 170), 1);
+    top.advance(base, k_base, t, cv::Scalar(0, 0, 0), 1);
+    top.advance(est, k_est, t, fault_text.empty() ? cv::Scalar(200, 90, 30) : cv::Scalar(0, 0, 255),
+                2);
+    if (t < t_begin) continue;
+    camera_panel(f, obs, ns_to_s(t - t0), fault_text).copyTo(canvas(cv::Rect(0, 0, kCamW, kCamH)));
+    top.image().copyTo(canvas(cv::Rect(kCamW, 0, kPlotW, kCamH)));
+    const auto label = [&](const std::string& text, int y, const cv::Scalar& c) {
+      cv::putText(canvas, text, cv::Point(kCamW + 10, y), cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1);
+    };
+    label(a.run, 20, cv::Scalar(200, 90, 30));
+    label("baseline", 40, cv::Scalar(0, 0, 0));
+    label("truth", 60, cv::Scalar(150, 150, 150));
+    if (!pipe.write(canvas.data, canvas.total() * 3)) break;
+    ++frames;
+  }
+  pipe.finish(out);
+  if (frames == 0) throw RuntimeFailure("demo: no frame between --start and its end");
+  fs::rename(tmp, out, ec);
+  if (ec) throw RuntimeFailure(out.string() + ": cannot move output into place: " + ec.message());
+  std::printf("demo: %d frames written to %s\n", frames, out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_demo_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("demo", "Write a short teaching video (MP4) of one campaign run");
-  struct Args {
-    std::string campaign, run = "duration_camera_drop/50 frames", out;
-    double start_s = 0, duration_s = 20;
-    bool force = false;
-  };
-  auto a = std::make_shared<Args>();
-  cmd->add_option("--campaign", a->campaign, "Campaign output folder (from `vifault campaign`)")->required();
+  auto a = std::make_shared<DemoArgs>();
+  cmd->add_option("--campaign", a->campaign, "Campaign output folder (from `vifault campaign`)")
+      ->required();
   cmd->add_option("--run", a->run, "Run id as in results.csv")->capture_default_str();
   cmd->add_option("--out", a->out, "Output MP4 file")->required();
   auto* start_opt =
@@ -142,147 +329,7 @@ void add_demo_command(CLI::App& app, Action& action) {
   cmd->add_flag("--force", a->force, "Overwrite an existing --out");
   cmd->callback([a, start_opt, &action] {
     const bool start_given = start_opt->count() > 0;
-    action = [a, start_given] {
-      const fs::path camp = a->campaign;
-      const fs::path out = a->out;
-      std::error_code ec;
-      if (fs::is_directory(out, ec))
-        throw InputError(out.string() + ": is a folder, expected an MP4 file");
-      if (fs::exists(out, ec) && !a->force)
-        throw InputError(out.string() + ": already exists (use --force)");
-      if (!fs::exists(camp / "sequence.txt"))
-        throw InputError(camp.string() + ": not a campaign output folder (no sequence.txt)");
-      std::string seq_dir = read_text_file(camp / "sequence.txt");
-      while (!seq_dir.empty() && (seq_dir.back() == '\n' || seq_dir.back() == ' '))
-        seq_dir.pop_back();
-      const Sequence seq = read_euroc(seq_dir);
-      if (!seq.has_images) throw InputError(seq_dir + ": the sequence has no images to show");
-      const std::string base_name = baseline_dir_name(camp, a->run);
-      const std::string name = safe_file_name(a->run);
-      const fs::path run_dir = camp / "runs" / name;
-      if (!fs::exists(run_dir / "estimate.tum"))
-        throw InputError(run_dir.string() + ": no such complete run (see results.csv for run ids)");
-      const fs::path plan_file = camp / "plans" / (name + ".json");
-      faults::FaultPlan plan = fs::exists(plan_file) ? faults::load_fault_plan(plan_file)
-                                                     : faults::parse_fault_plan(Json::parse(R"({"faults": []})"), "empty plan");
-      faults::FaultInjector inj = faults::FaultInjector::for_sequence(plan, seq, plan_file.string());
-
-      std::vector<StampedPose> gt;
-      for (const auto& g : seq.groundtruth) gt.push_back({g.t_ns, g.T_W_B});
-      const auto est = aligned_to(read_tum(run_dir / "estimate.tum"), gt);
-      const auto base = aligned_to(read_tum(camp / "runs" / base_name / "estimate.tum"), gt);
-
-      const TimeNs t0 = seq.cam0.t_ns.front();
-      double start = a->start_s;
-      if (!start_given) {
-        start = 0;
-        if (!inj.windows().empty())
-          start = std::max(0.0, ns_to_s(inj.windows().front().t_start_ns - t0) - 5.0);
-      }
-      const double length_s = ns_to_s(seq.cam0.t_ns.back() - t0);
-      if (start > length_s)
-        throw InputError("--start: " + std::to_string(start) +
-                         " s is past the end of the sequence (" + std::to_string(length_s) + " s)");
-      const TimeNs t_begin = t0 + s_to_ns(start),
-                   t_end = t_begin + s_to_ns(std::min(a->duration_s, length_s - start + 1.0));
-
-      // Plot scale: the truth's bounding box with a margin.
-      Vec2 lo(1e9, 1e9), hi(-1e9, -1e9);
-      for (const auto& g : gt) {
-        lo = lo.cwiseMin(g.T.p.head<2>());
-        hi = hi.cwiseMax(g.T.p.head<2>());
-      }
-      lo -= Vec2(1, 1);
-      hi += Vec2(1, 1);
-      const int W = 752, H = 480, PW = 480;
-      const double scale = std::min((PW - 20) / (hi.x() - lo.x()), (H - 60) / (hi.y() - lo.y()));
-      auto to_px = [&](const Vec3& p) {
-        return cv::Point(static_cast<int>(10 + (p.x() - lo.x()) * scale),
-                         static_cast<int>(H - 30 - (p.y() - lo.y()) * scale));
-      };
-
-      // The output's folder is made as every output folder is (AtomicOutputDir).
-      const fs::path parent = fs::absolute(out).parent_path();
-      fs::create_directories(parent, ec);
-      if (ec) throw InputError(parent.string() + ": cannot create output folder: " + ec.message());
-      const fs::path tmp = out.string() + ".partial.mp4";
-      const std::string ff = "ffmpeg -loglevel error -y -f rawvideo -pix_fmt bgr24 -s " +
-                             std::to_string(W + PW) + "x" + std::to_string(H) +
-                             " -r 20 -i - -c:v libx264 -pix_fmt yuv420p -preset veryfast " +
-                             shell_quote(tmp.string());
-      FfmpegPipe pipe(ff, tmp, out.string() + ".partial.log");
-
-      vio::StereoTracker tracker(vio::FrontendConfig{}, seq.cam0.calib, seq.cam1.calib);
-      std::size_t k_est = 0, k_base = 0, k_gt = 0;
-      cv::Mat canvas(H, W + PW, CV_8UC3);
-      cv::Mat traj(H, PW, CV_8UC3, cv::Scalar(255, 255, 255));
-      int frames = 0;
-      for (std::size_t i = 0; i < seq.cam0.t_ns.size(); ++i) {
-        const TimeNs t = seq.cam0.t_ns[i];
-        if (t > t_end) break;
-        StereoFrame f;
-        f.t_ns = t;
-        f.index = static_cast<std::int64_t>(i);
-        f.left = seq.load_image(0, i);
-        f.right = seq.load_image(1, i);
-        inj.apply_frame(f);
-        const FrameObservations obs = tracker.track(f);
-        // Trajectory lines up to t (drawn incrementally, also before the clip starts).
-        auto advance = [&](const std::vector<StampedPose>& tr, std::size_t& k, const cv::Scalar& c, int w) {
-          while (k + 1 < tr.size() && tr[k + 1].t_ns <= t) {
-            if (metrics::is_finite(tr[k].T) && metrics::is_finite(tr[k + 1].T))
-              cv::line(traj, to_px(tr[k].T.p), to_px(tr[k + 1].T.p), c, w, cv::LINE_AA);
-            ++k;
-          }
-        };
-        bool in_fault = false;
-        std::string fault_text;
-        for (std::size_t w = 0; w < inj.windows().size(); ++w) {
-          const auto& win = inj.windows()[w];
-          if (t >= win.t_start_ns && t <= win.t_end_ns) {
-            in_fault = true;
-            fault_text += (fault_text.empty() ? "" : " + ") + plan.faults[w].id;
-          }
-        }
-        advance(gt, k_gt, cv::Scalar(170, 170, 170), 1);
-        advance(base, k_base, cv::Scalar(0, 0, 0), 1);
-        advance(est, k_est, in_fault ? cv::Scalar(0, 0, 255) : cv::Scalar(200, 90, 30), 2);
-        if (t < t_begin) continue;
-
-        cv::Mat left;
-        if (f.left.empty()) {
-          left = cv::Mat(H, W, CV_8UC3, cv::Scalar(40, 0, 0));
-          cv::putText(left, "NO FRAME", cv::Point(270, 250), cv::FONT_HERSHEY_SIMPLEX, 1.2,
-                      cv::Scalar(255, 255, 255), 2);
-        } else {
-          cv::cvtColor(f.left, left, cv::COLOR_GRAY2BGR);
-        }
-        for (const auto& o : obs.obs)
-          if (o.cam == 0)
-            cv::circle(left, cv::Point(static_cast<int>(o.uv.x()), static_cast<int>(o.uv.y())), 3,
-                       cv::Scalar(0, 220, 0), 1, cv::LINE_AA);
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "t = %.2f s   features %zu", ns_to_s(t - t0), obs.obs.size());
-        cv::putText(left, buf, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 255), 2);
-        if (in_fault)
-          cv::putText(left, "FAULT: " + fault_text, cv::Point(10, 52), cv::FONT_HERSHEY_SIMPLEX, 0.7,
-                      cv::Scalar(0, 0, 255), 2);
-        left.copyTo(canvas(cv::Rect(0, 0, W, H)));
-        traj.copyTo(canvas(cv::Rect(W, 0, PW, H)));
-        cv::putText(canvas, a->run, cv::Point(W + 10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(200, 90, 30), 1);
-        cv::putText(canvas, "baseline", cv::Point(W + 10, 40), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1);
-        cv::putText(canvas, "truth", cv::Point(W + 10, 60), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(150, 150, 150), 1);
-        if (!pipe.write(canvas.data, canvas.total() * 3)) break;
-        ++frames;
-      }
-      pipe.finish(out);
-      if (frames == 0) throw RuntimeFailure("demo: no frame between --start and its end");
-      fs::rename(tmp, out, ec);
-      if (ec)
-        throw RuntimeFailure(out.string() + ": cannot move output into place: " + ec.message());
-      std::printf("demo: %d frames written to %s\n", frames, out.c_str());
-      return 0;
-    };
+    action = [a, start_given] { return demo_video(*a, start_given); };
   });
 }
 
