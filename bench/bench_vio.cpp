@@ -108,7 +108,14 @@ void BM_FaultMonitor(benchmark::State& state) {
         benchmark::DoNotOptimize(m.on_imu(seq.imu[k], gain));
       m.begin_frame(fr.t_ns);
       m.frame_propagated();
-      m.end_frame(fr, true, Vec3::Constant(1e-5), Vec3::Constant(1e-4), 0.05, 3.0, true);
+      vio::FrameEvidence e{fr};
+      e.initialized = true;
+      e.dtheta_B = Vec3::Constant(1e-5);
+      e.dv_B = Vec3::Constant(1e-4);
+      e.dt_s = 0.05;
+      e.expected_px = 3.0;
+      e.clean_imu = true;
+      m.end_frame(e);
       benchmark::DoNotOptimize(m.verdicts());
       wall.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());

@@ -32,6 +32,26 @@ namespace {
 constexpr int kGyro = 2, kAccel = 3;
 constexpr TimeNs kT0 = 1'000'000'000'000LL;
 
+/// FaultMonitor::end_frame with the evidence given field by field.
+void end_frame(vio::FaultMonitor& m, const FrameObservations& f, bool initialized,
+               const Vec3& dtheta_B, const Vec3& dv_B, double dt_s, double expected_px,
+               bool clean_imu, double dP_theta = 0.0, double dP_v = 0.0,
+               const vio::FrontendStats* images = nullptr, int n_used = 0, int n_gated = 0) {
+  vio::FrameEvidence e{f};
+  e.initialized = initialized;
+  e.dtheta_B = dtheta_B;
+  e.dv_B = dv_B;
+  e.dt_s = dt_s;
+  e.expected_px = expected_px;
+  e.clean_imu = clean_imu;
+  e.dP_theta = dP_theta;
+  e.dP_v = dP_v;
+  e.images = images;
+  e.n_used = n_used;
+  e.n_gated = n_gated;
+  m.end_frame(e);
+}
+
 /// A moving IMU stream at 200 Hz with the default noise model (fixed seed).
 struct Stream {
   std::vector<ImuSample> s;
@@ -98,7 +118,7 @@ Trace run_imu(const std::vector<ImuSample>& samples, double duration_s,
     m.frame_propagated();
     FrameObservations f;
     f.t_ns = tf;
-    m.end_frame(f, false, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true);
+    end_frame(m, f, false, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true);
     tr.t.push_back(ns_to_s(tf - kT0));
     tr.v.push_back(m.verdicts());
   }
@@ -274,7 +294,7 @@ TEST_CASE("monitor: cameras: a random drop, a drop, an occlusion and a freeze on
       }
     m.begin_frame(f.t_ns);
     m.frame_propagated();
-    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, expected_px, true);
+    end_frame(m, f, true, Vec3::Zero(), Vec3::Zero(), 0.05, expected_px, true);
     return m.verdicts();
   };
   for (int i = 1; i <= 20; ++i) {
@@ -326,7 +346,7 @@ TEST_CASE("monitor: bias: corrections larger and steadier than the filter expect
     if (t >= 12.0) dth += Vec3(0.02, 0.0, 0.0) * 0.05;
     begin_clean_frame(m, st, k, f.t_ns);
     // The filter's claim: each update removed 3 (2e-4)^2 rad^2 of orientation variance.
-    m.end_frame(f, true, dth, Vec3::Zero(), 0.05, 0.0, true, 3.0 * 4e-8, 0.0);
+    end_frame(m, f, true, dth, Vec3::Zero(), 0.05, 0.0, true, 3.0 * 4e-8, 0.0);
     const auto& v = m.verdicts()[kGyro];
     if (t < 12.0) {
       max_clean = std::max(max_clean, v.p);
@@ -357,7 +377,7 @@ TEST_CASE("monitor: update scores along the time offset beyond their information
     const double t = i * 0.05;
     begin_clean_frame(m, st, k, f.t_ns);
     m.set_offset_score(std::sqrt(info) * n(rng) + (t >= 12.0 ? info * td : 0.0), info);
-    m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true, 0.0, 0.0, nullptr, 50, 0);
+    end_frame(m, f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true, 0.0, 0.0, nullptr, 50, 0);
     const auto& v = m.verdicts()[0];
     if (t < 12.0) {
       max_clean = std::max(max_clean, v.p);
@@ -574,7 +594,7 @@ vio::Verdicts image_frame(vio::FaultMonitor& m, int i, const vio::FrontendStats&
     }
   m.begin_frame(f.t_ns);
   m.frame_propagated();
-  m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
+  end_frame(m, f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 3.0, true, 0.0, 0.0, &st);
   return m.verdicts();
 }
 
@@ -681,7 +701,7 @@ TEST_CASE("monitor: jittered frame time stamps are camera jitter; regular ones a
       f.t_ns = kT0 + i * 50'000'000LL + static_cast<TimeNs>(sigma_s * n(rng) * 1e9);
       m.begin_frame(f.t_ns);
       m.frame_propagated();
-      m.end_frame(f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true);
+      end_frame(m, f, true, Vec3::Zero(), Vec3::Zero(), 0.05, 0.0, true);
       if (m.verdicts()[0].p > max_p) {
         max_p = m.verdicts()[0].p;
         kind = m.verdicts()[0].kind;

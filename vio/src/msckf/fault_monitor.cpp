@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <vector>
 
 #include <Eigen/QR>
@@ -10,29 +11,15 @@ namespace vifault::vio {
 
 namespace {
 
-constexpr int kGyro = static_cast<int>(Stream::kGyro);
-constexpr int kAccel = static_cast<int>(Stream::kAccel);
-
-/// p = 0.5 where value reaches alarm, rising linearly from 0 at `base`, capped at 1.
-double ramp(double value, double base, double alarm) {
-  if (!(value > base) || !(alarm > base)) return 0.0;
-  return std::min(1.0, 0.5 * (value - base) / (alarm - base));
-}
-
-bool is_bias(FaultKind k) { return k == FaultKind::kImuBiasDrift || k == FaultKind::kImuBiasStep; }
-
-double median_of(std::vector<double>& v) {
-  if (v.empty()) return 0.0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
+constexpr int kGyro = kGyroStream;
+constexpr int kAccel = kAccelStream;
 
 }  // namespace
 
 FaultMonitor::FaultMonitor(const ResilienceConfig& cfg, const ImuCalib& imu,
                            double imu_noise_scale)
-    : cfg_(cfg), period_s_(1.0 / imu.rate_hz) {
+    : cfg_(cfg), period_s_(1.0 / imu.rate_hz), updates_(cfg), cameras_(cfg), timing_(cfg),
+      time_offset_(cfg) {
   const double r = std::sqrt(imu.rate_hz);
   gyro_.sigma = std::max(imu.noise.gyro_noise_density * imu_noise_scale * r, 1e-6);
   accel_.sigma = std::max(imu.noise.accel_noise_density * imu_noise_scale * r, 1e-5);
@@ -215,11 +202,6 @@ FaultMonitor::SampleUse FaultMonitor::on_imu(const ImuSample& smp, double& gain)
   return keep ? SampleUse::kKeep : SampleUse::kDrop;
 }
 
-void FaultMonitor::set(int stream, double p, FaultKind kind, Verdicts& inst) const {
-  if (p > inst[static_cast<std::size_t>(stream)].p)
-    inst[static_cast<std::size_t>(stream)] = StreamVerdict{p, kind};
-}
-
 void FaultMonitor::begin_frame(TimeNs t_ns) {
   Verdicts inst{};
   // Time stamps: the interval since the previous frame, including its end.
@@ -227,38 +209,38 @@ void FaultMonitor::begin_frame(TimeNs t_ns) {
   if (have_t_ && have_frame_) spacing = std::max(spacing, ns_to_s(t_ns - last_t_));
   if (have_frame_ && !have_t_) spacing = ns_to_s(t_ns - last_frame_t_);
   if (spacing > cfg_.gap_periods * period_s_) {
-    set(kGyro, 1.0, FaultKind::kImuDropout, inst);
-    set(kAccel, 1.0, FaultKind::kImuDropout, inst);
+    raise_verdict(inst, kGyro, 1.0, FaultKind::kImuDropout);
+    raise_verdict(inst, kAccel, 1.0, FaultKind::kImuDropout);
   }
   if (n_samples_ > 1) {
     const double frac = static_cast<double>(n_irregular_) / (n_samples_ - 1);
     const double p = ramp(frac, 0.0, cfg_.jitter_alarm_fraction);
-    set(kGyro, p, FaultKind::kImuJitter, inst);
-    set(kAccel, p, FaultKind::kImuJitter, inst);
+    raise_verdict(inst, kGyro, p, FaultKind::kImuJitter);
+    raise_verdict(inst, kAccel, p, FaultKind::kImuJitter);
   }
   if (n_gain_ > 0) {
-    set(kGyro, 1.0, FaultKind::kImuScale, inst);
-    set(kAccel, 1.0, FaultKind::kImuScale, inst);
+    raise_verdict(inst, kGyro, 1.0, FaultKind::kImuScale);
+    raise_verdict(inst, kAccel, 1.0, FaultKind::kImuScale);
   }
   n_gain_ = 0;
   for (int k : {kGyro, kAccel}) {
     Sensor& s = k == kGyro ? gyro_ : accel_;
     const double n = std::max(1, n_samples_);
-    if (s.n_frozen >= 2 || s.frozen_run >= 2) set(k, 1.0, FaultKind::kImuFreeze, inst);
-    if (s.n_clipped > 0) set(k, 1.0, FaultKind::kImuSaturation, inst);
+    if (s.n_frozen >= 2 || s.frozen_run >= 2) raise_verdict(inst, k, 1.0, FaultKind::kImuFreeze);
+    if (s.n_clipped > 0) raise_verdict(inst, k, 1.0, FaultKind::kImuSaturation);
     // One implausible sample alone opens nothing (a spike is confirmed by its return, a gain
     // fault by the episode).
     if (s.n_implausible > 0)
-      set(k, s.n_implausible >= 2 ? 1.0 : 0.45,
-          s.n_implausible >= 2 ? FaultKind::kImuScale : FaultKind::kImuSpike, inst);
-    if (s.n_spike > 0) set(k, std::min(1.0, 0.5 + s.n_spike / n), FaultKind::kImuSpike, inst);
+      raise_verdict(inst, k, s.n_implausible >= 2 ? 1.0 : 0.45,
+          s.n_implausible >= 2 ? FaultKind::kImuScale : FaultKind::kImuSpike);
+    if (s.n_spike > 0) raise_verdict(inst, k, std::min(1.0, 0.5 + s.n_spike / n), FaultKind::kImuSpike);
     s.noise_ratio = s.d2.size() >= noise_n_ / 2
                         ? std::sqrt(s.d2_sum / s.d2.size() / (6.0 * s.sigma * s.sigma))
                         : 1.0;
-    set(k, ramp(s.noise_ratio, 1.0, cfg_.noise_alarm_ratio), FaultKind::kImuNoise, inst);
+    raise_verdict(inst, k, ramp(s.noise_ratio, 1.0, cfg_.noise_alarm_ratio), FaultKind::kImuNoise);
     // A step in the samples (p = 0.5 at step_alarm_z; clean head motion stays below 7.3).
     if (s.step_new)
-      set(k, ramp(s.step_z, 0.5 * cfg_.step_alarm_z, cfg_.step_alarm_z), FaultKind::kImuBiasStep, inst);
+      raise_verdict(inst, k, ramp(s.step_z, 0.5 * cfg_.step_alarm_z, cfg_.step_alarm_z), FaultKind::kImuBiasStep);
     s.step_new = false;
     s.n_frozen = s.n_clipped = s.n_implausible = s.n_spike = 0;
   }
@@ -285,227 +267,28 @@ double FaultMonitor::accel_noise_inflation() const {
   return std::max(gain_in_frame_ ? kGainInflation : 1.0, r);
 }
 
-void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
-                             const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu,
-                             double dP_theta, double dP_v, const FrontendStats* images,
-                             int n_used, int n_gated) {
-  Verdicts inst = imu_inst_;
-  // Bias: the updates' corrections over the window (frames propagated on clean IMU only).
-  if (initialized && !have_init_t_) {
-    init_t_ = f.t_ns;
+void FaultMonitor::end_frame(const FrameEvidence& e) {
+  if (e.initialized && !have_init_t_) {
+    init_t_ = e.f.t_ns;
     have_init_t_ = true;
   }
-  const bool warm = initialized && ns_to_s(f.t_ns - init_t_) >= cfg_.bias_warmup_s;
-  double z_g = 0.0, z_a = 0.0;
-  if (warm && clean_imu && dt_s > 0.0) {
-    corr_.push_back({dtheta_B, dv_B, dt_s, std::max(0.0, dP_theta), std::max(0.0, dP_v)});
-    double T = 0.0;
-    for (const auto& c : corr_) T += c.dt;
-    while (corr_.size() > 1 && T - corr_.front().dt >= cfg_.bias_window_s) {
-      T -= corr_.front().dt;
-      corr_.pop_front();
-    }
-  }
-  if (!corr_.empty()) {
-    double T = 0.0, pth = 0.0, pv = 0.0;
-    Vec3 sth = Vec3::Zero(), sdv = Vec3::Zero();
-    for (const auto& c : corr_) {
-      T += c.dt;
-      sth += c.dtheta;
-      sdv += c.dv;
-      pth += c.dP_theta;
-      pv += c.dP_v;
-    }
-    if (T >= 0.5 * cfg_.bias_window_s) {
-      gyro_rate_err_ = sth / T;
-      accel_err_ = sdv / T;
-      z_g = pth > 0.0 ? sth.squaredNorm() / pth : 0.0;
-      z_a = pv > 0.0 ? sdv.squaredNorm() / pv : 0.0;
-    }
-  }
-  const double p_g =
-      gyro_rate_err_.norm() >= cfg_.gyro_bias_floor ? ramp(z_g, 1.0, cfg_.bias_alarm_z) : 0.0;
-  const double p_a =
-      accel_err_.norm() >= cfg_.accel_bias_floor ? ramp(z_a, 1.0, cfg_.bias_alarm_z) : 0.0;
-  // A drift seen at rest is known from the start.
-  if (init_drift_.norm() > 0.0) set(kGyro, 1.0, FaultKind::kImuBiasDrift, inst);
-  // Consistency: the gates' verdict on the propagation.
-  gate_p_ = 0.0;
-  if (initialized) {
-    gates_.push_back({std::max(0, n_used), std::max(0, n_gated)});
-    if (static_cast<int>(gates_.size()) > cfg_.gate_window) gates_.pop_front();
-    int u = 0, g = 0;
-    for (const auto& [a, b] : gates_) {
-      u += a;
-      g += b;
-    }
-    if (u + g >= 10) gate_p_ = ramp(static_cast<double>(g) / (u + g), 0.1, cfg_.gate_alarm_fraction);
-    set(kGyro, gate_p_, bias_kind(gyro_, f.t_ns), inst);
-  }
-  // The corrections name a bias change; a step in the samples before says which.
-  set(kGyro, p_g, bias_kind(gyro_, f.t_ns), inst);
-  set(kAccel, p_a, bias_kind(accel_, f.t_ns), inst);
+  const FrameInput in{e,
+                      e.initialized && ns_to_s(e.f.t_ns - init_t_) >= cfg_.bias_warmup_s,
+                      bias_kind(gyro_, e.f.t_ns),
+                      bias_kind(accel_, e.f.t_ns),
+                      have_frame_,
+                      last_frame_t_,
+                      v_};
+  Verdicts inst = imu_inst_;
+  for (FrameDetector* d : std::initializer_list<FrameDetector*>{&updates_, &cameras_, &timing_,
+                                                                 &time_offset_})
+    d->judge(in, inst);
+  fuse(inst);
+  last_frame_t_ = e.f.t_ns;
+  have_frame_ = true;
+}
 
-  // Cameras: observation counts against their running level, and motion of the tracks.
-  std::array<int, 2> n{0, 0};
-  std::array<std::vector<double>, 2> moved;
-  std::array<std::unordered_map<std::uint64_t, Vec2>, 2> uv;
-  for (const auto& o : f.obs) {
-    if (o.cam != 0 && o.cam != 1) continue;
-    const auto c = static_cast<std::size_t>(o.cam);
-    ++n[c];
-    uv[c][o.id] = o.uv;
-    const auto it = prev_uv_[c].find(o.id);
-    if (it != prev_uv_[c].end()) moved[c].push_back((o.uv - it->second).norm());
-  }
-  for (std::size_t c = 0; c < 2; ++c) {
-    const int stream = static_cast<int>(c);
-    const double level = obs_level_[c];
-    bool suspect = false;
-    // The frontend's image health names what the observations alone cannot.
-    if (images) {
-      const int ic = static_cast<int>(c);
-      if (images->frozen[ic]) {
-        set(stream, 1.0, FaultKind::kCameraFreeze, inst);
-        suspect = true;
-      } else if (!images->missing[ic] && (images->black[ic] || images->blank[ic])) {
-        set(stream, 1.0, FaultKind::kCameraExposure, inst);
-        suspect = true;
-      } else if (!images->missing[ic] && mean_level_[c] > 0.0 &&
-                 images->smooth_cells[ic] < cfg_.smooth_cells_alarm) {
-        // (A covering changes the mean too; its smooth cells name it below.)
-        const double rel = std::abs(images->mean_intensity[ic] - mean_level_[c]) / mean_level_[c];
-        if (rel > 0.5) {
-          set(stream, 1.0, FaultKind::kCameraExposure, inst);
-          suspect = true;
-        }
-      }
-      // Pixel noise from the image's own noise estimate (an absolute level: a noisy camera is
-      // noisy from its first frame); blur from the edges' sharpness against its running level.
-      if (!suspect && !images->missing[ic]) {
-        const double pn = ramp(images->noise_dn[ic], 0.5 * cfg_.image_noise_alarm_dn,
-                               cfg_.image_noise_alarm_dn);
-        double pb = 0.0;
-        if (sharp_level_[c] > 0.0) {
-          const double loss = 1.0 - images->sharpness[ic] / sharp_level_[c];
-          pb = ramp(loss, 0.5 * (1.0 - cfg_.blur_alarm_ratio), 1.0 - cfg_.blur_alarm_ratio);
-        }
-        // Smooth cells without pixel noise: a covering or a smear on part of the lens.
-        const double po = ramp(images->smooth_cells[ic], 0.0, cfg_.smooth_cells_alarm);
-        set(stream, pn, FaultKind::kCameraNoise, inst);
-        set(stream, pb, FaultKind::kCameraBlur, inst);
-        set(stream, po, FaultKind::kCameraOcclusion, inst);
-        if (std::max({pn, pb, po}) >= kDetectedP) {
-          suspect = true;
-        } else if (images->sharpness[ic] > 0.0) {
-          sharp_level_[c] = sharp_level_[c] > 0.0
-                                ? 0.95 * sharp_level_[c] + 0.05 * images->sharpness[ic]
-                                : images->sharpness[ic];
-        }
-      }
-      // Stereo matches the epipolar and depth checks reject: the right image is not of the
-      // left one's time (clean runs: at most 5 % rejected per frame).
-      const int judged = images->stereo_matched + images->stereo_rejected;
-      if (c == 1 && !suspect && judged >= 10 &&
-          images->stereo_rejected > cfg_.desync_rejected_fraction * judged) {
-        set(stream, 1.0, FaultKind::kCameraDesync, inst);
-        suspect = true;
-      }
-      if (!suspect && !images->missing[ic])
-        mean_level_[c] = mean_level_[c] > 0.0
-                             ? 0.95 * mean_level_[c] + 0.05 * images->mean_intensity[ic]
-                             : images->mean_intensity[ic];
-    }
-    // A camera without observations: a drop once it lasts two frames; a single missing frame
-    // is a random drop, named when the camera is back (one frame later either way).
-    const bool dropped = !suspect && level >= 10.0 && n[c] == 0;
-    if (dropped) {
-      if (++drop_run_[c] >= 2) set(stream, 1.0, FaultKind::kCameraDrop, inst);
-      suspect = true;
-    } else {
-      if (drop_run_[c] == 1) set(stream, 1.0, FaultKind::kCameraRandomDrop, inst);
-      drop_run_[c] = 0;
-    }
-    if (!suspect && level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
-      set(stream, 1.0, FaultKind::kCameraOcclusion, inst);
-      suspect = true;
-    }
-    // Without images (simulated tracks) a freeze shows as tracks that did not move while the
-    // filter's rotation moved the view.
-    if (!images && moved[c].size() >= 5 && expected_px > cfg_.freeze_min_motion_px &&
-        median_of(moved[c]) < cfg_.freeze_max_motion_px) {
-      set(stream, 1.0, FaultKind::kCameraFreeze, inst);
-      suspect = true;
-    }
-    if (!suspect) obs_level_[c] = level > 0.0 ? 0.9 * level + 0.1 * n[c] : n[c];
-    if (n[c] > 0) prev_uv_[c] = std::move(uv[c]);
-  }
-
-  // Camera time stamps: spacings against their recent median.
-  if (have_frame_ && f.t_ns > last_frame_t_) {
-    frame_dt_.push_back(ns_to_s(f.t_ns - last_frame_t_));
-    if (frame_dt_.size() > 20) frame_dt_.pop_front();
-    // Judged from the third spacing: the share of irregular spacings among at least ten, and
-    // their median deviation from the median spacing (jitter on every frame is named within a
-    // few frames; one late frame, such as a time offset's onset, moves neither much).
-    if (frame_dt_.size() >= 3) {
-      std::vector<double> d(frame_dt_.begin(), frame_dt_.end());
-      const double med = median_of(d);
-      int off = 0;
-      std::vector<double> dev;
-      // Spacings of 1.5 periods and more are frames missing from the sequence, not jitter.
-      for (const double x : frame_dt_) {
-        if (x >= 1.5 * med) continue;
-        dev.push_back(std::abs(x - med));
-        if (dev.back() > cfg_.frame_time_tolerance_s) ++off;
-      }
-      const double frac =
-          static_cast<double>(off) / static_cast<double>(std::max<std::size_t>(frame_dt_.size(), 10));
-      const double mad = dev.size() >= 3 ? median_of(dev) : 0.0;
-      const double p = std::max(ramp(frac, 0.0, cfg_.jitter_alarm_fraction + 0.2),
-                                ramp(mad, 0.5 * cfg_.frame_time_tolerance_s, cfg_.frame_time_tolerance_s));
-      set(0, p, FaultKind::kCameraJitter, inst);
-      set(1, p, FaultKind::kCameraJitter, inst);
-    }
-  }
-
-  // Time-offset evidence: the score test of the updates along the offset. A consistent
-  // filter's scores sum to zero within their information's square root; frames td off the
-  // IMU's time leave a residual the clones' offset directions explain. Judged on frames
-  // propagated on clean IMU samples, time_offset_hold_s after any other verdict; a verdict
-  // forgets what was gathered (a faulty stream's errors are not an offset's).
-  {
-    bool quiet = clean_imu;
-    for (const Verdicts* vs : {&inst, &v_})
-      for (const StreamVerdict& x : *vs)
-        quiet = quiet && (!detected(x) || x.kind == FaultKind::kCameraTimeOffset);
-    if (!quiet || !have_quiet_) {
-      quiet_since_ = f.t_ns;
-      have_quiet_ = true;
-      sum_g_ = sum_info_ = 0.0;
-    }
-    if (quiet && warm && dt_s > 0.0 && score_info_ > 0.0 &&
-        ns_to_s(f.t_ns - quiet_since_) >= cfg_.time_offset_hold_s) {
-      const double keep = std::exp(-dt_s / cfg_.time_offset_window_s);
-      sum_g_ = keep * sum_g_ + score_g_;
-      sum_info_ = keep * sum_info_ + score_info_;
-      const double z = sum_g_ / std::sqrt(sum_info_);
-      const double p = ramp(std::abs(z), 0.5 * cfg_.time_offset_alarm_z, cfg_.time_offset_alarm_z);
-      set(0, p, FaultKind::kCameraTimeOffset, inst);
-      set(1, p, FaultKind::kCameraTimeOffset, inst);
-      if (p >= kDetectedP) td_seen_ = true;
-    }
-    score_g_ = score_info_ = 0.0;
-  }
-
-  // Time offset (estimated by the filter): the cameras' frames are not of the time their stamps
-  // say, once the estimate is off its configured value by more than three sigma.
-  if (td_sigma_s_ > 0.0 && std::abs(dtd_s_) > 3.0 * td_sigma_s_) {
-    const double p = ramp(std::abs(dtd_s_), 0.5 * cfg_.time_offset_alarm_s, cfg_.time_offset_alarm_s);
-    set(0, p, FaultKind::kCameraTimeOffset, inst);
-    set(1, p, FaultKind::kCameraTimeOffset, inst);
-  }
-
+void FaultMonitor::fuse(const Verdicts& inst) {
   // Smoothing: a verdict decays unless renewed; the kind follows the stronger evidence.
   for (std::size_t k = 0; k < v_.size(); ++k) {
     const double kept = cfg_.decay * v_[k].p;
@@ -531,8 +314,6 @@ void FaultMonitor::end_frame(const FrameObservations& f, bool initialized, const
       s.have_step = false;
     }
   }
-  last_frame_t_ = f.t_ns;
-  have_frame_ = true;
 }
 
 double FaultMonitor::gyro_bias_variance(double dt_s) const {
@@ -541,22 +322,26 @@ double FaultMonitor::gyro_bias_variance(double dt_s) const {
   // While a camera is suspect, the visual corrections that measured the rate are suspect too
   // (a jittered or late camera looks like a moving bias): only a drift seen at rest counts.
   const double rate =
-      camera_suspect_ ? init_drift_.norm() : std::max(gyro_rate_err_.norm(), init_drift_.norm());
+      camera_suspect_ ? updates_.initial_gyro_drift().norm()
+                      : std::max(updates_.gyro_rate_error().norm(), updates_.initial_gyro_drift().norm());
   const double s = cfg_.bias_inflation_gain * rate * p;
-  const double gs = gate_p_ >= kDetectedP && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p_ : 0.0;
+  const double gate_p = updates_.gate_p();
+  const double gs =
+      gate_p >= kDetectedP && !camera_suspect_ ? cfg_.gate_inflation_sigma * gate_p : 0.0;
   return s * s * dt_s + gs * gs + gyro_.step_var;
 }
 
 double FaultMonitor::orientation_variance() const {
-  if (gate_p_ < kDetectedP || camera_suspect_) return 0.0;
-  const double s = cfg_.gate_inflation_sigma * gate_p_;
+  const double gate_p = updates_.gate_p();
+  if (gate_p < kDetectedP || camera_suspect_) return 0.0;
+  const double s = cfg_.gate_inflation_sigma * gate_p;
   return s * s;
 }
 
 double FaultMonitor::accel_bias_variance(double dt_s) const {
   if (camera_suspect_) return accel_.step_var;  // as for the gyro (a step is seen in the samples)
   const double p = is_bias(v_[kAccel].kind) && detected(v_[kAccel]) ? v_[kAccel].p : 0.0;
-  const double s = cfg_.bias_inflation_gain * accel_err_.norm() * p;
+  const double s = cfg_.bias_inflation_gain * updates_.accel_error().norm() * p;
   return s * s * dt_s + accel_.step_var;
 }
 

@@ -1,12 +1,14 @@
 #pragma once
-// The fault monitors (vifault/vio/monitor.hpp): per IMU sample a plausibility judgement, per
-// frame the streams' verdicts from the samples since the previous frame, the frame's
-// observations and the filter's corrections, and the mitigation's inputs.
+// The fault monitors (vifault/vio/monitor.hpp): per IMU sample a plausibility judgement; per
+// frame the streams' verdicts from the samples since the previous frame and, after the
+// updates, from the frame's detectors (frame_detectors.hpp), fused over time; and the
+// mitigation's inputs.
 #include <deque>
 #include <unordered_map>
 
 #include <Eigen/Core>
 
+#include "frame_detectors.hpp"
 #include "vifault/core/imu.hpp"
 #include "vifault/core/measurements.hpp"
 #include "vifault/vio/frontend.hpp"
@@ -31,27 +33,16 @@ class FaultMonitor {
   /// After the frame's propagation (the inflation for a gain episode is per frame).
   void frame_propagated();
 
-  /// After the frame's updates: the camera verdicts from the observations, the bias verdicts
-  /// from the updates' corrections in the body frame (dtheta_B [rad], dv_B [m/s]) over dt_s;
-  /// `expected_px`: how far the filter's rotation since the previous frame moved the view [px];
-  /// `clean_imu`: the interval was propagated on IMU samples alone (no fallback, none left out);
-  /// dP_theta / dP_v: the traces of the orientation / velocity covariance the updates removed;
-  /// `images`: the frontend's image health of the frame (null on simulated tracks).
-  void end_frame(const FrameObservations& f, bool initialized, const Vec3& dtheta_B,
-                 const Vec3& dv_B, double dt_s, double expected_px, bool clean_imu,
-                 double dP_theta = 0.0, double dP_v = 0.0, const FrontendStats* images = nullptr,
-                 int n_used = 0, int n_gated = 0);
+  /// After the frame's updates: the frame detectors' verdicts on its evidence, fused with the
+  /// IMU's of begin_frame() and with the earlier frames'.
+  void end_frame(const FrameEvidence& e);
   /// The filter's time offset estimate against its configured value and its sigma (sigma 0:
   /// not estimated), for the next end_frame().
-  void set_time_offset(double dtd_s, double sigma_s) {
-    dtd_s_ = dtd_s;
-    td_sigma_s_ = sigma_s;
-  }
+  void set_time_offset(double dtd_s, double sigma_s) { time_offset_.set_estimate(dtd_s, sigma_s); }
   /// The frame's MSCKF update evidence on the time offset (UpdaterMsckf::OffsetScore), for
   /// the next end_frame().
   void set_offset_score(double g, double information) {
-    score_g_ = g;
-    score_info_ = information;
+    time_offset_.set_score(g, information);
   }
   /// Extra variances for the gyro / accel bias blocks at this frame (mitigation).
   double gyro_bias_variance(double dt_s) const;
@@ -62,9 +53,9 @@ class FaultMonitor {
   const Verdicts& verdicts() const { return v_; }
   /// The time-offset evidence (the updates' score test, set_offset_score) reached its alarm at
   /// some frame so far.
-  bool time_offset_seen() const { return td_seen_; }
+  bool time_offset_seen() const { return time_offset_.seen(); }
   /// A drift of the gyro bias seen during a rest window at initialization [rad/s^2].
-  void set_initial_gyro_drift(const Vec3& rate) { init_drift_ = rate; }
+  void set_initial_gyro_drift(const Vec3& rate) { updates_.set_initial_gyro_drift(rate); }
 
  private:
   struct Sensor {  ///< per-sensor state (gyro, accel)
@@ -92,10 +83,6 @@ class FaultMonitor {
     bool step_episode = false;  ///< the open bias alarm is this step's
     double step_var = 0.0;      ///< bias variance to add at this frame (mitigation, once)
   };
-  struct Correction {
-    Vec3 dtheta, dv;
-    double dt, dP_theta, dP_v;
-  };
   void judge_sensor(Sensor& s, const Vec3& x, bool implausible, double spike_thr,
                     double clip_min, bool& drop);
   void push_noise(Sensor& s, const Vec3& x);
@@ -104,7 +91,9 @@ class FaultMonitor {
   static void reset_step(Sensor& s);
   /// The bias kind of a sensor at t_ns: a step if one was found in its samples lately.
   FaultKind bias_kind(const Sensor& s, TimeNs t_ns) const;
-  void set(int stream, double p, FaultKind kind, Verdicts& inst) const;
+  /// The frame's verdicts `inst` into the fused ones (decay unless renewed), and the bias
+  /// steps' variances for the mitigation.
+  void fuse(const Verdicts& inst);
 
   ResilienceConfig cfg_;
   double period_s_;
@@ -124,9 +113,6 @@ class FaultMonitor {
   Eigen::VectorXd step_w_;  ///< least-squares weights of the step in a window (push_step)
   double step_w_norm_ = 0.0;
   Eigen::Matrix<double, Eigen::Dynamic, 4> step_q_;  ///< orthonormal basis of the model
-  std::deque<Correction> corr_;
-  Vec3 gyro_rate_err_ = Vec3::Zero(), accel_err_ = Vec3::Zero();
-  Vec3 init_drift_ = Vec3::Zero();
   TimeNs init_t_ = 0;
   bool have_init_t_ = false;
   // Gain episode: consecutive implausible samples start it; the gain is the mean |a| / g of
@@ -135,23 +121,12 @@ class FaultMonitor {
   bool gain_active_ = false, gain_in_frame_ = false;
   double gain_sum_ = 0.0;
   int gain_n_ = 0, gain_normal_run_ = 0, n_gain_ = 0;
-  std::deque<std::pair<int, int>> gates_;  ///< (used, gated) of the last frames
-  double gate_p_ = 0.0;
-  std::array<double, 2> obs_level_{0.0, 0.0};
-  std::array<double, 2> mean_level_{0.0, 0.0};     ///< running mean intensity (images)
-  std::array<double, 2> sharp_level_{0.0, 0.0};    ///< running sharpness (images)
-  std::array<int, 2> drop_run_{0, 0};  ///< consecutive frames without observations
-  std::deque<double> frame_dt_;        ///< spacings of the last frames [s]
-  double dtd_s_ = 0.0, td_sigma_s_ = 0.0;  ///< time offset estimate (set_time_offset)
-  /// Time-offset evidence: the frame's score and information (set_offset_score), their sums
-  /// over the window (exponentially forgotten), and whether the alarm was reached.
-  double score_g_ = 0.0, score_info_ = 0.0;
-  double sum_g_ = 0.0, sum_info_ = 0.0;
-  bool td_seen_ = false;
-  TimeNs quiet_since_ = 0;  ///< the first frame after the last other verdict
-  bool have_quiet_ = false;
   bool camera_suspect_ = false;        ///< a camera verdict at p >= 0.5 (this frame)
-  std::array<std::unordered_map<std::uint64_t, Vec2>, 2> prev_uv_;
+  // The frame detectors, run in this order (a verdict's kind on a tie is the first's).
+  UpdateEvidenceDetector updates_;
+  CameraStreamDetector cameras_;
+  FrameTimingDetector timing_;
+  TimeOffsetDetector time_offset_;
   Verdicts imu_inst_{};
   Verdicts v_{};
 };

@@ -352,7 +352,10 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
                                      monitor_->accel_noise_inflation());
   if (!initialized_ && !try_initialize(f, h)) {
     h.mode = recovering_ ? Mode::kReinitializing : Mode::kUninitialized;
-    monitor_->end_frame(f, false, Vec3::Zero(), Vec3::Zero(), dt_s, 0.0, false, 0.0, 0.0, images);
+    FrameEvidence e{f};
+    e.dt_s = dt_s;
+    e.images = images;
+    monitor_->end_frame(e);
     return make_result(h);
   }
   save_state(s_, before_);
@@ -379,10 +382,19 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   if (estimate_td_)
     monitor_->set_time_offset(s_.td_s - cfg_.time_offset_s,
                               std::sqrt(std::max(0.0, s_.P(kTimeOffsetIndex, kTimeOffsetIndex))));
-  monitor_->end_frame(f, true, dtheta_B, dv_B, dt_s, expected_px,
-                      clean_imu && h.mode == Mode::kVisualInertial,
-                      P_theta - s_.P.block<3, 3>(0, 0).trace(), P_v - s_.P.block<3, 3>(6, 6).trace(),
-                      images, h.n_used + h.n_slam_used, h.n_gated + h.n_slam_gated);
+  FrameEvidence e{f};
+  e.initialized = true;
+  e.dtheta_B = dtheta_B;
+  e.dv_B = dv_B;
+  e.dt_s = dt_s;
+  e.expected_px = expected_px;
+  e.clean_imu = clean_imu && h.mode == Mode::kVisualInertial;
+  e.dP_theta = P_theta - s_.P.block<3, 3>(0, 0).trace();
+  e.dP_v = P_v - s_.P.block<3, 3>(6, 6).trace();
+  e.images = images;
+  e.n_used = h.n_used + h.n_slam_used;
+  e.n_gated = h.n_gated + h.n_slam_gated;
+  monitor_->end_frame(e);
   // Mitigation estimates the time offset once the monitors saw evidence of one (from its
   // configured value and prior on); a clean run keeps the filter as it was.
   if (mitigate && cfg_.resilience.estimate_time_offset && !estimate_td_ &&
