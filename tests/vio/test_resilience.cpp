@@ -793,3 +793,35 @@ TEST_CASE("slow: mitigation on the default 60 s sequence (simulated tracks, seed
   CHECK(app::estimate_csv(app::run_sequence(seq, on, opt, &scale, {}, "plan.json").results) !=
         app::estimate_csv(app::run_sequence(seq, off, opt, &scale, {}, "plan.json").results));
 }
+
+TEST_CASE("every fault type of the registry has its FaultKind or is listed as seen by another; "
+          "every FaultKind names a fault type") {
+  const std::vector<std::string> types = faults::all_fault_type_names();
+  REQUIRE(types.size() >= 20);
+  const auto listed = [](const std::string& type) {
+    return std::any_of(std::begin(vio::kUnnamedFaultTypes), std::end(vio::kUnnamedFaultTypes),
+                       [&](const vio::UnnamedFaultType& u) { return type == u.type; });
+  };
+  // Named by its own kind, or listed: exactly one of the two.
+  const auto accounted = [&](const std::string& type) {
+    return (vio::fault_kind_from_name(type) != FaultKind::kUnknown) != listed(type);
+  };
+  for (const std::string& t : types) {
+    CAPTURE(t);
+    CHECK(accounted(t));
+  }
+  // Control: a type the registry might gain tomorrow is neither.
+  CHECK_FALSE(accounted("camera_smear"));
+  for (const vio::UnnamedFaultType& u : vio::kUnnamedFaultTypes) {
+    CAPTURE(u.type);
+    CHECK(std::find(types.begin(), types.end(), u.type) != types.end());
+    CHECK(u.seen_as != FaultKind::kUnknown);
+  }
+  // The other way round: no kind is left over from a type that is gone.
+  for (int k = static_cast<int>(FaultKind::kUnknown) + 1; k < vio::kFaultKindCount; ++k) {
+    const std::string name = vio::fault_kind_name(static_cast<FaultKind>(k));
+    CAPTURE(name);
+    CHECK(std::find(types.begin(), types.end(), name) != types.end());
+    CHECK(vio::fault_kind_from_name(name) == static_cast<FaultKind>(k));
+  }
+}

@@ -133,6 +133,12 @@ const char* fault_kind_name(FaultKind k) {
   return "unknown";
 }
 
+FaultKind fault_kind_from_name(std::string_view name) {
+  for (int k = 0; k < kFaultKindCount; ++k)
+    if (name == fault_kind_name(static_cast<FaultKind>(k))) return static_cast<FaultKind>(k);
+  return FaultKind::kUnknown;
+}
+
 std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Verdicts>& v) {
   std::string out = "t_ns,stream,event,kind,confidence\n";
   if (t_ns.empty() || t_ns.size() != v.size()) return out;
@@ -145,7 +151,7 @@ std::string detections_csv(const std::vector<TimeNs>& t_ns, const std::vector<Ve
   // Each interval is named by its dominant kind: the kind whose verdicts sum to the most p over
   // the interval's frames (the first such on a tie). A fault whose first frame looks like
   // another (a desync's first late frame is a repeated one) is named by what follows.
-  constexpr std::size_t kKinds = static_cast<std::size_t>(FaultKind::kImuBiasStep) + 1;  // the last
+  constexpr std::size_t kKinds = static_cast<std::size_t>(kFaultKindCount);
   std::array<std::vector<FaultKind>, kNumStreams> interval_kind;
   for (int s = 0; s < kNumStreams; ++s) {
     std::array<double, kKinds> sum{};

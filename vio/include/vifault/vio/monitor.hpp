@@ -15,6 +15,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "vifault/core/config.hpp"
@@ -146,6 +147,22 @@ enum class FaultKind : std::uint8_t {
   kImuBiasStep,
 };
 const char* fault_kind_name(FaultKind k);
+/// The kind fault_kind_name() calls `name`; kUnknown where none does.
+FaultKind fault_kind_from_name(std::string_view name);
+/// The one past the last kind (for iterating over them).
+inline constexpr int kFaultKindCount = static_cast<int>(FaultKind::kImuBiasStep) + 1;
+
+/// Fault types of the faults registry that no FaultKind names, each with the kind the monitors
+/// raise for it instead. An IMU time offset moves the IMU against the cameras exactly as the
+/// cameras' own offset does: which clock is off cannot be told, and the monitors name it
+/// camera_time_offset, on the cameras. Every other fault type has its FaultKind (a test holds
+/// the two lists against the registry, so a new fault type is named or listed here).
+struct UnnamedFaultType {
+  const char* type;
+  FaultKind seen_as;
+};
+inline constexpr UnnamedFaultType kUnnamedFaultTypes[] = {
+    {"imu_time_offset", FaultKind::kCameraTimeOffset}};
 
 /// One stream's verdict at a frame.
 struct StreamVerdict {
