@@ -6,6 +6,24 @@
 
 namespace vifault::vio {
 
+namespace {
+
+// Fixed parts of the detectors' rules (the thresholds a user tunes are ResilienceConfig's).
+constexpr int kMinGateCount = 10;         ///< gate verdict from this many judged features on
+constexpr double kGateBaseFraction = 0.1; ///< gated share where the gate verdict starts to rise
+constexpr double kMinObsLevel = 10.0;     ///< running observation count to judge drops from
+constexpr double kObsKeep = 0.9, kObsGain = 0.1;  ///< running observation count per frame
+constexpr double kImageKeep = 0.95, kImageGain = 0.05;  ///< running mean / sharpness per frame
+constexpr double kExposureJump = 0.5;     ///< relative change of the mean intensity: exposure
+constexpr int kMinStereoJudged = 10;      ///< stereo matches judged to read a desync from
+constexpr std::size_t kSpacings = 20;     ///< frame spacings kept [frames]
+constexpr std::size_t kMinSpacings = 10;  ///< the share of irregular spacings is among at least
+constexpr double kMissingFrameSpacing = 1.5;  ///< spacing [median spacings] of a missing frame
+constexpr double kJitterFractionSpan = 0.2;   ///< from the alarm share to p = 1
+constexpr double kOffsetSigmas = 3.0;     ///< estimate off its configured value by this many sigma
+
+}  // namespace
+
 double ramp(double value, double base, double alarm) {
   if (!(value > base) || !(alarm > base)) return 0.0;
   return std::min(1.0, 0.5 * (value - base) / (alarm - base));
@@ -71,8 +89,8 @@ void UpdateEvidenceDetector::judge(const FrameInput& in, Verdicts& inst) {
       u += a;
       g += b;
     }
-    if (u + g >= 10)
-      gate_p_ = ramp(static_cast<double>(g) / (u + g), 0.1, cfg_.gate_alarm_fraction);
+    if (u + g >= kMinGateCount)
+      gate_p_ = ramp(static_cast<double>(g) / (u + g), kGateBaseFraction, cfg_.gate_alarm_fraction);
     raise_verdict(inst, kGyroStream, gate_p_, in.gyro_bias_kind);
   }
   // The corrections name a bias change; a step in the samples before says which.
@@ -95,7 +113,7 @@ bool CameraStreamDetector::judge_images(const FrontendStats& images, std::size_t
              images.smooth_cells[ic] < cfg_.smooth_cells_alarm) {
     // (A covering changes the mean too; its smooth cells name it below.)
     const double rel = std::abs(images.mean_intensity[ic] - mean_level_[c]) / mean_level_[c];
-    if (rel > 0.5) {
+    if (rel > kExposureJump) {
       raise_verdict(inst, stream, 1.0, FaultKind::kCameraExposure);
       suspect = true;
     }
@@ -119,21 +137,21 @@ bool CameraStreamDetector::judge_images(const FrontendStats& images, std::size_t
       suspect = true;
     } else if (images.sharpness[ic] > 0.0) {
       sharp_level_[c] = sharp_level_[c] > 0.0
-                            ? 0.95 * sharp_level_[c] + 0.05 * images.sharpness[ic]
+                            ? kImageKeep * sharp_level_[c] + kImageGain * images.sharpness[ic]
                             : images.sharpness[ic];
     }
   }
   // Stereo matches the epipolar and depth checks reject: the right image is not of the left
   // one's time (clean runs: at most 5 % rejected per frame).
   const int judged = images.stereo_matched + images.stereo_rejected;
-  if (c == 1 && !suspect && judged >= 10 &&
+  if (c == 1 && !suspect && judged >= kMinStereoJudged &&
       images.stereo_rejected > cfg_.desync_rejected_fraction * judged) {
     raise_verdict(inst, stream, 1.0, FaultKind::kCameraDesync);
     suspect = true;
   }
   if (!suspect && !images.missing[ic])
     mean_level_[c] = mean_level_[c] > 0.0
-                         ? 0.95 * mean_level_[c] + 0.05 * images.mean_intensity[ic]
+                         ? kImageKeep * mean_level_[c] + kImageGain * images.mean_intensity[ic]
                          : images.mean_intensity[ic];
   return suspect;
 }
@@ -159,7 +177,7 @@ void CameraStreamDetector::judge(const FrameInput& in, Verdicts& inst) {
     bool suspect = e.images != nullptr && judge_images(*e.images, c, inst);
     // A camera without observations: a drop once it lasts two frames; a single missing frame
     // is a random drop, named when the camera is back (one frame later either way).
-    const bool dropped = !suspect && level >= 10.0 && n[c] == 0;
+    const bool dropped = !suspect && level >= kMinObsLevel && n[c] == 0;
     if (dropped) {
       if (++drop_run_[c] >= 2) raise_verdict(inst, stream, 1.0, FaultKind::kCameraDrop);
       suspect = true;
@@ -167,7 +185,7 @@ void CameraStreamDetector::judge(const FrameInput& in, Verdicts& inst) {
       if (drop_run_[c] == 1) raise_verdict(inst, stream, 1.0, FaultKind::kCameraRandomDrop);
       drop_run_[c] = 0;
     }
-    if (!suspect && level >= 10.0 && n[c] < cfg_.min_obs_fraction * level) {
+    if (!suspect && level >= kMinObsLevel && n[c] < cfg_.min_obs_fraction * level) {
       raise_verdict(inst, stream, 1.0, FaultKind::kCameraOcclusion);
       suspect = true;
     }
@@ -178,7 +196,7 @@ void CameraStreamDetector::judge(const FrameInput& in, Verdicts& inst) {
       raise_verdict(inst, stream, 1.0, FaultKind::kCameraFreeze);
       suspect = true;
     }
-    if (!suspect) obs_level_[c] = level > 0.0 ? 0.9 * level + 0.1 * n[c] : n[c];
+    if (!suspect) obs_level_[c] = level > 0.0 ? kObsKeep * level + kObsGain * n[c] : n[c];
     if (n[c] > 0) prev_uv_[c] = std::move(uv[c]);
   }
 }
@@ -187,7 +205,7 @@ void FrameTimingDetector::judge(const FrameInput& in, Verdicts& inst) {
   const TimeNs t_ns = in.e.f.t_ns;
   if (!in.have_previous || t_ns <= in.previous_t_ns) return;
   frame_dt_.push_back(ns_to_s(t_ns - in.previous_t_ns));
-  if (frame_dt_.size() > 20) frame_dt_.pop_front();
+  if (frame_dt_.size() > kSpacings) frame_dt_.pop_front();
   // Judged from the third spacing: the share of irregular spacings among at least ten, and
   // their median deviation from the median spacing (jitter on every frame is named within a
   // few frames; one late frame, such as a time offset's onset, moves neither much).
@@ -198,15 +216,15 @@ void FrameTimingDetector::judge(const FrameInput& in, Verdicts& inst) {
   std::vector<double> dev;
   // Spacings of 1.5 periods and more are frames missing from the sequence, not jitter.
   for (const double x : frame_dt_) {
-    if (x >= 1.5 * med) continue;
+    if (x >= kMissingFrameSpacing * med) continue;
     dev.push_back(std::abs(x - med));
     if (dev.back() > cfg_.frame_time_tolerance_s) ++off;
   }
   const double frac = static_cast<double>(off) /
-                      static_cast<double>(std::max<std::size_t>(frame_dt_.size(), 10));
+                      static_cast<double>(std::max(frame_dt_.size(), kMinSpacings));
   const double mad = dev.size() >= 3 ? median_of(dev) : 0.0;
   const double p =
-      std::max(ramp(frac, 0.0, cfg_.jitter_alarm_fraction + 0.2),
+      std::max(ramp(frac, 0.0, cfg_.jitter_alarm_fraction + kJitterFractionSpan),
                ramp(mad, 0.5 * cfg_.frame_time_tolerance_s, cfg_.frame_time_tolerance_s));
   raise_verdict(inst, 0, p, FaultKind::kCameraJitter);
   raise_verdict(inst, 1, p, FaultKind::kCameraJitter);
@@ -242,7 +260,7 @@ void TimeOffsetDetector::judge(const FrameInput& in, Verdicts& inst) {
   score_g_ = score_info_ = 0.0;
   // The filter's estimate: the cameras' frames are not of the time their stamps say, once the
   // estimate is off its configured value by more than three sigma.
-  if (td_sigma_s_ > 0.0 && std::abs(dtd_s_) > 3.0 * td_sigma_s_) {
+  if (td_sigma_s_ > 0.0 && std::abs(dtd_s_) > kOffsetSigmas * td_sigma_s_) {
     const double p =
         ramp(std::abs(dtd_s_), 0.5 * cfg_.time_offset_alarm_s, cfg_.time_offset_alarm_s);
     raise_verdict(inst, 0, p, FaultKind::kCameraTimeOffset);
