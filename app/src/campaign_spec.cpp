@@ -183,46 +183,43 @@ static void resolve_path_key(Json& obj, const char* key, const fs::path& base_di
   if (!p.empty() && !p.is_absolute()) obj[key] = fs::absolute(base_dir / p).lexically_normal().string();
 }
 
-CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::path& base_dir) {
-  const std::string& src = source;
-  JsonReader r(j, src);
-  CampaignSpec spec;
-  r.get("name", spec.name);
-  if (spec.name.empty()) r.fail("name", "a campaign needs a non-empty name");
-  r.get("description", spec.description);
-  if (const Json* s = r.raw("sequence")) {
-    if (!s->is_object() || (s->contains("path") == s->contains("simulate")))
-      r.fail("sequence", "expected {\"path\": DIR} or {\"simulate\": {...}}");
-    JsonReader sr(*s, src, "sequence");
-    std::string path;
-    sr.get("path", path);
-    sr.raw("simulate");
-    sr.finish();
-    spec.sequence = *s;
-    if (s->contains("path") && !fs::path(path).is_absolute())
-      spec.sequence["path"] = (base_dir / path).lexically_normal().string();
-    // A rig folder and a trajectory file in a simulate config are relative to the campaign file.
-    if (spec.sequence.contains("simulate") && spec.sequence["simulate"].is_object()) {
-      Json& sim = spec.sequence["simulate"];
-      resolve_path_key(sim, "rig", base_dir);
-      if (sim.contains("trajectory") && sim["trajectory"].is_object())
-        resolve_path_key(sim["trajectory"], "file", base_dir);
-    }
-  } else {
+namespace {
+
+/// Key `sequence`: {"path": DIR} (relative to the campaign file) or {"simulate": {...}}, whose
+/// rig folder and trajectory file are relative to the campaign file too; default a simulated
+/// sequence with the defaults.
+void parse_sequence_key(JsonReader& r, const std::string& src, const fs::path& base_dir,
+                        CampaignSpec& spec) {
+  const Json* s = r.raw("sequence");
+  if (!s) {
     spec.sequence = Json{{"simulate", Json::object()}};
+    return;
   }
-  r.get_enum("frontend", spec.frontend, {"images", "simulated"});
-  r.get_enum("init", spec.init, {"static", "truth", "auto", "dynamic"});
-  if (const Json* v = r.raw("vio")) {
-    if (!v->is_object()) r.fail("vio", "expected an object (a VIO config)");
-    spec.vio = *v;
+  if (!s->is_object() || (s->contains("path") == s->contains("simulate")))
+    r.fail("sequence", "expected {\"path\": DIR} or {\"simulate\": {...}}");
+  JsonReader sr(*s, src, "sequence");
+  std::string path;
+  sr.get("path", path);
+  sr.raw("simulate");
+  sr.finish();
+  spec.sequence = *s;
+  if (s->contains("path") && !fs::path(path).is_absolute())
+    spec.sequence["path"] = (base_dir / path).lexically_normal().string();
+  if (spec.sequence.contains("simulate") && spec.sequence["simulate"].is_object()) {
+    Json& sim = spec.sequence["simulate"];
+    resolve_path_key(sim, "rig", base_dir);
+    if (sim.contains("trajectory") && sim["trajectory"].is_object())
+      resolve_path_key(sim["trajectory"], "file", base_dir);
   }
+}
+
+/// Key `metrics`. The results table reads the scores `vifault run --eval` writes (se3; RPE over
+/// 1 frame and 1 s): other settings would leave its columns empty, so they are refused here;
+/// score a campaign's runs with other settings through `vifault eval`.
+void parse_metrics_key(JsonReader& r, const std::string& src, CampaignSpec& spec) {
   if (const Json* m = r.raw("metrics")) {
     if (!m->is_object()) r.fail("metrics", "expected an object");
     JsonReader mr(*m, src, "metrics");
-    // The results table reads the scores `vifault run --eval` writes (se3; RPE over 1 frame and
-    // 1 s): other settings would leave its columns empty, so they are refused here; score a
-    // campaign's runs with other settings through `vifault eval`.
     std::string align = "se3", rpe = "1s";
     mr.get_enum("align", align, {"se3"});
     mr.get_enum("rpe_delta", rpe, {"1f", "1s"});
@@ -231,58 +228,92 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
   }
   if (!spec.metrics.contains("align")) spec.metrics["align"] = "se3";
   if (!spec.metrics.contains("rpe_delta")) spec.metrics["rpe_delta"] = "1s";
-  if (const Json* s = r.raw("seeds")) {
-    if (!s->is_array() || s->empty()) r.fail("seeds", "expected a non-empty array of seeds");
-    spec.seeds.clear();
-    for (const auto& e : *s) {
-      if (!e.is_number_unsigned()) r.fail("seeds", "every seed must be a non-negative integer");
-      spec.seeds.push_back(e.get<std::uint64_t>());
-    }
+}
+
+/// Key `seeds`: a non-empty array of non-negative integers.
+void parse_seeds_key(JsonReader& r, CampaignSpec& spec) {
+  const Json* s = r.raw("seeds");
+  if (!s) return;
+  if (!s->is_array() || s->empty()) r.fail("seeds", "expected a non-empty array of seeds");
+  spec.seeds.clear();
+  for (const auto& e : *s) {
+    if (!e.is_number_unsigned()) r.fail("seeds", "every seed must be a non-negative integer");
+    spec.seeds.push_back(e.get<std::uint64_t>());
   }
-  if (const Json* e = r.raw("estimators")) {
-    if (!e->is_array() || e->empty())
-      r.fail("estimators", "expected a non-empty array of estimator names or files");
-    std::set<std::string> names;
-    for (const auto& v : *e) {
-      if (!v.is_string()) r.fail("estimators", "every element must be a string, got " + v.dump());
-      std::string ref = v.get<std::string>();
-      // A file path is relative to the campaign file; a bare name is a shipped estimator.
-      const bool is_file = ref.find('/') != std::string::npos || fs::path(ref).extension() == ".json";
-      if (is_file && !fs::path(ref).is_absolute())
-        ref = (base_dir / ref).lexically_normal().string();
-      EstimatorSpec est;
-      try {
-        est = load_estimator(ref);
-      } catch (const InputError& err) {
-        r.fail("estimators", err.what());
-      }
-      if (!names.insert(est.name).second)
-        r.fail("estimators", "estimator '" + est.name + "' is listed twice");
-      spec.estimators.push_back(std::move(est));
-    }
-    spec.estimators_given = true;
-  } else {
+}
+
+/// Key `estimators`: names of shipped estimators or files (relative to the campaign file),
+/// each once; default our filter alone.
+void parse_estimators_key(JsonReader& r, const fs::path& base_dir, CampaignSpec& spec) {
+  const Json* e = r.raw("estimators");
+  if (!e) {
     spec.estimators.push_back(load_estimator(kInternalEstimator));
+    return;
   }
-  if (const Json* v = r.raw("resilience")) {
-    const std::string want = "expected a non-empty array of \"off\" and/or \"on\"";
-    if (!v->is_array() || v->empty()) r.fail("resilience", want + ", got " + v->dump());
-    for (const auto& e : *v) {
-      if (!e.is_string() || (e != "off" && e != "on"))
-        r.fail("resilience", want + "; got the element " + e.dump());
-      const std::string s = e.get<std::string>();
-      if (std::find(spec.resilience.begin(), spec.resilience.end(), s) != spec.resilience.end())
-        r.fail("resilience", "'" + s + "' is listed twice");
-      spec.resilience.push_back(s);
+  if (!e->is_array() || e->empty())
+    r.fail("estimators", "expected a non-empty array of estimator names or files");
+  std::set<std::string> names;
+  for (const auto& v : *e) {
+    if (!v.is_string()) r.fail("estimators", "every element must be a string, got " + v.dump());
+    std::string ref = v.get<std::string>();
+    // A file path is relative to the campaign file; a bare name is a shipped estimator.
+    const bool is_file = ref.find('/') != std::string::npos || fs::path(ref).extension() == ".json";
+    if (is_file && !fs::path(ref).is_absolute()) ref = (base_dir / ref).lexically_normal().string();
+    EstimatorSpec est;
+    try {
+      est = load_estimator(ref);
+    } catch (const InputError& err) {
+      r.fail("estimators", err.what());
     }
-    // The mitigation is our filter's (msckf.resilience.mitigation): an external estimator has
-    // nothing to turn on or off.
-    for (const auto& est : spec.estimators)
-      if (!est.internal)
-        r.fail("resilience", "applies to the internal estimator only; estimator '" + est.name +
-                                 "' in 'estimators' is external (run it in a campaign without "
-                                 "'resilience')");
+    if (!names.insert(est.name).second)
+      r.fail("estimators", "estimator '" + est.name + "' is listed twice");
+    spec.estimators.push_back(std::move(est));
   }
+  spec.estimators_given = true;
+}
+
+/// Key `resilience`: "off" and/or "on", each once; only with internal estimators (the
+/// mitigation is our filter's, msckf.resilience.mitigation).
+void parse_resilience_key(JsonReader& r, CampaignSpec& spec) {
+  const Json* v = r.raw("resilience");
+  if (!v) return;
+  const std::string want = "expected a non-empty array of \"off\" and/or \"on\"";
+  if (!v->is_array() || v->empty()) r.fail("resilience", want + ", got " + v->dump());
+  for (const auto& e : *v) {
+    if (!e.is_string() || (e != "off" && e != "on"))
+      r.fail("resilience", want + "; got the element " + e.dump());
+    const std::string s = e.get<std::string>();
+    if (std::find(spec.resilience.begin(), spec.resilience.end(), s) != spec.resilience.end())
+      r.fail("resilience", "'" + s + "' is listed twice");
+    spec.resilience.push_back(s);
+  }
+  for (const auto& est : spec.estimators)
+    if (!est.internal)
+      r.fail("resilience", "applies to the internal estimator only; estimator '" + est.name +
+                               "' in 'estimators' is external (run it in a campaign without "
+                               "'resilience')");
+}
+
+}  // namespace
+
+CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::path& base_dir) {
+  const std::string& src = source;
+  JsonReader r(j, src);
+  CampaignSpec spec;
+  r.get("name", spec.name);
+  if (spec.name.empty()) r.fail("name", "a campaign needs a non-empty name");
+  r.get("description", spec.description);
+  parse_sequence_key(r, src, base_dir, spec);
+  r.get_enum("frontend", spec.frontend, {"images", "simulated"});
+  r.get_enum("init", spec.init, {"static", "truth", "auto", "dynamic"});
+  if (const Json* v = r.raw("vio")) {
+    if (!v->is_object()) r.fail("vio", "expected an object (a VIO config)");
+    spec.vio = *v;
+  }
+  parse_metrics_key(r, src, spec);
+  parse_seeds_key(r, spec);
+  parse_estimators_key(r, base_dir, spec);
+  parse_resilience_key(r, spec);
   if (const Json* c = r.raw("choices")) spec.choices = *c;
   if (const Json* p = r.raw("paper")) spec.paper = *p;
 
