@@ -123,6 +123,20 @@ struct ImageStatistics {
 };
 ImageStatistics image_statistics(const cv::Mat& img);
 
+/// The image health of the frontend's frames (FrontendStats' per-camera fields): judged per
+/// camera before tracking; keeps each camera's last raw image for the frozen check.
+class ImageHealth {
+ public:
+  explicit ImageHealth(const FrontendConfig& cfg) : cfg_(cfg) {}
+  /// Camera `cam`'s image (empty: missing) into `stats`. Throws InputError for an image that
+  /// is not 8-bit grey at the model's resolution.
+  void judge(int cam, const cv::Mat& img, const CameraModel& m, FrontendStats& stats);
+
+ private:
+  FrontendConfig cfg_;
+  cv::Mat last_raw_[2];  ///< last non-empty raw image per camera (frozen check)
+};
+
 /// CSV helpers for the health output: header (no newline) and one row with the same columns.
 std::string frontend_stats_csv_header();
 std::string frontend_stats_csv_row(const FrontendStats& s);
@@ -169,7 +183,6 @@ class StereoTracker {
   /// Track::m0 of `t`, computed on first use; false where uv0 cannot be undistorted.
   bool undistorted(Track& t) const;
 
-  void image_health(int cam, const cv::Mat& img);
   void preprocess(const cv::Mat& in, cv::Mat& out) const;
   void track_left(const std::vector<cv::Mat>& pyr, const std::optional<Mat3>& R_prior);
   void reject_ransac(std::vector<Track>& prev, std::vector<Track>& cur);
@@ -193,7 +206,7 @@ class StereoTracker {
   std::vector<cv::Mat> right_pyr_; ///< scratch: right pyramid of this frame
   cv::Mat eq_[2];                  ///< scratch: equalized images
   std::optional<TimeNs> ref_t_ns_;
-  cv::Mat last_raw_[2];            ///< last non-empty raw image per camera (frozen check)
+  ImageHealth health_;             ///< the frames' image health (stats_)
   std::uint64_t next_id_ = 1;
   FrontendStats stats_;
   cv::Mat mask_;                   ///< detection mask scratch
