@@ -9,7 +9,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "camera_views.hpp"
 #include "gl_context.hpp"
+#include "gl_resources.hpp"
 #include "lens_warp.hpp"
 #include "photometric.hpp"
 #include "vifault/core/error.hpp"
@@ -21,6 +23,10 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
+
+using detail::Fbo;
+using detail::GpuMesh;
+using detail::Program;
 
 constexpr int kMaxLights = 16;
 
@@ -85,38 +91,9 @@ layout(location = 0) out float o_z;
 void main() { o_z = v_z; }
 )";
 
-struct GpuMesh {
-  GLuint vao = 0;
-  GLuint vbo = 0;
-  GLuint ebo = 0;
-  GLsizei n_indices = 0;
-  int material = 0;
-};
-
-struct Program {
-  GLuint id = 0;
-  std::map<std::string, GLint> loc;
-  GLint operator[](const std::string& name) const {
-    auto it = loc.find(name);
-    return it == loc.end() ? -1 : it->second;
-  }
-};
-
-struct Fbo {
-  GLuint fbo = 0;
-  GLuint colour = 0;
-  GLuint depth = 0;
-};
-
-/// Per camera: pinhole render target, warp maps and photometric maps.
-struct CameraRig {
+/// Per camera: its views (pinhole or cube faces, warp and photometric maps) and render targets.
+struct CameraRig : detail::CameraViews {
   CameraCalib calib;
-  PinholeView pin;                  ///< the image drawn: the pinhole, or the atlas of faces
-  std::vector<detail::ViewFace> faces;  ///< one (the pinhole, unrotated) or a cube map's
-  std::vector<Eigen::Matrix4f> proj;    ///< per face: face frame -> clip space of its viewport
-  detail::LensWarp warp;           ///< bilinear warp, warp_samples^2 samples per pixel
-  cv::Mat map_x, map_y;            ///< CV_32FC1, for nearest-neighbour depth remap
-  cv::Mat vignette;                ///< CV_32FC1 factor per output pixel
   Fbo msaa;     ///< multisampled colour + depth (msaa_samples > 0)
   Fbo resolve;  ///< single-sample colour (+ depth when drawing directly)
   Fbo zbuf;     ///< single-sample R32F camera z + depth (depth maps)
@@ -145,19 +122,23 @@ struct StereoRenderer::Impl {
     noise = detail::NoiseModel(cfg);
     cams[0].calib = cam0;
     cams[1].calib = cam1;
-    for (auto& cam : cams) setup_camera(cam);
+    for (auto& cam : cams)
+      static_cast<detail::CameraViews&>(cam) = detail::plan_camera_views(cam.calib, cfg);
     ctx = detail::create_gl_context(gl_backend_from_string(cfg.backend));
     const auto& gl = ctx->gl();
-    shade = make_program(kVertexShader, kShadeFragment,
+    shade = detail::make_program(gl, kVertexShader, kShadeFragment,
                          {"u_view_proj", "u_view", "u_tex", "u_has_tex", "u_albedo",
                           "u_emissive", "u_ambient", "u_scale", "u_eye", "u_n_lights",
                           "u_lights", "u_light_range"});
-    depth = make_program(kVertexShader, kDepthFragment, {"u_view_proj", "u_view"});
+    depth = detail::make_program(gl, kVertexShader, kDepthFragment, {"u_view_proj", "u_view"});
     // Tightly packed rows (before the textures go up: a width that is not a multiple of 4
     // would otherwise shear them).
     gl.glPixelStorei(GL_PACK_ALIGNMENT, 1);
     gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    upload_scene();
+    textures = detail::upload_textures(gl, scene);
+    check_gl("uploading textures");
+    meshes = detail::upload_meshes(gl, scene);
+    check_gl("uploading meshes");
     for (auto& cam : cams) make_targets(cam);
     gl.glEnable(GL_DEPTH_TEST);
     gl.glDepthFunc(GL_LESS);
@@ -202,292 +183,17 @@ struct StereoRenderer::Impl {
     }
   }
 
-  /// The one pinhole covering the distorted image (plus 2 px for the bilinear warp) at
-  /// pinhole_scale times the camera's focal length, from core's unproject(); none where the
-  /// view reaches beyond 75 degrees from the axis along an image axis, or beyond 90 anywhere.
-  std::optional<PinholeView> covering_pinhole(const CameraModel& model) const {
-    const int W = model.width();
-    const int H = model.height();
-    double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
-    bool wide = false;
-    auto extend = [&](double u, double v) {
-      Vec2 m;
-      if (!model.unproject(Vec2(u, v), m) || !m.allFinite()) {
-        wide = true;  // beyond 90 degrees, or where undistortion fails: the cube map's rays
-        return;
-      }
-      xmin = std::min(xmin, m.x());
-      xmax = std::max(xmax, m.x());
-      ymin = std::min(ymin, m.y());
-      ymax = std::max(ymax, m.y());
-    };
-    const double margin = 2.0;
-    for (double u = -margin; u <= W - 1 + margin; u += 1.0) {
-      extend(u, -margin);
-      extend(u, H - 1 + margin);
-    }
-    for (double v = -margin; v <= H - 1 + margin; v += 1.0) {
-      extend(-margin, v);
-      extend(W - 1 + margin, v);
-    }
-    const double max_tan = std::tan(75.0 * M_PI / 180.0);
-    if (wide || xmax - xmin > 2 * max_tan || ymax - ymin > 2 * max_tan || xmin < -max_tan ||
-        xmax > max_tan || ymin < -max_tan || ymax > max_tan) {
-      return std::nullopt;
-    }
-    const Vec4& k = model.intrinsics();
-    PinholeView p;
-    p.fx = cfg.pinhole_scale * k[0];
-    p.fy = cfg.pinhole_scale * k[1];
-    p.cx = -xmin * p.fx + 1.0;
-    p.cy = -ymin * p.fy + 1.0;
-    p.width = static_cast<int>(std::ceil((xmax - xmin) * p.fx)) + 3;
-    p.height = static_cast<int>(std::ceil((ymax - ymin) * p.fy)) + 3;
-    return p;
-  }
-
-  /// cam.faces and cam.pin: the covering pinhole, or a cube map (detail::plan_cube_faces)
-  /// where no pinhole covers the view or where the pinhole would draw more pixels than the
-  /// cube's faces (each cropped to the rays on it, at the larger focal length): xr_headset's
-  /// pinhole 1391x1046, its cube 756k pixels in five faces, 74 instead of 105 ms per stereo
-  /// frame (bench_pipeline). The cube is only planned where the pinhole draws more than three
-  /// times the image's (scaled) pixels: EuRoC's draws 1.9 times. Returns whether it is the
-  /// pinhole.
-  bool choose_views(CameraRig& cam) const {
-    const CameraModel& model = cam.calib.model;
-    const Vec4& k = model.intrinsics();
-    const std::optional<PinholeView> pin = covering_pinhole(model);
-    const double pin_px = pin ? static_cast<double>(pin->width) * pin->height : 0.0;
-    const double scaled = cfg.pinhole_scale * cfg.pinhole_scale * model.width() * model.height();
-    cam.faces.clear();
-    if (!pin || pin_px > 3.0 * scaled) {
-      cam.faces = detail::plan_cube_faces(model, cfg.pinhole_scale * std::max(k[0], k[1]),
-                                          cfg.warp_samples, cam.calib.comment);
-      double drawn = 0;
-      for (const auto& f : cam.faces) drawn += static_cast<double>(f.pin.width) * f.pin.height;
-      if (pin && drawn >= pin_px) cam.faces.clear();
-    }
-    if (cam.faces.empty()) {
-      detail::ViewFace single;
-      single.pin = *pin;
-      cam.faces.push_back(single);
-      cam.pin = *pin;
-      return true;
-    }
-    cam.pin = cam.faces.front().pin;
-    cam.pin.width = 0;
-    for (const auto& f : cam.faces) cam.pin.width = std::max(cam.pin.width, f.pin.width);
-    cam.pin.height = cam.faces.back().y0 + cam.faces.back().pin.height;
-    return false;
-  }
-
-  // The views of the camera (choose_views), their projections, the vignetting map and the warp
-  // maps: through core's unproject() for the pinhole, its ray() for a cube map.
-  void setup_camera(CameraRig& cam) const {
-    const CameraModel& model = cam.calib.model;
-    const int W = model.width();
-    const int H = model.height();
-    const Vec4& k = model.intrinsics();
-    const bool fits = choose_views(cam);
-    if (cam.pin.width > 8192 || cam.pin.height > 8192) {
-      throw InputError("render: camera '" + cam.calib.comment + "': pinhole image " +
-                       std::to_string(cam.pin.width) + "x" + std::to_string(cam.pin.height) +
-                       " too large; lower pinhole_scale");
-    }
-    cam.proj.clear();
-    for (const auto& face : cam.faces) cam.proj.push_back(projection(face.pin));
-
-    const double r_corner =
-        std::max({Vec2(k[2], k[3]).norm(), Vec2(W - 1 - k[2], k[3]).norm(),
-                  Vec2(k[2], H - 1 - k[3]).norm(), Vec2(W - 1 - k[2], H - 1 - k[3]).norm()});
-    cam.vignette.create(H, W, CV_32FC1);
-    for (int v = 0; v < H; ++v) {
-      auto* vg = cam.vignette.ptr<float>(v);
-      for (int u = 0; u < W; ++u) {
-        const double r = Vec2(u - k[2], v - k[3]).norm() / r_corner;
-        vg[u] = static_cast<float>(1.0 - cfg.vignetting * r * r);
-      }
-    }
-    // Warp maps: output pixel -> pinhole pixel through core's unproject (exact to the model),
-    // or -> atlas pixel through its ray().
-    auto maps = [&](int s, cv::Mat& mx, cv::Mat& my) {
-      if (fits) {
-        detail::build_warp_maps(model, cam.pin, s, cam.calib.comment, mx, my);
-      } else {
-        detail::build_cube_warp_maps(model, cam.faces, s, cam.calib.comment, mx, my);
-      }
-    };
-    const cv::Size size(cam.pin.width, cam.pin.height);
-    maps(1, cam.map_x, cam.map_y);  // depth: nearest
-    if (cfg.warp_samples > 1) {
-      cv::Mat sx, sy;
-      maps(cfg.warp_samples, sx, sy);
-      cam.warp = detail::LensWarp(sx, sy, cfg.warp_samples, size);
-    } else {
-      cam.warp = detail::LensWarp(cam.map_x, cam.map_y, 1, size);
-    }
-  }
-
-  /// Camera frame -> clip space of a pinhole image of p (OpenGL's y up: row v of the read-back
-  /// image is the pinhole's row v).
-  Eigen::Matrix4f projection(const PinholeView& p) const {
-    const double n = cfg.near_m;
-    const double f = cfg.far_m;
-    Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
-    P(0, 0) = 2 * p.fx / p.width;
-    P(0, 2) = 2 * (p.cx + 0.5) / p.width - 1;
-    P(1, 1) = 2 * p.fy / p.height;
-    P(1, 2) = 2 * (p.cy + 0.5) / p.height - 1;
-    P(2, 2) = (f + n) / (f - n);
-    P(2, 3) = -2 * f * n / (f - n);
-    P(3, 2) = 1;
-    return P.cast<float>();
-  }
-
-  Program make_program(const char* vs, const char* fs, const std::vector<std::string>& uniforms) {
-    const auto& gl = ctx->gl();
-    auto compile = [&](GLenum type, const char* src) {
-      GLuint s = gl.glCreateShader(type);
-      gl.glShaderSource(s, 1, &src, nullptr);
-      gl.glCompileShader(s);
-      GLint ok = 0;
-      gl.glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-      if (!ok) {
-        char log[2048];
-        gl.glGetShaderInfoLog(s, sizeof log, nullptr, log);
-        throw RuntimeFailure(std::string("render: shader compilation failed: ") + log);
-      }
-      return s;
-    };
-    Program p;
-    const GLuint v = compile(GL_VERTEX_SHADER, vs);
-    const GLuint f = compile(GL_FRAGMENT_SHADER, fs);
-    p.id = gl.glCreateProgram();
-    gl.glAttachShader(p.id, v);
-    gl.glAttachShader(p.id, f);
-    gl.glLinkProgram(p.id);
-    gl.glDeleteShader(v);
-    gl.glDeleteShader(f);
-    GLint ok = 0;
-    gl.glGetProgramiv(p.id, GL_LINK_STATUS, &ok);
-    if (!ok) {
-      char log[2048];
-      gl.glGetProgramInfoLog(p.id, sizeof log, nullptr, log);
-      throw RuntimeFailure(std::string("render: shader link failed: ") + log);
-    }
-    for (const auto& u : uniforms) p.loc[u] = gl.glGetUniformLocation(p.id, u.c_str());
-    return p;
-  }
-
-  void upload_scene() {
-    const auto& gl = ctx->gl();
-    for (const auto& t : scene.textures) {
-      cv::Mat img = t.grey.isContinuous() ? t.grey : t.grey.clone();
-      GLuint id = 0;
-      gl.glGenTextures(1, &id);
-      gl.glBindTexture(GL_TEXTURE_2D, id);
-      gl.glTexImage2D(GL_TEXTURE_2D, 0, GL_R8, img.cols, img.rows, 0, GL_RED, GL_UNSIGNED_BYTE,
-                      img.data);
-      gl.glGenerateMipmap(GL_TEXTURE_2D);
-      gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
-      gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-      gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
-      gl.glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
-      textures.push_back(id);
-    }
-    check_gl("uploading textures");
-    // One vertex buffer per material (fewer draw calls): interleaved pos, normal, uv.
-    std::map<int, std::pair<std::vector<float>, std::vector<std::uint32_t>>> by_material;
-    for (const auto& m : scene.meshes) {
-      if (m.material < 0 || m.material >= static_cast<int>(scene.materials.size())) {
-        throw InputError("scene " + scene.source + ": mesh refers to material " +
-                         std::to_string(m.material) + " of " +
-                         std::to_string(scene.materials.size()));
-      }
-      auto& [verts, idx] = by_material[m.material];
-      const auto base = static_cast<std::uint32_t>(verts.size() / 8);
-      const std::size_t nv = m.positions.size() / 3;
-      for (std::size_t i = 0; i < nv; ++i) {
-        for (int k = 0; k < 3; ++k) verts.push_back(m.positions[3 * i + k]);
-        for (int k = 0; k < 3; ++k) verts.push_back(m.normals[3 * i + k]);
-        verts.push_back(m.uvs[2 * i]);
-        verts.push_back(m.uvs[2 * i + 1]);
-      }
-      for (auto i : m.indices) {
-        if (i >= nv) throw InputError("scene " + scene.source + ": vertex index out of range");
-        idx.push_back(base + i);
-      }
-    }
-    for (auto& [mat, data] : by_material) {
-      GpuMesh g;
-      g.material = mat;
-      g.n_indices = static_cast<GLsizei>(data.second.size());
-      gl.glGenVertexArrays(1, &g.vao);
-      gl.glBindVertexArray(g.vao);
-      gl.glGenBuffers(1, &g.vbo);
-      gl.glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
-      gl.glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(data.first.size() * sizeof(float)),
-                      data.first.data(), GL_STATIC_DRAW);
-      gl.glGenBuffers(1, &g.ebo);
-      gl.glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
-      gl.glBufferData(GL_ELEMENT_ARRAY_BUFFER,
-                      static_cast<GLsizeiptr>(data.second.size() * sizeof(std::uint32_t)),
-                      data.second.data(), GL_STATIC_DRAW);
-      const GLsizei stride = 8 * sizeof(float);
-      gl.glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, nullptr);
-      gl.glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
-                               reinterpret_cast<void*>(3 * sizeof(float)));
-      gl.glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, stride,
-                               reinterpret_cast<void*>(6 * sizeof(float)));
-      for (GLuint a = 0; a < 3; ++a) gl.glEnableVertexAttribArray(a);
-      gl.glBindVertexArray(0);
-      meshes.push_back(g);
-    }
-    check_gl("uploading meshes");
-  }
-
-  Fbo make_fbo(int w, int h, int samples, GLenum colour_format, bool with_depth) {
-    const auto& gl = ctx->gl();
-    Fbo f;
-    gl.glGenFramebuffers(1, &f.fbo);
-    gl.glBindFramebuffer(GL_FRAMEBUFFER, f.fbo);
-    gl.glGenRenderbuffers(1, &f.colour);
-    gl.glBindRenderbuffer(GL_RENDERBUFFER, f.colour);
-    if (samples > 0) {
-      gl.glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, colour_format, w, h);
-    } else {
-      gl.glRenderbufferStorage(GL_RENDERBUFFER, colour_format, w, h);
-    }
-    gl.glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, f.colour);
-    if (with_depth) {
-      gl.glGenRenderbuffers(1, &f.depth);
-      gl.glBindRenderbuffer(GL_RENDERBUFFER, f.depth);
-      if (samples > 0) {
-        gl.glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, w, h);
-      } else {
-        gl.glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
-      }
-      gl.glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, f.depth);
-    }
-    const GLenum status = gl.glCheckFramebufferStatus(GL_FRAMEBUFFER);
-    if (status != GL_FRAMEBUFFER_COMPLETE) {
-      throw RuntimeFailure("render: framebuffer " + std::to_string(w) + "x" + std::to_string(h) +
-                           " with " + std::to_string(samples) +
-                           " samples is incomplete (" + ctx->description() + ")");
-    }
-    return f;
-  }
-
   void make_targets(CameraRig& cam) {
+    const auto& gl = ctx->gl();
     const int w = cam.pin.width;
     const int h = cam.pin.height;
     if (cfg.msaa_samples > 0) {
-      cam.msaa = make_fbo(w, h, cfg.msaa_samples, GL_R8, true);
-      cam.resolve = make_fbo(w, h, 0, GL_R8, false);
+      cam.msaa = detail::make_fbo(gl, w, h, cfg.msaa_samples, GL_R8, true, ctx->description());
+      cam.resolve = detail::make_fbo(gl, w, h, 0, GL_R8, false, ctx->description());
     } else {
-      cam.resolve = make_fbo(w, h, 0, GL_R8, true);
+      cam.resolve = detail::make_fbo(gl, w, h, 0, GL_R8, true, ctx->description());
     }
-    if (cfg.depth) cam.zbuf = make_fbo(w, h, 0, GL_R32F, true);
+    if (cfg.depth) cam.zbuf = detail::make_fbo(gl, w, h, 0, GL_R32F, true, ctx->description());
     check_gl("creating framebuffers");
   }
 
