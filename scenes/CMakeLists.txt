@@ -1,6 +1,6 @@
 # The default industrial room: a generator program writes OBJ + MTL + PNG textures + scene.json
 # into the build folder at build time (deterministic; no downloaded assets).
-add_executable(generate_industrial_room generate_industrial_room.cpp)
+add_executable(generate_industrial_room generate_industrial_room.cpp room_textures.cpp)
 target_link_libraries(generate_industrial_room PRIVATE vifault::core opencv::imgproc
                       opencv::imgcodecs)
 vifault_setup_target(generate_industrial_room)
