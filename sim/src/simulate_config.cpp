@@ -101,6 +101,98 @@ void check_rig_imu(JsonReader& m, const SimulateConfig& c) {
 
 }  // namespace
 
+namespace {
+
+void read_xr_walk(JsonReader x, XrWalkParams& w) {
+  x.get_in("margin_m", w.margin_m, 0.0, 10.0);
+  x.get_in("rest_s", w.rest_s, 2.0, 3600.0);
+  x.get_in("eye_height_min_m", w.eye_height_min_m, 0.0, 10.0);
+  x.get_in("eye_height_max_m", w.eye_height_max_m, 0.0, 10.0);
+  x.get_in("speed_min_m_s", w.speed_min_m_s, 0.05, 3.0);
+  x.get_in("speed_max_m_s", w.speed_max_m_s, 0.05, 3.0);
+  x.get_in("pause_min_s", w.pause_min_s, 0.0, 600.0);
+  x.get_in("pause_max_s", w.pause_max_s, 0.0, 600.0);
+  x.get_in("yaw_max_deg", w.yaw_max_deg, 0.0, 90.0);
+  x.get_in("pitch_max_deg", w.pitch_max_deg, 0.0, 60.0);
+  x.get_in("roll_max_deg", w.roll_max_deg, 0.0, 30.0);
+  x.get_in("bob_amplitude_m", w.bob_amplitude_m, 0.0, 0.2);
+  x.get_in("step_frequency_hz", w.step_frequency_hz, 0.1, 5.0);
+  x.get_in("sway_amplitude_m", w.sway_amplitude_m, 0.0, 0.2);
+  x.finish();
+}
+
+void read_circle(JsonReader x, CircleParams& circle) {
+  get_vec3(x, "center_m", circle.center_m);
+  x.get_in("radius_m", circle.radius_m, 1e-3, 1e3);
+  x.get_in("period_s", circle.period_s, 0.1, 1e5);
+  x.get_in("pitch_amplitude_deg", circle.pitch_amplitude_deg, 0.0, 80.0);
+  x.get_in("pitch_period_s", circle.pitch_period_s, 0.1, 1e5);
+  x.finish();
+}
+
+void read_static(JsonReader x, TrajectoryConfig& tc) {
+  get_vec3(x, "position_m", tc.static_position_m);
+  x.get_in("yaw_deg", tc.static_yaw_deg, -360.0, 360.0);
+  x.finish();
+}
+
+/// Key `trajectory`; a relative `file` is taken against base_dir.
+void read_trajectory(JsonReader t, const std::filesystem::path& base_dir, TrajectoryConfig& tc) {
+  t.get_enum("type", tc.type, {"xr_walk", "file", "circle", "static"});
+  t.get("file", tc.file);
+  if (!tc.file.empty() && !base_dir.empty() && std::filesystem::path(tc.file).is_relative())
+    tc.file = (base_dir / tc.file).string();
+  {
+    JsonReader x = t.child("fit");
+    x.get_enum("method", tc.fit.method, {"smooth", "interpolate"});
+    x.get_in("position_noise_m", tc.fit.position_noise_m, 0.0, 1.0);
+    x.get_in("rotation_noise_deg", tc.fit.rotation_noise_deg, 0.0, 10.0);
+    x.get_in("knot_spacing_s", tc.fit.knot_spacing_s, 0.0, 60.0);
+    x.finish();
+  }
+  unsigned long long s = tc.seed;
+  t.get("seed", s);
+  tc.seed = s;
+  t.get_in("start_s", tc.start_s, 0.0, 86400.0);
+  XrWalkParams& w = tc.xr_walk;
+  get_vec3(t, "box_min_m", w.box_min_m);
+  get_vec3(t, "box_max_m", w.box_max_m);
+  read_xr_walk(t.child("xr_walk"), w);
+  read_circle(t.child("circle"), tc.circle);
+  read_static(t.child("static"), tc);
+  t.finish();
+}
+
+/// Key `imu`, checked against the rig's imu.yaml where a rig is given.
+void read_imu(JsonReader m, SimulateConfig& c) {
+  m.get_in("rate_hz", c.imu.rate_hz, 1.0, 10000.0);
+  {
+    JsonReader n = m.child("noise");
+    n.get_in("gyro_noise_density", c.imu.noise.gyro_noise_density, 0.0, 1.0);
+    n.get_in("gyro_random_walk", c.imu.noise.gyro_random_walk, 0.0, 1.0);
+    n.get_in("accel_noise_density", c.imu.noise.accel_noise_density, 0.0, 10.0);
+    n.get_in("accel_random_walk", c.imu.noise.accel_random_walk, 0.0, 10.0);
+    n.finish();
+  }
+  m.get("white_noise", c.imu.white_noise);
+  m.get("bias_walk", c.imu.bias_walk);
+  read_triad(m.child("gyro"), c.imu.gyro);
+  read_triad(m.child("accel"), c.imu.accel);
+  {
+    JsonReader v = m.child("vibration");
+    ImuModel::Vibration& vib = c.imu.vibration;
+    v.get_in("accel_rms_m_s2", vib.accel_rms, 0.0, kMaxVibAccel);
+    v.get_in("gyro_rms_rad_s", vib.gyro_rms, 0.0, kMaxVibGyro);
+    v.get("frequency_hz", vib.frequency_hz);  // ranges in validate(): they depend on rate_hz
+    v.get("bandwidth_hz", vib.bandwidth_hz);
+    v.finish();
+  }
+  if (c.rig_calib) check_rig_imu(m, c);
+  m.finish();
+}
+
+}  // namespace
+
 SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
                                      const std::filesystem::path& base_dir) {
   SimulateConfig c;
@@ -119,90 +211,8 @@ SimulateConfig parse_simulate_config(const Json& j, const std::string& source,
     c.start_time_ns = t;
   }
   read_rig(r, base_dir, c);
-  {
-    JsonReader t = r.child("trajectory");
-    TrajectoryConfig& tc = c.trajectory;
-    t.get_enum("type", tc.type, {"xr_walk", "file", "circle", "static"});
-    t.get("file", tc.file);
-    if (!tc.file.empty() && !base_dir.empty() && std::filesystem::path(tc.file).is_relative())
-      tc.file = (base_dir / tc.file).string();
-    {
-      JsonReader x = t.child("fit");
-      x.get_enum("method", tc.fit.method, {"smooth", "interpolate"});
-      x.get_in("position_noise_m", tc.fit.position_noise_m, 0.0, 1.0);
-      x.get_in("rotation_noise_deg", tc.fit.rotation_noise_deg, 0.0, 10.0);
-      x.get_in("knot_spacing_s", tc.fit.knot_spacing_s, 0.0, 60.0);
-      x.finish();
-    }
-    unsigned long long s = tc.seed;
-    t.get("seed", s);
-    tc.seed = s;
-    t.get_in("start_s", tc.start_s, 0.0, 86400.0);
-    XrWalkParams& w = tc.xr_walk;
-    get_vec3(t, "box_min_m", w.box_min_m);
-    get_vec3(t, "box_max_m", w.box_max_m);
-    {
-      JsonReader x = t.child("xr_walk");
-      x.get_in("margin_m", w.margin_m, 0.0, 10.0);
-      x.get_in("rest_s", w.rest_s, 2.0, 3600.0);
-      x.get_in("eye_height_min_m", w.eye_height_min_m, 0.0, 10.0);
-      x.get_in("eye_height_max_m", w.eye_height_max_m, 0.0, 10.0);
-      x.get_in("speed_min_m_s", w.speed_min_m_s, 0.05, 3.0);
-      x.get_in("speed_max_m_s", w.speed_max_m_s, 0.05, 3.0);
-      x.get_in("pause_min_s", w.pause_min_s, 0.0, 600.0);
-      x.get_in("pause_max_s", w.pause_max_s, 0.0, 600.0);
-      x.get_in("yaw_max_deg", w.yaw_max_deg, 0.0, 90.0);
-      x.get_in("pitch_max_deg", w.pitch_max_deg, 0.0, 60.0);
-      x.get_in("roll_max_deg", w.roll_max_deg, 0.0, 30.0);
-      x.get_in("bob_amplitude_m", w.bob_amplitude_m, 0.0, 0.2);
-      x.get_in("step_frequency_hz", w.step_frequency_hz, 0.1, 5.0);
-      x.get_in("sway_amplitude_m", w.sway_amplitude_m, 0.0, 0.2);
-      x.finish();
-    }
-    {
-      JsonReader x = t.child("circle");
-      get_vec3(x, "center_m", tc.circle.center_m);
-      x.get_in("radius_m", tc.circle.radius_m, 1e-3, 1e3);
-      x.get_in("period_s", tc.circle.period_s, 0.1, 1e5);
-      x.get_in("pitch_amplitude_deg", tc.circle.pitch_amplitude_deg, 0.0, 80.0);
-      x.get_in("pitch_period_s", tc.circle.pitch_period_s, 0.1, 1e5);
-      x.finish();
-    }
-    {
-      JsonReader x = t.child("static");
-      get_vec3(x, "position_m", tc.static_position_m);
-      x.get_in("yaw_deg", tc.static_yaw_deg, -360.0, 360.0);
-      x.finish();
-    }
-    t.finish();
-  }
-  {
-    JsonReader m = r.child("imu");
-    m.get_in("rate_hz", c.imu.rate_hz, 1.0, 10000.0);
-    {
-      JsonReader n = m.child("noise");
-      n.get_in("gyro_noise_density", c.imu.noise.gyro_noise_density, 0.0, 1.0);
-      n.get_in("gyro_random_walk", c.imu.noise.gyro_random_walk, 0.0, 1.0);
-      n.get_in("accel_noise_density", c.imu.noise.accel_noise_density, 0.0, 10.0);
-      n.get_in("accel_random_walk", c.imu.noise.accel_random_walk, 0.0, 10.0);
-      n.finish();
-    }
-    m.get("white_noise", c.imu.white_noise);
-    m.get("bias_walk", c.imu.bias_walk);
-    read_triad(m.child("gyro"), c.imu.gyro);
-    read_triad(m.child("accel"), c.imu.accel);
-    {
-      JsonReader v = m.child("vibration");
-      ImuModel::Vibration& vib = c.imu.vibration;
-      v.get_in("accel_rms_m_s2", vib.accel_rms, 0.0, kMaxVibAccel);
-      v.get_in("gyro_rms_rad_s", vib.gyro_rms, 0.0, kMaxVibGyro);
-      v.get("frequency_hz", vib.frequency_hz);  // ranges in validate(): they depend on rate_hz
-      v.get("bandwidth_hz", vib.bandwidth_hz);
-      v.finish();
-    }
-    if (c.rig_calib) check_rig_imu(m, c);
-    m.finish();
-  }
+  read_trajectory(r.child("trajectory"), base_dir, c.trajectory);
+  read_imu(r.child("imu"), c);
   {
     JsonReader cam = r.child("camera");
     cam.get_in("rate_hz", c.camera_rate_hz, 0.1, 1000.0);
