@@ -45,29 +45,13 @@ void write_png(const fs::path& file, const cv::Mat& img) {
     throw RuntimeFailure(file.string() + ": cannot write PNG");
 }
 
-}  // namespace
-
-FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& plan,
-                                       const fs::path& out_dir, bool force,
-                                       const std::string& plan_source) {
-  FaultInjector inj = FaultInjector::for_sequence(plan, seq, plan_source);
-  AtomicOutputDir out(out_dir, force);
-  const fs::path mav = out.path() / "mav0";
-  const bool images = seq.has_images && !seq.root.empty();
-
-  Sequence res = seq;
-  res.imu = inj.apply_imu(seq.imu);
-  CameraStream* cams[2] = {&res.cam0, &res.cam1};
-  for (auto* c : cams) {
-    c->t_ns.clear();
-    c->filenames.clear();
-  }
-  for (int c = 0; c < 2; ++c) fs::create_directories(mav / (c == 0 ? "cam0" : "cam1") / "data");
-
-  // Frames no pixel fault touches are checked but not kept: they go through the injector as 1x1
-  // placeholders (one per frame and camera, kept alive so that their addresses stay distinct),
-  // and whatever placeholder comes out (the frame itself, or a held or delayed earlier one) is
-  // a link to that frame's file. Only changed images are encoded.
+/// Every frame through the injector into mav/cam0|cam1/data, the timestamps and file names into
+/// cams (the faulted streams). Frames no pixel fault touches are checked but not kept: they go
+/// through the injector as 1x1 placeholders (one per frame and camera, kept alive so that their
+/// addresses stay distinct), and whatever placeholder comes out (the frame itself, or a held or
+/// delayed earlier one) is a link to that frame's file. Only changed images are encoded.
+void write_frames(const Sequence& seq, FaultInjector& inj, const fs::path& mav, bool images,
+                  CameraStream* cams[2]) {
   const std::size_t n = seq.cam0.t_ns.size();
   std::vector<cv::Mat> placeholders;
   placeholders.reserve(2 * n);
@@ -116,31 +100,37 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
     if (pixels)
       for (int c = 0; c < 2; ++c) source_of.erase(in[c].data);
   }
+}
 
-  // CSVs (and, for an in-memory sequence, the sensor files and ground truth).
-  Sequence meta = res;
+/// The CSVs and, for an in-memory sequence, the sensor files and ground truth; from a folder,
+/// its sensor files and everything else in mav0/ (ground truth, depth, Leica, ...) unchanged.
+void write_sequence_files(const Sequence& seq, const Sequence& faulted, const fs::path& out,
+                          const fs::path& mav) {
+  Sequence meta = faulted;
   if (!seq.root.empty()) meta.groundtruth.clear();
-  write_euroc_metadata(out.path(), meta);
-  if (!seq.root.empty()) {
-    const fs::path in_mav = seq.root / "mav0";
-    for (const char* f : {"cam0/sensor.yaml", "cam1/sensor.yaml", "imu0/sensor.yaml", "body.yaml"}) {
-      if (!fs::exists(in_mav / f)) continue;
-      fs::remove(mav / f);
-      fs::copy_file(in_mav / f, mav / f);
-    }
-    // Everything else in mav0/ (ground truth, depth, Leica, ...) unchanged.
-    for (const auto& e : fs::directory_iterator(in_mav)) {
-      const std::string name = e.path().filename().string();
-      if (!e.is_directory() || name == "cam0" || name == "cam1" || name == "imu0") continue;
-      fs::remove_all(mav / name);
-      link_tree(e.path(), mav / name);
-    }
-    if (seq.groundtruth.empty()) {
-      std::error_code ec;
-      if (fs::is_empty(mav / "state_groundtruth_estimate0", ec)) fs::remove(mav / "state_groundtruth_estimate0");
-    }
+  write_euroc_metadata(out, meta);
+  if (seq.root.empty()) return;
+  const fs::path in_mav = seq.root / "mav0";
+  for (const char* f : {"cam0/sensor.yaml", "cam1/sensor.yaml", "imu0/sensor.yaml", "body.yaml"}) {
+    if (!fs::exists(in_mav / f)) continue;
+    fs::remove(mav / f);
+    fs::copy_file(in_mav / f, mav / f);
   }
+  for (const auto& e : fs::directory_iterator(in_mav)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_directory() || name == "cam0" || name == "cam1" || name == "imu0") continue;
+    fs::remove_all(mav / name);
+    link_tree(e.path(), mav / name);
+  }
+  const fs::path gt = mav / "state_groundtruth_estimate0";
+  std::error_code ec;
+  if (seq.groundtruth.empty() && fs::is_empty(gt, ec)) fs::remove(gt);
+}
 
+/// vifault.json (the source's, with the fault injection recorded), the plan, the event log and
+/// the summary.
+Json write_fault_records(const Sequence& seq, const FaultPlan& plan, const FaultInjector& inj,
+                         const fs::path& out) {
   Json vj = Json::object();
   if (!seq.root.empty() && fs::exists(seq.root / "vifault.json")) {
     vj = load_json_file(seq.root / "vifault.json");
@@ -151,12 +141,36 @@ FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& pla
                            {"plan", "fault_plan.json"},
                            {"events", "fault_events.csv"},
                            {"summary", "fault_summary.json"}};
-  write_text_file(out.path() / "vifault.json", vj.dump(2) + "\n");
-  write_text_file(out.path() / "fault_plan.json", to_json(plan).dump(2) + "\n");
-  write_text_file(out.path() / "fault_events.csv", inj.events_csv());
+  write_text_file(out / "vifault.json", vj.dump(2) + "\n");
+  write_text_file(out / "fault_plan.json", to_json(plan).dump(2) + "\n");
+  write_text_file(out / "fault_events.csv", inj.events_csv());
+  Json summary = inj.summary();
+  write_text_file(out / "fault_summary.json", summary.dump(2) + "\n");
+  return summary;
+}
+
+}  // namespace
+
+FaultedSequence write_faulted_sequence(const Sequence& seq, const FaultPlan& plan,
+                                       const fs::path& out_dir, bool force,
+                                       const std::string& plan_source) {
+  FaultInjector inj = FaultInjector::for_sequence(plan, seq, plan_source);
+  AtomicOutputDir out(out_dir, force);
+  const fs::path mav = out.path() / "mav0";
+  const bool images = seq.has_images && !seq.root.empty();
+
+  Sequence res = seq;
+  res.imu = inj.apply_imu(seq.imu);
+  CameraStream* cams[2] = {&res.cam0, &res.cam1};
+  for (auto* c : cams) {
+    c->t_ns.clear();
+    c->filenames.clear();
+  }
+  for (int c = 0; c < 2; ++c) fs::create_directories(mav / (c == 0 ? "cam0" : "cam1") / "data");
+  write_frames(seq, inj, mav, images, cams);
+  write_sequence_files(seq, res, out.path(), mav);
   FaultedSequence r;
-  r.summary = inj.summary();
-  write_text_file(out.path() / "fault_summary.json", r.summary.dump(2) + "\n");
+  r.summary = write_fault_records(seq, plan, inj, out.path());
   out.commit();
   r.out_dir = out_dir;
   return r;
