@@ -111,6 +111,25 @@ std::string resolve_frontend(const std::string& requested, const Sequence& seq) 
   throw InputError("--frontend '" + requested + "': expected images, simulated or auto");
 }
 
+namespace {
+
+/// The simulated tracks of the sequence's camera times (the simulated frontend), timed into
+/// out.feature_sim_ms.
+sim::FeatureSimOutput simulated_tracks(const Sequence& seq, const RunConfig& cfg,
+                                       std::uint64_t seed, RunOutput& out) {
+  const auto t = Clock::now();
+  sim::FeatureSimOutput tracks = sim::simulate_features(
+      seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib, seq.cam1.calib, cfg.feature_sim, seed);
+  out.feature_sim_ms = ms_since(t);
+  const std::size_t n = seq.cam0.t_ns.size();
+  if (tracks.frames.size() != n)
+    throw RuntimeFailure("feature simulator returned " + std::to_string(tracks.frames.size()) +
+                         " frames for " + std::to_string(n) + " camera times");
+  return tracks;
+}
+
+}  // namespace
+
 RunOutput run_sequence(const Sequence& seq, const RunConfig& given_cfg, const RunOptions& opt,
                        const faults::FaultPlan* plan, const ImageLoader& load,
                        const std::string& plan_source) {
@@ -133,16 +152,8 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& given_cfg, const Ru
   }
   const std::vector<ImuSample> imu = inj ? inj->apply_imu(seq.imu) : seq.imu;
 
-  sim::FeatureSimOutput tracks;
-  if (!images && !given) {
-    const auto t = Clock::now();
-    tracks = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
-                                    seq.cam1.calib, cfg.feature_sim, opt.seed);
-    out.feature_sim_ms = ms_since(t);
-    if (tracks.frames.size() != n)
-      throw RuntimeFailure("feature simulator returned " + std::to_string(tracks.frames.size()) +
-                           " frames for " + std::to_string(n) + " camera times");
-  }
+  const sim::FeatureSimOutput tracks =
+      !images && !given ? simulated_tracks(seq, cfg, opt.seed, out) : sim::FeatureSimOutput{};
   std::optional<vio::StereoTracker> tracker;
   if (images) tracker.emplace(cfg.frontend, seq.cam0.calib, seq.cam1.calib);
 
