@@ -186,88 +186,138 @@ double percentile(std::vector<double> v, double p) {
   return v[lo] + (idx - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
-int run(int argc, char** argv) {
+struct Args {
   fs::path seq, config, calib, out;
-  std::map<std::string, std::string> set;
+  std::map<std::string, std::string> set;  ///< --set key=value overrides
+};
+
+Args parse_args(int argc, char** argv) {
+  Args g;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
       if (i + 1 >= argc) throw Failure(a + " needs a value");
       return argv[++i];
     };
-    if (a == "--sequence") seq = value();
-    else if (a == "--config") config = value();
-    else if (a == "--calib") calib = value();
-    else if (a == "--out") out = value();
+    if (a == "--sequence") g.seq = value();
+    else if (a == "--config") g.config = value();
+    else if (a == "--calib") g.calib = value();
+    else if (a == "--out") g.out = value();
     else if (a == "--set") {
       const std::string kv = value();
       const auto eq = kv.find('=');
       if (eq == std::string::npos || eq == 0) throw Failure("--set expects key=value, got " + kv);
-      set[kv.substr(0, eq)] = kv.substr(eq + 1);
+      g.set[kv.substr(0, eq)] = kv.substr(eq + 1);
     } else {
       throw Failure("unknown argument " + a +
                     " (expected --sequence, --config, --calib, --out, --set)");
     }
   }
-  if (seq.empty() || config.empty() || calib.empty() || out.empty())
+  if (g.seq.empty() || g.config.empty() || g.calib.empty() || g.out.empty())
     throw Failure("usage: vifault_openvins --sequence DIR --config YAML --calib DIR --out DIR "
                   "[--set key=value]...");
+  return g;
+}
 
-  const fs::path cfg_dir = out / "config";
+/// OpenVINS configured from the estimator config with the overrides and the Kalibr files (all
+/// written to out/config/), its threads off so that a run repeats.
+std::shared_ptr<ov_msckf::VioManager> make_openvins(const Args& g, ov_msckf::VioManagerOptions& params) {
+  const fs::path cfg_dir = g.out / "config";
   fs::create_directories(cfg_dir);
   const fs::path cfg = cfg_dir / "estimator_config.yaml";
-  write_config(config, cfg, set);
+  write_config(g.config, cfg, g.set);
   const std::string imu_name = yaml_value(cfg, "relative_config_imu");
   const std::string imucam_name = yaml_value(cfg, "relative_config_imucam");
   if (imu_name.empty() || imucam_name.empty())
-    throw Failure(config.string() + ": needs relative_config_imu and relative_config_imucam");
-  copy_kalibr(calib / "imu.yaml", cfg_dir / imu_name, ideal_imu_intrinsics());
-  copy_kalibr(calib / "camchain-imucam.yaml", cfg_dir / imucam_name);
-
+    throw Failure(g.config.string() + ": needs relative_config_imu and relative_config_imucam");
+  copy_kalibr(g.calib / "imu.yaml", cfg_dir / imu_name, ideal_imu_intrinsics());
+  copy_kalibr(g.calib / "camchain-imucam.yaml", cfg_dir / imucam_name);
   auto parser = std::make_shared<ov_core::YamlParser>(cfg.string());
   std::string verbosity = "WARNING";
   parser->parse_config("verbosity", verbosity);
   ov_core::Printer::setPrintLevel(verbosity);
-  ov_msckf::VioManagerOptions params;
   params.print_and_load(parser);
   params.use_multi_threading_subs = false;  // the initializer in this thread: repeatable
   params.use_multi_threading_pubs = false;
-  if (!parser->successful()) throw Failure(cfg.string() + ": OpenVINS could not read every parameter");
-  auto sys = std::make_shared<ov_msckf::VioManager>(params);
+  if (!parser->successful())
+    throw Failure(cfg.string() + ": OpenVINS could not read every parameter");
+  return std::make_shared<ov_msckf::VioManager>(params);
+}
 
-  const std::vector<ImuRow> imu = read_imu(seq / "mav0" / "imu0" / "data.csv");
-  const std::vector<ImageRow> cam0 = read_images(seq / "mav0" / "cam0");
-  const std::vector<ImageRow> cam1 = read_images(seq / "mav0" / "cam1");
+/// Feeds the IMU up to and including the first sample past t_ns, from imu[k] on.
+void feed_imu(ov_msckf::VioManager& sys, const std::vector<ImuRow>& imu, std::size_t& k,
+              long long t_ns) {
+  for (; k < imu.size(); ++k) {
+    ov_core::ImuData m;
+    m.timestamp = 1e-9 * static_cast<double>(imu[k].t_ns);
+    m.wm << imu[k].w[0], imu[k].w[1], imu[k].w[2];
+    m.am << imu[k].a[0], imu[k].a[1], imu[k].a[2];
+    sys.feed_measurement_imu(m);
+    if (imu[k].t_ns > t_ns) {
+      ++k;
+      break;
+    }
+  }
+}
+
+/// The TUM line of OpenVINS's IMU pose. JPL q_GtoI has the components of the Hamilton
+/// quaternion of the IMU in the world. Sign first, then the magnitude's seconds and
+/// nanoseconds ("-1.500000000", never "-1.-500000000"), as vifault's parse_seconds_to_ns
+/// reads it.
+std::string tum_line(ov_msckf::VioManager& sys) {
+  const auto state = sys.get_state();
+  const Eigen::Vector4d q = state->_imu->quat();
+  const Eigen::Vector3d p = state->_imu->pos();
+  const long long ts = static_cast<long long>(std::llround(state->_timestamp * 1e9));
+  const unsigned long long mag = ts < 0 ? 0ULL - static_cast<unsigned long long>(ts)
+                                        : static_cast<unsigned long long>(ts);
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s%llu.%09llu %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
+                ts < 0 ? "-" : "", mag / 1000000000ULL, mag % 1000000000ULL, p(0), p(1), p(2),
+                q(0), q(1), q(2), q(3));
+  return buf;
+}
+
+void write_timing_summary(const fs::path& file, const std::vector<double>& times,
+                          std::size_t poses, double first_pose_s) {
+  std::ofstream tj(file);
+  char first[32] = "null";
+  if (std::isfinite(first_pose_s)) std::snprintf(first, sizeof first, "%.3f", first_pose_s);
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "{\n  \"frames\": %zu,\n  \"poses\": %zu,\n  \"first_pose_after_s\": %s,\n"
+                "  \"process_ms\": {\"median\": %.4f, \"p90\": %.4f, \"p99\": %.4f, \"max\": %.4f}\n}\n",
+                times.size(), poses, first, times.empty() ? 0.0 : percentile(times, 0.5),
+                times.empty() ? 0.0 : percentile(times, 0.9), times.empty() ? 0.0 : percentile(times, 0.99),
+                times.empty() ? 0.0 : *std::max_element(times.begin(), times.end()));
+  tj << buf;
+}
+
+int run(int argc, char** argv) {
+  const Args g = parse_args(argc, argv);
+  ov_msckf::VioManagerOptions params;
+  const auto sys = make_openvins(g, params);
+  const std::vector<ImuRow> imu = read_imu(g.seq / "mav0" / "imu0" / "data.csv");
+  const std::vector<ImageRow> cam0 = read_images(g.seq / "mav0" / "cam0");
+  const std::vector<ImageRow> cam1 = read_images(g.seq / "mav0" / "cam1");
   // Frames in time order; a time with one camera only (the other dropped) is a mono frame.
   std::map<long long, std::pair<const ImageRow*, const ImageRow*>> frames;
   for (const auto& r : cam0) frames[r.t_ns].first = &r;
   for (const auto& r : cam1) frames[r.t_ns].second = &r;
   const bool stereo = params.state_options.num_cameras >= 2;
 
-  std::ofstream traj(out / "trajectory.tum");
+  std::ofstream traj(g.out / "trajectory.tum");
   traj << "# timestamp tx ty tz qx qy qz qw (OpenVINS IMU pose after each frame)\n";
-  std::ofstream timing(out / "timing.csv");
+  std::ofstream timing(g.out / "timing.csv");
   timing << "#t_ns,process_ms,initialized\n";
   std::vector<double> times;
   std::size_t k = 0, poses = 0;
   double first_pose_s = std::nan("");
   char buf[256];
   for (const auto& [t_ns, pair] : frames) {
-    const double t = 1e-9 * static_cast<double>(t_ns);
-    // IMU up to and including the first sample past the image.
-    for (; k < imu.size(); ++k) {
-      ov_core::ImuData m;
-      m.timestamp = 1e-9 * static_cast<double>(imu[k].t_ns);
-      m.wm << imu[k].w[0], imu[k].w[1], imu[k].w[2];
-      m.am << imu[k].a[0], imu[k].a[1], imu[k].a[2];
-      sys->feed_measurement_imu(m);
-      if (imu[k].t_ns > t_ns) {
-        ++k;
-        break;
-      }
-    }
+    feed_imu(*sys, imu, k, t_ns);
     ov_core::CameraData c;
-    c.timestamp = t;
+    c.timestamp = 1e-9 * static_cast<double>(t_ns);
     const ImageRow* rows[2] = {pair.first, pair.second};
     for (int cam = 0; cam < (stereo ? 2 : 1); ++cam) {
       if (!rows[cam]) continue;
@@ -285,32 +335,11 @@ int run(int argc, char** argv) {
     std::snprintf(buf, sizeof buf, "%lld,%.4f,%d\n", t_ns, ms, init ? 1 : 0);
     timing << buf;
     if (!init) continue;
-    const auto state = sys->get_state();
-    // JPL q_GtoI has the components of the Hamilton quaternion of the IMU in the world.
-    const Eigen::Vector4d q = state->_imu->quat();
-    const Eigen::Vector3d p = state->_imu->pos();
-    const long long ts = static_cast<long long>(std::llround(state->_timestamp * 1e9));
-    // Sign first, then the magnitude's seconds and nanoseconds ("-1.500000000", never
-    // "-1.-500000000"), as vifault's parse_seconds_to_ns reads it.
-    const unsigned long long mag = ts < 0 ? 0ULL - static_cast<unsigned long long>(ts)
-                                          : static_cast<unsigned long long>(ts);
-    std::snprintf(buf, sizeof buf, "%s%llu.%09llu %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
-                  ts < 0 ? "-" : "", mag / 1000000000ULL, mag % 1000000000ULL, p(0), p(1), p(2),
-                  q(0), q(1), q(2), q(3));
-    traj << buf;
+    traj << tum_line(*sys);
     traj.flush();
     if (!poses++) first_pose_s = 1e-9 * static_cast<double>(t_ns - frames.begin()->first);
   }
-  std::ofstream tj(out / "timing.json");
-  char first[32] = "null";
-  if (std::isfinite(first_pose_s)) std::snprintf(first, sizeof first, "%.3f", first_pose_s);
-  std::snprintf(buf, sizeof buf,
-                "{\n  \"frames\": %zu,\n  \"poses\": %zu,\n  \"first_pose_after_s\": %s,\n"
-                "  \"process_ms\": {\"median\": %.4f, \"p90\": %.4f, \"p99\": %.4f, \"max\": %.4f}\n}\n",
-                times.size(), poses, first, times.empty() ? 0.0 : percentile(times, 0.5),
-                times.empty() ? 0.0 : percentile(times, 0.9), times.empty() ? 0.0 : percentile(times, 0.99),
-                times.empty() ? 0.0 : *std::max_element(times.begin(), times.end()));
-  tj << buf;
+  write_timing_summary(g.out / "timing.json", times, poses, first_pose_s);
   std::fprintf(stderr, "vifault_openvins: %zu frames, %zu poses, first pose after %.2f s\n",
                times.size(), poses, first_pose_s);
   return 0;
