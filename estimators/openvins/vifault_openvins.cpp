@@ -221,7 +221,8 @@ Args parse_args(int argc, char** argv) {
 
 /// OpenVINS configured from the estimator config with the overrides and the Kalibr files (all
 /// written to out/config/), its threads off so that a run repeats.
-std::shared_ptr<ov_msckf::VioManager> make_openvins(const Args& g, ov_msckf::VioManagerOptions& params) {
+std::shared_ptr<ov_msckf::VioManager> make_openvins(const Args& g,
+                                                   ov_msckf::VioManagerOptions& params) {
   const fs::path cfg_dir = g.out / "config";
   fs::create_directories(cfg_dir);
   const fs::path cfg = cfg_dir / "estimator_config.yaml";
