@@ -267,6 +267,28 @@ bool StereoTracker::stereo_guess(const Vec2& m0, Vec2& uv) const {
   return false;
 }
 
+bool StereoTracker::on_rig_geometry(const Vec2& m0, const cv::Point2f& p1) const {
+  const CameraModel& c1 = cam_[1].model;
+  const double f1 = c1.intrinsics()[0];
+  const double epi_thr = cfg_.stereo_epipolar_px / f1;
+  const double baseline = p_C1_C0_.norm();
+  const double rho_max = 1.0 / cfg_.stereo_min_depth_m;
+  const double rho_min = baseline > 0.0 ? -epi_thr / baseline : 0.0;
+  Vec2 m1;
+  if (!c1.unproject(to_vec(p1), m1)) return false;
+  const Vec3 x0(m0.x(), m0.y(), 1.0), x1(m1.x(), m1.y(), 1.0);
+  // Distance of x1 to the epipolar line E x0 (normalized units of cam1).
+  const Vec3 l = E_C1_C0_ * x0;
+  const double dl = std::hypot(l.x(), l.y());
+  if (!(dl > 0.0 && std::abs(x1.dot(l)) / dl <= epi_thr)) return false;
+  if (!(baseline > 0.0)) return true;
+  // Inverse depth along x0 from x1 x (R x0 + rho t) = 0 (least squares).
+  const Vec3 a = x1.cross(R_C1_C0_ * x0), bt = x1.cross(p_C1_C0_);
+  const double bb = bt.squaredNorm();
+  const double rho = bb > 0.0 ? -bt.dot(a) / bb : 0.0;
+  return rho >= rho_min && rho <= rho_max;
+}
+
 void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
                                  const std::vector<cv::Mat>& pyr1) {
   const int n = int(tracks_.size());
@@ -335,11 +357,6 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
       }
     }
   }
-  const double f1 = c1.intrinsics()[0];
-  const double epi_thr = cfg_.stereo_epipolar_px / f1;
-  const double baseline = p_C1_C0_.norm();
-  const double rho_max = 1.0 / cfg_.stereo_min_depth_m;
-  const double rho_min = baseline > 0.0 ? -epi_thr / baseline : 0.0;
   for (int i = 0; i < n; ++i) {
     Track& t = tracks_[i];
     t.has_uv1 = false;
@@ -347,22 +364,7 @@ void StereoTracker::match_stereo(const std::vector<cv::Mat>& pyr0,
     bool ok = max_residual <= 0.0 || residual[i] <= max_residual;
     if (ok && cfg_.stereo_fb_check_px > 0.0)
       ok = st_back[i] && cv::norm(back[i] - p0[i]) <= cfg_.stereo_fb_check_px;
-    Vec2 m1;
-    if (ok) ok = c1.unproject(to_vec(p1[i]), m1);
-    if (ok) {
-      const Vec3 x0(m0[i].x(), m0[i].y(), 1.0), x1(m1.x(), m1.y(), 1.0);
-      // Distance of x1 to the epipolar line E x0 (normalized units of cam1).
-      const Vec3 l = E_C1_C0_ * x0;
-      const double dl = std::hypot(l.x(), l.y());
-      ok = dl > 0.0 && std::abs(x1.dot(l)) / dl <= epi_thr;
-      if (ok && baseline > 0.0) {
-        // Inverse depth along x0 from x1 x (R x0 + rho t) = 0 (least squares).
-        const Vec3 a = x1.cross(R_C1_C0_ * x0), bt = x1.cross(p_C1_C0_);
-        const double bb = bt.squaredNorm();
-        const double rho = bb > 0.0 ? -bt.dot(a) / bb : 0.0;
-        ok = rho >= rho_min && rho <= rho_max;
-      }
-    }
+    if (ok) ok = on_rig_geometry(m0[i], p1[i]);
     if (!ok) {
       ++stats_.stereo_rejected;
       continue;

@@ -193,6 +193,9 @@ class StereoTracker {
   /// given). False where no depth between infinity and stereo_min_depth_m puts the ray in
   /// cam1's image: outside the stereo overlap, as much of a canted pair's view is.
   bool stereo_guess(const Vec2& m0, Vec2& uv) const;
+  /// The right pixel p1 of the left ray m0 lies on the calibrated rig's epipolar line (within
+  /// stereo_epipolar_px) at an inverse depth from just beyond infinity to 1 / stereo_min_depth_m.
+  bool on_rig_geometry(const Vec2& m0, const cv::Point2f& p1) const;
 
   FrontendConfig cfg_;
   CameraCalib cam_[2];
