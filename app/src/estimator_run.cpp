@@ -267,6 +267,60 @@ EstimatorOutcome run_estimator(const EstimatorSpec& e, const fs::path& sequence,
   return o;
 }
 
+namespace {
+
+/// estimator.json: the estimator, its outcome and pose coverage, the inputs.
+Json estimator_record(const EstimatorSpec& e, const EstimatorOutcome& o, const PoseCoverage& cov,
+                      const Json& skipped, const fs::path& in, const ExternalRunOptions& opt) {
+  Json ej;
+  ej["estimator"] = to_json(e);
+  ej["status"] = o.status;
+  ej["detail"] = o.detail;
+  ej["exit_code"] = o.exit_code;
+  ej["signal"] = o.signal;
+  ej["wall_s"] = o.wall_s;
+  ej["cpu_s"] = o.cpu_s;
+  ej["poses"] = cov.poses;
+  ej["coverage"] = cov.coverage;
+  ej["time_to_first_pose_s"] =
+      std::isfinite(cov.time_to_first_pose_s) ? Json(cov.time_to_first_pose_s) : Json(nullptr);
+  ej["log_tail"] = o.log_tail;
+  ej["outputs_skipped"] = skipped;
+  ej["input"] = in.string();
+  ej["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());
+  return ej;
+}
+
+/// --eval: metrics.json (and errors.csv) of the poses as written to estimate.tum (what
+/// `vifault eval` of that file sees), with the estimator's status and coverage.
+void write_external_metrics(const fs::path& dir, const Sequence& nominal, const EstimatorSpec& e,
+                            const EstimatorOutcome& o, const PoseCoverage& cov,
+                            const Json& first_pose, const std::string* events) {
+  std::vector<StampedPose> ref;
+  for (const auto& g : nominal.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
+  metrics::EvalOptions eo;
+  if (events && !events->empty())
+    eo.fault_windows = metrics::parse_fault_windows(*events, "fault_events.csv");
+  const std::vector<StampedPose> poses = read_tum(dir / "estimate.tum");
+  Json mj = Json::object();
+  if (poses.size() >= 2 && !ref.empty()) {
+    try {
+      const metrics::Evaluation ev = metrics::evaluate(poses, ref, eo);
+      mj = metrics::to_json(ev);
+      write_text_file(dir / "errors.csv", metrics::error_series_csv(ev));
+    } catch (const InputError& err) {
+      mj["error"] = err.what();  // e.g. no pose matches the ground truth
+    }
+  }
+  mj["estimator"] = {{"name", e.name},
+                     {"status", o.status},
+                     {"coverage", cov.coverage},
+                     {"time_to_first_pose_s", first_pose}};
+  write_text_file(dir / "metrics.json", mj.dump(2) + "\n");
+}
+
+}  // namespace
+
 int run_external_command(const fs::path& in, const fs::path& out, const EstimatorSpec& e,
                          const ExternalRunOptions& opt) {
   if (e.internal) throw InputError("run_external_command: the internal estimator runs in process");
@@ -319,49 +373,11 @@ int run_external_command(const fs::path& in, const fs::path& out, const Estimato
     write_tum(dir.path() / "estimate.tum", o.poses);
   }
   const Json skipped = copy_outputs(est_out, dir.path() / "estimator_out");
-  Json ej;
-  ej["estimator"] = to_json(e);
-  ej["status"] = o.status;
-  ej["detail"] = o.detail;
-  ej["exit_code"] = o.exit_code;
-  ej["signal"] = o.signal;
-  ej["wall_s"] = o.wall_s;
-  ej["cpu_s"] = o.cpu_s;
-  ej["poses"] = cov.poses;
-  ej["coverage"] = cov.coverage;
-  ej["time_to_first_pose_s"] =
-      std::isfinite(cov.time_to_first_pose_s) ? Json(cov.time_to_first_pose_s) : Json(nullptr);
-  ej["log_tail"] = o.log_tail;
-  ej["outputs_skipped"] = skipped;
-  ej["input"] = in.string();
-  ej["faults"] = opt.faults.empty() ? Json() : Json(opt.faults.string());
+  const Json ej = estimator_record(e, o, cov, skipped, in, opt);
   write_text_file(dir.path() / "estimator.json", ej.dump(2) + "\n");
-  if (opt.eval) {
-    std::vector<StampedPose> ref;
-    for (const auto& g : nominal.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
-    metrics::EvalOptions eo;
-    if (plan) {
-      const std::string& events = fault_files.front().second;  // fault_events.csv
-      if (!events.empty()) eo.fault_windows = metrics::parse_fault_windows(events, "fault_events.csv");
-    }
-    // The poses as written to estimate.tum (what `vifault eval` of that file sees).
-    const std::vector<StampedPose> poses = read_tum(dir.path() / "estimate.tum");
-    Json mj = Json::object();
-    if (poses.size() >= 2 && !ref.empty()) {
-      try {
-        const metrics::Evaluation ev = metrics::evaluate(poses, ref, eo);
-        mj = metrics::to_json(ev);
-        write_text_file(dir.path() / "errors.csv", metrics::error_series_csv(ev));
-      } catch (const InputError& err) {
-        mj["error"] = err.what();  // e.g. no pose matches the ground truth
-      }
-    }
-    mj["estimator"] = {{"name", e.name},
-                       {"status", o.status},
-                       {"coverage", cov.coverage},
-                       {"time_to_first_pose_s", ej["time_to_first_pose_s"]}};
-    write_text_file(dir.path() / "metrics.json", mj.dump(2) + "\n");
-  }
+  if (opt.eval)
+    write_external_metrics(dir.path(), nominal, e, o, cov, ej["time_to_first_pose_s"],
+                           plan ? &fault_files.front().second : nullptr);  // fault_events.csv
   scratch_dir.reset();
   dir.commit();
   if (o.status != "ok") {
