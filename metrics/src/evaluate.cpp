@@ -195,6 +195,126 @@ Json to_json(const EvalOptions& o) {
   return j;
 }
 
+namespace {
+
+/// The finite matched poses (used by every fit and statistic): estimate P, reference Q, their
+/// reference times and indices into the full matched series (whose times go to ev.t_ns).
+struct Matched {
+  std::vector<Pose> P, Q;
+  std::vector<Vec3> p_ref;
+  std::vector<TimeNs> t_fin;
+  std::vector<std::size_t> fin_to_all;
+};
+
+Matched matched_poses(const std::vector<StampedPose>& est, const std::vector<StampedPose>& ref,
+                      Evaluation& ev) {
+  const Association& as = ev.association;
+  Matched m;
+  for (auto* v : {&m.P, &m.Q}) v->reserve(as.pairs.size());
+  m.p_ref.reserve(as.pairs.size());
+  m.t_fin.reserve(as.pairs.size());
+  m.fin_to_all.reserve(as.pairs.size());
+  ev.t_ns.reserve(as.pairs.size());
+  for (std::size_t k = 0; k < as.pairs.size(); ++k) {
+    const MatchedPair& mp = as.pairs[k];
+    ev.t_ns.push_back(ref[mp.ref_index].t_ns);
+    if (!mp.finite) continue;
+    m.P.push_back(est[mp.est_index].T);
+    m.Q.push_back(ref[mp.ref_index].T);
+    m.p_ref.push_back(m.Q.back().p);
+    m.t_fin.push_back(ref[mp.ref_index].t_ns);
+    m.fin_to_all.push_back(k);
+  }
+  return m;
+}
+
+/// ATE per alignment method of opts.align, fitted on the poses align_fit selects; returns the
+/// estimate under the first alignment.
+std::vector<Pose> absolute_results(const Matched& m, const EvalOptions& opts, Evaluation& ev) {
+  std::vector<Pose> fit_e, fit_r;
+  for (std::size_t i = 0; i < m.P.size(); ++i) {
+    const double t_s = ns_to_s(m.t_fin[i] - ev.t_ref0_ns);
+    const bool use =
+        opts.align_fit.mode == "all" ||
+        (opts.align_fit.mode == "first_n" && i < static_cast<std::size_t>(opts.align_fit.first_n)) ||
+        (opts.align_fit.mode == "window" && t_s >= opts.align_fit.t0_s && t_s <= opts.align_fit.t1_s);
+    if (use) {
+      fit_e.push_back(m.P[i]);
+      fit_r.push_back(m.Q[i]);
+    }
+  }
+  std::vector<Pose> P_first_aligned;
+  const std::size_t n_all = ev.association.pairs.size();
+  for (const std::string& name : opts.align) {
+    const AlignMethod method = parse_align_method(name, "align");
+    AteResult a;
+    try {
+      a.alignment = fit_alignment(method, fit_e, fit_r);
+    } catch (const InputError& e) {
+      throw InputError(std::string(e.what()) + " (fit on align_fit mode '" + opts.align_fit.mode +
+                       "')");
+    }
+    std::vector<Pose> P_aligned(m.P.size());
+    for (std::size_t i = 0; i < m.P.size(); ++i) P_aligned[i] = a.alignment.apply(m.P[i]);
+    const PoseErrors fin = absolute_errors(P_aligned, m.Q);
+    if (ev.ate.empty()) P_first_aligned = P_aligned;
+    a.translation_m = compute_stats(fin.translation_m);
+    a.rotation_deg = compute_stats(fin.rotation_deg);
+    a.errors.translation_m.assign(n_all, kNaN);
+    a.errors.rotation_deg.assign(n_all, kNaN);
+    for (std::size_t i = 0; i < m.fin_to_all.size(); ++i) {
+      a.errors.translation_m[m.fin_to_all[i]] = fin.translation_m[i];
+      a.errors.rotation_deg[m.fin_to_all[i]] = fin.rotation_deg[i];
+    }
+    ev.ate.push_back(std::move(a));
+  }
+  return P_first_aligned;
+}
+
+/// RPE per delta. vifault: on the unaligned estimate (invariant to an SE(3) alignment, not to a
+/// scale), metre steps along the reference path. evo: on the estimate under align[0] (scale
+/// included), metre steps along that estimate's path, with evo's pair rules.
+void relative_results(const Matched& m, const std::vector<Pose>& P_first_aligned,
+                      Convention convention, const EvalOptions& opts, Evaluation& ev) {
+  const bool evo = convention == Convention::evo;
+  const std::vector<Pose>& P_rpe = evo ? P_first_aligned : m.P;
+  std::vector<Vec3> p_path = m.p_ref;
+  if (evo)
+    for (std::size_t i = 0; i < P_rpe.size(); ++i) p_path[i] = P_rpe[i].p;
+  for (const std::string& d : opts.rpe_deltas) {
+    RpeResult r;
+    r.delta = parse_rpe_delta(d, "rpe_deltas");
+    r.all_pairs = opts.rpe_all_pairs;
+    if (evo) r.alignment = ev.ate.front().alignment.method;
+    const auto pairs = select_rpe_pairs(m.t_fin, p_path, r.delta, r.all_pairs, convention);
+    r.pairs = pairs.size();
+    const PoseErrors e = relative_errors(P_rpe, m.Q, pairs);
+    r.translation_m = compute_stats(e.translation_m);
+    r.rotation_deg = compute_stats(e.rotation_deg);
+    ev.rpe.push_back(r);
+  }
+}
+
+/// Divergence from the first alignment's errors e0 at times t_s.
+Divergence divergence_of(const Evaluation& ev, const std::vector<double>& e0,
+                         const std::vector<double>& t_s, double threshold_m) {
+  Divergence dv;
+  dv.threshold_m = threshold_m;
+  dv.nonfinite_poses = ev.association.nonfinite;
+  dv.first_nonfinite_t_s = dv.first_exceed_t_s = kNaN;
+  dv.max_translation_error_m = ev.ate.front().translation_m.max;
+  for (std::size_t k = 0; k < e0.size(); ++k) {
+    if (!ev.association.pairs[k].finite && !std::isfinite(dv.first_nonfinite_t_s))
+      dv.first_nonfinite_t_s = t_s[k];
+    if (std::isfinite(e0[k]) && e0[k] > dv.threshold_m && !std::isfinite(dv.first_exceed_t_s))
+      dv.first_exceed_t_s = t_s[k];
+  }
+  dv.diverged = dv.nonfinite_poses > 0 || std::isfinite(dv.first_exceed_t_s);
+  return dv;
+}
+
+}  // namespace
+
 Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<StampedPose>& ref,
                     const EvalOptions& opts) {
   require_valid(opts, "evaluation options");
@@ -217,87 +337,9 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
                   ns_to_s(ref.front().t_ns), ns_to_s(ref.back().t_ns), opts.offset_s);
     throw InputError(buf);
   }
-
-  // Finite matched poses (used by every fit and statistic) and the full matched series.
-  std::vector<Pose> P, Q;
-  std::vector<Vec3> p_ref;
-  std::vector<TimeNs> t_fin;
-  std::vector<std::size_t> fin_to_all;
-  for (auto* v : {&P, &Q}) v->reserve(as.pairs.size());
-  p_ref.reserve(as.pairs.size());
-  t_fin.reserve(as.pairs.size());
-  fin_to_all.reserve(as.pairs.size());
-  ev.t_ns.reserve(as.pairs.size());
-  for (std::size_t k = 0; k < as.pairs.size(); ++k) {
-    const MatchedPair& mp = as.pairs[k];
-    ev.t_ns.push_back(ref[mp.ref_index].t_ns);
-    if (!mp.finite) continue;
-    P.push_back(est[mp.est_index].T);
-    Q.push_back(ref[mp.ref_index].T);
-    p_ref.push_back(Q.back().p);
-    t_fin.push_back(ref[mp.ref_index].t_ns);
-    fin_to_all.push_back(k);
-  }
-
-  // Poses the alignment is fitted on.
-  std::vector<Pose> fit_e, fit_r;
-  for (std::size_t i = 0; i < P.size(); ++i) {
-    const double t_s = ns_to_s(t_fin[i] - ev.t_ref0_ns);
-    const bool use =
-        opts.align_fit.mode == "all" ||
-        (opts.align_fit.mode == "first_n" && i < static_cast<std::size_t>(opts.align_fit.first_n)) ||
-        (opts.align_fit.mode == "window" && t_s >= opts.align_fit.t0_s && t_s <= opts.align_fit.t1_s);
-    if (use) {
-      fit_e.push_back(P[i]);
-      fit_r.push_back(Q[i]);
-    }
-  }
-
-  std::vector<Pose> P_first_aligned;  // the estimate under align[0]
-  for (const std::string& name : opts.align) {
-    const AlignMethod m = parse_align_method(name, "align");
-    AteResult a;
-    try {
-      a.alignment = fit_alignment(m, fit_e, fit_r);
-    } catch (const InputError& e) {
-      throw InputError(std::string(e.what()) + " (fit on align_fit mode '" + opts.align_fit.mode +
-                       "')");
-    }
-    std::vector<Pose> P_aligned(P.size());
-    for (std::size_t i = 0; i < P.size(); ++i) P_aligned[i] = a.alignment.apply(P[i]);
-    const PoseErrors fin = absolute_errors(P_aligned, Q);
-    if (ev.ate.empty()) P_first_aligned = P_aligned;
-    a.translation_m = compute_stats(fin.translation_m);
-    a.rotation_deg = compute_stats(fin.rotation_deg);
-    a.errors.translation_m.assign(as.pairs.size(), kNaN);
-    a.errors.rotation_deg.assign(as.pairs.size(), kNaN);
-    for (std::size_t i = 0; i < fin_to_all.size(); ++i) {
-      a.errors.translation_m[fin_to_all[i]] = fin.translation_m[i];
-      a.errors.rotation_deg[fin_to_all[i]] = fin.rotation_deg[i];
-    }
-    ev.ate.push_back(std::move(a));
-  }
-
-  // vifault: RPE on the unaligned estimate (invariant to an SE(3) alignment, not to a scale),
-  // metre steps along the reference path. evo: on the estimate under align[0] (scale included),
-  // metre steps along that estimate's path, with evo's pair rules.
-  const bool evo = convention == Convention::evo;
-  const std::vector<Pose>& P_rpe = evo ? P_first_aligned : P;
-  std::vector<Vec3> p_path = p_ref;
-  if (evo)
-    for (std::size_t i = 0; i < P_rpe.size(); ++i) p_path[i] = P_rpe[i].p;
-  for (const std::string& d : opts.rpe_deltas) {
-    RpeResult r;
-    r.delta = parse_rpe_delta(d, "rpe_deltas");
-    r.all_pairs = opts.rpe_all_pairs;
-    if (evo) r.alignment = ev.ate.front().alignment.method;
-    const auto pairs = select_rpe_pairs(t_fin, p_path, r.delta, r.all_pairs, convention);
-    r.pairs = pairs.size();
-    const PoseErrors e = relative_errors(P_rpe, Q, pairs);
-    r.translation_m = compute_stats(e.translation_m);
-    r.rotation_deg = compute_stats(e.rotation_deg);
-    ev.rpe.push_back(r);
-  }
+  const Matched m = matched_poses(est, ref, ev);
+  const std::vector<Pose> P_first_aligned = absolute_results(m, opts, ev);
+  relative_results(m, P_first_aligned, convention, opts, ev);
 
   const std::vector<double>& e0 = ev.ate.front().errors.translation_m;
   std::vector<double> t_s(ev.t_ns.size());
@@ -305,18 +347,7 @@ Evaluation evaluate(const std::vector<StampedPose>& est, const std::vector<Stamp
   ev.growth = error_growth(t_s, e0, opts.growth_window_s);
   ev.fault_windows =
       fault_window_metrics(ev.t_ns, e0, opts.fault_windows, ev.options.fault, ev.t_ref0_ns);
-
-  Divergence& dv = ev.divergence;
-  dv.threshold_m = opts.divergence_threshold_m;
-  dv.nonfinite_poses = as.nonfinite;
-  dv.first_nonfinite_t_s = dv.first_exceed_t_s = kNaN;
-  dv.max_translation_error_m = ev.ate.front().translation_m.max;
-  for (std::size_t k = 0; k < e0.size(); ++k) {
-    if (!as.pairs[k].finite && !std::isfinite(dv.first_nonfinite_t_s)) dv.first_nonfinite_t_s = t_s[k];
-    if (std::isfinite(e0[k]) && e0[k] > dv.threshold_m && !std::isfinite(dv.first_exceed_t_s))
-      dv.first_exceed_t_s = t_s[k];
-  }
-  dv.diverged = dv.nonfinite_poses > 0 || std::isfinite(dv.first_exceed_t_s);
+  ev.divergence = divergence_of(ev, e0, t_s, opts.divergence_threshold_m);
   return ev;
 }
 
