@@ -111,7 +111,7 @@ void check_rendered_rig(const std::string& rig, bool desync_control = false) {
 
 }  // namespace
 
-// Measured: xr_headset 7.1 mm, first pose 0.8 s, no detection (control 0.92 m; a one-frame
+// Measured: xr_headset 5.7 mm, first pose 0.8 s, no detection (control 0.92 m; a one-frame
 // desync detected); tumvi 6.0 mm, 0.8 s, no detection (control 1.25 m).
 TEST_CASE("slow: the shipped fisheye rigs rendered 20 s through vifault run: ATE below 1 cm, "
           "first pose within 1 s, no fault detected; the lens taken for a pinhole fails it") {
