@@ -116,30 +116,34 @@ std::vector<GpuMesh> upload_meshes(const GlFunctions& gl, const Scene& scene) {
   return meshes;
 }
 
+namespace {
+
+/// A renderbuffer of w x h in `format` (multisampled when samples > 0), attached to the bound
+/// framebuffer at `attachment`.
+GLuint attach_renderbuffer(const GlFunctions& gl, GLenum attachment, GLenum format, int w, int h,
+                           int samples) {
+  GLuint id = 0;
+  gl.glGenRenderbuffers(1, &id);
+  gl.glBindRenderbuffer(GL_RENDERBUFFER, id);
+  if (samples > 0) {
+    gl.glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, format, w, h);
+  } else {
+    gl.glRenderbufferStorage(GL_RENDERBUFFER, format, w, h);
+  }
+  gl.glFramebufferRenderbuffer(GL_FRAMEBUFFER, attachment, GL_RENDERBUFFER, id);
+  return id;
+}
+
+}  // namespace
 
 Fbo make_fbo(const GlFunctions& gl, int w, int h, int samples, GLenum colour_format,
              bool with_depth, const std::string& context) {
   Fbo f;
   gl.glGenFramebuffers(1, &f.fbo);
   gl.glBindFramebuffer(GL_FRAMEBUFFER, f.fbo);
-  gl.glGenRenderbuffers(1, &f.colour);
-  gl.glBindRenderbuffer(GL_RENDERBUFFER, f.colour);
-  if (samples > 0) {
-    gl.glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, colour_format, w, h);
-  } else {
-    gl.glRenderbufferStorage(GL_RENDERBUFFER, colour_format, w, h);
-  }
-  gl.glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, f.colour);
-  if (with_depth) {
-    gl.glGenRenderbuffers(1, &f.depth);
-    gl.glBindRenderbuffer(GL_RENDERBUFFER, f.depth);
-    if (samples > 0) {
-      gl.glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, w, h);
-    } else {
-      gl.glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
-    }
-    gl.glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, f.depth);
-  }
+  f.colour = attach_renderbuffer(gl, GL_COLOR_ATTACHMENT0, colour_format, w, h, samples);
+  if (with_depth)
+    f.depth = attach_renderbuffer(gl, GL_DEPTH_ATTACHMENT, GL_DEPTH_COMPONENT24, w, h, samples);
   const GLenum status = gl.glCheckFramebufferStatus(GL_FRAMEBUFFER);
   if (status != GL_FRAMEBUFFER_COMPLETE) {
     throw RuntimeFailure("render: framebuffer " + std::to_string(w) + "x" + std::to_string(h) +
