@@ -6,6 +6,7 @@
 #include <sstream>
 #include <utility>
 
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/metrics/stats.hpp"
@@ -192,13 +193,8 @@ DetectionScoreOptions parse_detection_score_options(const Json& j, const std::st
   JsonReader r(j, source, path);
   r.get("grace_s", o.grace_s);
   r.finish();
-  const auto p = o.validate();
-  if (!p.empty()) {
-    std::string msg = source + ": invalid detection options" +
-                      (path.empty() ? std::string() : " ('" + path + "')") + ":";
-    for (const auto& s : p) msg += "\n  " + s;
-    throw InputError(msg);
-  }
+  throw_if_invalid(o.validate(), source,
+                   "detection options" + (path.empty() ? std::string() : " ('" + path + "')"));
   return o;
 }
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/resources.hpp"
 
@@ -72,12 +73,7 @@ RenderConfig parse_render_config(const Json& j, const std::string& source) {
   r.get("near_m", c.near_m);
   r.get("far_m", c.far_m);
   r.finish();
-  const auto problems = c.validate();
-  if (!problems.empty()) {
-    std::string msg = source + ": render config:";
-    for (const auto& s : problems) msg += " " + s + ";";
-    throw InputError(msg);
-  }
+  throw_if_invalid(c.validate(), source, "render config");
   return c;
 }
 

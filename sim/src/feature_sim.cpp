@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <sstream>
 
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/rng.hpp"
 
@@ -47,13 +47,7 @@ FeatureSimConfig parse_feature_sim_config(const Json& j, const std::string& sour
   r.get("grid_cols", c.grid_cols);
   r.get("grid_rows", c.grid_rows);
   r.finish();
-  const auto errs = c.validate();
-  if (!errs.empty()) {
-    std::ostringstream os;
-    os << source << ": invalid feature_sim config:";
-    for (const auto& s : errs) os << " " << s << ";";
-    throw InputError(os.str());
-  }
+  throw_if_invalid(c.validate(), source, "feature_sim config");
   return c;
 }
 
@@ -155,6 +149,7 @@ FeatureSimOutput simulate_features(const std::vector<GroundTruthState>& gt,
                                    const std::vector<TimeNs>& cam_t_ns, const CameraCalib& cam0,
                                    const CameraCalib& cam1, const FeatureSimConfig& cfg,
                                    std::uint64_t seed) {
+  throw_if_invalid(cfg.validate(), "simulate_features", "feature_sim config");
   FeatureSimOutput out;
   Rng rng_lm = Rng::stream(seed, "features.landmarks");
   Rng rng_tr = Rng::stream(seed, "features.tracks");

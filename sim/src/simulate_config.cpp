@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/sim/simulate.hpp"
 
@@ -328,11 +329,7 @@ std::vector<std::string> SimulateConfig::validate() const {
 }
 
 void require_valid(const SimulateConfig& c, const std::string& source) {
-  const auto problems = c.validate();
-  if (problems.empty()) return;
-  std::string msg = source + ": invalid simulate config:";
-  for (const auto& s : problems) msg += "\n  " + s;
-  throw InputError(msg);
+  throw_if_invalid(c.validate(), source, "simulate config");
 }
 
 }  // namespace vifault::sim

@@ -185,7 +185,7 @@ TEST_CASE("hardening: numbers in JSON configs that would overflow what they beco
   for (const char* k : {"imu_gap_max_s", "static_window_s", "static_init_timeout_s"}) {
     const fs::path f = file(std::string(R"({"msckf": {")") + k + R"(": 1e300}})");
     b.expect_failure(std::string("vio ") + k, run_args(seq, "--vio " + q(f.string())),
-                     {f.string(), k, "at most"});
+                     {f.string(), k, "1e9] s"});
   }
   // Simulate: values from which a sample overflows to Inf (then refused by every reader).
   auto sim = [&](const std::string& what, const std::string& body, const std::string& key) {

@@ -1,101 +1,79 @@
 #include <cmath>
 #include <cstdio>
 
-#include "vifault/core/error.hpp"
+#include "vifault/core/config_keys.hpp"
 #include "vifault/vio/frontend.hpp"
 
 namespace vifault::vio {
 
+namespace {
+
+/// Every key of FrontendConfig, in the order of to_json.
+const ConfigKeys<FrontendConfig>& frontend_keys() {
+  using C = FrontendConfig;
+  static const ConfigKeys<C> keys = [] {
+    ConfigKeys<C> k;
+    k.text("detector", &C::detector, {"fast", "gftt"})
+        .integer("max_features", &C::max_features, Bounds::in(1, 5000))
+        .integer("grid_cols", &C::grid_cols, Bounds::in(1, 64))
+        .integer("grid_rows", &C::grid_rows, Bounds::in(1, 64))
+        .integer("min_distance_px", &C::min_distance_px, Bounds::in(1, 200))
+        .integer("border_px", &C::border_px, Bounds::in(0, 100))
+        .integer("fast_threshold", &C::fast_threshold, Bounds::in(1, 254))
+        .number("gftt_quality", &C::gftt_quality, Bounds::in_open(0.0, 1.0))
+        .integer("pyramid_levels", &C::pyramid_levels, Bounds::in(0, 6))
+        .integer("klt_window_px", &C::klt_window_px, Bounds::in(5, 61))
+        .integer("klt_max_iterations", &C::klt_max_iterations, Bounds::in(1, 200))
+        .number("klt_epsilon_px", &C::klt_epsilon_px, Bounds::above_to(0.0, 1.0), "px")
+        .number("klt_min_eigen", &C::klt_min_eigen, Bounds::from_below(0.0, 1.0))
+        .number("klt_fb_check_px", &C::klt_fb_check_px, Bounds::at_least(0.0).with_note("0 = off"),
+                "px")
+        .integer("klt_prior_levels", &C::klt_prior_levels, Bounds::in(0, 6))
+        .flag("stereo", &C::stereo)
+        .number("stereo_epipolar_px", &C::stereo_epipolar_px, Bounds::above_to(0.0, 50.0), "px")
+        .number("stereo_min_depth_m", &C::stereo_min_depth_m, Bounds::positive(), "m")
+        .number("stereo_fb_check_px", &C::stereo_fb_check_px,
+                Bounds::at_least(0.0).with_note("0 = off"), "px")
+        .number("stereo_guess_depth_m", &C::stereo_guess_depth_m, Bounds::positive(), "m")
+        .integer("stereo_guided_levels", &C::stereo_guided_levels)
+        .number("stereo_max_residual_dn", &C::stereo_max_residual_dn,
+                Bounds::in(0.0, 255.0).with_note("0 = off"), "DN")
+        .flag("ransac", &C::ransac)
+        .number("ransac_threshold_px", &C::ransac_threshold_px, Bounds::above_to(0.0, 50.0), "px")
+        .number("ransac_confidence", &C::ransac_confidence, Bounds::in_open(0.0, 1.0))
+        .text("equalize", &C::equalize, {"none", "hist", "clahe"})
+        .number("clahe_clip_limit", &C::clahe_clip_limit, Bounds::positive())
+        .integer("clahe_tiles", &C::clahe_tiles, Bounds::in(1, 64))
+        .number("black_max_mean", &C::black_max_mean, Bounds::from_below(0.0, 255.0), "DN")
+        .integer("saturated_level", &C::saturated_level, Bounds::in(1, 255))
+        .number("frozen_max_abs_diff", &C::frozen_max_abs_diff, Bounds::from_below(0.0, 255.0),
+                "DN")
+        .number("blank_max_std", &C::blank_max_std, Bounds::from_below(0.0, 128.0), "DN")
+        .flag("blank_as_missing", &C::blank_as_missing)
+        .flag("frozen_as_missing", &C::frozen_as_missing);
+    return k;
+  }();
+  return keys;
+}
+
+}  // namespace
+
 std::vector<std::string> FrontendConfig::validate() const {
   std::vector<std::string> p;
-  auto need = [&p](bool ok, const std::string& what) {
-    if (!ok) p.push_back(what);
-  };
-  need(detector == "fast" || detector == "gftt", "detector must be 'fast' or 'gftt'");
-  need(max_features >= 1 && max_features <= 5000, "max_features must be in 1 .. 5000");
-  need(grid_cols >= 1 && grid_cols <= 64, "grid_cols must be in 1 .. 64");
-  need(grid_rows >= 1 && grid_rows <= 64, "grid_rows must be in 1 .. 64");
-  need(min_distance_px >= 1 && min_distance_px <= 200, "min_distance_px must be in 1 .. 200");
-  need(border_px >= 0 && border_px <= 100, "border_px must be in 0 .. 100");
-  need(fast_threshold >= 1 && fast_threshold <= 254, "fast_threshold must be in 1 .. 254");
-  need(gftt_quality > 0.0 && gftt_quality < 1.0, "gftt_quality must be in (0, 1)");
-  need(pyramid_levels >= 0 && pyramid_levels <= 6, "pyramid_levels must be in 0 .. 6");
-  need(klt_window_px >= 5 && klt_window_px <= 61, "klt_window_px must be in 5 .. 61");
-  need(klt_max_iterations >= 1 && klt_max_iterations <= 200,
-       "klt_max_iterations must be in 1 .. 200");
-  need(klt_epsilon_px > 0.0 && klt_epsilon_px <= 1.0, "klt_epsilon_px must be in (0, 1]");
-  need(klt_min_eigen >= 0.0 && klt_min_eigen < 1.0, "klt_min_eigen must be in [0, 1)");
-  need(klt_fb_check_px >= 0.0, "klt_fb_check_px must be >= 0 (0 = off)");
-  need(klt_prior_levels >= 0 && klt_prior_levels <= 6, "klt_prior_levels must be in 0 .. 6");
-  need(stereo_epipolar_px > 0.0 && stereo_epipolar_px <= 50.0,
-       "stereo_epipolar_px must be in (0, 50]");
-  need(stereo_min_depth_m > 0.0, "stereo_min_depth_m must be > 0");
-  need(stereo_fb_check_px >= 0.0, "stereo_fb_check_px must be >= 0 (0 = off)");
-  need(stereo_guess_depth_m > 0.0, "stereo_guess_depth_m must be > 0");
-  need(stereo_guided_levels >= 0 && stereo_guided_levels <= pyramid_levels,
-       "stereo_guided_levels must be in 0 .. pyramid_levels");
-  need(stereo_max_residual_dn >= 0.0 && stereo_max_residual_dn <= 255.0,
-       "stereo_max_residual_dn must be in [0, 255] (0 = off)");
-  need(ransac_threshold_px > 0.0 && ransac_threshold_px <= 50.0,
-       "ransac_threshold_px must be in (0, 50]");
-  need(ransac_confidence > 0.0 && ransac_confidence < 1.0, "ransac_confidence must be in (0, 1)");
-  need(equalize == "none" || equalize == "hist" || equalize == "clahe",
-       "equalize must be 'none', 'hist' or 'clahe'");
-  need(clahe_clip_limit > 0.0, "clahe_clip_limit must be > 0");
-  need(clahe_tiles >= 1 && clahe_tiles <= 64, "clahe_tiles must be in 1 .. 64");
-  need(black_max_mean >= 0.0 && black_max_mean < 255.0, "black_max_mean must be in [0, 255)");
-  need(blank_max_std >= 0.0 && blank_max_std < 128.0, "blank_max_std must be in [0, 128)");
-  need(saturated_level >= 1 && saturated_level <= 255, "saturated_level must be in 1 .. 255");
-  need(frozen_max_abs_diff >= 0.0 && frozen_max_abs_diff < 255.0,
-       "frozen_max_abs_diff must be in [0, 255)");
+  frontend_keys().check(*this, p);
+  if (!(stereo_guided_levels >= 0 && stereo_guided_levels <= pyramid_levels))
+    p.push_back("stereo_guided_levels must be in 0 .. pyramid_levels");
   return p;
 }
 
 void require_valid(const FrontendConfig& c, const std::string& source) {
-  const auto p = c.validate();
-  if (p.empty()) return;
-  std::string msg = source + ": invalid frontend config:";
-  for (const auto& s : p) msg += "\n  " + s;
-  throw InputError(msg);
+  throw_if_invalid(c.validate(), source, "frontend config");
 }
 
 FrontendConfig parse_frontend_config(const Json& j, const std::string& source) {
   JsonReader r(j, source);
   FrontendConfig c;
-  r.get_enum("detector", c.detector, {"fast", "gftt"});
-  r.get_in("max_features", c.max_features, 1, 5000);
-  r.get_in("grid_cols", c.grid_cols, 1, 64);
-  r.get_in("grid_rows", c.grid_rows, 1, 64);
-  r.get_in("min_distance_px", c.min_distance_px, 1, 200);
-  r.get_in("border_px", c.border_px, 0, 100);
-  r.get_in("fast_threshold", c.fast_threshold, 1, 254);
-  r.get("gftt_quality", c.gftt_quality);
-  r.get_in("pyramid_levels", c.pyramid_levels, 0, 6);
-  r.get_in("klt_window_px", c.klt_window_px, 5, 61);
-  r.get_in("klt_max_iterations", c.klt_max_iterations, 1, 200);
-  r.get("klt_epsilon_px", c.klt_epsilon_px);
-  r.get("klt_min_eigen", c.klt_min_eigen);
-  r.get("klt_fb_check_px", c.klt_fb_check_px);
-  r.get_in("klt_prior_levels", c.klt_prior_levels, 0, 6);
-  r.get("stereo", c.stereo);
-  r.get("stereo_epipolar_px", c.stereo_epipolar_px);
-  r.get("stereo_min_depth_m", c.stereo_min_depth_m);
-  r.get("stereo_fb_check_px", c.stereo_fb_check_px);
-  r.get("stereo_guess_depth_m", c.stereo_guess_depth_m);
-  r.get("stereo_guided_levels", c.stereo_guided_levels);
-  r.get("stereo_max_residual_dn", c.stereo_max_residual_dn);
-  r.get("ransac", c.ransac);
-  r.get("ransac_threshold_px", c.ransac_threshold_px);
-  r.get("ransac_confidence", c.ransac_confidence);
-  r.get_enum("equalize", c.equalize, {"none", "hist", "clahe"});
-  r.get("clahe_clip_limit", c.clahe_clip_limit);
-  r.get_in("clahe_tiles", c.clahe_tiles, 1, 64);
-  r.get("black_max_mean", c.black_max_mean);
-  r.get_in("saturated_level", c.saturated_level, 1, 255);
-  r.get("frozen_max_abs_diff", c.frozen_max_abs_diff);
-  r.get("blank_max_std", c.blank_max_std);
-  r.get("blank_as_missing", c.blank_as_missing);
-  r.get("frozen_as_missing", c.frozen_as_missing);
+  frontend_keys().read(r, c);
   r.finish();
   require_valid(c, source);
   return c;
@@ -103,40 +81,7 @@ FrontendConfig parse_frontend_config(const Json& j, const std::string& source) {
 
 Json to_json(const FrontendConfig& c) {
   Json j;
-  j["detector"] = c.detector;
-  j["max_features"] = c.max_features;
-  j["grid_cols"] = c.grid_cols;
-  j["grid_rows"] = c.grid_rows;
-  j["min_distance_px"] = c.min_distance_px;
-  j["border_px"] = c.border_px;
-  j["fast_threshold"] = c.fast_threshold;
-  j["gftt_quality"] = c.gftt_quality;
-  j["pyramid_levels"] = c.pyramid_levels;
-  j["klt_window_px"] = c.klt_window_px;
-  j["klt_max_iterations"] = c.klt_max_iterations;
-  j["klt_epsilon_px"] = c.klt_epsilon_px;
-  j["klt_min_eigen"] = c.klt_min_eigen;
-  j["klt_fb_check_px"] = c.klt_fb_check_px;
-  j["klt_prior_levels"] = c.klt_prior_levels;
-  j["stereo"] = c.stereo;
-  j["stereo_epipolar_px"] = c.stereo_epipolar_px;
-  j["stereo_min_depth_m"] = c.stereo_min_depth_m;
-  j["stereo_fb_check_px"] = c.stereo_fb_check_px;
-  j["stereo_guess_depth_m"] = c.stereo_guess_depth_m;
-  j["stereo_guided_levels"] = c.stereo_guided_levels;
-  j["stereo_max_residual_dn"] = c.stereo_max_residual_dn;
-  j["ransac"] = c.ransac;
-  j["ransac_threshold_px"] = c.ransac_threshold_px;
-  j["ransac_confidence"] = c.ransac_confidence;
-  j["equalize"] = c.equalize;
-  j["clahe_clip_limit"] = c.clahe_clip_limit;
-  j["clahe_tiles"] = c.clahe_tiles;
-  j["black_max_mean"] = c.black_max_mean;
-  j["saturated_level"] = c.saturated_level;
-  j["frozen_max_abs_diff"] = c.frozen_max_abs_diff;
-  j["blank_max_std"] = c.blank_max_std;
-  j["blank_as_missing"] = c.blank_as_missing;
-  j["frozen_as_missing"] = c.frozen_as_missing;
+  frontend_keys().write(c, j);
   return j;
 }
 

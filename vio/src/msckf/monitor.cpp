@@ -2,73 +2,72 @@
 
 #include <cmath>
 #include <cstdio>
-#include <sstream>
 
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/error.hpp"
 
 namespace vifault::vio {
 
 namespace {
 
-/// Calls f(field, key) for every number of the config, in the order of the JSON keys.
-template <class C, class F>
-void for_each_number(C& c, F f) {
-  f(c.max_dynamic_accel, "max_dynamic_accel");
-  f(c.max_gyro_rate, "max_gyro_rate");
-  f(c.spike_gyro, "spike_gyro");
-  f(c.spike_accel, "spike_accel");
-  f(c.clip_min_gyro, "clip_min_gyro");
-  f(c.clip_min_accel, "clip_min_accel");
-  f(c.noise_window_s, "noise_window_s");
-  f(c.noise_alarm_ratio, "noise_alarm_ratio");
-  f(c.gap_periods, "gap_periods");
-  f(c.timestamp_tolerance, "timestamp_tolerance");
-  f(c.jitter_alarm_fraction, "jitter_alarm_fraction");
-  f(c.frame_time_tolerance_s, "frame_time_tolerance_s");
-  f(c.bias_window_s, "bias_window_s");
-  f(c.bias_warmup_s, "bias_warmup_s");
-  f(c.bias_alarm_z, "bias_alarm_z");
-  f(c.gyro_bias_floor, "gyro_bias_floor");
-  f(c.accel_bias_floor, "accel_bias_floor");
-  f(c.bias_inflation_gain, "bias_inflation_gain");
-  f(c.gate_alarm_fraction, "gate_alarm_fraction");
-  f(c.gate_inflation_sigma, "gate_inflation_sigma");
-  f(c.min_obs_fraction, "min_obs_fraction");
-  f(c.desync_rejected_fraction, "desync_rejected_fraction");
-  f(c.image_noise_alarm_dn, "image_noise_alarm_dn");
-  f(c.blur_alarm_ratio, "blur_alarm_ratio");
-  f(c.smooth_cells_alarm, "smooth_cells_alarm");
-  f(c.freeze_max_motion_px, "freeze_max_motion_px");
-  f(c.freeze_min_motion_px, "freeze_min_motion_px");
-  f(c.time_offset_alarm_s, "time_offset_alarm_s");
-  f(c.time_offset_window_s, "time_offset_window_s");
-  f(c.time_offset_alarm_z, "time_offset_alarm_z");
-  f(c.time_offset_hold_s, "time_offset_hold_s");
-  f(c.step_half_window_s, "step_half_window_s");
-  f(c.step_alarm_z, "step_alarm_z");
-  f(c.step_memory_s, "step_memory_s");
-  f(c.decay, "decay");
+/// Every key of ResilienceConfig, in the order of to_json. Every number is positive and
+/// finite; ratios that compare with 1 say so.
+const ConfigKeys<ResilienceConfig>& resilience_keys() {
+  using C = ResilienceConfig;
+  const Bounds pos = Bounds::positive().finite_only();
+  const Bounds share = Bounds::in_open(0.0, 1.0);       // a fraction below 1
+  const Bounds upto1 = Bounds::above_to(0.0, 1.0);      // a fraction up to 1
+  const Bounds above1 = Bounds::above(1.0).finite_only();
+  static const ConfigKeys<C> keys = [&] {
+    ConfigKeys<C> k;
+    k.flag("mitigation", &C::mitigation)
+        .flag("estimate_time_offset", &C::estimate_time_offset)
+        .integer("gate_window", &C::gate_window, Bounds::in(2, 200))
+        .number("max_dynamic_accel", &C::max_dynamic_accel, pos, "m/s^2")
+        .number("max_gyro_rate", &C::max_gyro_rate, pos, "rad/s")
+        .number("spike_gyro", &C::spike_gyro, pos, "rad/s")
+        .number("spike_accel", &C::spike_accel, pos, "m/s^2")
+        .number("clip_min_gyro", &C::clip_min_gyro, pos, "rad/s")
+        .number("clip_min_accel", &C::clip_min_accel, pos, "m/s^2")
+        .number("noise_window_s", &C::noise_window_s, pos, "s")
+        .number("noise_alarm_ratio", &C::noise_alarm_ratio, above1)
+        .number("gap_periods", &C::gap_periods, above1)
+        .number("timestamp_tolerance", &C::timestamp_tolerance, share)
+        .number("jitter_alarm_fraction", &C::jitter_alarm_fraction, upto1)
+        .number("frame_time_tolerance_s", &C::frame_time_tolerance_s, pos, "s")
+        .number("bias_window_s", &C::bias_window_s, pos, "s")
+        .number("bias_warmup_s", &C::bias_warmup_s, pos, "s")
+        .number("bias_alarm_z", &C::bias_alarm_z, above1)
+        .number("gyro_bias_floor", &C::gyro_bias_floor, pos, "rad/s")
+        .number("accel_bias_floor", &C::accel_bias_floor, pos, "m/s^2")
+        .number("bias_inflation_gain", &C::bias_inflation_gain, pos)
+        .number("gate_alarm_fraction", &C::gate_alarm_fraction, share)
+        .number("gate_inflation_sigma", &C::gate_inflation_sigma, pos, "rad, rad/s")
+        .number("min_obs_fraction", &C::min_obs_fraction, share)
+        .number("desync_rejected_fraction", &C::desync_rejected_fraction, share)
+        .number("image_noise_alarm_dn", &C::image_noise_alarm_dn, pos, "DN")
+        .number("blur_alarm_ratio", &C::blur_alarm_ratio, share)
+        .number("smooth_cells_alarm", &C::smooth_cells_alarm, upto1)
+        .number("freeze_max_motion_px", &C::freeze_max_motion_px, pos, "px")
+        .number("freeze_min_motion_px", &C::freeze_min_motion_px, pos, "px")
+        .number("time_offset_alarm_s", &C::time_offset_alarm_s, pos, "s")
+        .number("time_offset_window_s", &C::time_offset_window_s, pos, "s")
+        .number("time_offset_alarm_z", &C::time_offset_alarm_z, pos)
+        .number("time_offset_hold_s", &C::time_offset_hold_s, pos, "s")
+        .number("step_half_window_s", &C::step_half_window_s, pos, "s")
+        .number("step_alarm_z", &C::step_alarm_z, pos)
+        .number("step_memory_s", &C::step_memory_s, pos, "s")
+        .number("decay", &C::decay, share);
+    return k;
+  }();
+  return keys;
 }
 
 }  // namespace
 
 std::vector<std::string> ResilienceConfig::validate() const {
   std::vector<std::string> e;
-  for_each_number(*this, [&](double v, const char* k) {
-    if (!(v > 0.0) || !std::isfinite(v)) e.push_back(std::string(k) + " must be > 0");
-  });
-  if (!(noise_alarm_ratio > 1.0)) e.push_back("noise_alarm_ratio must be > 1");
-  if (!(bias_alarm_z > 1.0)) e.push_back("bias_alarm_z must be > 1");
-  if (gate_window < 2 || gate_window > 200) e.push_back("gate_window must be in [2, 200]");
-  if (!(gate_alarm_fraction < 1.0)) e.push_back("gate_alarm_fraction must be < 1");
-  if (!(gap_periods > 1.0)) e.push_back("gap_periods must be > 1");
-  if (!(timestamp_tolerance < 1.0)) e.push_back("timestamp_tolerance must be < 1");
-  if (!(jitter_alarm_fraction <= 1.0)) e.push_back("jitter_alarm_fraction must be <= 1");
-  if (!(min_obs_fraction < 1.0)) e.push_back("min_obs_fraction must be < 1");
-  if (!(desync_rejected_fraction < 1.0)) e.push_back("desync_rejected_fraction must be < 1");
-  if (!(blur_alarm_ratio < 1.0)) e.push_back("blur_alarm_ratio must be < 1");
-  if (!(smooth_cells_alarm <= 1.0)) e.push_back("smooth_cells_alarm must be <= 1");
-  if (!(decay < 1.0)) e.push_back("decay must be < 1");
+  resilience_keys().check(*this, e);
   if (!(freeze_min_motion_px > freeze_max_motion_px))
     e.push_back("freeze_min_motion_px must be > freeze_max_motion_px");
   return e;
@@ -77,27 +76,15 @@ std::vector<std::string> ResilienceConfig::validate() const {
 ResilienceConfig parse_resilience_config(const Json& j, const std::string& source) {
   ResilienceConfig c;
   JsonReader r(j, source, "resilience");
-  r.get("mitigation", c.mitigation);
-  r.get("estimate_time_offset", c.estimate_time_offset);
-  r.get_in("gate_window", c.gate_window, 2, 200);
-  for_each_number(c, [&](double& v, const char* k) { r.get(k, v); });
+  resilience_keys().read(r, c);
   r.finish();
-  const auto errs = c.validate();
-  if (!errs.empty()) {
-    std::ostringstream os;
-    os << source << ": invalid resilience config:";
-    for (const auto& s : errs) os << " " << s << ";";
-    throw InputError(os.str());
-  }
+  throw_if_invalid(c.validate(), source, "resilience config");
   return c;
 }
 
 Json to_json(const ResilienceConfig& c) {
   Json j;
-  j["mitigation"] = c.mitigation;
-  j["estimate_time_offset"] = c.estimate_time_offset;
-  j["gate_window"] = c.gate_window;
-  for_each_number(c, [&](double v, const char* k) { j[k] = v; });
+  resilience_keys().write(c, j);
   return j;
 }
 

@@ -47,7 +47,8 @@ bool pose_at(const std::vector<GroundTruthState>& gt, TimeNs t_ns, Pose& T_W_B);
 
 /// Simulates the feature tracks at `cam_t_ns` along the ground truth `gt` (e.g. the sequence's
 /// 200 Hz rows, which contain the camera times exactly). Deterministic in `seed` (streams
-/// "features.landmarks", "features.tracks", "features.noise").
+/// "features.landmarks", "features.tracks", "features.noise"). An invalid `cfg` is an
+/// InputError listing its problems.
 FeatureSimOutput simulate_features(const std::vector<GroundTruthState>& gt,
                                    const std::vector<TimeNs>& cam_t_ns, const CameraCalib& cam0,
                                    const CameraCalib& cam1, const FeatureSimConfig& cfg,
