@@ -106,7 +106,12 @@ InitMode parse_init_mode(const std::string& s, const std::string& source) {
 }
 
 vio::MsckfConfig with_init_policy(vio::MsckfConfig cfg, InitMode m) {
-  if (m != InitMode::kTruth) cfg.init_policy = to_string(m);
+  switch (m) {
+    case InitMode::kStatic: cfg.init_policy = vio::InitPolicy::kStatic; break;
+    case InitMode::kAuto: cfg.init_policy = vio::InitPolicy::kAuto; break;
+    case InitMode::kDynamic: cfg.init_policy = vio::InitPolicy::kDynamic; break;
+    case InitMode::kTruth: break;
+  }
   return cfg;
 }
 

@@ -89,8 +89,8 @@ TEST_CASE("dynamic alignment: velocity, gravity and pose of a moving start from 
     vio::DynamicInitStatus st = vio::DynamicInitStatus::kShortWindow;
     std::size_t k = 0;
     for (; k < m.frames.size() && st != vio::DynamicInitStatus::kOk; ++k) {
-      w.push_back(vio::make_init_frame(m.frames[k], rig, cfg));
-      st = vio::dynamic_initialize(w, imu, rig, cfg, m.seq.imu_calib, r);
+      w.push_back(vio::make_init_frame(m.frames[k], rig, vio::init_options(cfg)));
+      st = vio::dynamic_initialize(w, imu, rig, vio::init_options(cfg), m.seq.imu_calib, r);
     }
     REQUIRE(st == vio::DynamicInitStatus::kOk);
     // The first window long enough is accepted: dynamic_window_s at 20 Hz, and one frame.
@@ -196,7 +196,6 @@ TEST_CASE("init auto on a start at rest: the static initializer's run, byte for 
 
 TEST_CASE("init_policy and the dynamic keys are validated by name") {
   vio::MsckfConfig c;
-  c.init_policy = "sometimes";
   c.dynamic_min_features = 2;
   c.dynamic_window_s = 0.0;
   const auto e = c.validate();
@@ -204,13 +203,25 @@ TEST_CASE("init_policy and the dynamic keys are validated by name") {
     return std::any_of(e.begin(), e.end(),
                        [&](const std::string& s) { return s.find(k) != std::string::npos; });
   };
-  CHECK(has("init_policy"));
   CHECK(has("dynamic_min_features"));
   CHECK(has("dynamic_window_s"));
   CHECK_THROWS_AS(app::parse_init_mode("sometimes", "--init"), InputError);
   CHECK(app::parse_init_mode("auto", "--init") == app::InitMode::kAuto);
   CHECK(app::with_init_policy(vio::MsckfConfig(), app::InitMode::kDynamic).init_policy ==
-        "dynamic");
+        vio::InitPolicy::kDynamic);
+  // An unknown policy is refused where it is read, naming the key and the choices.
+  try {
+    vio::parse_msckf_config(Json{{"init_policy", "sometimes"}}, "vio.json");
+    FAIL("no error");
+  } catch (const InputError& err) {
+    const std::string m = err.what();
+    CHECK(m.find("vio.json") != std::string::npos);
+    CHECK(m.find("init_policy") != std::string::npos);
+    CHECK(m.find("auto") != std::string::npos);
+  }
+  CHECK(vio::parse_msckf_config(Json{{"init_policy", "auto"}}, "vio.json").init_policy ==
+        vio::InitPolicy::kAuto);
+  CHECK(vio::to_json(vio::MsckfConfig()).at("init_policy") == "static");
 }
 
 namespace {
@@ -227,7 +238,7 @@ struct LossRun {
 LossRun run_with_loss(const Moving& m, const Vec3& dv, bool recover, double blackout_from_s = -1,
                       double blackout_to_s = -1) {
   vio::MsckfConfig cfg;
-  cfg.init_policy = "auto";
+  cfg.init_policy = vio::InitPolicy::kAuto;
   cfg.recover = recover;
   vio::Msckf filter(cfg, m.seq.cam0.calib, m.seq.cam1.calib, m.seq.imu_calib);
   const GroundTruthState& g = m.seq.groundtruth.front();

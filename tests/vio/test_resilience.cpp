@@ -417,14 +417,14 @@ TEST_CASE("init: a rest window with a ramping gyro is rest with a drift; a clean
   const TimeNs t_end = kT0 + 240 * 5'000'000LL;
   Vec3 drift;
   const auto ramp = window(0.05);
-  CHECK_FALSE(vio::static_initialize(ramp, t_end, cfg, calib).has_value());
-  const auto x = vio::drifting_gyro_initialize(ramp, t_end, cfg, calib, drift);
+  CHECK_FALSE(vio::static_initialize(ramp, t_end, vio::init_options(cfg), calib).has_value());
+  const auto x = vio::drifting_gyro_initialize(ramp, t_end, vio::init_options(cfg), calib, drift);
   REQUIRE(x.has_value());
   CHECK((drift - Vec3::Constant(0.05)).norm() < 0.005);
   CHECK((x->bg - Vec3::Constant(0.01 + 0.05 * 1.2)).norm() < 0.002);
   const auto flat = window(0.0);
-  CHECK(vio::static_initialize(flat, t_end, cfg, calib).has_value());
-  CHECK_FALSE(vio::drifting_gyro_initialize(flat, t_end, cfg, calib, drift).has_value());
+  CHECK(vio::static_initialize(flat, t_end, vio::init_options(cfg), calib).has_value());
+  CHECK_FALSE(vio::drifting_gyro_initialize(flat, t_end, vio::init_options(cfg), calib, drift).has_value());
   CHECK(drift.norm() == 0.0);
 }
 

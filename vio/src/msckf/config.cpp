@@ -1,99 +1,150 @@
 #include "vifault/vio/config.hpp"
 
 #include <cmath>
-#include <sstream>
 
-#include "vifault/core/error.hpp"
+#include "vifault/core/config_keys.hpp"
 
 namespace vifault::vio {
 
+const char* to_string(InitPolicy p) {
+  switch (p) {
+    case InitPolicy::kDynamic: return "dynamic";
+    case InitPolicy::kAuto: return "auto";
+    case InitPolicy::kStatic: break;
+  }
+  return "static";
+}
+
+InitOptions init_options(const MsckfConfig& c) {
+  InitOptions o;
+  o.policy = c.init_policy;
+  o.static_window_s = c.static_window_s;
+  o.static_rest_multiple = c.static_rest_multiple;
+  o.static_still_max_px = c.static_still_max_px;
+  o.static_still_min_features = c.static_still_min_features;
+  o.static_init_timeout_s = c.static_init_timeout_s;
+  o.dynamic_window_s = c.dynamic_window_s;
+  o.dynamic_min_features = c.dynamic_min_features;
+  o.dynamic_max_features = c.dynamic_max_features;
+  o.dynamic_outlier_px = c.dynamic_outlier_px;
+  o.dynamic_max_residual_px = c.dynamic_max_residual_px;
+  o.dynamic_max_gravity_error = c.dynamic_max_gravity_error;
+  o.dynamic_min_sigma_rollpitch = c.dynamic_min_sigma_rollpitch;
+  o.dynamic_min_sigma_vel = c.dynamic_min_sigma_vel;
+  o.init_sigma = c.init_sigma;
+  o.imu_noise_scale = c.imu_noise_scale;
+  o.imu_gap_max_s = c.imu_gap_max_s;
+  o.min_depth_m = c.min_depth_m;
+  o.max_depth_m = c.max_depth_m;
+  return o;
+}
+
+LossOptions loss_options(const MsckfConfig& c) {
+  LossOptions o;
+  o.enabled = c.recover && c.init_policy != InitPolicy::kStatic;
+  o.after_s = c.lost_after_s;
+  o.gated_share = c.lost_gated_share;
+  o.min_tested = c.lost_min_tested;
+  o.max_speed_m_s = c.lost_max_speed_m_s;
+  return o;
+}
+
 namespace {
 
-/// Calls f(field, prefix + name) for the six sigmas, in the order of the JSON keys.
-template <class S, class F>
-void for_each_init_sigma(S& s, const std::string& prefix, F f) {
-  f(s.rollpitch, prefix + "rollpitch");
-  f(s.yaw, prefix + "yaw");
-  f(s.pos, prefix + "pos");
-  f(s.vel, prefix + "vel");
-  f(s.bg, prefix + "bg");
-  f(s.ba, prefix + "ba");
+/// Every key of MsckfConfig but `resilience`, in the order of to_json.
+const ConfigKeys<MsckfConfig>& msckf_keys() {
+  using C = MsckfConfig;
+  const Bounds pos = Bounds::positive();
+  // A duration that becomes int64 nanoseconds (s_to_ns) beside a time stamp: at most 1e9 s
+  // (~31.7 years), so that neither the conversion nor the sum overflows.
+  const Bounds duration = Bounds::above_to(0.0, 1e9);
+  static const ConfigKeys<C> keys = [&] {
+    ConfigKeys<C> k;
+    k.integer("max_clones", &C::max_clones, Bounds::in(3, 40))
+        .number("sigma_px", &C::sigma_px, pos, "px")
+        .number("chi2_multiplier", &C::chi2_multiplier, pos)
+        .integer("min_track_clones", &C::min_track_clones)
+        .integer("max_features_per_update", &C::max_features_per_update, Bounds::at_least(1))
+        .number("min_depth_m", &C::min_depth_m, pos, "m")
+        .number("max_depth_m", &C::max_depth_m, Bounds::any(), "m")
+        .number("max_triangulation_cond", &C::max_triangulation_cond, Bounds::above(1.0))
+        .number("max_reprojection_px", &C::max_reprojection_px, pos, "px")
+        .integer("triangulation_iterations", &C::triangulation_iterations, Bounds::at_least(1))
+        .flag("fej", &C::fej)
+        .integer("max_slam_landmarks", &C::max_slam_landmarks, Bounds::in(0, 200))
+        .integer("slam_max_gate_failures", &C::slam_max_gate_failures, Bounds::at_least(1))
+        .number("slam_max_relative_sigma", &C::slam_max_relative_sigma, pos)
+        .number("imu_noise_scale", &C::imu_noise_scale, pos)
+        .number("imu_gap_max_s", &C::imu_gap_max_s, duration, "s")
+        .number("fallback_accel_sigma", &C::fallback_accel_sigma, pos, "m/s^2/sqrt(Hz)")
+        .number("fallback_gyro_sigma", &C::fallback_gyro_sigma, pos, "rad/s/sqrt(Hz)")
+        .number("max_imu_abs_gyro", &C::max_imu_abs_gyro, pos, "rad/s")
+        .number("max_imu_abs_accel", &C::max_imu_abs_accel, pos, "m/s^2")
+        .number("time_offset_s", &C::time_offset_s, Bounds::in(-1.0, 1.0), "s")
+        .flag("estimate_time_offset", &C::estimate_time_offset)
+        .number("time_offset_sigma_s", &C::time_offset_sigma_s, pos, "s")
+        .number("max_time_offset_s", &C::max_time_offset_s, Bounds::above_to(0.0, 0.5), "s")
+        .number("time_offset_min_rate_rad_s", &C::time_offset_min_rate_rad_s,
+                Bounds::at_least(0.0), "rad/s")
+        .number("time_offset_min_speed_m_s", &C::time_offset_min_speed_m_s,
+                Bounds::at_least(0.0), "m/s")
+        .number("static_window_s", &C::static_window_s, duration, "s")
+        .number("static_init_timeout_s", &C::static_init_timeout_s,
+                Bounds::in(0.0, 1e9).with_note("0: wait for rest forever"), "s")
+        .choice("init_policy", &C::init_policy,
+                {{InitPolicy::kStatic, "static"},
+                 {InitPolicy::kDynamic, "dynamic"},
+                 {InitPolicy::kAuto, "auto"}})
+        .integer("dynamic_min_features", &C::dynamic_min_features, Bounds::at_least(3))
+        .flag("recover", &C::recover)
+        .number("lost_after_s", &C::lost_after_s, pos, "s")
+        .number("lost_gated_share", &C::lost_gated_share, Bounds::above_to(0.0, 1.0))
+        .integer("lost_min_tested", &C::lost_min_tested, Bounds::at_least(1))
+        .number("lost_max_speed_m_s", &C::lost_max_speed_m_s, pos, "m/s")
+        .integer("dynamic_max_features", &C::dynamic_max_features)
+        .number("dynamic_window_s", &C::dynamic_window_s, duration, "s")
+        .number("dynamic_outlier_px", &C::dynamic_outlier_px, pos, "px")
+        .number("dynamic_max_residual_px", &C::dynamic_max_residual_px, pos, "px")
+        .number("dynamic_max_gravity_error", &C::dynamic_max_gravity_error, pos)
+        .number("dynamic_min_sigma_rollpitch", &C::dynamic_min_sigma_rollpitch, pos, "rad")
+        .number("dynamic_min_sigma_vel", &C::dynamic_min_sigma_vel, pos, "m/s")
+        .number("static_rest_multiple", &C::static_rest_multiple, pos)
+        .number("static_still_max_px", &C::static_still_max_px,
+                Bounds::at_least(0.0).finite_only().with_note("0: off"), "px")
+        .integer("static_still_min_features", &C::static_still_min_features,
+                 Bounds::at_least(3));
+    // The initial sigmas (yaw about world z), keys <prefix>rollpitch, ..., <prefix>ba.
+    for (auto [prefix, sig] : {std::pair{"init_sigma_", &C::init_sigma},
+                               std::pair{"given_init_sigma_", &C::given_init_sigma}}) {
+      const std::string p = prefix;
+      const auto field = [sig = sig](double InitSigmas::*m) {
+        return [sig, m](C& c) -> double& { return (c.*sig).*m; };
+      };
+      k.number(p + "rollpitch", field(&InitSigmas::rollpitch), pos, "rad")
+          .number(p + "yaw", field(&InitSigmas::yaw), pos, "rad")
+          .number(p + "pos", field(&InitSigmas::pos), pos, "m")
+          .number(p + "vel", field(&InitSigmas::vel), pos, "m/s")
+          .number(p + "bg", field(&InitSigmas::bg), pos, "rad/s")
+          .number(p + "ba", field(&InitSigmas::ba), pos, "m/s^2");
+    }
+    k.number("max_position_sigma_m", &C::max_position_sigma_m, pos, "m");
+    return k;
+  }();
+  return keys;
 }
 
 }  // namespace
 
 std::vector<std::string> MsckfConfig::validate() const {
   std::vector<std::string> e;
-  auto pos = [&](double v, const char* k) {
-    if (!(v > 0.0)) e.push_back(std::string(k) + " must be > 0");
-  };
-  // A duration that becomes int64 nanoseconds (s_to_ns) beside a time stamp: at most 1e9 s
-  // (~31.7 years), so that neither the conversion nor the sum overflows.
-  auto seconds = [&](double v, const char* k) {
-    if (!(v <= 1e9)) e.push_back(std::string(k) + " must be at most 1e9 s");
-  };
-  seconds(imu_gap_max_s, "imu_gap_max_s");
-  seconds(static_window_s, "static_window_s");
-  seconds(static_init_timeout_s, "static_init_timeout_s");
-  seconds(dynamic_window_s, "dynamic_window_s");
-  if (max_clones < 3 || max_clones > 40) e.push_back("max_clones must be in [3, 40]");
+  msckf_keys().check(*this, e);
   if (min_track_clones < 2 || min_track_clones > max_clones)
     e.push_back("min_track_clones must be in [2, max_clones]");
-  if (max_features_per_update < 1) e.push_back("max_features_per_update must be >= 1");
-  if (max_slam_landmarks < 0 || max_slam_landmarks > 200)
-    e.push_back("max_slam_landmarks must be in [0, 200]");
-  if (slam_max_gate_failures < 1) e.push_back("slam_max_gate_failures must be >= 1");
-  pos(slam_max_relative_sigma, "slam_max_relative_sigma");
-  if (triangulation_iterations < 1) e.push_back("triangulation_iterations must be >= 1");
-  pos(sigma_px, "sigma_px");
-  pos(chi2_multiplier, "chi2_multiplier");
-  pos(min_depth_m, "min_depth_m");
   if (!(max_depth_m > min_depth_m)) e.push_back("max_depth_m must be > min_depth_m");
-  if (!(max_triangulation_cond > 1.0)) e.push_back("max_triangulation_cond must be > 1");
-  pos(max_reprojection_px, "max_reprojection_px");
-  pos(imu_noise_scale, "imu_noise_scale");
-  pos(imu_gap_max_s, "imu_gap_max_s");
-  pos(fallback_accel_sigma, "fallback_accel_sigma");
-  pos(fallback_gyro_sigma, "fallback_gyro_sigma");
-  pos(max_imu_abs_gyro, "max_imu_abs_gyro");
-  pos(max_imu_abs_accel, "max_imu_abs_accel");
-  if (!(std::abs(time_offset_s) <= 1.0)) e.push_back("time_offset_s must be in [-1, 1] s");
-  pos(time_offset_sigma_s, "time_offset_sigma_s");
-  if (!(max_time_offset_s > 0.0 && max_time_offset_s <= 0.5))
-    e.push_back("max_time_offset_s must be in (0, 0.5] s");
-  if (!(time_offset_min_rate_rad_s >= 0.0)) e.push_back("time_offset_min_rate_rad_s must be >= 0");
-  if (!(time_offset_min_speed_m_s >= 0.0)) e.push_back("time_offset_min_speed_m_s must be >= 0");
-  pos(static_window_s, "static_window_s");
-  if (!(static_init_timeout_s >= 0.0 && std::isfinite(static_init_timeout_s)))
-    e.push_back("static_init_timeout_s must be >= 0 (0: wait for rest forever)");
-  pos(static_rest_multiple, "static_rest_multiple");
-  if (!(static_still_max_px >= 0.0 && std::isfinite(static_still_max_px)))
-    e.push_back("static_still_max_px must be >= 0 (0: off)");
-  if (static_still_min_features < 3) e.push_back("static_still_min_features must be >= 3");
-  if (init_policy != "static" && init_policy != "dynamic" && init_policy != "auto")
-    e.push_back("init_policy must be \"static\", \"dynamic\" or \"auto\", got \"" + init_policy +
-                "\"");
-  if (dynamic_min_features < 3) e.push_back("dynamic_min_features must be >= 3");
   if (dynamic_max_features < dynamic_min_features)
     e.push_back("dynamic_max_features must be >= dynamic_min_features");
-  pos(dynamic_window_s, "dynamic_window_s");
   if (!(dynamic_window_s < static_window_s + 2.0))
     e.push_back("dynamic_window_s must be below static_window_s + 2 s (the IMU kept)");
-  pos(lost_after_s, "lost_after_s");
-  pos(lost_max_speed_m_s, "lost_max_speed_m_s");
-  if (lost_min_tested < 1) e.push_back("lost_min_tested must be >= 1");
-  if (!(lost_gated_share > 0.0 && lost_gated_share <= 1.0))
-    e.push_back("lost_gated_share must be in (0, 1]");
-  pos(dynamic_outlier_px, "dynamic_outlier_px");
-  pos(dynamic_max_residual_px, "dynamic_max_residual_px");
-  pos(dynamic_max_gravity_error, "dynamic_max_gravity_error");
-  pos(dynamic_min_sigma_rollpitch, "dynamic_min_sigma_rollpitch");
-  pos(dynamic_min_sigma_vel, "dynamic_min_sigma_vel");
-  for_each_init_sigma(init_sigma, "init_sigma_",
-                      [&](double v, const std::string& k) { pos(v, k.c_str()); });
-  for_each_init_sigma(given_init_sigma, "given_init_sigma_",
-                      [&](double v, const std::string& k) { pos(v, k.c_str()); });
-  pos(max_position_sigma_m, "max_position_sigma_m");
   for (const auto& p : resilience.validate()) e.push_back("resilience." + p);
   return e;
 }
@@ -102,123 +153,19 @@ MsckfConfig parse_msckf_config(const Json& j, const std::string& source) {
   MsckfConfig c;
   JsonReader r(j, source);
   c.max_clones_given = j.is_object() && j.contains("max_clones");
-  r.get_in("max_clones", c.max_clones, 3, 40);
-  r.get("sigma_px", c.sigma_px);
-  r.get("chi2_multiplier", c.chi2_multiplier);
-  r.get("min_track_clones", c.min_track_clones);
-  r.get("max_features_per_update", c.max_features_per_update);
-  r.get("min_depth_m", c.min_depth_m);
-  r.get("max_depth_m", c.max_depth_m);
-  r.get("max_triangulation_cond", c.max_triangulation_cond);
-  r.get("max_reprojection_px", c.max_reprojection_px);
-  r.get("triangulation_iterations", c.triangulation_iterations);
-  r.get("fej", c.fej);
-  r.get("max_slam_landmarks", c.max_slam_landmarks);
-  r.get("slam_max_gate_failures", c.slam_max_gate_failures);
-  r.get("slam_max_relative_sigma", c.slam_max_relative_sigma);
-  r.get("imu_noise_scale", c.imu_noise_scale);
-  r.get("imu_gap_max_s", c.imu_gap_max_s);
-  r.get("fallback_accel_sigma", c.fallback_accel_sigma);
-  r.get("fallback_gyro_sigma", c.fallback_gyro_sigma);
-  r.get("max_imu_abs_gyro", c.max_imu_abs_gyro);
-  r.get("max_imu_abs_accel", c.max_imu_abs_accel);
-  r.get("time_offset_s", c.time_offset_s);
-  r.get("estimate_time_offset", c.estimate_time_offset);
-  r.get("time_offset_sigma_s", c.time_offset_sigma_s);
-  r.get("max_time_offset_s", c.max_time_offset_s);
-  r.get("time_offset_min_rate_rad_s", c.time_offset_min_rate_rad_s);
-  r.get("time_offset_min_speed_m_s", c.time_offset_min_speed_m_s);
-  r.get("static_window_s", c.static_window_s);
-  r.get("static_init_timeout_s", c.static_init_timeout_s);
-  r.get("static_rest_multiple", c.static_rest_multiple);
-  r.get("static_still_max_px", c.static_still_max_px);
-  r.get("static_still_min_features", c.static_still_min_features);
-  r.get_enum("init_policy", c.init_policy, {"static", "dynamic", "auto"});
-  r.get("dynamic_min_features", c.dynamic_min_features);
-  r.get("recover", c.recover);
-  r.get("lost_after_s", c.lost_after_s);
-  r.get("lost_gated_share", c.lost_gated_share);
-  r.get("lost_min_tested", c.lost_min_tested);
-  r.get("lost_max_speed_m_s", c.lost_max_speed_m_s);
-  r.get("dynamic_max_features", c.dynamic_max_features);
-  r.get("dynamic_window_s", c.dynamic_window_s);
-  r.get("dynamic_outlier_px", c.dynamic_outlier_px);
-  r.get("dynamic_max_residual_px", c.dynamic_max_residual_px);
-  r.get("dynamic_max_gravity_error", c.dynamic_max_gravity_error);
-  r.get("dynamic_min_sigma_rollpitch", c.dynamic_min_sigma_rollpitch);
-  r.get("dynamic_min_sigma_vel", c.dynamic_min_sigma_vel);
-  for_each_init_sigma(c.init_sigma, "init_sigma_",
-                      [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
-  for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
-                      [&](double& v, const std::string& k) { r.get(k.c_str(), v); });
-  r.get("max_position_sigma_m", c.max_position_sigma_m);
+  msckf_keys().read(r, c);
   if (const Json* res = r.raw("resilience")) {
     if (!res->is_object()) r.fail("resilience", "not an object, expected an object");
     c.resilience = parse_resilience_config(*res, source);
   }
   r.finish();
-  const auto errs = c.validate();
-  if (!errs.empty()) {
-    std::ostringstream os;
-    os << source << ": invalid msckf config:";
-    for (const auto& s : errs) os << " " << s << ";";
-    throw InputError(os.str());
-  }
+  throw_if_invalid(c.validate(), source, "msckf config");
   return c;
 }
 
 Json to_json(const MsckfConfig& c) {
   Json j;
-  j["max_clones"] = c.max_clones;
-  j["sigma_px"] = c.sigma_px;
-  j["chi2_multiplier"] = c.chi2_multiplier;
-  j["min_track_clones"] = c.min_track_clones;
-  j["max_features_per_update"] = c.max_features_per_update;
-  j["min_depth_m"] = c.min_depth_m;
-  j["max_depth_m"] = c.max_depth_m;
-  j["max_triangulation_cond"] = c.max_triangulation_cond;
-  j["max_reprojection_px"] = c.max_reprojection_px;
-  j["triangulation_iterations"] = c.triangulation_iterations;
-  j["fej"] = c.fej;
-  j["max_slam_landmarks"] = c.max_slam_landmarks;
-  j["slam_max_gate_failures"] = c.slam_max_gate_failures;
-  j["slam_max_relative_sigma"] = c.slam_max_relative_sigma;
-  j["imu_noise_scale"] = c.imu_noise_scale;
-  j["imu_gap_max_s"] = c.imu_gap_max_s;
-  j["fallback_accel_sigma"] = c.fallback_accel_sigma;
-  j["fallback_gyro_sigma"] = c.fallback_gyro_sigma;
-  j["max_imu_abs_gyro"] = c.max_imu_abs_gyro;
-  j["max_imu_abs_accel"] = c.max_imu_abs_accel;
-  j["time_offset_s"] = c.time_offset_s;
-  j["estimate_time_offset"] = c.estimate_time_offset;
-  j["time_offset_sigma_s"] = c.time_offset_sigma_s;
-  j["max_time_offset_s"] = c.max_time_offset_s;
-  j["time_offset_min_rate_rad_s"] = c.time_offset_min_rate_rad_s;
-  j["time_offset_min_speed_m_s"] = c.time_offset_min_speed_m_s;
-  j["static_window_s"] = c.static_window_s;
-  j["static_init_timeout_s"] = c.static_init_timeout_s;
-  j["init_policy"] = c.init_policy;
-  j["dynamic_min_features"] = c.dynamic_min_features;
-  j["recover"] = c.recover;
-  j["lost_after_s"] = c.lost_after_s;
-  j["lost_gated_share"] = c.lost_gated_share;
-  j["lost_min_tested"] = c.lost_min_tested;
-  j["lost_max_speed_m_s"] = c.lost_max_speed_m_s;
-  j["dynamic_max_features"] = c.dynamic_max_features;
-  j["dynamic_window_s"] = c.dynamic_window_s;
-  j["dynamic_outlier_px"] = c.dynamic_outlier_px;
-  j["dynamic_max_residual_px"] = c.dynamic_max_residual_px;
-  j["dynamic_max_gravity_error"] = c.dynamic_max_gravity_error;
-  j["dynamic_min_sigma_rollpitch"] = c.dynamic_min_sigma_rollpitch;
-  j["dynamic_min_sigma_vel"] = c.dynamic_min_sigma_vel;
-  j["static_rest_multiple"] = c.static_rest_multiple;
-  j["static_still_max_px"] = c.static_still_max_px;
-  j["static_still_min_features"] = c.static_still_min_features;
-  for_each_init_sigma(c.init_sigma, "init_sigma_",
-                      [&](double v, const std::string& k) { j[k] = v; });
-  for_each_init_sigma(c.given_init_sigma, "given_init_sigma_",
-                      [&](double v, const std::string& k) { j[k] = v; });
-  j["max_position_sigma_m"] = c.max_position_sigma_m;
+  msckf_keys().write(c, j);
   j["resilience"] = to_json(c.resilience);
   return j;
 }

@@ -42,7 +42,7 @@ struct InitFrame {
 };
 
 /// The window frame of `f`: unprojects the observations and triangulates the stereo pairs.
-InitFrame make_init_frame(const FrameObservations& f, const Rig& rig, const MsckfConfig& cfg);
+InitFrame make_init_frame(const FrameObservations& f, const Rig& rig, const InitOptions& cfg);
 
 /// The outcome of one alignment attempt.
 struct DynamicInitResult {
@@ -68,7 +68,7 @@ enum class DynamicInitStatus {
 /// Aligns the window (oldest first) with the IMU samples. On kOk fills `out`.
 DynamicInitStatus dynamic_initialize(const std::deque<InitFrame>& window,
                                      const std::deque<ImuSample>& imu, const Rig& rig,
-                                     const MsckfConfig& cfg, const ImuCalib& calib,
+                                     const InitOptions& cfg, const ImuCalib& calib,
                                      DynamicInitResult& out);
 
 }  // namespace vifault::vio

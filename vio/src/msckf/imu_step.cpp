@@ -10,13 +10,13 @@ void process_noise(const Mat3& R, double dt, double sg2, double sa2, double sbg2
   Qd.setZero();
   const double q_th = sg2 * dt;
   const double q_v = sa2 * dt;
-  Qd.block<3, 3>(0, 0) = q_th * Mat3::Identity();
-  Qd.block<3, 3>(6, 6) = q_v * Mat3::Identity();
-  Qd.block<3, 3>(3, 3) = (q_v * dt * dt / 3.0) * Mat3::Identity();
-  Qd.block<3, 3>(3, 6) = (q_v * dt / 2.0) * Mat3::Identity();
-  Qd.block<3, 3>(6, 3) = (q_v * dt / 2.0) * Mat3::Identity();
-  Qd.block<3, 3>(9, 9) = sbg2 * dt * Mat3::Identity();
-  Qd.block<3, 3>(12, 12) = sba2 * dt * Mat3::Identity();
+  Qd.block<3, 3>(kErrTheta, kErrTheta) = q_th * Mat3::Identity();
+  Qd.block<3, 3>(kErrVel, kErrVel) = q_v * Mat3::Identity();
+  Qd.block<3, 3>(kErrPos, kErrPos) = (q_v * dt * dt / 3.0) * Mat3::Identity();
+  Qd.block<3, 3>(kErrPos, kErrVel) = (q_v * dt / 2.0) * Mat3::Identity();
+  Qd.block<3, 3>(kErrVel, kErrPos) = (q_v * dt / 2.0) * Mat3::Identity();
+  Qd.block<3, 3>(kErrBg, kErrBg) = sbg2 * dt * Mat3::Identity();
+  Qd.block<3, 3>(kErrBa, kErrBa) = sba2 * dt * Mat3::Identity();
   (void)R;  // isotropic noise: R G R^T = G
 }
 
@@ -51,17 +51,17 @@ void imu_step(ImuState& x, const Vec3& w0, const Vec3& w1, const Vec3& a0, const
     const double d2 = dt * dt / 6.0;
     Mat15& F = *Phi;
     F.setIdentity();
-    F.block<3, 3>(0, 9) = -RJ;
-    F.block<3, 3>(6, 0) = -0.5 * dt * (SA0 + SA1);
-    F.block<3, 3>(6, 9) = 0.5 * dt * SA1 * RJ;
-    F.block<3, 3>(6, 12) = -0.5 * dt * (R0 + R1);
-    F.block<3, 3>(3, 0) = -d2 * (2.0 * SA0 + SA1);
-    F.block<3, 3>(3, 6) = dt * Mat3::Identity();
-    F.block<3, 3>(3, 9) = d2 * SA1 * RJ;
-    F.block<3, 3>(3, 12) = -d2 * (2.0 * R0 + R1);
+    F.block<3, 3>(kErrTheta, kErrBg) = -RJ;
+    F.block<3, 3>(kErrVel, kErrTheta) = -0.5 * dt * (SA0 + SA1);
+    F.block<3, 3>(kErrVel, kErrBg) = 0.5 * dt * SA1 * RJ;
+    F.block<3, 3>(kErrVel, kErrBa) = -0.5 * dt * (R0 + R1);
+    F.block<3, 3>(kErrPos, kErrTheta) = -d2 * (2.0 * SA0 + SA1);
+    F.block<3, 3>(kErrPos, kErrVel) = dt * Mat3::Identity();
+    F.block<3, 3>(kErrPos, kErrBg) = d2 * SA1 * RJ;
+    F.block<3, 3>(kErrPos, kErrBa) = -d2 * (2.0 * R0 + R1);
     if (fej) {
-      F.block<3, 3>(3, 0) -= skew(fej->dp + fej->dv * dt);
-      F.block<3, 3>(6, 0) -= skew(fej->dv);
+      F.block<3, 3>(kErrPos, kErrTheta) -= skew(fej->dp + fej->dv * dt);
+      F.block<3, 3>(kErrVel, kErrTheta) -= skew(fej->dv);
     }
   }
   if (Qd) {
@@ -82,8 +82,8 @@ void fallback_step(ImuState& x, const Vec3& w_meas, double dt, double sigma_acc,
   x.p_W_B += x.v_W_B * dt;
   if (Phi) {
     Phi->setIdentity();
-    Phi->block<3, 3>(0, 9) = -x.q_W_B.toRotationMatrix() * so3_right_jacobian(w * dt) * dt;
-    Phi->block<3, 3>(3, 6) = dt * Mat3::Identity();
+    Phi->block<3, 3>(kErrTheta, kErrBg) = -x.q_W_B.toRotationMatrix() * so3_right_jacobian(w * dt) * dt;
+    Phi->block<3, 3>(kErrPos, kErrVel) = dt * Mat3::Identity();
   }
   if (Qd) {
     process_noise(Mat3::Identity(), dt, sigma_gyro * sigma_gyro, sigma_acc * sigma_acc,

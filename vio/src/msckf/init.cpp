@@ -21,7 +21,7 @@ double chi2_quantile_999(double k) {
 
 }  // namespace
 
-RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const MsckfConfig& cfg,
+RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const InitOptions& cfg,
                    const ImuCalib& calib, double multiple) {
   RestTest r;
   const TimeNs t_begin = t_end_ns - s_to_ns(cfg.static_window_s);
@@ -59,7 +59,7 @@ RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const Msck
 }
 
 std::optional<ImuState> drifting_gyro_initialize(const std::deque<ImuSample>& imu,
-                                                 TimeNs t_end_ns, const MsckfConfig& cfg,
+                                                 TimeNs t_end_ns, const InitOptions& cfg,
                                                  const ImuCalib& calib, Vec3& drift) {
   drift.setZero();
   const TimeNs t_begin = t_end_ns - s_to_ns(cfg.static_window_s);
@@ -116,7 +116,7 @@ std::optional<ImuState> drifting_gyro_initialize(const std::deque<ImuSample>& im
 namespace {
 
 std::optional<ImuState> initialize_if_at_rest(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
-                                              const MsckfConfig& cfg, const ImuCalib& calib,
+                                              const InitOptions& cfg, const ImuCalib& calib,
                                               double multiple) {
   const RestTest r = rest_test(imu, t_end_ns, cfg, calib, multiple);
   if (!r.at_rest) return std::nullopt;
@@ -131,12 +131,12 @@ std::optional<ImuState> initialize_if_at_rest(const std::deque<ImuSample>& imu, 
 }  // namespace
 
 std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
-                                          const MsckfConfig& cfg, const ImuCalib& calib) {
+                                          const InitOptions& cfg, const ImuCalib& calib) {
   return initialize_if_at_rest(imu, t_end_ns, cfg, calib, cfg.static_rest_multiple);
 }
 
 std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
-                                      TimeNs t_first_frame_ns, const MsckfConfig& cfg,
+                                      TimeNs t_first_frame_ns, const InitOptions& cfg,
                                       const ImuCalib& calib, bool& forced, Vec3* gyro_drift) {
   forced = false;
   if (gyro_drift) {
@@ -162,7 +162,7 @@ StillFrame make_still_frame(const FrameObservations& f) {
 }
 
 StillTest still_test(const std::deque<StillFrame>& frames, TimeNs t_end_ns,
-                     const MsckfConfig& cfg) {
+                     const InitOptions& cfg) {
   StillTest r;
   if (!(cfg.static_still_max_px > 0.0)) return r;
   const TimeNs window = s_to_ns(cfg.dynamic_window_s);

@@ -25,12 +25,12 @@ struct RestTest {
   bool at_rest = false;
 };
 
-/// The rest test of MsckfConfig::static_rest_multiple on the samples in
+/// The rest test of InitOptions::static_rest_multiple on the samples in
 /// [t_end_ns - static_window_s, t_end_ns]. Under rest with white noise of std sigma per axis,
 /// (n - 1) * sum_axes s^2 / sigma^2 is chi-square with 3 (n - 1) degrees of freedom; the bound is
 /// its 99.9 % quantile (Wilson-Hilferty) with sigma scaled by the multiple. `multiple` infinite
 /// lifts the variance tests.
-RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const MsckfConfig& cfg,
+RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const InitOptions& cfg,
                    const ImuCalib& calib, double multiple);
 
 /// A rest window in which the gyro ramps: the rest test with the gyro variance taken about a
@@ -38,14 +38,14 @@ RestTest rest_test(const std::deque<ImuSample>& imu, TimeNs t_end_ns, const Msck
 /// the gyro bias the line's value at t_end_ns, and the slope [rad/s^2] in `drift`, if the
 /// window passes that test and the slope differs from zero by more than 4 of its sigmas.
 std::optional<ImuState> drifting_gyro_initialize(const std::deque<ImuSample>& imu,
-                                                 TimeNs t_end_ns, const MsckfConfig& cfg,
+                                                 TimeNs t_end_ns, const InitOptions& cfg,
                                                  const ImuCalib& calib, Vec3& drift);
 
 /// Detects rest in the IMU samples ending at t_end_ns (rest_test). Then aligns gravity
 /// (roll, pitch from the mean specific force, yaw 0), sets the gyro bias to the mean rate,
 /// v = 0, p = 0, ba = 0. Returns nothing if not at rest or too few samples.
 std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, TimeNs t_end_ns,
-                                          const MsckfConfig& cfg, const ImuCalib& calib);
+                                          const InitOptions& cfg, const ImuCalib& calib);
 
 /// The filter's initialization policy at a frame at t_frame_ns: static_initialize(); if
 /// static_init_timeout_s > 0 and the IMU shows no rest that long after the first frame
@@ -53,7 +53,7 @@ std::optional<ImuState> static_initialize(const std::deque<ImuSample>& imu, Time
 /// default timeout 0 it waits for rest. With `gyro_drift` (the fault monitors' mitigation),
 /// drifting_gyro_initialize() comes first and sets it (zero without a significant drift).
 std::optional<ImuState> initial_state(const std::deque<ImuSample>& imu, TimeNs t_frame_ns,
-                                      TimeNs t_first_frame_ns, const MsckfConfig& cfg,
+                                      TimeNs t_first_frame_ns, const InitOptions& cfg,
                                       const ImuCalib& calib, bool& forced,
                                       Vec3* gyro_drift = nullptr);
 
@@ -75,7 +75,7 @@ struct StillTest {
   bool still = false;
 };
 StillTest still_test(const std::deque<StillFrame>& frames, TimeNs t_end_ns,
-                     const MsckfConfig& cfg);
+                     const InitOptions& cfg);
 
 /// The diagonal initial IMU covariance of the sigmas (yaw about world z).
 Mat15 initial_covariance(const InitSigmas& s);

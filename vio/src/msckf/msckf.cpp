@@ -12,22 +12,29 @@
 #include "fault_monitor.hpp"
 #include "feature_model.hpp"
 #include "init.hpp"
+#include "initializer.hpp"
+#include "loss_monitor.hpp"
 #include "propagator.hpp"
 #include "state_ops.hpp"
 #include "track_database.hpp"
 #include "updater_msckf.hpp"
 #include "updater_slam.hpp"
+#include "vifault/core/config_keys.hpp"
 
 namespace vifault::vio {
 
-struct InitWindow {
-  std::deque<InitFrame> frames;
-  std::deque<StillFrame> still;  ///< the alignment window's tracks (still test, init_policy auto)
-};
+namespace {
+
+const MsckfConfig& validated(const MsckfConfig& cfg) {
+  throw_if_invalid(cfg.validate(), "the filter", "msckf config");
+  return cfg;
+}
+
+}  // namespace
 
 Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
              const ImuCalib& imu)
-    : cfg_(cfg),
+    : cfg_(validated(cfg)),
       imu_calib_(imu),
       rig_(std::make_unique<Rig>(cam0, cam1)),
       propagator_(std::make_unique<ImuPropagator>(cfg, imu.noise)),
@@ -35,7 +42,8 @@ Msckf::Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib&
       slam_updater_(std::make_unique<UpdaterSlam>(cfg, *rig_)),
       msckf_updater_(std::make_unique<UpdaterMsckf>(cfg, *rig_)),
       monitor_(std::make_unique<FaultMonitor>(cfg.resilience, imu, cfg.imu_noise_scale)),
-      init_window_(std::make_unique<InitWindow>()),
+      initializer_(std::make_unique<Initializer>(init_options(cfg), *rig_, imu)),
+      loss_(std::make_unique<LossMonitor>(loss_options(cfg))),
       estimate_td_(cfg.estimate_time_offset) {
   reset_state(s_, ImuState(), initial_covariance(cfg_.init_sigma));
   set_time_offset(s_, cfg_.time_offset_s,
@@ -51,15 +59,11 @@ void Msckf::initialize(const ImuState& x0) {
 }
 
 void Msckf::initialize(const ImuState& x0, const Mat15& P0) {
-  s_init_t_ns_ = x0.t_ns;
-  gates_.clear();
+  loss_->reset(x0.t_ns);
   recovering_ = false;
-  blind_ = false;
-  vision_seen_ = false;
   reset_state(s_, x0, P0);
   tracks_->clear();
-  init_window_->frames.clear();
-  init_window_->still.clear();
+  initializer_->clear();
   initialized_ = true;
 }
 
@@ -79,20 +83,29 @@ bool Msckf::add_imu(const ImuSample& s) {
 }
 
 bool Msckf::try_initialize(const FrameObservations& f, FrameHealth& h) {
+  const std::optional<InitStart> start =
+      initializer_->try_start(f, propagator_->samples(), first_frame_t_ns_,
+                              recovering_ ? &lost_state_ : nullptr, cfg_.resilience.mitigation);
+  if (!start) {
+    h.flags |= kFlagWaitingForRest;
+    return false;
+  }
   const bool was_lost = recovering_;
-  const ImuState lost = lost_state_;
-  if (!try_initialize_now(f, h)) return false;
+  initialize(start->x, start->P);
+  h.flags |= start->flags;
+  if (start->from_rest) monitor_->set_initial_gyro_drift(start->gyro_drift);
   if (was_lost) {
     // Carry on from the lost pose: its position and yaw (the new state's own are arbitrary),
     // plus the motion since: the alignment's displacement over its window and, before the
     // window, its start velocity times the time from the loss to the window.
+    const ImuState& lost = lost_state_;
     const Quat qr = lost.q_W_B * s_.imu.q_W_B.conjugate();
     const double dyaw = 2.0 * std::atan2(qr.z(), qr.w());  // twist of qr about world z
     const Quat dq(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
     ImuState x = s_.imu;
     x.q_W_B = (dq * x.q_W_B).normalized();
     x.v_W_B = dq * x.v_W_B;
-    x.p_W_B = lost.p_W_B + dq * (x.p_W_B + init_gap_W_);
+    x.p_W_B = lost.p_W_B + dq * (x.p_W_B + start->gap_W);
     const Mat15 P = s_.P.topLeftCorner<kNavDim, kNavDim>();
     reset_state(s_, x, P);
     h.flags |= kFlagReinitialized;
@@ -100,120 +113,13 @@ bool Msckf::try_initialize(const FrameObservations& f, FrameHealth& h) {
   return true;
 }
 
-bool Msckf::try_initialize_now(const FrameObservations& f, FrameHealth& h) {
-  const TimeNs t_ns = f.t_ns;
-  bool forced = false;
-  Vec3 drift = Vec3::Zero();
-  if (cfg_.init_policy != "dynamic") {
-    // After a loss no blind start (static_init_timeout_s): it would set v = 0 while moving.
-    MsckfConfig c = cfg_;
-    if (recovering_) c.static_init_timeout_s = 0.0;
-    if (auto x = initial_state(propagator_->samples(), t_ns, first_frame_t_ns_, c, imu_calib_,
-                               forced, cfg_.resilience.mitigation ? &drift : nullptr)) {
-      init_gap_W_.setZero();
-      initialize(*x, initial_covariance(cfg_.init_sigma));
-      if (forced) h.flags |= kFlagForcedInit;
-      monitor_->set_initial_gyro_drift(drift);
-      return true;
-    }
-    if (cfg_.init_policy == "auto" && still_at_rest(f)) {
-      // The cameras see rest where the IMU did not (vibration): the IMU's means still give
-      // gravity and the gyro bias; only its variance tests are lifted.
-      c.static_rest_multiple = std::numeric_limits<double>::infinity();
-      if (auto x = static_initialize(propagator_->samples(), t_ns, c, imu_calib_)) {
-        init_gap_W_.setZero();
-        initialize(*x, initial_covariance(cfg_.init_sigma));
-        h.flags |= kFlagStillInit;
-        return true;
-      }
-    }
-  }
-  if (cfg_.init_policy != "static" && try_dynamic_initialize(f, h)) return true;
-  h.flags |= kFlagWaitingForRest;
-  return false;
-}
-
-bool Msckf::still_at_rest(const FrameObservations& f) {
-  auto& w = init_window_->still;
-  w.push_back(make_still_frame(f));
-  while (w.size() > 1 && f.t_ns - w.front().t_ns > s_to_ns(cfg_.dynamic_window_s)) w.pop_front();
-  return still_test(w, f.t_ns, cfg_).still;
-}
-
-bool Msckf::try_dynamic_initialize(const FrameObservations& f, FrameHealth& h) {
-  auto& w = init_window_->frames;
-  w.push_back(make_init_frame(f, *rig_, cfg_));
-  // Frames older than the window (and a frame) are not needed.
-  while (w.size() > 2 && ns_to_s(f.t_ns - w[1].t_ns) >= cfg_.dynamic_window_s) w.pop_front();
-  if (cfg_.init_policy == "auto") {
-    // The alignment only once the rest test has a full window and fails it: at rest the
-    // static initializer starts the filter.
-    const RestTest rest = rest_test(propagator_->samples(), f.t_ns, cfg_, imu_calib_,
-                                    cfg_.static_rest_multiple);
-    if (!rest.enough_samples || rest.at_rest) return false;
-  }
-  DynamicInitResult r;
-  if (dynamic_initialize(w, propagator_->samples(), *rig_, cfg_, imu_calib_, r) !=
-      DynamicInitStatus::kOk)
-    return false;
-  init_gap_W_ = recovering_ ? Vec3(r.v_start_W * ns_to_s(r.t_start_ns - lost_state_.t_ns))
-                            : Vec3(Vec3::Zero());
-  initialize(r.state, r.P);
-  h.flags |= kFlagDynamicInit;
-  return true;
-}
-
 void Msckf::check_lost(FrameHealth& h) {
-  if (!cfg_.recover || cfg_.init_policy == "static") return;
-  // The share of the gates' rejections over the last lost_after_s (since the start, at most).
-  const int judged = h.n_used + h.n_gated + h.n_slam_used + h.n_slam_gated;
-  gates_.push_back({h.t_ns, h.n_gated + h.n_slam_gated, judged});
-  while (!gates_.empty() && ns_to_s(h.t_ns - gates_.front().t_ns) > cfg_.lost_after_s)
-    gates_.pop_front();
-  int gated = 0, tested = 0;
-  for (const GateCount& g : gates_) {
-    gated += g.gated;
-    tested += g.tested;
-  }
-  const bool span = ns_to_s(h.t_ns - s_init_t_ns_) >= cfg_.lost_after_s;
-  const bool no_updates = span && tested >= cfg_.lost_min_tested &&
-                          gated >= cfg_.lost_gated_share * tested;
-  const bool too_fast = !(s_.imu.v_W_B.norm() <= cfg_.lost_max_speed_m_s);
-  if (no_updates || too_fast || (h.flags & kFlagDiverged)) {
-    // Inconsistent: drop the state and re-initialize (a loss already declared blind is the same
-    // loss, not a second one).
-    if (!blind_) h.flags |= kFlagLost;
-    blind_ = false;
-    lost_state_ = s_.imu;
-    recovering_ = true;
-    initialized_ = false;
-    tracks_->clear();
-    init_window_->frames.clear();
-    init_window_->still.clear();
-    return;
-  }
-  if (h.n_obs > 0) {
-    last_seen_t_ns_ = h.t_ns;
-    vision_seen_ = true;
-  }
-  if (blind_) {
-    // Back when this frame's gates accept most of what they judge.
-    const int accepted = h.n_used + h.n_slam_used;
-    if (accepted > 0 && judged - accepted < cfg_.lost_gated_share * judged) {
-      blind_ = false;
-      h.flags |= kFlagRecovered;
-    } else {
-      h.mode = Mode::kLost;
-    }
-    return;
-  }
-  // Vision lost: frames had features since the (re-)initialization, none for lost_after_s
-  // (features judged alone would not do: at rest the updates come in batches 0.45 s apart).
-  if (vision_seen_ && ns_to_s(h.t_ns - last_seen_t_ns_) >= cfg_.lost_after_s) {
-    blind_ = true;
-    h.flags |= kFlagLost;
-    h.mode = Mode::kLost;
-  }
+  if (!loss_->inconsistent(h, s_.imu.v_W_B.norm())) return;
+  lost_state_ = s_.imu;
+  recovering_ = true;
+  initialized_ = false;
+  tracks_->clear();
+  initializer_->clear();
 }
 
 bool Msckf::update_with_frame(const FrameObservations& f, FrameHealth& h) {
@@ -307,7 +213,7 @@ void Msckf::guard(FrameHealth& h) {
                          cfg_.time_offset_s - cfg_.max_time_offset_s,
                          cfg_.time_offset_s + cfg_.max_time_offset_s);
   if (condition_covariance(s_.P)) h.flags |= kFlagCovarianceFixed;
-  const double ps = std::sqrt(std::max(0.0, s_.P.block<3, 3>(3, 3).trace()));
+  const double ps = std::sqrt(std::max(0.0, s_.P.block<3, 3>(kErrPos, kErrPos).trace()));
   h.pos_sigma_m = ps;
   if (!(ps <= cfg_.max_position_sigma_m)) h.flags |= kFlagDiverged;
 }
@@ -365,7 +271,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   h.mode = (h.flags & kFlagImuGap) ? Mode::kImuFallback : Mode::kImuOnly;
   const Mat3 R_prop = s_.imu.q_W_B.toRotationMatrix();
   const Vec3 v_prop = s_.imu.v_W_B;
-  const double P_theta = s_.P.block<3, 3>(0, 0).trace(), P_v = s_.P.block<3, 3>(6, 6).trace();
+  const double P_theta = s_.P.block<3, 3>(kErrTheta, kErrTheta).trace(), P_v = s_.P.block<3, 3>(kErrVel, kErrVel).trace();
   if (update_with_frame(f, h) && h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   guard(h);
   h.n_slam = s_.n_landmarks();
@@ -389,8 +295,8 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   e.dt_s = dt_s;
   e.expected_px = expected_px;
   e.clean_imu = clean_imu && h.mode == Mode::kVisualInertial;
-  e.dP_theta = P_theta - s_.P.block<3, 3>(0, 0).trace();
-  e.dP_v = P_v - s_.P.block<3, 3>(6, 6).trace();
+  e.dP_theta = P_theta - s_.P.block<3, 3>(kErrTheta, kErrTheta).trace();
+  e.dP_v = P_v - s_.P.block<3, 3>(kErrVel, kErrVel).trace();
   e.images = images;
   e.n_used = h.n_used + h.n_slam_used;
   e.n_gated = h.n_gated + h.n_slam_gated;

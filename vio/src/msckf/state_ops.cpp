@@ -59,11 +59,11 @@ void propagate_covariance(FilterState& s, const Mat15& Phi_tot, const Mat15& Q_t
 
 void inflate_bias(FilterState& s, double var_bg, double var_ba, double var_theta) {
   if (var_theta > 0.0 && std::isfinite(var_theta))
-    s.P.diagonal().segment<3>(0).array() += var_theta;
+    s.P.diagonal().segment<3>(kErrTheta).array() += var_theta;
   if (var_bg > 0.0 && std::isfinite(var_bg))
-    s.P.diagonal().segment<3>(9).array() += var_bg;
+    s.P.diagonal().segment<3>(kErrBg).array() += var_bg;
   if (var_ba > 0.0 && std::isfinite(var_ba))
-    s.P.diagonal().segment<3>(12).array() += var_ba;
+    s.P.diagonal().segment<3>(kErrBa).array() += var_ba;
 }
 
 void augment_clone(FilterState& s, TimeNs t_frame_ns, const Eigen::Matrix<double, 6, 1>& J_td) {
@@ -196,20 +196,20 @@ void apply_correction(FilterState& s, const Eigen::VectorXd& dx) {
 
 ImuState imu_boxplus(const ImuState& x, const Vec15& dx) {
   ImuState y = x;
-  retract_pose(y.q_W_B, y.p_W_B, dx.segment<3>(0), dx.segment<3>(3));
-  y.v_W_B += dx.segment<3>(6);
-  y.bg += dx.segment<3>(9);
-  y.ba += dx.segment<3>(12);
+  retract_pose(y.q_W_B, y.p_W_B, dx.segment<3>(kErrTheta), dx.segment<3>(kErrPos));
+  y.v_W_B += dx.segment<3>(kErrVel);
+  y.bg += dx.segment<3>(kErrBg);
+  y.ba += dx.segment<3>(kErrBa);
   return y;
 }
 
 Vec15 imu_boxminus(const ImuState& y, const ImuState& x) {
   Vec15 d;
-  d.segment<3>(0) = quat_log(y.q_W_B * x.q_W_B.conjugate());
-  d.segment<3>(3) = y.p_W_B - x.p_W_B;
-  d.segment<3>(6) = y.v_W_B - x.v_W_B;
-  d.segment<3>(9) = y.bg - x.bg;
-  d.segment<3>(12) = y.ba - x.ba;
+  d.segment<3>(kErrTheta) = quat_log(y.q_W_B * x.q_W_B.conjugate());
+  d.segment<3>(kErrPos) = y.p_W_B - x.p_W_B;
+  d.segment<3>(kErrVel) = y.v_W_B - x.v_W_B;
+  d.segment<3>(kErrBg) = y.bg - x.bg;
+  d.segment<3>(kErrBa) = y.ba - x.ba;
   return d;
 }
 

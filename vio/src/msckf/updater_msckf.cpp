@@ -52,96 +52,66 @@ void UpdaterMsckf::compute_offset_score(const FilterState& s, const Eigen::Matri
   score_.information = info;
 }
 
-void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
-                          const std::vector<std::uint64_t>& ids_in, TimeNs t_now_ns,
-                          FrameHealth& h) {
-  score_ = OffsetScore{};
-  struct Used {
-    std::vector<int> clone_ids;
-    Eigen::MatrixXd J_f;  ///< information of the projected rows, compact over clone_ids
-    Eigen::VectorXd b_f;
-  };
-  // Longest tracks first, capped.
+std::vector<std::uint64_t> UpdaterMsckf::longest_first(const TrackDatabase& tracks,
+                                                        const std::vector<std::uint64_t>& ids,
+                                                        int cap) {
   std::vector<std::pair<int, std::uint64_t>> order;
-  for (auto id : ids_in) order.emplace_back(-static_cast<int>(tracks.track(id).size()), id);
+  for (auto id : ids) order.emplace_back(-static_cast<int>(tracks.track(id).size()), id);
   std::sort(order.begin(), order.end());
-  if (static_cast<int>(order.size()) > cfg_.max_features_per_update)
-    order.resize(static_cast<std::size_t>(cfg_.max_features_per_update));
+  if (static_cast<int>(order.size()) > cap) order.resize(static_cast<std::size_t>(cap));
+  std::vector<std::uint64_t> out;
+  out.reserve(order.size());
+  for (const auto& [neg, id] : order) out.push_back(id);
+  return out;
+}
 
-  const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
-  const int L = s.n_landmarks();
-  const std::size_t free_slots = static_cast<std::size_t>(std::max(0, cfg_.max_slam_landmarks - L));
-  std::vector<Used> used;
-  std::vector<PendingLandmark> pending;
-  std::vector<WindowObservation> obs;
-  Eigen::MatrixXd H_x, H_f;
-  Eigen::VectorXd r;
-  int rows = 0;
-  double sum_r2 = 0.0, sum_chi = 0.0;
-  int n_r = 0;
-  for (const auto& [neg, id] : order) {
-    obs.clear();
-    const auto& track = tracks.track(id);
-    for (const TrackObs& o : track) {
-      const auto it = std::lower_bound(s.clones.begin(), s.clones.end(), o.t_ns,
-                                       [](const Clone& c, TimeNs t) { return c.t_ns < t; });
-      if (it == s.clones.end() || it->t_ns != o.t_ns) continue;
-      obs.push_back({static_cast<int>(it - s.clones.begin()), o.cam, o.uv, o.m});
-    }
-    int n_clones = 0;
-    for (std::size_t j = 0; j < obs.size(); ++j)
-      if (j == 0 || obs[j].clone != obs[j - 1].clone) ++n_clones;
-    if (n_clones < cfg_.min_track_clones) continue;
-    Vec3 p_W;
-    if (triangulate(s.clones, rig_, obs, tri_, p_W) != TriangulationStatus::kOk) {
-      ++h.n_triangulation_failed;
-      continue;
-    }
-    Used u;
-    if (!feature_jacobian(s.clones, rig_, obs, p_W, cfg_.fej, u.clone_ids, H_x, H_f, r)) {
-      ++h.n_triangulation_failed;
-      continue;
-    }
-    const double r2 = r.squaredNorm();
-    if (std::sqrt(r2 / static_cast<double>(obs.size())) > cfg_.max_reprojection_px) {
-      ++h.n_reprojection_failed;
-      continue;
-    }
-    const int dof = static_cast<int>(r.size()) - 3;
-    const double chi2 = feature_chi2(s.P, obs, u.clone_ids, H_x, H_f, r, sigma2, L);
-    if (!(chi2 <= cfg_.chi2_multiplier * chi2_95(dof))) {
-      ++h.n_gated;
-      continue;
-    }
-    // Still tracked over the whole window: a SLAM landmark if there is room.
-    const bool to_slam = pending.size() < free_slots && track.back().t_ns == t_now_ns &&
-                         n_clones == static_cast<int>(s.clones.size());
-    if (!projected_information(obs, u.clone_ids, H_x, H_f, r, u.J_f, u.b_f)) {
-      ++h.n_triangulation_failed;
-      continue;
-    }
-    if (to_slam) {  // the three range rows initialize the landmark after the update
-      RangeRows top;
-      nullspace_project(H_f, H_x, r, &top);
-      pending.push_back({id, p_W, u.clone_ids, std::move(top)});
-    }
-    sum_r2 += r2;
-    n_r += 2 * static_cast<int>(obs.size());
-    sum_chi += chi2 / dof;
-    rows += dof;
-    used.push_back(std::move(u));
+bool UpdaterMsckf::use_track(const FilterState& s, const std::vector<TrackObs>& track,
+                             double sigma2, UsedTrack& u, FrameHealth& h) {
+  obs_.clear();
+  for (const TrackObs& o : track) {
+    const auto it = std::lower_bound(s.clones.begin(), s.clones.end(), o.t_ns,
+                                     [](const Clone& c, TimeNs t) { return c.t_ns < t; });
+    if (it == s.clones.end() || it->t_ns != o.t_ns) continue;
+    obs_.push_back({static_cast<int>(it - s.clones.begin()), o.cam, o.uv, o.m});
   }
-  h.n_used = static_cast<int>(used.size());
-  h.n_rows = rows;
-  if (used.empty()) return;
-  h.innovation_rms_px = std::sqrt(sum_r2 / n_r);
-  h.chi2_mean = sum_chi / static_cast<double>(used.size());
-  // Information form over the clone columns: J = sum H^T H / sigma2, b = sum H^T r / sigma2.
+  u.n_clones = 0;
+  for (std::size_t j = 0; j < obs_.size(); ++j)
+    if (j == 0 || obs_[j].clone != obs_[j - 1].clone) ++u.n_clones;
+  if (u.n_clones < cfg_.min_track_clones) return false;
+  if (triangulate(s.clones, rig_, obs_, tri_, u.p_W) != TriangulationStatus::kOk) {
+    ++h.n_triangulation_failed;
+    return false;
+  }
+  if (!feature_jacobian(s.clones, rig_, obs_, u.p_W, cfg_.fej, u.clone_ids, H_x_, H_f_, r_)) {
+    ++h.n_triangulation_failed;
+    return false;
+  }
+  u.r2 = r_.squaredNorm();
+  u.n_obs = static_cast<int>(obs_.size());
+  if (std::sqrt(u.r2 / static_cast<double>(obs_.size())) > cfg_.max_reprojection_px) {
+    ++h.n_reprojection_failed;
+    return false;
+  }
+  u.dof = static_cast<int>(r_.size()) - 3;
+  u.chi2 = feature_chi2(s.P, obs_, u.clone_ids, H_x_, H_f_, r_, sigma2, s.n_landmarks());
+  if (!(u.chi2 <= cfg_.chi2_multiplier * chi2_95(u.dof))) {
+    ++h.n_gated;
+    return false;
+  }
+  if (!projected_information(obs_, u.clone_ids, H_x_, H_f_, r_, u.J_f, u.b_f)) {
+    ++h.n_triangulation_failed;
+    return false;
+  }
+  return true;
+}
+
+void UpdaterMsckf::information(const FilterState& s, const std::vector<UsedTrack>& used,
+                               double sigma2, Eigen::MatrixXd& J, Eigen::VectorXd& b) {
   const int n_cl = static_cast<int>(s.clones.size());
   const Eigen::Index nc = kCloneDim * n_cl;
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nc, nc);
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(nc);
-  for (const Used& u : used) {
+  J = Eigen::MatrixXd::Zero(nc, nc);
+  b = Eigen::VectorXd::Zero(nc);
+  for (const UsedTrack& u : used) {
     const Eigen::MatrixXd& Jf = u.J_f;
     const Eigen::VectorXd& bf = u.b_f;
     const std::size_t k = u.clone_ids.size();
@@ -156,8 +126,49 @@ void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
   }
   J /= sigma2;
   b /= sigma2;
-  std::vector<int> cols(static_cast<std::size_t>(nc));
-  for (int k = 0; k < nc; ++k) cols[static_cast<std::size_t>(k)] = s.clone_offset(0) + k;
+}
+
+void UpdaterMsckf::update(FilterState& s, const TrackDatabase& tracks,
+                          const std::vector<std::uint64_t>& ids_in, TimeNs t_now_ns,
+                          FrameHealth& h) {
+  score_ = OffsetScore{};
+  const double sigma2 = cfg_.sigma_px * cfg_.sigma_px;
+  const int L = s.n_landmarks();
+  const std::size_t free_slots = static_cast<std::size_t>(std::max(0, cfg_.max_slam_landmarks - L));
+  std::vector<UsedTrack> used;
+  std::vector<PendingLandmark> pending;
+  int rows = 0;
+  double sum_r2 = 0.0, sum_chi = 0.0;
+  int n_r = 0;
+  for (const std::uint64_t id : longest_first(tracks, ids_in, cfg_.max_features_per_update)) {
+    const auto& track = tracks.track(id);
+    UsedTrack u;
+    if (!use_track(s, track, sigma2, u, h)) continue;
+    // Still tracked over the whole window: a SLAM landmark if there is room; the three range
+    // rows initialize it after the update.
+    if (pending.size() < free_slots && track.back().t_ns == t_now_ns &&
+        u.n_clones == static_cast<int>(s.clones.size())) {
+      RangeRows top;
+      nullspace_project(H_f_, H_x_, r_, &top);
+      pending.push_back({id, u.p_W, u.clone_ids, std::move(top)});
+    }
+    sum_r2 += u.r2;
+    n_r += 2 * u.n_obs;
+    sum_chi += u.chi2 / u.dof;
+    rows += u.dof;
+    used.push_back(std::move(u));
+  }
+  h.n_used = static_cast<int>(used.size());
+  h.n_rows = rows;
+  if (used.empty()) return;
+  h.innovation_rms_px = std::sqrt(sum_r2 / n_r);
+  h.chi2_mean = sum_chi / static_cast<double>(used.size());
+  // Information form over the clone columns: J = sum H^T H / sigma2, b = sum H^T r / sigma2.
+  Eigen::MatrixXd J;
+  Eigen::VectorXd b;
+  information(s, used, sigma2, J, b);
+  std::vector<int> cols(static_cast<std::size_t>(J.rows()));
+  for (int k = 0; k < J.rows(); ++k) cols[static_cast<std::size_t>(k)] = s.clone_offset(0) + k;
   if (!update_information(s, cols, J, b, ws_)) return;
   compute_offset_score(s, J);
   // New landmarks from the posterior (insert_landmark: p_f = p_tri + R^-1 (r1 - H1 dx_c)).

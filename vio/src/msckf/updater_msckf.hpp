@@ -44,6 +44,26 @@ class UpdaterMsckf {
     RangeRows top;
     Eigen::VectorXd dx_c = {};  ///< the update's correction of its clones
   };
+  /// A track's contribution once it passed the gates.
+  struct UsedTrack {
+    std::vector<int> clone_ids;
+    Eigen::MatrixXd J_f;  ///< information of the projected rows, compact over clone_ids
+    Eigen::VectorXd b_f;
+    Vec3 p_W = Vec3::Zero();  ///< triangulated
+    int n_clones = 0, n_obs = 0, dof = 0;
+    double r2 = 0.0, chi2 = 0.0;
+  };
+  /// The ids, the longest tracks first, at most `cap`.
+  static std::vector<std::uint64_t> longest_first(const TrackDatabase& tracks,
+                                                  const std::vector<std::uint64_t>& ids, int cap);
+  /// The track's observations in the clones, triangulated, linearized (into H_x_, H_f_, r_),
+  /// through the reprojection and chi-square gates and projected. False (counted in h) where
+  /// it fails one.
+  bool use_track(const FilterState& s, const std::vector<TrackObs>& track, double sigma2,
+                 UsedTrack& u, FrameHealth& h);
+  /// J = sum H^T H / sigma2, b = sum H^T r / sigma2 over the clone columns.
+  static void information(const FilterState& s, const std::vector<UsedTrack>& used,
+                          double sigma2, Eigen::MatrixXd& J, Eigen::VectorXd& b);
   /// The score of the update just made (its workspace and information J over the clones).
   void compute_offset_score(const FilterState& s, const Eigen::MatrixXd& J);
   /// Moves a feature into the state; false if refused (poor depth).
@@ -54,6 +74,9 @@ class UpdaterMsckf {
   TriangulationOptions tri_;
   UpdateWorkspace ws_;
   OffsetScore score_;
+  std::vector<WindowObservation> obs_;  ///< the current track's, in the clones
+  Eigen::MatrixXd H_x_, H_f_;           ///< the current track's linearization
+  Eigen::VectorXd r_;
 };
 
 }  // namespace vifault::vio

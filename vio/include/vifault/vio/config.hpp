@@ -9,6 +9,15 @@
 
 namespace vifault::vio {
 
+/// Which initializer starts the filter (MsckfConfig::init_policy).
+enum class InitPolicy {
+  kStatic,   ///< rest detection only
+  kDynamic,  ///< the visual-inertial alignment of dynamic_init.hpp only
+  kAuto,     ///< static while the IMU looks at rest, the alignment when it does not
+};
+/// "static", "dynamic", "auto".
+const char* to_string(InitPolicy p);
+
 /// Initial standard deviations of the IMU state (yaw about world z).
 struct InitSigmas {
   double rollpitch;  ///< [rad]
@@ -100,7 +109,7 @@ struct MsckfConfig {
   /// Which initializer starts the filter: "static" (rest detection only), "dynamic" (the
   /// visual-inertial alignment of dynamic_init.hpp only) or "auto" (static while the IMU looks
   /// at rest, the alignment when it does not).
-  std::string init_policy = "static";
+  InitPolicy init_policy = InitPolicy::kStatic;
   /// Dynamic initialization (dynamic_init.hpp): the alignment window [s] (frames at least this
   /// far apart) ...
   double dynamic_window_s = 0.75;
@@ -146,6 +155,41 @@ struct MsckfConfig {
   /// All problems, empty if valid.
   std::vector<std::string> validate() const;
 };
+
+/// What the initializers read (init.hpp, dynamic_init.hpp, initializer.hpp): the
+/// initialization keys of MsckfConfig, documented there, and the filter values they depend on.
+struct InitOptions {
+  InitPolicy policy = InitPolicy::kStatic;
+  double static_window_s = 0.0;            ///< [s]
+  double static_rest_multiple = 0.0;       ///< of the noise model's std; infinite: no variance test
+  double static_still_max_px = 0.0;        ///< [px]; 0: the still test is off
+  int static_still_min_features = 0;
+  double static_init_timeout_s = 0.0;      ///< [s]; 0: wait for rest
+  double dynamic_window_s = 0.0;           ///< [s]
+  int dynamic_min_features = 0;
+  int dynamic_max_features = 0;
+  double dynamic_outlier_px = 0.0;         ///< [px]
+  double dynamic_max_residual_px = 0.0;    ///< [px]
+  double dynamic_max_gravity_error = 0.0;  ///< fraction of g
+  double dynamic_min_sigma_rollpitch = 0.0;  ///< [rad]
+  double dynamic_min_sigma_vel = 0.0;      ///< [m/s]
+  InitSigmas init_sigma{};
+  double imu_noise_scale = 1.0;            ///< multiplies the sensor.yaml noise densities
+  double imu_gap_max_s = 0.0;              ///< [s]
+  double min_depth_m = 0.0;                ///< stereo depth accepted [m]
+  double max_depth_m = 0.0;
+};
+InitOptions init_options(const MsckfConfig& c);
+
+/// What the loss monitor reads (loss_monitor.hpp): MsckfConfig's recover and lost_* keys.
+struct LossOptions {
+  bool enabled = false;             ///< recover, and a policy that can restart while moving
+  double after_s = 0.0;             ///< [s]
+  double gated_share = 0.0;         ///< of the features and landmarks judged
+  int min_tested = 0;
+  double max_speed_m_s = 0.0;       ///< [m/s]
+};
+LossOptions loss_options(const MsckfConfig& c);
 
 /// Parses `j` strictly (unknown keys throw), then validates; throws InputError naming
 /// `source` and the key.

@@ -26,7 +26,8 @@ class UpdaterMsckf;
 class UpdaterSlam;
 class FaultMonitor;
 struct FrontendStats;
-struct InitWindow;
+class Initializer;
+class LossMonitor;
 
 struct FrameResult {
   TimeNs t_ns = 0;
@@ -41,6 +42,7 @@ struct FrameResult {
 
 class Msckf {
  public:
+  /// An invalid `cfg` is an InputError listing its problems (MsckfConfig::validate()).
   Msckf(const MsckfConfig& cfg, const CameraCalib& cam0, const CameraCalib& cam1,
         const ImuCalib& imu);
   ~Msckf();
@@ -69,16 +71,9 @@ class Msckf {
   const MsckfConfig& config() const { return cfg_; }
 
  private:
-  /// The initialization policy (init.hpp, dynamic_init.hpp) at a frame; true once
-  /// initialized.
+  /// The initializer (initializer.hpp) at a frame; true once initialized. After a loss the
+  /// new state carries on from the lost pose.
   bool try_initialize(const FrameObservations& f, FrameHealth& h);
-  /// The initializers of cfg.init_policy at this frame.
-  bool try_initialize_now(const FrameObservations& f, FrameHealth& h);
-  /// The visual-inertial alignment over the window ending at f (cfg.init_policy "dynamic" or
-  /// "auto"); true if it initialized the filter.
-  /// Adds the frame to the static window's tracks; whether they stand still (still_test).
-  bool still_at_rest(const FrameObservations& f);
-  bool try_dynamic_initialize(const FrameObservations& f, FrameHealth& h);
   /// With the frame's valid observations (false if there is none): a clone of the frame, the
   /// observations into the landmarks' and the tracks' lists, the landmarks not seen out of the
   /// state, the SLAM update, the MSCKF update of the tracks that ended or reach the oldest
@@ -88,10 +83,8 @@ class Msckf {
   /// divergence.
   void guard(FrameHealth& h);
   FrameResult make_result(const FrameHealth& h) const;
-  /// After a frame's updates: whether the filter is lost (MsckfConfig::recover). Inconsistent
-  /// (gates, speed, divergence): it flags the frame and starts re-initializing. Without vision
-  /// (no features for lost_after_s): it flags the frame and dead-reckons on the IMU in
-  /// mode kLost until the gates accept features again (kFlagRecovered).
+  /// After a frame's updates, the loss monitor (loss_monitor.hpp); an inconsistent filter
+  /// drops its state and starts re-initializing (MsckfConfig::recover).
   void check_lost(FrameHealth& h);
 
   MsckfConfig cfg_;
@@ -104,26 +97,16 @@ class Msckf {
   std::unique_ptr<UpdaterSlam> slam_updater_;
   std::unique_ptr<UpdaterMsckf> msckf_updater_;
   std::unique_ptr<FaultMonitor> monitor_;
-  std::unique_ptr<InitWindow> init_window_;  ///< frames of the dynamic alignment
+  std::unique_ptr<Initializer> initializer_;
+  std::unique_ptr<LossMonitor> loss_;
   bool initialized_ = false;
   TimeNs last_frame_t_ns_ = 0;
   bool have_frame_ = false;
   TimeNs first_frame_t_ns_ = 0;  ///< time of the first accepted frame (forced-init timeout)
   std::uint32_t pending_flags_ = 0;
-  // Self-monitoring.
-  struct GateCount {
-    TimeNs t_ns;
-    int gated, tested;
-  };
-  std::deque<GateCount> gates_;    ///< the gates' verdicts of the last lost_after_s
-  TimeNs s_init_t_ns_ = 0;         ///< time of the last (re-)initialization
   bool estimate_td_ = false;       ///< the time offset is in the estimated state
   bool recovering_ = false;        ///< lost; the next initialization continues lost_state_
-  bool blind_ = false;             ///< vision lost: dead reckoning until features are accepted
-  bool vision_seen_ = false;       ///< a frame had features since the (re-)initialization
-  TimeNs last_seen_t_ns_ = 0;      ///< the last frame with features
   ImuState lost_state_;
-  Vec3 init_gap_W_ = Vec3::Zero();  ///< motion from the loss to the alignment's window start
 };
 
 }  // namespace vifault::vio

@@ -26,6 +26,12 @@ namespace vifault::vio {
 
 /// The navigation error state (pose, velocity, biases): what the IMU propagation moves.
 inline constexpr int kNavDim = 15;
+/// Where each 3-vector of the navigation error state starts: [dtheta dp dv dbg dba].
+inline constexpr int kErrTheta = 0;  ///< orientation (global, world frame) [rad]
+inline constexpr int kErrPos = 3;    ///< position [m]
+inline constexpr int kErrVel = 6;    ///< velocity [m/s]
+inline constexpr int kErrBg = 9;     ///< gyro bias [rad/s]
+inline constexpr int kErrBa = 12;    ///< accelerometer bias [m/s^2]
 /// The leading block: navigation and the camera-IMU time offset.
 inline constexpr int kImuDim = kNavDim + 1;
 inline constexpr int kTimeOffsetIndex = kNavDim;
