@@ -74,7 +74,7 @@ void add_campaign_command(CLI::App& app, Action& action) {
     if (merge->parsed()) {
       action = [a] {
         std::vector<fs::path> shards(a->shards.begin(), a->shards.end());
-        const fs::path out = merge_campaign(shards, a->merge_out, a->merge_force, self_exe());
+        const fs::path out = merge_campaign(shards, a->merge_out, a->merge_force);
         print_summary(out);
         return 0;
       };
@@ -103,7 +103,7 @@ void add_campaign_command(CLI::App& app, Action& action) {
         return 1;
       }
       if (opt.shard_count == 1) {
-        collect_results(spec, opt.out, opt.vifault_exe);
+        collect_results(spec, opt.out);
         print_summary(opt.out);
       } else {
         std::fprintf(stderr, "campaign: shard %d/%d done; combine with `vifault campaign merge`\n",

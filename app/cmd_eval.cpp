@@ -55,14 +55,14 @@ metrics::EvalOptions build_options(const EvalArgs& a) {
   if (a.all_pairs) o.rpe_all_pairs = true;
   if (!a.convention.empty()) o.convention = a.convention;
   if (a.align_first) {
-    o.align_fit.mode = "first_n";
+    o.align_fit.mode = metrics::AlignFit::Mode::kFirstN;
     o.align_fit.first_n = *a.align_first;
   }
   if (!a.align_window.empty()) {
     const auto colon = a.align_window.find(':');
     if (colon == std::string::npos)
       throw InputError("--align-window '" + a.align_window + "': expected t0:t1 in seconds");
-    o.align_fit.mode = "window";
+    o.align_fit.mode = metrics::AlignFit::Mode::kWindow;
     o.align_fit.t0_s = parse_double(a.align_window.substr(0, colon), "--align-window t0");
     o.align_fit.t1_s = parse_double(a.align_window.substr(colon + 1), "--align-window t1");
   }

@@ -1,21 +1,17 @@
 // vifault report DIR [--paper results.json]: figures and a self-contained HTML page for a
 // campaign folder (drawn by scripts/report.py with matplotlib).
-#include <spawn.h>
 #include <sys/wait.h>
 
-#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "vifault/app/command.hpp"
+#include "vifault/app/process.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/resources.hpp"
-
-extern char** environ;
 
 namespace fs = std::filesystem;
 
@@ -52,17 +48,13 @@ int make_report(const fs::path& dir, const fs::path& paper) {
     args.push_back("--paper");
     args.push_back(paper.string());
   }
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = ::posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
-  if (rc != 0)
-    throw RuntimeFailure("report: cannot start " + python + " (set VIFAULT_PYTHON to a python " +
-                         "with matplotlib): " + std::strerror(rc));
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) throw RuntimeFailure("report: lost the report script's process");
+  try {
+    status = run_child({args, {}, false});
+  } catch (const RuntimeFailure& e) {
+    throw RuntimeFailure("report: " + std::string(e.what()) +
+                         " (set VIFAULT_PYTHON to a python with matplotlib)");
+  }
   if (WIFSIGNALED(status))
     throw RuntimeFailure("report: the report script was killed by signal " +
                          std::to_string(WTERMSIG(status)));

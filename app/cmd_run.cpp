@@ -88,7 +88,7 @@ void add_run_command(CLI::App& app, Action& action) {
       // One core: timings are per core and the outputs do not depend on OpenCV's threads.
       cv::setNumThreads(0);
       RunOptions o;
-      o.frontend = a->frontend;
+      o.frontend = parse_frontend_mode(a->frontend, "--frontend");
       o.init = parse_init_mode(a->init, "--init");
       o.seed = a->seed;
       o.eval = a->eval;

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "vifault/app/command.hpp"
-#include "vifault/app/supervise.hpp"
+#include "vifault/app/process.hpp"
 #include "vifault/app/version.hpp"
 #include "vifault/core/allocator.hpp"
 #include "vifault/core/error.hpp"
@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
   // the process before any clean-up; ignored, the write fails with EFBIG instead, the output
   // writers report it and remove their temporary files.
   std::signal(SIGXFSZ, SIG_IGN);
-  // A vifault started by `vifault campaign` ends with the campaign (app/supervise.hpp).
+  // A vifault started by `vifault campaign` ends with the campaign (app/process.hpp).
   if (!app::apply_parent_tie()) {
     std::fprintf(stderr, "vifault: error: the campaign that started this run is gone\n");
     return kExitRuntimeFailure;

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <set>
@@ -21,6 +22,12 @@ namespace vifault::app {
 using namespace campaign_internal;
 
 namespace {
+
+/// Seconds on the steady clock.
+double now_s() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
 
 /// The inputs are checked before anything is written or removed: a sequence folder, then the
 /// output folder (--force starts over; without it only an absent, empty or same-campaign
@@ -83,7 +90,7 @@ std::vector<std::string> run_arguments(const CampaignSpec& spec, const CampaignR
     args.push_back(value);
   };
   if (est.internal) {
-    add("--frontend", spec.frontend);
+    add("--frontend", to_string(spec.frontend));
     add("--init", run_init(spec, r));
     if (!frames.empty()) add("--frame-store", frames.string());
     if (!spec.vio.is_null()) {
@@ -111,8 +118,8 @@ int run_children(const CampaignSpec& spec, const std::vector<const CampaignRun*>
   while ((next < todo.size() || !running.empty())) {
     while (!stop_signal() && next < todo.size() && static_cast<int>(running.size()) < opt.jobs) {
       const CampaignRun& r = *todo[next++];
-      const pid_t pid = spawn(run_arguments(spec, r, opt, seq, frames),
-                              opt.out / "logs" / (run_dir_name(r) + ".log"));
+      const pid_t pid = spawn_child({run_arguments(spec, r, opt, seq, frames),
+                                     opt.out / "logs" / (run_dir_name(r) + ".log"), true});
       running[pid] = {&r, now_s()};
     }
     if (stop_signal()) {
@@ -130,7 +137,7 @@ int run_children(const CampaignSpec& spec, const std::vector<const CampaignRun*>
     const CampaignRun& r = *it->second.first;
     const double dt = now_s() - it->second.second;
     running.erase(it);
-    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    const int rc = exit_code(status);
     // The estimator failed, but the run is complete, with its status in metrics.json.
     const bool ok = (rc == 0 || rc == kExitEstimatorFailed) &&
                     fs::exists(opt.out / "runs" / run_dir_name(r) / "metrics.json");
@@ -158,7 +165,7 @@ int run_campaign(const CampaignSpec& spec, const fs::path& campaign_file, const 
   write_text_file(opt.out / "campaign.json", read_text_file(campaign_file));
   write_text_file(opt.out / "sequence.txt", fs::absolute(seq).string() + "\n");
   const fs::path frames =
-      opt.frame_store && spec.frontend == "images" ? prepare_frame_store(seq, opt) : fs::path();
+      opt.frame_store && spec.frontend == FrontendMode::kImages ? prepare_frame_store(seq, opt) : fs::path();
 
   std::set<std::string> mine;
   std::size_t skipped = 0;

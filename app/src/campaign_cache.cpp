@@ -66,7 +66,7 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
 
   const Json cfg = spec.sequence["simulate"];
   // Simulated feature tracks need no images: skip rendering (part of the cache key).
-  const bool images = spec.frontend != "simulated";
+  const bool images = spec.frontend != FrontendMode::kSimulated;
   // kSequenceCacheVersion changes whenever the defaults that shape a simulated sequence change
   // (trajectory, IMU, renderer), so that an older cached sequence is not reused for a new one.
   constexpr const char* kSequenceCacheVersion = "3";  // 2: MSAA 4 by default; 3: stored PNGs
@@ -97,7 +97,7 @@ fs::path prepare_sequence(const CampaignSpec& spec, const CampaignOptions& opt) 
   std::vector<std::string> args = {opt.vifault_exe.string(), "simulate", "--config",
                                    cfg_file.string(), "--out", dir.string()};
   if (!images) args.push_back("--no-images");
-  const int rc = run_and_wait(args, log);
+  const int rc = exit_code(run_child({args, log, true}));
   if (rc != 0)
     throw RuntimeFailure("simulating the campaign's sequence failed (exit " + std::to_string(rc) +
                          "), see " + log.string());

@@ -1,45 +1,17 @@
 #pragma once
-// What the parts of the campaign runner share: child processes and the stop signal
-// (campaign_process.cpp), the sequence cache and leftover partial folders (campaign_cache.cpp).
+// What the parts of the campaign runner share: the sequence cache and leftover partial folders
+// (campaign_cache.cpp). Child processes and the stop signal are app/process.hpp's.
 // The scheduler is campaign.cpp, the campaign file campaign_spec.cpp, the result tables
 // campaign_results.cpp.
-#include <sys/types.h>
-
-#include <csignal>
 #include <filesystem>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "vifault/app/campaign.hpp"
+#include "vifault/app/process.hpp"
 
 namespace vifault::app::campaign_internal {
-
-/// Seconds on the steady clock.
-double now_s();
-
-/// Runs a command with stdout+stderr into `log` and stdin from /dev/null; returns the pid.
-/// RuntimeFailure if it cannot be started.
-pid_t spawn(const std::vector<std::string>& args, const std::filesystem::path& log);
-/// spawn() and wait: the exit status, 128 + the signal that killed it, -1 if waiting failed.
-/// A stop signal received meanwhile is passed on to the child (SIGTERM).
-int run_and_wait(const std::vector<std::string>& args, const std::filesystem::path& log);
-
-/// While it lives, SIGINT and SIGTERM only record the signal (stop_signal()); the previous
-/// handlers are restored when it goes.
-class StopSignals {
- public:
-  StopSignals();
-  ~StopSignals();
-  StopSignals(const StopSignals&) = delete;
-  StopSignals& operator=(const StopSignals&) = delete;
-
- private:
-  struct sigaction old_int_ {}, old_term_ {};
-};
-/// The SIGINT or SIGTERM received (0 if none) since the last clear_stop_signal().
-int stop_signal();
-void clear_stop_signal();
 
 /// Removes temporary folders left by an interrupted run (AtomicOutputDir's ".<name>.partial*"),
 /// only for the given folder names (other shards may be writing theirs right now).

@@ -138,8 +138,7 @@ void check_campaign_output(const fs::path& out, const fs::path& campaign_file,
   }
 }
 
-fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out, bool force,
-                        const fs::path& vifault_exe) {
+fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out, bool force) {
   if (shards.empty()) throw InputError("campaign merge: no shard folders given");
   // Every input is checked before anything is written.
   const std::string text = shard_campaign_text(shards.front());
@@ -197,7 +196,7 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
     // only complete runs are added, each renamed into place, and the tables are rewritten. The
     // temporary folders of runs in progress there are left alone.
     gather_shards(spec, shards, out);
-    collect_results(spec, out, vifault_exe);
+    collect_results(spec, out);
     return out;
   }
   // A new folder: built beside it and renamed into place when scored, so that a failed merge
@@ -205,7 +204,7 @@ fs::path merge_campaign(const std::vector<fs::path>& shards, const fs::path& out
   AtomicOutputDir dir(out, true);
   write_text_file(dir.path() / "campaign.json", text);
   gather_shards(spec, shards, dir.path());
-  collect_results(spec, dir.path(), vifault_exe);
+  collect_results(spec, dir.path());
   dir.commit();
   return out;
 }

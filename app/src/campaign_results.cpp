@@ -11,12 +11,12 @@
 #include "vifault/app/util.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
+#include "vifault/core/sequence.hpp"
+#include "vifault/metrics/evaluate.hpp"
 
 namespace fs = std::filesystem;
 
 namespace vifault::app {
-
-using campaign_internal::run_and_wait;
 
 namespace {
 
@@ -138,14 +138,16 @@ std::vector<TimeNs> nominal_camera_times(const fs::path& out) {
 /// faults (camera_time_offset, camera_jitter) move a frame's stamp, so the association
 /// tolerance is half the nominal frame spacing, not eval's default 10 ms (which the 20 ms
 /// offset of camera_time_offset x2 exceeded: no pose matched).
-std::string max_dt_for(const std::vector<StampedPose>& b) {
+/// The association tolerance for a baseline: half its median spacing, at least 10 ms, as
+/// "%.6f" prints it and strtold reads it back (the value `vifault eval --max-dt` used).
+double max_dt_for(const std::vector<StampedPose>& b) {
   std::vector<TimeNs> d;
   for (std::size_t i = 1; i < b.size(); ++i) d.push_back(b[i].t_ns - b[i - 1].t_ns);
-  if (d.empty()) return "0.01";
+  if (d.empty()) return 0.01;
   std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.6f", std::max(0.01, 0.5 * ns_to_s(d[d.size() / 2])));
-  return buf;
+  return static_cast<double>(std::strtold(buf, nullptr));
 }
 
 /// Run times per run id from the shards' logs/timing-shard*.json.
@@ -168,13 +170,12 @@ Json shard_timing(const fs::path& out) {
 struct Scoring {
   const CampaignSpec& spec;
   fs::path out;
-  fs::path vifault_exe;
   std::string align, rpe;
   std::vector<TimeNs> cam_t;
 };
 
-/// The run's metrics against its estimator's baseline (vs_baseline/<run>.json, made by
-/// `vifault eval` once); an empty object where there is nothing to compare.
+/// The run's metrics against its estimator's baseline (vs_baseline/<run>.json, scored once,
+/// as `vifault eval` would); an empty object where there is nothing to compare.
 Json score_against_baseline(const Scoring& sc, const CampaignRun& r,
                             const std::vector<StampedPose>& poses) {
   const std::string name = run_dir_name(r);
@@ -185,18 +186,23 @@ Json score_against_baseline(const Scoring& sc, const CampaignRun& r,
   // An estimator without poses (in the run or its baseline) has nothing to compare.
   const bool comparable = poses.size() >= 2 && base_poses.size() >= 2;
   if (comparable && !fs::exists(vs)) {
-    const fs::path tmp_log = sc.out / "logs" / (name + ".vs_baseline.log");
-    const int rc = run_and_wait({sc.vifault_exe.string(), "eval", "--est",
-                                 (runs / name / "estimate.tum").string(), "--ref",
-                                 base_est.string(), "--align", sc.align, "--rpe-delta", sc.rpe,
-                                 "--max-dt", max_dt_for(base_poses), "--out", vs.string(),
-                                 "--force"},
-                                tmp_log);
-    // An internal run is always comparable; an external one may share no time with its
-    // baseline (e.g. it initialized after the baseline had stopped): then no numbers.
-    if (rc != 0 && sc.spec.estimators[r.estimator].internal)
-      throw RuntimeFailure("scoring " + r.id + " against the baseline failed, see " +
-                           tmp_log.string());
+    // What `vifault eval --est RUN --ref BASELINE --align A --rpe-delta D --max-dt T` writes.
+    const fs::path est = runs / name / "estimate.tum";
+    metrics::EvalOptions o;
+    o.align = {sc.align};
+    o.rpe_deltas = {sc.rpe};
+    o.max_dt_s = max_dt_for(base_poses);
+    try {
+      metrics::require_valid(o, "campaign metrics");
+      Json j = metrics::to_json(metrics::evaluate(read_trajectory(est), read_trajectory(base_est), o));
+      j["inputs"] = {{"est", est.string()}, {"ref", base_est.string()}, {"faults", ""}};
+      write_text_file(vs, j.dump(2) + "\n");
+    } catch (const InputError& e) {
+      // An internal run is always comparable; an external one may share no time with its
+      // baseline (e.g. it initialized after the baseline had stopped): then no numbers.
+      if (sc.spec.estimators[r.estimator].internal)
+        throw RuntimeFailure("scoring " + r.id + " against the baseline failed: " + e.what());
+    }
   }
   const Json b = fs::exists(vs) ? load_json_file(vs) : Json::object();
   if (!b.is_object()) throw InputError(vs.string() + ": expected a JSON object");
@@ -259,7 +265,7 @@ Json results_json(const CampaignSpec& spec, Json rows) {
   res["choices"] = spec.choices;
   res["paper"] = spec.paper;
   res["init"] = spec.init;
-  res["frontend"] = spec.frontend;
+  res["frontend"] = to_string(spec.frontend);
   res["estimators"] = Json::array();
   for (const auto& e : spec.estimators) res["estimators"].push_back(to_json(e));
   if (!spec.resilience.empty()) res["resilience"] = spec.resilience;
@@ -269,10 +275,10 @@ Json results_json(const CampaignSpec& spec, Json rows) {
 
 }  // namespace
 
-void collect_results(const CampaignSpec& spec, const fs::path& out, const fs::path& vifault_exe) {
+void collect_results(const CampaignSpec& spec, const fs::path& out) {
   require_complete(spec, out);
   fs::create_directories(out / "vs_baseline");
-  const Scoring sc{spec, out, vifault_exe, spec.metrics.value("align", "se3"),
+  const Scoring sc{spec, out, spec.metrics.value("align", "se3"),
                    spec.metrics.value("rpe_delta", "1s"), nominal_camera_times(out)};
   const Json timing = shard_timing(out);
   Json rows = Json::array();

@@ -304,7 +304,9 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
   if (spec.name.empty()) r.fail("name", "a campaign needs a non-empty name");
   r.get("description", spec.description);
   parse_sequence_key(r, src, base_dir, spec);
-  r.get_enum("frontend", spec.frontend, {"images", "simulated"});
+  std::string frontend = to_string(spec.frontend);
+  r.get_enum("frontend", frontend, {"images", "simulated"});
+  spec.frontend = parse_frontend_mode(frontend, r.source());
   r.get_enum("init", spec.init, {"static", "truth", "auto", "dynamic"});
   if (const Json* v = r.raw("vio")) {
     if (!v->is_object()) r.fail("vio", "expected an object (a VIO config)");

@@ -18,7 +18,7 @@
 
 #include "vifault/app/command.hpp"
 #include "vifault/app/kalibr.hpp"
-#include "vifault/app/supervise.hpp"
+#include "vifault/app/process.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/faults/faulted_sequence.hpp"
@@ -32,10 +32,6 @@ namespace fs = std::filesystem;
 namespace vifault::app {
 
 namespace {
-
-// Set by SIGINT / SIGTERM while an estimator runs (a handler can only set a flag).
-volatile sig_atomic_t g_stop = 0;
-void on_stop(int sig) { g_stop = sig; }
 
 // `v` as one single-quoted word of a POSIX shell.
 std::string shell_quote(const std::string& v) {
@@ -104,23 +100,6 @@ std::string tail_lines(int fd, int n) {
   }
   return s.substr(start);
 }
-
-// Blocks SIGINT / SIGTERM into a flag for its lifetime (restoring the old handlers).
-struct StopFlag {
-  struct sigaction old_int {}, old_term {};
-  StopFlag() {
-    g_stop = 0;
-    struct sigaction sa {};
-    sa.sa_handler = on_stop;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
-  }
-  ~StopFlag() {
-    sigaction(SIGINT, &old_int, nullptr);
-    sigaction(SIGTERM, &old_term, nullptr);
-  }
-};
 
 // A temporary folder removed with everything in it when the object goes.
 struct TempDir {
@@ -214,10 +193,10 @@ EstimatorOutcome run_estimator(const EstimatorSpec& e, const fs::path& sequence,
       ::open(log.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (cmd.output_fd < 0)
     throw RuntimeFailure(log.string() + ": cannot write: " + std::strerror(errno));
-  StopFlag stop;
+  const StopSignals stop;
   SupervisedResult r;
   try {
-    r = run_supervised(cmd, g_stop);
+    r = run_supervised(cmd);
   } catch (...) {
     ::close(cmd.output_fd);
     throw;

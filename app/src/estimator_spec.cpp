@@ -14,6 +14,21 @@ namespace fs = std::filesystem;
 
 namespace vifault::app {
 
+const char* to_string(FrontendMode m) {
+  switch (m) {
+    case FrontendMode::kSimulated: return "simulated";
+    case FrontendMode::kAuto: return "auto";
+    case FrontendMode::kImages: break;
+  }
+  return "images";
+}
+
+FrontendMode parse_frontend_mode(const std::string& s, const std::string& source) {
+  for (FrontendMode m : {FrontendMode::kImages, FrontendMode::kSimulated, FrontendMode::kAuto})
+    if (s == to_string(m)) return m;
+  throw InputError(source + " '" + s + "': expected images, simulated or auto");
+}
+
 namespace {
 
 bool valid_name(const std::string& s) {

@@ -49,8 +49,8 @@ void write_run_files(const std::filesystem::path& dir, const std::filesystem::pa
   write_text_file(dir / "detections.csv", run_detections_csv(run));
   Json eff;
   eff["input"] = in.string();
-  eff["frontend"] = run.frontend;
-  eff["frontend_requested"] = opt.frontend;
+  eff["frontend"] = to_string(run.frontend);
+  eff["frontend_requested"] = to_string(opt.frontend);
   eff["init"] = to_string(opt.init);
   eff["resilience"] = cfg.msckf.resilience.mitigation ? "on" : "off";
   eff["seed"] = opt.seed;

@@ -22,6 +22,14 @@ RunConfig parse_run_config(const Json& j, const std::string& source) {
   return c;
 }
 
+std::vector<std::string> RunConfig::validate() const {
+  std::vector<std::string> p;
+  for (const auto& e : frontend.validate()) p.push_back("frontend." + e);
+  for (const auto& e : msckf.validate()) p.push_back("msckf." + e);
+  for (const auto& e : feature_sim.validate()) p.push_back("feature_sim." + e);
+  return p;
+}
+
 int clones_for_rate(double camera_rate_hz) {
   if (!(camera_rate_hz > 0.0)) return vio::MsckfConfig{}.max_clones;
   const long long n = std::llround(13.0 * camera_rate_hz / 20.0);

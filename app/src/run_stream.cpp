@@ -98,17 +98,14 @@ Json timing_stats(std::vector<double> v) {
 
 }  // namespace
 
-std::string resolve_frontend(const std::string& requested, const Sequence& seq) {
-  if (requested == "auto") return seq.has_images ? "images" : "simulated";
-  if (requested == "images") {
-    if (!seq.has_images)
-      throw InputError(seq.root.string() +
-                       ": --frontend images: the sequence has no images (vifault.json says "
-                       "has_images false); use --frontend simulated");
-    return requested;
-  }
-  if (requested == "simulated") return requested;
-  throw InputError("--frontend '" + requested + "': expected images, simulated or auto");
+FrontendMode resolve_frontend(FrontendMode requested, const Sequence& seq) {
+  if (requested == FrontendMode::kAuto)
+    return seq.has_images ? FrontendMode::kImages : FrontendMode::kSimulated;
+  if (requested == FrontendMode::kImages && !seq.has_images)
+    throw InputError(seq.root.string() +
+                     ": --frontend images: the sequence has no images (vifault.json says "
+                     "has_images false); use --frontend simulated");
+  return requested;
 }
 
 namespace {
@@ -136,8 +133,8 @@ RunOutput run_sequence(const Sequence& seq, const RunConfig& given_cfg, const Ru
   const RunConfig cfg = for_sequence(given_cfg, seq);
   RunOutput out;
   const std::vector<FrameObservations>* given = opt.tracks;
-  out.frontend = given ? "simulated" : resolve_frontend(opt.frontend, seq);
-  const bool images = out.frontend == "images";
+  out.frontend = given ? FrontendMode::kSimulated : resolve_frontend(opt.frontend, seq);
+  const bool images = out.frontend == FrontendMode::kImages;
   const std::size_t n = given ? given->size() : seq.cam0.t_ns.size();
   if (seq.cam1.t_ns != seq.cam0.t_ns)
     throw InputError(seq.root.string() + ": cam0 and cam1 time stamps differ (stereo expected)");
@@ -263,9 +260,9 @@ std::string run_health_csv(const RunOutput& run) {
 
 Json run_timing_json(const RunOutput& run) {
   Json j;
-  j["frontend"] = run.frontend;
+  j["frontend"] = to_string(run.frontend);
   j["frames"] = run.results.size();
-  if (run.frontend == "simulated") j["feature_sim_ms"] = run.feature_sim_ms;
+  if (run.frontend == FrontendMode::kSimulated) j["feature_sim_ms"] = run.feature_sim_ms;
   j["image_load"] = timing_stats(run.times.image_load);
   j["faults"] = timing_stats(run.times.faults);
   j["frontend_track"] = timing_stats(run.times.frontend);

@@ -1,6 +1,6 @@
-// The supervisor of an outside command (see supervise.hpp). After the fork the supervisor uses
+// The supervisor of an outside command (see process.hpp). After the fork the supervisor uses
 // system calls only (no allocation, no stdio): vifault may have had other threads at the fork.
-#include "vifault/app/supervise.hpp"
+#include "vifault/app/process.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -230,7 +230,7 @@ bool apply_parent_tie() {
   return ::getppid() == static_cast<pid_t>(pid);  // it may have died before the prctl
 }
 
-SupervisedResult run_supervised(const SupervisedCommand& cmd, const volatile sig_atomic_t& stop) {
+SupervisedResult run_supervised(const SupervisedCommand& cmd) {
   // Everything the forked processes need is made before the fork.
   std::vector<std::string> args = cmd.argv, envs = cmd.env;
   if (args.empty()) throw RuntimeFailure("run_supervised: no command");
@@ -277,9 +277,9 @@ SupervisedResult run_supervised(const SupervisedCommand& cmd, const volatile sig
       break;
     }
     if (r < 0 && errno != EINTR) break;
-    if ((stop || (cmd.timeout_s > 0.0 && elapsed > cmd.timeout_s)) && !term_sent) {
-      res.timed_out = !stop;
-      res.stop_signal = stop;
+    if ((stop_signal() || (cmd.timeout_s > 0.0 && elapsed > cmd.timeout_s)) && !term_sent) {
+      res.timed_out = !stop_signal();
+      res.stop_signal = stop_signal();
       ::killpg(st.pid, SIGTERM);
       term_sent = Clock::now();
     }
@@ -291,7 +291,7 @@ SupervisedResult run_supervised(const SupervisedCommand& cmd, const volatile sig
   }
   if (!started || !ended)
     throw RuntimeFailure("the supervisor of " + args[0] + " ended without a report");
-  if (stop && !res.stop_signal) res.stop_signal = stop;
+  if (stop_signal() && !res.stop_signal) res.stop_signal = stop_signal();
   res.wait_status = end.wait_status;
   res.usage = end.usage;
   res.left_behind = end.left_behind;

@@ -2,6 +2,7 @@
 #include <string>
 #include <vector>
 
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/metrics/evaluate.hpp"
 
@@ -23,6 +24,15 @@ std::vector<std::string> string_list(JsonReader& r, const std::string& key,
 }
 
 }  // namespace
+
+const char* to_string(AlignFit::Mode m) {
+  switch (m) {
+    case AlignFit::Mode::kFirstN: return "first_n";
+    case AlignFit::Mode::kWindow: return "window";
+    case AlignFit::Mode::kAll: break;
+  }
+  return "all";
+}
 
 std::vector<std::string> EvalOptions::validate() const {
   std::vector<std::string> p;
@@ -51,11 +61,9 @@ std::vector<std::string> EvalOptions::validate() const {
       p.push_back(e.what());
     }
   }
-  if (align_fit.mode != "all" && align_fit.mode != "first_n" && align_fit.mode != "window")
-    p.push_back("align_fit.mode '" + align_fit.mode + "' is not valid, expected all|first_n|window");
-  if (align_fit.mode == "first_n" && align_fit.first_n < 2)
+  if (align_fit.mode == AlignFit::Mode::kFirstN && align_fit.first_n < 2)
     p.push_back("align_fit.first_n must be >= 2 (>= 3 for se3/sim3)");
-  if (align_fit.mode == "window" &&
+  if (align_fit.mode == AlignFit::Mode::kWindow &&
       !(std::isfinite(align_fit.t0_s) && std::isfinite(align_fit.t1_s) &&
         align_fit.t1_s > align_fit.t0_s))
     p.push_back("align_fit window needs finite t0_s < t1_s");
@@ -92,11 +100,7 @@ std::vector<std::string> EvalOptions::validate() const {
 }
 
 void require_valid(const EvalOptions& o, const std::string& source) {
-  const auto p = o.validate();
-  if (p.empty()) return;
-  std::string msg = source + ": invalid evaluation options:";
-  for (const auto& s : p) msg += "\n  " + s;
-  throw InputError(msg);
+  throw_if_invalid(o.validate(), source, "evaluation options");
 }
 
 EvalOptions parse_eval_options(const Json& j, const std::string& source) {
@@ -108,7 +112,10 @@ EvalOptions parse_eval_options(const Json& j, const std::string& source) {
   o.align = string_list(r, "align", o.align);
   if (r.has("align_fit")) {
     JsonReader f = r.child("align_fit");
-    f.get_enum("mode", o.align_fit.mode, {"all", "first_n", "window"});
+    std::string mode = to_string(o.align_fit.mode);
+    f.get_enum("mode", mode, {"all", "first_n", "window"});
+    for (const auto m : {AlignFit::Mode::kAll, AlignFit::Mode::kFirstN, AlignFit::Mode::kWindow})
+      if (mode == to_string(m)) o.align_fit.mode = m;
     f.get("first_n", o.align_fit.first_n);
     f.get("t0_s", o.align_fit.t0_s);
     f.get("t1_s", o.align_fit.t1_s);
@@ -156,7 +163,7 @@ Json to_json(const EvalOptions& o) {
   j["max_dt_s"] = o.max_dt_s;
   j["offset_s"] = o.offset_s;
   j["align"] = o.align;
-  j["align_fit"] = {{"mode", o.align_fit.mode},
+  j["align_fit"] = {{"mode", to_string(o.align_fit.mode)},
                     {"first_n", o.align_fit.first_n},
                     {"t0_s", o.align_fit.t0_s},
                     {"t1_s", o.align_fit.t1_s}};

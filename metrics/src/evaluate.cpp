@@ -64,9 +64,11 @@ std::vector<Pose> absolute_results(const Matched& m, const EvalOptions& opts, Ev
   for (std::size_t i = 0; i < m.P.size(); ++i) {
     const double t_s = ns_to_s(m.t_fin[i] - ev.t_ref0_ns);
     const bool use =
-        opts.align_fit.mode == "all" ||
-        (opts.align_fit.mode == "first_n" && i < static_cast<std::size_t>(opts.align_fit.first_n)) ||
-        (opts.align_fit.mode == "window" && t_s >= opts.align_fit.t0_s && t_s <= opts.align_fit.t1_s);
+        opts.align_fit.mode == AlignFit::Mode::kAll ||
+        (opts.align_fit.mode == AlignFit::Mode::kFirstN &&
+         i < static_cast<std::size_t>(opts.align_fit.first_n)) ||
+        (opts.align_fit.mode == AlignFit::Mode::kWindow && t_s >= opts.align_fit.t0_s &&
+         t_s <= opts.align_fit.t1_s);
     if (use) {
       fit_e.push_back(m.P[i]);
       fit_r.push_back(m.Q[i]);
@@ -80,7 +82,7 @@ std::vector<Pose> absolute_results(const Matched& m, const EvalOptions& opts, Ev
     try {
       a.alignment = fit_alignment(method, fit_e, fit_r);
     } catch (const InputError& e) {
-      throw InputError(std::string(e.what()) + " (fit on align_fit mode '" + opts.align_fit.mode +
+      throw InputError(std::string(e.what()) + " (fit on align_fit mode '" + to_string(opts.align_fit.mode) +
                        "')");
     }
     std::vector<Pose> P_aligned(m.P.size());
@@ -192,7 +194,7 @@ Json to_json(const Evaluation& ev) {
   Json ate = Json::object();
   for (const AteResult& a : ev.ate) {
     const Quat q(a.alignment.R);
-    Json al = {{"fit", ev.options.align_fit.mode},
+    Json al = {{"fit", to_string(ev.options.align_fit.mode)},
                {"n_fit", a.alignment.n_fit},
                {"scale", a.alignment.scale},
                {"q_wxyz", {q.w(), q.x(), q.y(), q.z()}},

@@ -124,14 +124,14 @@ TEST_CASE("ATE: alignment fitted on the first N or a time window, scored on all"
   auto est = transformed(ref, kMove);
   for (std::size_t i = 200; i < est.size(); ++i) est[i].T.p += Vec3(0.0, 0.0, 0.3);  // a jump at 10 s
   EvalOptions o = opts_with({"se3"});
-  o.align_fit.mode = "first_n";
+  o.align_fit.mode = metrics::AlignFit::Mode::kFirstN;
   o.align_fit.first_n = 100;
   Evaluation ev = evaluate(est, ref, o);
   CHECK(ev.ate[0].alignment.n_fit == 100);
   for (std::size_t i = 0; i < 200; ++i) CHECK(ev.ate[0].errors.translation_m[i] < 1e-9);
   for (std::size_t i = 200; i < 400; ++i)
     CHECK(ev.ate[0].errors.translation_m[i] == doctest::Approx(0.3).epsilon(1e-9));
-  o.align_fit.mode = "window";
+  o.align_fit.mode = metrics::AlignFit::Mode::kWindow;
   o.align_fit.t0_s = 12.0;
   o.align_fit.t1_s = 18.0;
   ev = evaluate(est, ref, o);

@@ -93,7 +93,7 @@ TEST_CASE("slow: acceptance on rendered images: 20 s walk in the room, static st
     seq.has_images = true;  // rendered on demand by the loader below
     app::RunConfig cfg;
     app::RunOptions opt;
-    opt.frontend = "images";
+    opt.frontend = app::FrontendMode::kImages;
     opt.init = app::InitMode::kStatic;
     opt.seed = seed;
     const app::RunOutput run =

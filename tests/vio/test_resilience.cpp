@@ -485,7 +485,7 @@ TEST_CASE("run: an imu_scale x5 burst detected within 200 ms; protected it stays
       {"id": "x5", "type": "imu_scale", "start": {"time_s": 8}, "duration": {"samples": 200},
        "factor": 5}]})"), "plan.json");
   app::RunOptions opt;
-  opt.frontend = "simulated";
+  opt.frontend = app::FrontendMode::kSimulated;
   opt.init = app::InitMode::kStatic;
   std::vector<StampedPose> ref;
   for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
@@ -530,7 +530,7 @@ TEST_CASE("run: a 10 ms camera time offset is seen, then estimated and named wit
       {"id": "late", "type": "camera_time_offset", "start": {"frame": 0}, "duration": "end",
        "offset_s": 0.01}]})"), "plan.json");
   app::RunOptions opt;
-  opt.frontend = "simulated";
+  opt.frontend = app::FrontendMode::kSimulated;
   opt.init = app::InitMode::kStatic;
   std::vector<StampedPose> ref;
   for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
@@ -726,7 +726,7 @@ TEST_CASE("slow: mitigation on the default 60 s sequence (simulated tracks, seed
   // The sequence and the plans of campaigns/paper_table1_tracks_resilience.json (plans/paper/).
   const Sequence seq = sim::simulate_sequence(sim::SimulateConfig());
   app::RunOptions opt;
-  opt.frontend = "simulated";
+  opt.frontend = app::FrontendMode::kSimulated;
   opt.init = app::InitMode::kStatic;
   opt.seed = 1;
   app::RunConfig on;

@@ -43,12 +43,21 @@ TEST_CASE("run config: strict keys for frontend, msckf, feature_sim; round trip"
 TEST_CASE("run: frontend auto picks images only when the sequence has them") {
   Sequence s = short_sequence();
   s.has_images = false;
-  CHECK(app::resolve_frontend("auto", s) == "simulated");
-  CHECK_THROWS_AS(app::resolve_frontend("images", s), InputError);
-  CHECK_THROWS_AS(app::resolve_frontend("bogus", s), InputError);
+  using app::FrontendMode;
+  CHECK(app::resolve_frontend(FrontendMode::kAuto, s) == FrontendMode::kSimulated);
+  CHECK_THROWS_AS(app::resolve_frontend(FrontendMode::kImages, s), InputError);
   s.has_images = true;
-  CHECK(app::resolve_frontend("auto", s) == "images");
-  CHECK(app::resolve_frontend("simulated", s) == "simulated");
+  CHECK(app::resolve_frontend(FrontendMode::kAuto, s) == FrontendMode::kImages);
+  CHECK(app::resolve_frontend(FrontendMode::kSimulated, s) == FrontendMode::kSimulated);
+  // Names are parsed where they come in (--frontend, a campaign file).
+  CHECK(app::parse_frontend_mode("auto", "--frontend") == FrontendMode::kAuto);
+  CHECK(std::string(app::to_string(FrontendMode::kSimulated)) == "simulated");
+  try {
+    app::parse_frontend_mode("bogus", "--frontend");
+    FAIL("no error");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()) == "--frontend 'bogus': expected images, simulated or auto");
+  }
 }
 
 TEST_CASE("run, simulated frontend: a dropped camera removes its observations; a shifted frame "
@@ -67,12 +76,12 @@ TEST_CASE("run, simulated frontend: a dropped camera removes its observations; a
        "factor": 5}]})"),
                                                           "plan");
   app::RunOptions opt;
-  opt.frontend = "simulated";
+  opt.frontend = app::FrontendMode::kSimulated;
   opt.seed = 4;
   const app::RunConfig cfg;
   const app::RunOutput run = app::run_sequence(seq, cfg, opt, &plan);
   REQUIRE(run.results.size() == n);
-  CHECK(run.frontend == "simulated");
+  CHECK(run.frontend == app::FrontendMode::kSimulated);
   CHECK(run.frontend_stats.empty());
   // The same tracks as the pipeline simulates.
   const auto tracks = sim::simulate_features(seq.groundtruth, seq.cam0.t_ns, seq.cam0.calib,
@@ -132,6 +141,6 @@ TEST_CASE("run: a fault window outside the sequence is an input error") {
                       "duration": {"frames": 3}}]})"),
       "plan");
   app::RunOptions opt;
-  opt.frontend = "simulated";
+  opt.frontend = app::FrontendMode::kSimulated;
   CHECK_THROWS_AS(app::run_sequence(short_sequence(), app::RunConfig(), opt, &plan), InputError);
 }

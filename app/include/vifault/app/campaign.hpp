@@ -38,7 +38,7 @@ struct CampaignSpec {
   std::string name;
   std::string description;
   Json sequence;             ///< {"path": ...} or {"simulate": {...simulate config...}}
-  std::string frontend = "images";  ///< images | simulated
+  FrontendMode frontend = FrontendMode::kImages;  ///< images | simulated
   std::string init = "static";      ///< static | truth | auto | dynamic (vifault run --init)
   Json vio;                  ///< optional VIO config passed as --vio
   Json metrics;              ///< {"align": "se3", "rpe_delta": "1s", ...}
@@ -90,8 +90,7 @@ int run_campaign(const CampaignSpec& spec, const std::filesystem::path& campaign
 
 /// Scores every complete run against the baseline and writes results.csv / results.json.
 /// Throws InputError when runs are missing (names them).
-void collect_results(const CampaignSpec& spec, const std::filesystem::path& out,
-                     const std::filesystem::path& vifault_exe);
+void collect_results(const CampaignSpec& spec, const std::filesystem::path& out);
 
 /// Refuses (InputError naming the folder) an existing `out` that `vifault campaign` must not
 /// write into without --force: a file, a folder holding another campaign (its campaign.json is
@@ -109,8 +108,7 @@ void check_campaign_output(const std::filesystem::path& out,
 /// same campaign (e.g. one of the shards) gets the missing runs, each renamed into place, and
 /// new tables. Any other existing `out` is refused unless `force` (then replaced). Returns `out`.
 std::filesystem::path merge_campaign(const std::vector<std::filesystem::path>& shards,
-                                     const std::filesystem::path& out, bool force,
-                                     const std::filesystem::path& vifault_exe);
+                                     const std::filesystem::path& out, bool force);
 
 /// The most shards a campaign may be split into.
 inline constexpr int kMaxShards = 1000000;

@@ -13,6 +13,14 @@
 
 namespace vifault::app {
 
+/// Where our filter's features come from: the KLT frontend on the images, tracks simulated from
+/// the ground truth, or images when the sequence has them (`auto`, resolved before a run).
+enum class FrontendMode { kImages, kSimulated, kAuto };
+/// "images", "simulated", "auto".
+const char* to_string(FrontendMode m);
+/// The mode of its name; InputError "<source> '<s>': expected images, simulated or auto".
+FrontendMode parse_frontend_mode(const std::string& s, const std::string& source);
+
 /// One estimator file (strict: unknown keys are errors naming the key).
 struct EstimatorSpec {
   std::string name;                  ///< shown in results; [A-Za-z0-9._-]
@@ -60,7 +68,7 @@ struct EstimatorOutcome {
 /// `calib`, writing its output to `log`. Never throws for what the estimator does (crash,
 /// hang, garbage); throws RuntimeFailure if it cannot be started or this process is told to
 /// stop (SIGINT / SIGTERM: the estimator and every process it started are killed first).
-/// Nothing it starts outlives it (app/supervise.hpp). Its trajectory must be a regular file
+/// Nothing it starts outlives it (app/process.hpp). Its trajectory must be a regular file
 /// (not a link) of at most 256 MiB whose poses overlap the sequence's camera times.
 EstimatorOutcome run_estimator(const EstimatorSpec& e, const std::filesystem::path& sequence,
                                const std::filesystem::path& out,

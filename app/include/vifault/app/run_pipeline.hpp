@@ -11,6 +11,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "vifault/app/estimator.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/measurements.hpp"
 #include "vifault/core/sequence.hpp"
@@ -27,6 +28,9 @@ struct RunConfig {
   vio::FrontendConfig frontend;
   vio::MsckfConfig msckf;
   sim::FeatureSimConfig feature_sim;
+
+  /// Every problem of the three, prefixed by its key ("msckf.sigma_px must be > 0 px").
+  std::vector<std::string> validate() const;
 };
 RunConfig parse_run_config(const Json& j, const std::string& source);
 /// The clone window for a camera rate: 13 clones at 20 Hz (0.65 s), the same time at other
@@ -50,7 +54,7 @@ vio::MsckfConfig with_init_policy(vio::MsckfConfig cfg, InitMode m);
 
 struct RunOptions {
   /// "images", "simulated", or "auto" (= "images" when the sequence has images).
-  std::string frontend = "auto";
+  FrontendMode frontend = FrontendMode::kAuto;
   InitMode init = InitMode::kTruth;
   std::uint64_t seed = 1;        ///< seed of the simulated feature tracks
   bool eval = false;
@@ -101,7 +105,7 @@ struct StageTimes {
 
 /// Everything a run produced, in memory (run_command writes it to files).
 struct RunOutput {
-  std::string frontend;                          ///< resolved: "images" or "simulated"
+  FrontendMode frontend = FrontendMode::kImages;  ///< resolved: images or simulated
   std::vector<vio::FrameResult> results;         ///< one per nominal camera frame, in order
   std::vector<vio::FrontendStats> frontend_stats;  ///< images only, one per frame
   bool has_faults = false;
@@ -115,7 +119,7 @@ struct RunOutput {
 /// "images" or "simulated" for a requested frontend and sequence ("simulated" whenever
 /// RunOptions::tracks are given); InputError for an unknown name, or "images" on a sequence
 /// without images.
-std::string resolve_frontend(const std::string& requested, const Sequence& seq);
+FrontendMode resolve_frontend(FrontendMode requested, const Sequence& seq);
 
 /// Runs the whole pipeline in memory. `plan` may be null (no faults). The IMU stream goes
 /// through the injector once, every nominal frame in order through apply_frame (images are

@@ -25,11 +25,15 @@ inline constexpr double kMaxDistanceM = 1e9;
 
 /// Which matched poses the alignment is fitted on (all poses are scored).
 struct AlignFit {
-  std::string mode = "all";  ///< "all" | "first_n" | "window"
+  enum class Mode { kAll, kFirstN, kWindow };
+  Mode mode = Mode::kAll;    ///< JSON "all" | "first_n" | "window"
   int first_n = 0;           ///< mode first_n: the first N finite matched poses
   double t0_s = 0.0;         ///< mode window: [t0, t1] in seconds after the first reference stamp
   double t1_s = 0.0;
 };
+
+/// "all", "first_n", "window".
+const char* to_string(AlignFit::Mode m);
 
 struct EvalOptions {
   double max_dt_s = 0.01;                 ///< association tolerance [s]
