@@ -2,11 +2,7 @@
 // scene and rig, after a warm-up, over repeated runs, and prints a table and JSON with the
 // machine, compiler, build type and commit. Also measures how cost grows with the sequence
 // length and the feature count. Usage: bench_pipeline [--out FILE.json] [--quick]
-#include <sys/resource.h>
-#include <sys/utsname.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -17,6 +13,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "bench_table.hpp"
 #include "vifault/core/allocator.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/io.hpp"
@@ -32,76 +29,9 @@
 #include "vifault/vio/msckf.hpp"
 
 using namespace vifault;
+using namespace vifault::bench;
 
 namespace {
-
-double wall_ms() {
-  using namespace std::chrono;
-  return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
-}
-
-struct Stats {
-  double median = 0, p90 = 0, p99 = 0, max = 0, mean = 0;
-  std::size_t n = 0;
-};
-Stats stats(std::vector<double> v) {
-  Stats s;
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  auto q = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5))]; };
-  s.n = v.size();
-  s.median = q(0.5);
-  s.p90 = q(0.9);
-  s.p99 = q(0.99);
-  s.max = v.back();
-  for (double x : v) s.mean += x / v.size();
-  return s;
-}
-
-struct Row {
-  std::string stage, unit;
-  Stats cpu, wall;
-  double budget_ms = 0;  ///< real-time budget per unit (0: none)
-};
-
-Json row_json(const Row& r) {
-  Json j;
-  j["stage"] = r.stage;
-  j["unit"] = r.unit;
-  for (auto [name, s] : {std::pair<const char*, const Stats*>{"cpu_ms", &r.cpu}, {"wall_ms", &r.wall}}) {
-    j[name] = {{"median", s->median}, {"p90", s->p90}, {"p99", s->p99}, {"max", s->max},
-               {"mean", s->mean}, {"count", s->n}};
-  }
-  if (r.budget_ms > 0) j["real_time_factor"] = r.budget_ms / r.cpu.median;
-  return j;
-}
-
-std::string sh_out(const std::string& cmd) {
-  std::string out;
-  if (FILE* p = popen(cmd.c_str(), "r")) {
-    char buf[256];
-    while (fgets(buf, sizeof buf, p)) out += buf;
-    pclose(p);
-  }
-  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  return out;
-}
-
-Json machine_json() {
-  utsname u{};
-  uname(&u);
-  Json m;
-  m["host"] = u.nodename;
-  m["kernel"] = std::string(u.sysname) + " " + u.release;
-  m["cpu"] = sh_out("grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'");
-  m["cores"] = sh_out("nproc");
-  m["load_average"] = sh_out("cut -d' ' -f1-3 /proc/loadavg");
-  m["compiler"] = std::string("g++ ") + __VERSION__;
-  m["build_type"] = VIFAULT_BUILD_TYPE;
-  m["commit"] = sh_out(std::string("git -C ") + VIFAULT_SOURCE_DIR + " rev-parse --short HEAD 2>/dev/null");
-  m["opencv_threads"] = cv::getNumThreads();
-  return m;
-}
 
 // Rendering per shipped rig (rigs/*): the rig's head-frame walk, consecutive frames from
 // t = 10 s; wall time of render + warp + noise per stereo frame (a row each), and the pixels
@@ -175,28 +105,19 @@ Sequence simulated(double duration_s) {
   return sim::simulate_sequence(c);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  vifault::tune_allocator_for_filtering();  // as the vifault binary does
-  std::string out_path;
+/// What the stages share: the 60 s sequence, its rendered frames, the rows measured so far.
+struct Bench {
   bool quick = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--out" && i + 1 < argc) out_path = argv[++i];
-    else if (a == "--quick") quick = true;
-    else {
-      std::fprintf(stderr, "usage: bench_pipeline [--out FILE.json] [--quick]\n");
-      return 2;
-    }
-  }
-  cv::setNumThreads(0);  // one core, as `vifault run` and the targets assume
-  const int reps = quick ? 2 : 5;
-  const int render_frames = quick ? 20 : 60;
+  int reps = 5;
+  Sequence seq;
+  std::vector<StereoFrame> frames;
   std::vector<Row> rows;
-  auto measure = [&](const std::string& stage, const std::string& unit, double budget_ms, int n,
-                     const std::function<void()>& fn) {
-    fn();  // warm-up
+  std::string gl;
+
+  /// Runs fn once to warm up, then n times, into a row of CPU and wall times.
+  void measure(const std::string& stage, const std::string& unit, double budget_ms, int n,
+               const std::function<void()>& fn) {
+    fn();
     std::vector<double> c, w;
     for (int i = 0; i < n; ++i) {
       const double c0 = thread_cpu_ms(), w0 = wall_ms();
@@ -205,107 +126,16 @@ int main(int argc, char** argv) {
       w.push_back(wall_ms() - w0);
     }
     rows.push_back({stage, unit, stats(c), stats(w), budget_ms});
-  };
-
-  // 1. Trajectory + IMU + ground truth synthesis, 60 s.
-  std::fprintf(stderr, "bench: IMU synthesis\n");
-  Sequence seq;
-  measure("sim: trajectory + IMU + ground truth (60 s)", "sequence", 60000.0, reps,
-          [&] { seq = simulated(60.0); });
-
-  // 2. Rendering, per stereo frame: consecutive frames from t = 10 s (also feed the frontend).
-  std::fprintf(stderr, "bench: rendering\n");
-  render::StereoRenderer renderer(render::RenderConfig{}, seq.cam0.calib, seq.cam1.calib);
-  const std::size_t f0 = 200;
-  std::vector<StereoFrame> frames;
-  std::vector<double> r_c, r_render, r_warp, r_noise, e_c, d_c;
-  std::vector<std::vector<uchar>> encoded;
-  auto pose_at = [&](TimeNs t) {
+  }
+  Pose pose_at(TimeNs t) const {
     const auto it = std::lower_bound(seq.groundtruth.begin(), seq.groundtruth.end(), t,
                                      [](const GroundTruthState& g, TimeNs x) { return g.t_ns < x; });
     return it->T_W_B;
-  };
-  renderer.render(pose_at(seq.cam0.t_ns[f0]), seq.cam0.t_ns[f0], 0);  // warm-up
-  for (int i = 0; i < render_frames; ++i) {
-    const std::size_t fi = f0 + i;
-    const TimeNs t = seq.cam0.t_ns[fi];
-    const double c0 = thread_cpu_ms();
-    render::StereoImages im = renderer.render(pose_at(t), t, fi);
-    r_c.push_back(thread_cpu_ms() - c0);
-    r_render.push_back(renderer.last_timings().render_ms);
-    r_warp.push_back(renderer.last_timings().warp_ms);
-    r_noise.push_back(renderer.last_timings().noise_ms);
-    const double e0 = thread_cpu_ms();
-    const std::vector<std::uint8_t> b0 = encode_png(im.left), b1 = encode_png(im.right);  // as simulate
-    e_c.push_back(thread_cpu_ms() - e0);
-    // Decoded as Sequence::load_image does; kept as copies made outside the timing, so that
-    // the decoder writes into reused memory as in a run (which frees frames as it goes)
-    // instead of paying the page faults of fresh memory for every frame.
-    const double d0 = thread_cpu_ms();
-    cv::Mat l = decode_png(b0, "left"), r = decode_png(b1, "right");
-    d_c.push_back(thread_cpu_ms() - d0);
-    frames.push_back({t, static_cast<std::int64_t>(fi), l.clone(), r.clone()});
   }
-  // The render stage uses GL worker threads (llvmpipe): report wall time too.
-  rows.push_back({"render: GL draw + read-back (both cameras)", "stereo frame", stats(r_render), stats(r_render), 0});
-  rows.push_back({"render: distortion warp", "stereo frame", stats(r_warp), stats(r_warp), 0});
-  rows.push_back({"render: photometric noise", "stereo frame", stats(r_noise), stats(r_noise), 0});
-  std::vector<double> r_tot;
-  for (std::size_t i = 0; i < r_render.size(); ++i) r_tot.push_back(r_render[i] + r_warp[i] + r_noise[i] + e_c[i]);
-  rows.push_back({"render: PNG encode", "stereo frame", stats(e_c), stats(e_c), 0});
-  rows.push_back({"render: total incl. PNG encode (wall)", "stereo frame", stats(r_tot), stats(r_tot), 50.0});
-  rows.push_back({"io: PNG decode", "stereo frame", stats(d_c), stats(d_c), 50.0});
-
-  // 2b. Rendering per shipped rig.
-  std::fprintf(stderr, "bench: rendering per rig\n");
-  const Json rig_rows = rig_render_rows(quick, rows);
-
-  // 3. Fault layer: the paper's combined plan on the IMU (per sample) and frames (per frame).
-  std::fprintf(stderr, "bench: fault layer\n");
-  const Json combined = Json::parse(R"({"seed": 1, "faults": [
-    {"id": "drop", "type": "camera_random_drop", "start": {"frame": 0}, "duration": "end", "probability": 0.1},
-    {"id": "imu5x", "type": "imu_noise", "start": {"time_s": 25}, "duration": {"samples": 200}, "factor": 5},
-    {"id": "drift", "type": "imu_bias_drift", "start": {"sample": 0}, "duration": "end", "gyro_rate": 0.01}]})");
-  const faults::FaultPlan plan = faults::parse_fault_plan(combined, "bench plan");
-  measure("faults: IMU stream, 3 faults (per sample)", "IMU sample", 5.0, reps, [&] {
-    faults::FaultInjector inj = faults::FaultInjector::for_sequence(plan, seq);
-    (void)inj.apply_imu(seq.imu);
-  });
-  rows.back().cpu.median /= seq.imu.size();
-  rows.back().cpu.p90 /= seq.imu.size();
-  rows.back().cpu.p99 /= seq.imu.size();
-  rows.back().cpu.max /= seq.imu.size();
-  rows.back().cpu.mean /= seq.imu.size();
-  rows.back().wall = rows.back().cpu;
-  {
-    faults::FaultInjector inj = faults::FaultInjector::for_sequence(plan, seq);
-    std::vector<double> c;
-    for (const auto& fr : frames) {
-      StereoFrame f = fr;
-      const double c0 = thread_cpu_ms();
-      inj.apply_frame(f);
-      c.push_back(thread_cpu_ms() - c0);
-    }
-    rows.push_back({"faults: camera frame, random drop (per frame)", "stereo frame", stats(c), stats(c), 50.0});
-    const faults::FaultPlan noise = faults::parse_fault_plan(Json::parse(
-        R"({"faults": [{"id": "n", "type": "camera_noise", "start": {"frame": 0}, "duration": "end", "sigma": 10}]})"),
-        "bench plan");
-    faults::FaultInjector inj2 = faults::FaultInjector::for_sequence(noise, seq);
-    c.clear();
-    for (const auto& fr : frames) {
-      StereoFrame f = fr;
-      const double c0 = thread_cpu_ms();
-      inj2.apply_frame(f);
-      c.push_back(thread_cpu_ms() - c0);
-    }
-    rows.push_back({"faults: camera_noise sigma 10 (per frame)", "stereo frame", stats(c), stats(c), 50.0});
-  }
-
-  // 4. Frontend per stereo frame on the rendered frames.
-  std::fprintf(stderr, "bench: frontend\n");
-  // With the rotation prior of a run (there the integrated gyro; here the true rotation between
-  // the frames), and without one (every pyramid level, as before initialization).
-  auto frontend_times = [&](int features, bool prior) {
+  /// The frontend's CPU time per frame on the rendered frames (second pass), with the rotation
+  /// prior of a run (there the integrated gyro; here the true rotation between the frames) or
+  /// without one (every pyramid level, as before initialization).
+  std::vector<double> frontend_times(int features, bool prior) const {
     vio::FrontendConfig fc;
     fc.max_features = features;
     vio::StereoTracker tr(fc, seq.cam0.calib, seq.cam1.calib);
@@ -322,57 +152,133 @@ int main(int argc, char** argv) {
         if (pass == 1) c.push_back(thread_cpu_ms() - c0);
       }
     return c;
-  };
-  const auto fe = frontend_times(200, true);
-  rows.push_back({"vio: frontend (200 features, rotation prior)", "stereo frame", stats(fe), stats(fe), 50.0});
-  const auto fe_np = frontend_times(200, false);
-  rows.push_back({"vio: frontend (200 features, no prior)", "stereo frame", stats(fe_np), stats(fe_np), 50.0});
-
-  // 5. Backend per update, simulated tracks over the 60 s sequence.
-  std::fprintf(stderr, "bench: backend\n");
-  const auto [be_c, be_w] = run_backend(seq, 200);
-  rows.push_back({"vio: backend update (200 tracks, 13 clones, 20 SLAM)", "stereo frame", stats(be_c), stats(be_w), 50.0});
-  {
-    std::vector<double> tot;
-    const Stats a = stats(fe), b = stats(be_c);
-    Row r{"vio: frontend + backend (sum of medians)", "stereo frame", a, a, 50.0};
-    r.cpu.median = a.median + b.median;
-    r.cpu.p90 = a.p90 + b.p90;
-    r.cpu.p99 = a.p99 + b.p99;
-    r.cpu.max = a.max + b.max;
-    r.cpu.mean = a.mean + b.mean;
-    r.wall = r.cpu;
-    rows.push_back(r);
   }
+};
 
-  // 6. Metrics per trajectory (1200 poses, 60 s at 20 Hz) and at 100 000 poses.
-  std::fprintf(stderr, "bench: metrics\n");
+/// Rendering, per stereo frame: consecutive frames from t = 10 s, encoded and decoded as a
+/// sequence is (they also feed the frontend).
+void bench_render(Bench& b) {
+  const int render_frames = b.quick ? 20 : 60;
+  render::StereoRenderer renderer(render::RenderConfig{}, b.seq.cam0.calib, b.seq.cam1.calib);
+  b.gl = renderer.gl_description();
+  const std::size_t f0 = 200;
+  std::vector<double> r_c, r_render, r_warp, r_noise, e_c, d_c;
+  renderer.render(b.pose_at(b.seq.cam0.t_ns[f0]), b.seq.cam0.t_ns[f0], 0);  // warm-up
+  for (int i = 0; i < render_frames; ++i) {
+    const std::size_t fi = f0 + i;
+    const TimeNs t = b.seq.cam0.t_ns[fi];
+    const double c0 = thread_cpu_ms();
+    render::StereoImages im = renderer.render(b.pose_at(t), t, fi);
+    r_c.push_back(thread_cpu_ms() - c0);
+    r_render.push_back(renderer.last_timings().render_ms);
+    r_warp.push_back(renderer.last_timings().warp_ms);
+    r_noise.push_back(renderer.last_timings().noise_ms);
+    const double e0 = thread_cpu_ms();
+    const std::vector<std::uint8_t> b0 = encode_png(im.left), b1 = encode_png(im.right);  // as simulate
+    e_c.push_back(thread_cpu_ms() - e0);
+    // Decoded as Sequence::load_image does; kept as copies made outside the timing, so that
+    // the decoder writes into reused memory as in a run (which frees frames as it goes)
+    // instead of paying the page faults of fresh memory for every frame.
+    const double d0 = thread_cpu_ms();
+    cv::Mat l = decode_png(b0, "left"), r = decode_png(b1, "right");
+    d_c.push_back(thread_cpu_ms() - d0);
+    b.frames.push_back({t, static_cast<std::int64_t>(fi), l.clone(), r.clone()});
+  }
+  // The render stage uses GL worker threads (llvmpipe): report wall time too.
+  auto& rows = b.rows;
+  rows.push_back({"render: GL draw + read-back (both cameras)", "stereo frame", stats(r_render), stats(r_render), 0});
+  rows.push_back({"render: distortion warp", "stereo frame", stats(r_warp), stats(r_warp), 0});
+  rows.push_back({"render: photometric noise", "stereo frame", stats(r_noise), stats(r_noise), 0});
+  std::vector<double> r_tot;
+  for (std::size_t i = 0; i < r_render.size(); ++i) r_tot.push_back(r_render[i] + r_warp[i] + r_noise[i] + e_c[i]);
+  rows.push_back({"render: PNG encode", "stereo frame", stats(e_c), stats(e_c), 0});
+  rows.push_back({"render: total incl. PNG encode (wall)", "stereo frame", stats(r_tot), stats(r_tot), 50.0});
+  rows.push_back({"io: PNG decode", "stereo frame", stats(d_c), stats(d_c), 50.0});
+}
+
+/// The fault layer: the paper's combined plan on the IMU (per sample) and frames (per frame).
+void bench_faults(Bench& b) {
+  const Json combined = Json::parse(R"({"seed": 1, "faults": [
+    {"id": "drop", "type": "camera_random_drop", "start": {"frame": 0}, "duration": "end", "probability": 0.1},
+    {"id": "imu5x", "type": "imu_noise", "start": {"time_s": 25}, "duration": {"samples": 200}, "factor": 5},
+    {"id": "drift", "type": "imu_bias_drift", "start": {"sample": 0}, "duration": "end", "gyro_rate": 0.01}]})");
+  const faults::FaultPlan plan = faults::parse_fault_plan(combined, "bench plan");
+  const Sequence& seq = b.seq;
+  b.measure("faults: IMU stream, 3 faults (per sample)", "IMU sample", 5.0, b.reps, [&] {
+    faults::FaultInjector inj = faults::FaultInjector::for_sequence(plan, seq);
+    (void)inj.apply_imu(seq.imu);
+  });
+  Row& imu = b.rows.back();
+  for (double* v : {&imu.cpu.median, &imu.cpu.p90, &imu.cpu.p99, &imu.cpu.max, &imu.cpu.mean})
+    *v /= seq.imu.size();
+  imu.wall = imu.cpu;
+  auto per_frame = [&](const faults::FaultPlan& p, const std::string& stage) {
+    faults::FaultInjector inj = faults::FaultInjector::for_sequence(p, seq);
+    std::vector<double> c;
+    for (const auto& fr : b.frames) {
+      StereoFrame f = fr;
+      const double c0 = thread_cpu_ms();
+      inj.apply_frame(f);
+      c.push_back(thread_cpu_ms() - c0);
+    }
+    b.rows.push_back({stage, "stereo frame", stats(c), stats(c), 50.0});
+  };
+  per_frame(plan, "faults: camera frame, random drop (per frame)");
+  per_frame(faults::parse_fault_plan(Json::parse(
+                R"({"faults": [{"id": "n", "type": "camera_noise", "start": {"frame": 0}, "duration": "end", "sigma": 10}]})"),
+                "bench plan"),
+            "faults: camera_noise sigma 10 (per frame)");
+}
+
+/// The frontend per stereo frame on the rendered frames, the backend per update on simulated
+/// tracks over the 60 s sequence, and their sum.
+void bench_vio(Bench& b) {
+  std::fprintf(stderr, "bench: frontend\n");
+  const auto fe = b.frontend_times(200, true);
+  b.rows.push_back({"vio: frontend (200 features, rotation prior)", "stereo frame", stats(fe), stats(fe), 50.0});
+  const auto fe_np = b.frontend_times(200, false);
+  b.rows.push_back({"vio: frontend (200 features, no prior)", "stereo frame", stats(fe_np), stats(fe_np), 50.0});
+  std::fprintf(stderr, "bench: backend\n");
+  const auto [be_c, be_w] = run_backend(b.seq, 200);
+  b.rows.push_back({"vio: backend update (200 tracks, 13 clones, 20 SLAM)", "stereo frame", stats(be_c), stats(be_w), 50.0});
+  const Stats f = stats(fe), k = stats(be_c);
+  Row r{"vio: frontend + backend (sum of medians)", "stereo frame", f, f, 50.0};
+  r.cpu.median = f.median + k.median;
+  r.cpu.p90 = f.p90 + k.p90;
+  r.cpu.p99 = f.p99 + k.p99;
+  r.cpu.max = f.max + k.max;
+  r.cpu.mean = f.mean + k.mean;
+  r.wall = r.cpu;
+  b.rows.push_back(r);
+}
+
+/// Metrics per trajectory (1200 poses, 60 s at 20 Hz) and at 100 000 poses.
+void bench_metrics(Bench& b) {
   std::vector<StampedPose> ref, est;
-  for (std::size_t i = 0; i < seq.groundtruth.size(); i += 10) {
-    ref.push_back({seq.groundtruth[i].t_ns, seq.groundtruth[i].T_W_B});
-    Pose p = seq.groundtruth[i].T_W_B;
+  for (std::size_t i = 0; i < b.seq.groundtruth.size(); i += 10) {
+    ref.push_back({b.seq.groundtruth[i].t_ns, b.seq.groundtruth[i].T_W_B});
+    Pose p = b.seq.groundtruth[i].T_W_B;
     p.p += Vec3(0.01 * std::sin(i * 0.01), 0.005, 0.0);
-    est.push_back({seq.groundtruth[i].t_ns, p});
+    est.push_back({b.seq.groundtruth[i].t_ns, p});
   }
   metrics::EvalOptions eo;
-  measure("metrics: ATE + RPE, 1200 poses", "trajectory", 0.0, reps, [&] { (void)metrics::evaluate(est, ref, eo); });
-  {
-    std::vector<StampedPose> big_ref, big_est;
-    for (int i = 0; i < 100000; ++i) {
-      const TimeNs t = 1000000000LL + i * 5000000LL;
-      const Pose p(quat_exp(Vec3(0, 0, 0.001 * i)), Vec3(std::cos(i * 1e-3), std::sin(i * 1e-3), 1.5));
-      big_ref.push_back({t, p});
-      Pose q = p;
-      q.p += Vec3(0.001 * std::sin(i * 0.1), 0, 0);
-      big_est.push_back({t, q});
-    }
-    measure("metrics: ATE + RPE, 100000 poses", "trajectory", 0.0, 3, [&] { (void)metrics::evaluate(big_est, big_ref, eo); });
+  b.measure("metrics: ATE + RPE, 1200 poses", "trajectory", 0.0, b.reps, [&] { (void)metrics::evaluate(est, ref, eo); });
+  std::vector<StampedPose> big_ref, big_est;
+  for (int i = 0; i < 100000; ++i) {
+    const TimeNs t = 1000000000LL + i * 5000000LL;
+    const Pose p(quat_exp(Vec3(0, 0, 0.001 * i)), Vec3(std::cos(i * 1e-3), std::sin(i * 1e-3), 1.5));
+    big_ref.push_back({t, p});
+    Pose q = p;
+    q.p += Vec3(0.001 * std::sin(i * 0.1), 0, 0);
+    big_est.push_back({t, q});
   }
+  b.measure("metrics: ATE + RPE, 100000 poses", "trajectory", 0.0, 3, [&] { (void)metrics::evaluate(big_est, big_ref, eo); });
+}
 
-  // Scaling: sequence length and feature count.
-  std::fprintf(stderr, "bench: scaling\n");
+/// Scaling with the sequence length and the feature count.
+Json bench_scaling(const Bench& b) {
   Json scaling;
-  for (double d : quick ? std::vector<double>{30, 60} : std::vector<double>{30, 60, 120, 240}) {
+  for (double d : b.quick ? std::vector<double>{30, 60} : std::vector<double>{30, 60, 120, 240}) {
     const double c0 = thread_cpu_ms();
     const Sequence s = simulated(d);
     const double sim_ms = thread_cpu_ms() - c0;
@@ -383,15 +289,17 @@ int main(int argc, char** argv) {
                                  {"backend_median_ms", stats(bc).median}});
   }
   const Sequence s30 = simulated(30);
-  for (int nf : quick ? std::vector<int>{100, 200} : std::vector<int>{50, 100, 200, 400}) {
+  for (int nf : b.quick ? std::vector<int>{100, 200} : std::vector<int>{50, 100, 200, 400}) {
     const auto [bc, bw] = run_backend(s30, nf);
-    const auto fc = frontend_times(nf, true);
+    const auto fc = b.frontend_times(nf, true);
     scaling["features"].push_back({{"features", nf}, {"backend_median_ms", stats(bc).median},
                                    {"backend_p99_ms", stats(bc).p99}, {"frontend_median_ms", stats(fc).median},
                                    {"frontend_p99_ms", stats(fc).p99}});
   }
+  return scaling;
+}
 
-  // Table.
+void print_table(const std::vector<Row>& rows, const Json& scaling) {
   std::printf("%-48s %-13s %9s %9s %9s %9s %8s\n", "stage", "per", "median", "p90", "p99", "max", "RTF");
   for (const auto& r : rows) {
     const bool wall = r.stage.rfind("render:", 0) == 0;
@@ -412,13 +320,48 @@ int main(int argc, char** argv) {
     std::printf("%d: frontend %.2f ms, backend %.2f ms; ", e["features"].get<int>(),
                 e["frontend_median_ms"].get<double>(), e["backend_median_ms"].get<double>());
   std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  vifault::tune_allocator_for_filtering();  // as the vifault binary does
+  std::string out_path;
+  Bench b;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--out" && i + 1 < argc) out_path = argv[++i];
+    else if (a == "--quick") b.quick = true;
+    else {
+      std::fprintf(stderr, "usage: bench_pipeline [--out FILE.json] [--quick]\n");
+      return 2;
+    }
+  }
+  cv::setNumThreads(0);  // one core, as `vifault run` and the targets assume
+  b.reps = b.quick ? 2 : 5;
+
+  std::fprintf(stderr, "bench: IMU synthesis\n");
+  b.measure("sim: trajectory + IMU + ground truth (60 s)", "sequence", 60000.0, b.reps,
+            [&] { b.seq = simulated(60.0); });
+  std::fprintf(stderr, "bench: rendering\n");
+  bench_render(b);
+  std::fprintf(stderr, "bench: rendering per rig\n");
+  const Json rig_rows = rig_render_rows(b.quick, b.rows);
+  std::fprintf(stderr, "bench: fault layer\n");
+  bench_faults(b);
+  bench_vio(b);
+  std::fprintf(stderr, "bench: metrics\n");
+  bench_metrics(b);
+  std::fprintf(stderr, "bench: scaling\n");
+  const Json scaling = bench_scaling(b);
+  print_table(b.rows, scaling);
 
   Json j;
   j["machine"] = machine_json();
-  j["gl"] = renderer.gl_description();
+  j["gl"] = b.gl;
   j["note"] = "cpu_ms is the calling thread's CPU time (one core); render stages are wall time "
               "(llvmpipe draws on its own threads). RTF = real-time budget / median.";
-  for (const auto& r : rows) j["stages"].push_back(row_json(r));
+  for (const auto& r : b.rows) j["stages"].push_back(row_json(r));
   j["scaling"] = scaling;
   j["rigs"] = rig_rows;
   if (!out_path.empty()) {

@@ -124,6 +124,82 @@ cv::Mat load_texture(const aiScene* ai, const std::string& ref, const std::files
   return to_grey(img);
 }
 
+/// The scene's materials (albedo and emission as luminance, the diffuse or base-colour
+/// texture in grey, each texture loaded once); one default material if it has none.
+void read_materials(const aiScene* ai, const std::filesystem::path& dir, const std::string& name,
+                    Scene& scene) {
+  std::map<std::string, int> texture_index;
+  for (unsigned i = 0; i < ai->mNumMaterials; ++i) {
+    const aiMaterial* am = ai->mMaterials[i];
+    SceneMaterial m;
+    aiString mname;
+    if (am->Get(AI_MATKEY_NAME, mname) == AI_SUCCESS) m.name = mname.C_Str();
+    aiColor3D c(0.7f, 0.7f, 0.7f);
+    aiColor4D base;
+    if (am->Get(AI_MATKEY_BASE_COLOR, base) == AI_SUCCESS) {
+      m.albedo = luminance(aiColor3D(base.r, base.g, base.b));
+    } else if (am->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) {
+      m.albedo = luminance(c);
+    }
+    aiColor3D e(0.f, 0.f, 0.f);
+    if (am->Get(AI_MATKEY_COLOR_EMISSIVE, e) == AI_SUCCESS) m.emissive = luminance(e);
+    aiString tex;
+    bool has_tex = am->GetTexture(aiTextureType_DIFFUSE, 0, &tex) == AI_SUCCESS;
+    if (!has_tex) has_tex = am->GetTexture(aiTextureType_BASE_COLOR, 0, &tex) == AI_SUCCESS;
+    if (has_tex && tex.length > 0) {
+      const std::string ref = tex.C_Str();
+      auto it = texture_index.find(ref);
+      if (it == texture_index.end()) {
+        SceneTexture t;
+        t.source = ref;
+        t.grey = load_texture(ai, ref, dir, name, m.name);
+        scene.textures.push_back(std::move(t));
+        it = texture_index.emplace(ref, static_cast<int>(scene.textures.size()) - 1).first;
+      }
+      m.texture = it->second;
+    }
+    scene.materials.push_back(m);
+  }
+  if (scene.materials.empty()) scene.materials.push_back(SceneMaterial{});
+}
+
+/// One triangle mesh in W: positions through M (scale and up axis), normals through R.
+SceneMesh read_mesh(const aiMesh* am, const Mat3& M, const Mat3& R) {
+  SceneMesh mesh;
+  mesh.material = static_cast<int>(am->mMaterialIndex);
+  mesh.positions.reserve(am->mNumVertices * 3);
+  mesh.normals.reserve(am->mNumVertices * 3);
+  mesh.uvs.reserve(am->mNumVertices * 2);
+  for (unsigned v = 0; v < am->mNumVertices; ++v) {
+    const aiVector3D& a = am->mVertices[v];
+    const Vec3 p = M * Vec3(a.x, a.y, a.z);
+    Vec3 n = Vec3::UnitZ();
+    if (am->HasNormals()) {
+      const aiVector3D& an = am->mNormals[v];
+      n = (R * Vec3(an.x, an.y, an.z)).normalized();
+      if (!n.allFinite()) n = Vec3::UnitZ();
+    }
+    for (int k = 0; k < 3; ++k) {
+      mesh.positions.push_back(static_cast<float>(p[k]));
+      mesh.normals.push_back(static_cast<float>(n[k]));
+    }
+    float u = 0.f;
+    float w = 0.f;
+    if (am->HasTextureCoords(0)) {
+      u = am->mTextureCoords[0][v].x;
+      w = am->mTextureCoords[0][v].y;
+    }
+    mesh.uvs.push_back(u);
+    mesh.uvs.push_back(w);
+  }
+  for (unsigned f = 0; f < am->mNumFaces; ++f) {
+    const aiFace& face = am->mFaces[f];
+    if (face.mNumIndices != 3) continue;
+    for (int k = 0; k < 3; ++k) mesh.indices.push_back(face.mIndices[k]);
+  }
+  return mesh;
+}
+
 }  // namespace
 
 Scene load_scene(const std::filesystem::path& file) {
@@ -163,76 +239,11 @@ Scene load_scene(const std::filesystem::path& file) {
   if (spec.up_axis == "y") R << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // (x, y, z) -> (x, -z, y)
   const Mat3 M = spec.scale * R;
 
-  const std::filesystem::path dir = spec.model.parent_path();
-  std::map<std::string, int> texture_index;
-  for (unsigned i = 0; i < ai->mNumMaterials; ++i) {
-    const aiMaterial* am = ai->mMaterials[i];
-    SceneMaterial m;
-    aiString mname;
-    if (am->Get(AI_MATKEY_NAME, mname) == AI_SUCCESS) m.name = mname.C_Str();
-    aiColor3D c(0.7f, 0.7f, 0.7f);
-    aiColor4D base;
-    if (am->Get(AI_MATKEY_BASE_COLOR, base) == AI_SUCCESS) {
-      m.albedo = luminance(aiColor3D(base.r, base.g, base.b));
-    } else if (am->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) {
-      m.albedo = luminance(c);
-    }
-    aiColor3D e(0.f, 0.f, 0.f);
-    if (am->Get(AI_MATKEY_COLOR_EMISSIVE, e) == AI_SUCCESS) m.emissive = luminance(e);
-    aiString tex;
-    bool has_tex = am->GetTexture(aiTextureType_DIFFUSE, 0, &tex) == AI_SUCCESS;
-    if (!has_tex) has_tex = am->GetTexture(aiTextureType_BASE_COLOR, 0, &tex) == AI_SUCCESS;
-    if (has_tex && tex.length > 0) {
-      const std::string ref = tex.C_Str();
-      auto it = texture_index.find(ref);
-      if (it == texture_index.end()) {
-        SceneTexture t;
-        t.source = ref;
-        t.grey = load_texture(ai, ref, dir, name, m.name);
-        scene.textures.push_back(std::move(t));
-        it = texture_index.emplace(ref, static_cast<int>(scene.textures.size()) - 1).first;
-      }
-      m.texture = it->second;
-    }
-    scene.materials.push_back(m);
-  }
-  if (scene.materials.empty()) scene.materials.push_back(SceneMaterial{});
-
+  read_materials(ai, spec.model.parent_path(), name, scene);
   for (unsigned i = 0; i < ai->mNumMeshes; ++i) {
     const aiMesh* am = ai->mMeshes[i];
     if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;  // points, lines
-    SceneMesh mesh;
-    mesh.material = static_cast<int>(am->mMaterialIndex);
-    mesh.positions.reserve(am->mNumVertices * 3);
-    mesh.normals.reserve(am->mNumVertices * 3);
-    mesh.uvs.reserve(am->mNumVertices * 2);
-    for (unsigned v = 0; v < am->mNumVertices; ++v) {
-      const aiVector3D& a = am->mVertices[v];
-      const Vec3 p = M * Vec3(a.x, a.y, a.z);
-      Vec3 n = Vec3::UnitZ();
-      if (am->HasNormals()) {
-        const aiVector3D& an = am->mNormals[v];
-        n = (R * Vec3(an.x, an.y, an.z)).normalized();
-        if (!n.allFinite()) n = Vec3::UnitZ();
-      }
-      for (int k = 0; k < 3; ++k) {
-        mesh.positions.push_back(static_cast<float>(p[k]));
-        mesh.normals.push_back(static_cast<float>(n[k]));
-      }
-      float u = 0.f;
-      float w = 0.f;
-      if (am->HasTextureCoords(0)) {
-        u = am->mTextureCoords[0][v].x;
-        w = am->mTextureCoords[0][v].y;
-      }
-      mesh.uvs.push_back(u);
-      mesh.uvs.push_back(w);
-    }
-    for (unsigned f = 0; f < am->mNumFaces; ++f) {
-      const aiFace& face = am->mFaces[f];
-      if (face.mNumIndices != 3) continue;
-      for (int k = 0; k < 3; ++k) mesh.indices.push_back(face.mIndices[k]);
-    }
+    SceneMesh mesh = read_mesh(am, M, R);
     if (!mesh.indices.empty()) scene.meshes.push_back(std::move(mesh));
   }
   if (scene.meshes.empty()) throw InputError("scene " + name + " has no triangle meshes");

@@ -154,75 +154,87 @@ SplineTrajectory::SplineTrajectory(const std::vector<StampedPose>& poses,
   report_.samples = poses.size();
   report_.sample_rate_hz = static_cast<double>(poses.size() - 1) / ns_to_s(span);
 
-  if (fit.method == "interpolate") {
-    // Resample onto the uniform grid of the median spacing (linear position, slerp rotation),
-    // then pad one control point at each end by extrapolation so the spline covers
-    // [first, last] grid time.
-    dtp_ns_ = dtq_ns_ = median_dt_ns;
-    const std::size_t n = static_cast<std::size_t>(span / median_dt_ns) + 1;  // grid points
-    if (n < 4) throw InputError(source_ + ": trajectory too short for a spline");
-    q_.resize(n + 2);
-    p_.resize(n + 2);
-    std::size_t j = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      const TimeNs t = t0_ns_ + static_cast<TimeNs>(k) * median_dt_ns;
-      while (j + 2 < poses.size() && poses[j + 1].t_ns <= t) ++j;
-      const StampedPose& a = poses[j];
-      const StampedPose& b = poses[j + 1];
-      const double alpha = std::clamp(
-          static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns), 0.0, 1.0);
-      q_[k + 1] = slerp_q(a.T.q, b.T.q, alpha);
-      p_[k + 1] = a.T.p + alpha * (b.T.p - a.T.p);
-    }
-    p_[0] = 2.0 * p_[1] - p_[2];
-    q_[0] = (q_[1] * quat_exp(-quat_log(q_[1].conjugate() * q_[2]))).normalized();
-    p_[n + 1] = 2.0 * p_[n] - p_[n - 1];
-    q_[n + 1] = (q_[n] * quat_exp(quat_log(q_[n - 1].conjugate() * q_[n]))).normalized();
-    dq_.assign(n + 2, Vec3::Zero());
-    for (std::size_t k = 1; k < n + 2; ++k) dq_[k] = quat_log(q_[k - 1].conjugate() * q_[k]);
-    t1_ns_ = t0_ns_ + static_cast<TimeNs>(n - 1) * median_dt_ns;
-    report_.knot_spacing_position_s = report_.knot_spacing_rotation_s = ns_to_s(median_dt_ns);
-  } else {
-    if (!(fit.position_noise_m >= 0.0) || !(fit.rotation_noise_deg >= 0.0) ||
-        !(fit.knot_spacing_s >= 0.0))
-      throw InputError(source_ + ": spline fit noise levels and knot spacing must be >= 0");
-    // A cubic smoothing spline, sum |r_i|^2 + lambda int |x''|^2 dt, filters the samples with
-    // H(w) = 1 / (1 + (w / w_c)^4), w_c^4 = f / lambda (f: sample rate). White noise of std
-    // sigma then leaves var(x'') = sigma^2 w_c^5 / (8 sqrt(2) f) and
-    // var(x') = sigma^2 w_c^3 / (8 sqrt(2) f): w_c is the largest corner at which the noise
-    // adds kFitAccelNoise to the acceleration and kFitGyroNoise to the angular rate.
-    const double f = report_.sample_rate_hz;
-    const double k8 = 8.0 * std::numbers::sqrt2 * f;
-    const double sp = fit.position_noise_m;
-    const double sr = fit.rotation_noise_deg * std::numbers::pi / 180.0;
-    report_.position_noise_m = sp;
-    report_.rotation_noise_deg = sr * 180.0 / std::numbers::pi;
-    const double wp =
-        sp > 0.0 ? std::pow(k8 * kFitAccelNoise * kFitAccelNoise / (sp * sp), 0.2) : 0.0;
-    const double wr = sr > 0.0 ? std::cbrt(k8 * kFitGyroNoise * kFitGyroNoise / (sr * sr)) : 0.0;
-    const double lp = wp > 0.0 ? f / std::pow(wp, 4) : 0.0;
-    const double lr = wr > 0.0 ? f / std::pow(wr, 4) : 0.0;
-    // Knots a quarter period of the corner apart (the spline space then holds the smoothing
-    // spline's passband), never closer than the samples.
-    auto knot = [&](double w) {
-      TimeNs k = median_dt_ns;
-      if (fit.knot_spacing_s > 0.0)
-        k = std::max<TimeNs>(s_to_ns(fit.knot_spacing_s), 1000);
-      else if (w > 0.0)
-        k = std::max(k, (s_to_ns(std::numbers::pi / (4.0 * w)) / 1000) * 1000);
-      return k;
-    };
-    dtp_ns_ = knot(wp);
-    dtq_ns_ = knot(wr);
-    t1_ns_ = poses.back().t_ns;
-    report_.knot_spacing_position_s = ns_to_s(dtp_ns_);
-    report_.knot_spacing_rotation_s = ns_to_s(dtq_ns_);
-    report_.cutoff_position_hz = wp / (2.0 * std::numbers::pi);
-    report_.cutoff_rotation_hz = wr / (2.0 * std::numbers::pi);
-    fit_position(poses, lp);
-    report_.rotation_iterations = fit_rotation(poses, lr);
-  }
+  if (fit.method == "interpolate")
+    interpolate(poses, median_dt_ns);
+  else
+    smooth(poses, fit, median_dt_ns);
+  measure_fit(poses);
+}
 
+void SplineTrajectory::interpolate(const std::vector<StampedPose>& poses, TimeNs median_dt_ns) {
+  const TimeNs span = poses.back().t_ns - t0_ns_;
+  // Resample onto the uniform grid of the median spacing (linear position, slerp rotation),
+  // then pad one control point at each end by extrapolation so the spline covers
+  // [first, last] grid time.
+  dtp_ns_ = dtq_ns_ = median_dt_ns;
+  const std::size_t n = static_cast<std::size_t>(span / median_dt_ns) + 1;  // grid points
+  if (n < 4) throw InputError(source_ + ": trajectory too short for a spline");
+  q_.resize(n + 2);
+  p_.resize(n + 2);
+  std::size_t j = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const TimeNs t = t0_ns_ + static_cast<TimeNs>(k) * median_dt_ns;
+    while (j + 2 < poses.size() && poses[j + 1].t_ns <= t) ++j;
+    const StampedPose& a = poses[j];
+    const StampedPose& b = poses[j + 1];
+    const double alpha = std::clamp(
+        static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns), 0.0, 1.0);
+    q_[k + 1] = slerp_q(a.T.q, b.T.q, alpha);
+    p_[k + 1] = a.T.p + alpha * (b.T.p - a.T.p);
+  }
+  p_[0] = 2.0 * p_[1] - p_[2];
+  q_[0] = (q_[1] * quat_exp(-quat_log(q_[1].conjugate() * q_[2]))).normalized();
+  p_[n + 1] = 2.0 * p_[n] - p_[n - 1];
+  q_[n + 1] = (q_[n] * quat_exp(quat_log(q_[n - 1].conjugate() * q_[n]))).normalized();
+  dq_.assign(n + 2, Vec3::Zero());
+  for (std::size_t k = 1; k < n + 2; ++k) dq_[k] = quat_log(q_[k - 1].conjugate() * q_[k]);
+  t1_ns_ = t0_ns_ + static_cast<TimeNs>(n - 1) * median_dt_ns;
+  report_.knot_spacing_position_s = report_.knot_spacing_rotation_s = ns_to_s(median_dt_ns);
+}
+
+void SplineTrajectory::smooth(const std::vector<StampedPose>& poses, const SplineFitOptions& fit,
+                              TimeNs median_dt_ns) {
+  if (!(fit.position_noise_m >= 0.0) || !(fit.rotation_noise_deg >= 0.0) ||
+      !(fit.knot_spacing_s >= 0.0))
+    throw InputError(source_ + ": spline fit noise levels and knot spacing must be >= 0");
+  // A cubic smoothing spline, sum |r_i|^2 + lambda int |x''|^2 dt, filters the samples with
+  // H(w) = 1 / (1 + (w / w_c)^4), w_c^4 = f / lambda (f: sample rate). White noise of std
+  // sigma then leaves var(x'') = sigma^2 w_c^5 / (8 sqrt(2) f) and
+  // var(x') = sigma^2 w_c^3 / (8 sqrt(2) f): w_c is the largest corner at which the noise
+  // adds kFitAccelNoise to the acceleration and kFitGyroNoise to the angular rate.
+  const double f = report_.sample_rate_hz;
+  const double k8 = 8.0 * std::numbers::sqrt2 * f;
+  const double sp = fit.position_noise_m;
+  const double sr = fit.rotation_noise_deg * std::numbers::pi / 180.0;
+  report_.position_noise_m = sp;
+  report_.rotation_noise_deg = sr * 180.0 / std::numbers::pi;
+  const double wp =
+      sp > 0.0 ? std::pow(k8 * kFitAccelNoise * kFitAccelNoise / (sp * sp), 0.2) : 0.0;
+  const double wr = sr > 0.0 ? std::cbrt(k8 * kFitGyroNoise * kFitGyroNoise / (sr * sr)) : 0.0;
+  const double lp = wp > 0.0 ? f / std::pow(wp, 4) : 0.0;
+  const double lr = wr > 0.0 ? f / std::pow(wr, 4) : 0.0;
+  // Knots a quarter period of the corner apart (the spline space then holds the smoothing
+  // spline's passband), never closer than the samples.
+  auto knot = [&](double w) {
+    TimeNs k = median_dt_ns;
+    if (fit.knot_spacing_s > 0.0)
+      k = std::max<TimeNs>(s_to_ns(fit.knot_spacing_s), 1000);
+    else if (w > 0.0)
+      k = std::max(k, (s_to_ns(std::numbers::pi / (4.0 * w)) / 1000) * 1000);
+    return k;
+  };
+  dtp_ns_ = knot(wp);
+  dtq_ns_ = knot(wr);
+  t1_ns_ = poses.back().t_ns;
+  report_.knot_spacing_position_s = ns_to_s(dtp_ns_);
+  report_.knot_spacing_rotation_s = ns_to_s(dtq_ns_);
+  report_.cutoff_position_hz = wp / (2.0 * std::numbers::pi);
+  report_.cutoff_rotation_hz = wr / (2.0 * std::numbers::pi);
+  fit_position(poses, lp);
+  report_.rotation_iterations = fit_rotation(poses, lr);
+}
+
+void SplineTrajectory::measure_fit(const std::vector<StampedPose>& poses) {
   double sp2 = 0, sr2 = 0;
   for (const StampedPose& sp : poses) {
     const Kinematics k = at(sp.t_ns);

@@ -101,6 +101,13 @@ class SplineTrajectory final : public Trajectory {
   std::string source_;
   SplineFitReport report_;
 
+  /// The "interpolate" fit: the poses resampled onto the uniform grid of their median spacing.
+  void interpolate(const std::vector<StampedPose>& poses, TimeNs median_dt_ns);
+  /// The "smooth" fit: smoothing splines whose corner keeps the noise's IMU error bounded.
+  void smooth(const std::vector<StampedPose>& poses, const SplineFitOptions& fit,
+              TimeNs median_dt_ns);
+  /// The fit's residuals against the poses into report_.
+  void measure_fit(const std::vector<StampedPose>& poses);
   void fit_position(const std::vector<StampedPose>& poses, double lambda);
   int fit_rotation(const std::vector<StampedPose>& poses, double lambda);
   void rotation_at(TimeNs t_ns, Kinematics& K) const;
