@@ -10,42 +10,46 @@
 
 namespace vifault::sim {
 
+namespace {
+
+/// Every key of FeatureSimConfig, in the order of to_json.
+const ConfigKeys<FeatureSimConfig>& feature_sim_keys() {
+  using C = FeatureSimConfig;
+  static const ConfigKeys<C> keys = [] {
+    ConfigKeys<C> k;
+    k.number("sigma_px", &C::sigma_px, Bounds::at_least(0.0), "px")
+        .integer("target_tracks", &C::target_tracks, Bounds::in(1, 5000))
+        .number("room_x_m", &C::room_x_m, Bounds::positive(), "m")
+        .number("room_y_m", &C::room_y_m, Bounds::positive(), "m")
+        .number("room_z_m", &C::room_z_m, Bounds::positive(), "m")
+        .number("wall_margin_m", &C::wall_margin_m, Bounds::at_least(0.0), "m")
+        .number("landmark_density_per_m2", &C::landmark_density_per_m2,
+                Bounds::above_to(0.0, 1000.0), "1/m^2")
+        .number("track_loss_prob", &C::track_loss_prob, Bounds::from_below(0.0, 1.0))
+        .number("stereo_miss_prob", &C::stereo_miss_prob, Bounds::in(0.0, 1.0))
+        .number("max_range_m", &C::max_range_m, Bounds::any(), "m")
+        .number("min_range_m", &C::min_range_m, Bounds::positive(), "m")
+        .number("border_px", &C::border_px, Bounds::at_least(0.0), "px")
+        .integer("grid_cols", &C::grid_cols, Bounds::at_least(1))
+        .integer("grid_rows", &C::grid_rows, Bounds::at_least(1));
+    return k;
+  }();
+  return keys;
+}
+
+}  // namespace
+
 std::vector<std::string> FeatureSimConfig::validate() const {
   std::vector<std::string> e;
-  if (!(sigma_px >= 0.0)) e.push_back("sigma_px must be >= 0");
-  if (target_tracks < 1 || target_tracks > 5000) e.push_back("target_tracks must be in [1, 5000]");
-  if (!(room_x_m > 0 && room_y_m > 0 && room_z_m > 0)) e.push_back("room sizes must be > 0");
-  if (!(wall_margin_m >= 0.0)) e.push_back("wall_margin_m must be >= 0");
-  if (!(landmark_density_per_m2 > 0.0 && landmark_density_per_m2 <= 1000.0))
-    e.push_back("landmark_density_per_m2 must be in (0, 1000]");
-  if (!(track_loss_prob >= 0.0 && track_loss_prob < 1.0))
-    e.push_back("track_loss_prob must be in [0, 1)");
-  if (!(stereo_miss_prob >= 0.0 && stereo_miss_prob <= 1.0))
-    e.push_back("stereo_miss_prob must be in [0, 1]");
-  if (!(min_range_m > 0.0 && max_range_m > min_range_m))
-    e.push_back("need 0 < min_range_m < max_range_m");
-  if (!(border_px >= 0.0)) e.push_back("border_px must be >= 0");
-  if (grid_cols < 1 || grid_rows < 1) e.push_back("grid_cols and grid_rows must be >= 1");
+  feature_sim_keys().check(*this, e);
+  if (!(max_range_m > min_range_m)) e.push_back("max_range_m must be > min_range_m");
   return e;
 }
 
 FeatureSimConfig parse_feature_sim_config(const Json& j, const std::string& source) {
   FeatureSimConfig c;
   JsonReader r(j, source);
-  r.get("sigma_px", c.sigma_px);
-  r.get("target_tracks", c.target_tracks);
-  r.get("room_x_m", c.room_x_m);
-  r.get("room_y_m", c.room_y_m);
-  r.get("room_z_m", c.room_z_m);
-  r.get("wall_margin_m", c.wall_margin_m);
-  r.get("landmark_density_per_m2", c.landmark_density_per_m2);
-  r.get("track_loss_prob", c.track_loss_prob);
-  r.get("stereo_miss_prob", c.stereo_miss_prob);
-  r.get("max_range_m", c.max_range_m);
-  r.get("min_range_m", c.min_range_m);
-  r.get("border_px", c.border_px);
-  r.get("grid_cols", c.grid_cols);
-  r.get("grid_rows", c.grid_rows);
+  feature_sim_keys().read(r, c);
   r.finish();
   throw_if_invalid(c.validate(), source, "feature_sim config");
   return c;
@@ -53,20 +57,7 @@ FeatureSimConfig parse_feature_sim_config(const Json& j, const std::string& sour
 
 Json to_json(const FeatureSimConfig& c) {
   Json j;
-  j["sigma_px"] = c.sigma_px;
-  j["target_tracks"] = c.target_tracks;
-  j["room_x_m"] = c.room_x_m;
-  j["room_y_m"] = c.room_y_m;
-  j["room_z_m"] = c.room_z_m;
-  j["wall_margin_m"] = c.wall_margin_m;
-  j["landmark_density_per_m2"] = c.landmark_density_per_m2;
-  j["track_loss_prob"] = c.track_loss_prob;
-  j["stereo_miss_prob"] = c.stereo_miss_prob;
-  j["max_range_m"] = c.max_range_m;
-  j["min_range_m"] = c.min_range_m;
-  j["border_px"] = c.border_px;
-  j["grid_cols"] = c.grid_cols;
-  j["grid_rows"] = c.grid_rows;
+  feature_sim_keys().write(c, j);
   return j;
 }
 
