@@ -234,3 +234,32 @@ write("all_faults.json", {
                       "whose severity is their length, the window doubled"},
     "families": fams,
 })
+
+# Random fault studies (the key `random`, docs/campaigns.md): plans drawn over every fault type
+# with draw ranges, protected and unprotected. random_tracks.json: 40 plans on a 20 s sequence
+# with simulated tracks (minutes); random_images.json: 200 plans on the rendered 60 s default.
+random_base = {
+    "metrics": {"align": "se3", "rpe_delta": "1s"},
+    "init": "auto",
+    "resilience": ["off", "on"],
+}
+write("random_tracks.json", dict({
+    "name": "random_tracks",
+    "description": "40 fault plans drawn at random (one or two faults each) on a 20 s walk with simulated "
+                   "feature tracks, our MSCKF started by itself (init auto) with the fault mitigation off "
+                   "and on. Every IMU type and the camera types that act on tracks (drops and time stamps; "
+                   "pixel faults are logged only there).",
+    "sequence": {"simulate": {"duration_s": 20}},
+    "frontend": "simulated",
+    "random": {"count": 40, "seed": 1,
+               "types": ["imu_dropout", "imu_freeze", "imu_noise", "imu_scale", "imu_spike",
+                         "imu_bias_drift", "imu_saturation", "imu_jitter", "camera_drop",
+                         "camera_random_drop", "camera_jitter", "camera_time_offset"]}}, **random_base))
+write("random_images.json", dict({
+    "name": "random_images",
+    "description": "200 fault plans drawn at random (one or two faults each, every fault type with draw "
+                   "ranges) on the rendered 60 s default through the image frontend, our MSCKF started by "
+                   "itself (init auto) with the fault mitigation off and on.",
+    "sequence": {"simulate": {}},
+    "frontend": "images",
+    "random": {"count": 200, "seed": 1}}, **random_base))

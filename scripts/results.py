@@ -290,6 +290,27 @@ def rig_section(path, dur):
     return lines + [""]
 
 
+def random_section(path, dur):
+    """A random fault study (scripts/random_study.py's summary of campaigns/random_tracks.json)."""
+    if not os.path.exists(path):
+        return []
+    t = load(path)["totals"]
+    rec = "-" if t["recall"] is None else f"{t['recall']:.3f}"
+    worse = ", ".join(t["plans_worse_with_mitigation"]) or "none"
+    return ["## A random fault study on simulated tracks", "",
+            "`vifault campaign campaigns/random_tracks.json --out OUT` then "
+            "`scripts/random_study.py OUT --json OUT/random_study.json`"
+            + (f" ({minutes(dur)} for the campaign)" if dur else "") + f": {t['plans']} plans drawn "
+            "by the campaign's key `random` (the draw ranges in docs/campaigns.md), init auto, our "
+            "MSCKF's fault mitigation off and on; `random_study.py` prints every plan's row.", "",
+            "| plans | worst ATE, mitigation on | plans over 5 cm (on) | worse with mitigation | "
+            "recall | false alarms (plans) |",
+            "|---|---|---|---|---|---|",
+            f"| {t['plans']} | {1e3 * t['worst_ate_on_m']:.1f} mm ({t['worst_plan']}) | "
+            f"{t['plans_over_5cm_on']} | {worse} | {rec} ({t['detected']} of {t['windows']}) | "
+            f"{t['false_alarms']} ({t['plans_with_false_alarms']}) |", ""]
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: results.py OUT")
@@ -321,6 +342,8 @@ def main():
     lines += init_section(os.path.join(out, "init_study", "init_study.json"),
                           d.get("init_study"))
     lines += rig_section(os.path.join(out, "rig_study", "rig_study.json"), d.get("rig_study"))
+    lines += random_section(os.path.join(out, "random_tracks", "random_study.json"),
+                            d.get("campaign_random_tracks"))
     lines += paper_section("on rendered images", os.path.join(out, "paper_images"),
                            "vifault campaign campaigns/paper_table1.json --out OUT (fresh cache: "
                            "rendering included)", d.get("campaign_images"))

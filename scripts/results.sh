@@ -60,6 +60,12 @@ if [ "${RESULTS_RIGS:-1}" = 1 ]; then
   echo "results.sh: the shipped rigs (rendered 20 s walks)"
   timed rig_study "$root/scripts/rig_study.sh" "$build" "$out/rig_study" >"$out/rig_study.log"
 fi
+echo "results.sh: a random fault study on simulated tracks (40 plans, mitigation off and on)"
+rm -rf "$out/random_tracks"
+timed campaign_random_tracks "$vf" campaign "$root/campaigns/random_tracks.json" \
+  --out "$out/random_tracks" --cache "$cache" >"$out/random_tracks.log" 2>&1
+"$py" "$root/scripts/random_study.py" "$out/random_tracks" \
+  --json "$out/random_tracks/random_study.json" >>"$out/random_tracks.log"
 if [ "${RESULTS_IMAGES:-0}" = 1 ]; then
   echo "results.sh: the paper's Table 1 on rendered images (rendering included, fresh cache)"
   rm -rf "$out/paper_images"

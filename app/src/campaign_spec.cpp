@@ -1,16 +1,25 @@
 // Campaign files: parsing and validation (strict), run ids and folder names, --shard.
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 
+#include "campaign_internal.hpp"
 #include "vifault/app/campaign.hpp"
 #include "vifault/app/command.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
+#include "vifault/faults/plan.hpp"
+#include "vifault/sim/simulate.hpp"
 
 namespace fs = std::filesystem;
 
 namespace vifault::app {
+
+using campaign_internal::draw_random_plans;
+using campaign_internal::parse_random_study;
+using campaign_internal::RandomPlan;
+using campaign_internal::RandomStudy;
 
 std::string run_dir_name(const CampaignRun& r) { return safe_file_name(r.id); }
 
@@ -109,6 +118,33 @@ void parse_family(const Json& fam, const std::string& src, const std::string& fp
     }
   }
   fr.finish();
+}
+
+/// Key `random`: the drawn plans as the runs of the family "random", each checked as a fault
+/// plan. The default span is the simulated sequence's duration less 2 s at each end.
+void add_random_runs(const Json& j, const std::string& src, CampaignSpec& spec,
+                     std::vector<std::string>& origin, std::set<std::string>& ids) {
+  double t1 = std::nan("");
+  if (spec.sequence.contains("simulate") && spec.sequence["simulate"].is_object()) {
+    const Json& sim = spec.sequence["simulate"];
+    static const sim::SimulateConfig defaults;
+    const Json d = sim.value("duration_s", Json(defaults.duration_s));
+    if (d.is_number()) t1 = d.get<double>() - 2.0;
+  }
+  const RandomStudy study = parse_random_study(j, src, t1);
+  for (const RandomPlan& p : draw_random_plans(study)) {
+    faults::parse_fault_plan(p.plan, src + ": random " + p.label);
+    CampaignRun run;
+    run.family = "random";
+    run.label = p.label;
+    run.params = p.params;
+    run.plan = p.plan;
+    run.id = "random/" + p.label;
+    if (!ids.insert(run.id).second)
+      throw InputError(src + ": key 'random': run '" + run.id + "' is also a family's run");
+    spec.runs.push_back(std::move(run));
+    origin.push_back("key 'random' (" + p.label + ")");
+  }
 }
 
 // A family started otherwise than the campaign is scored against a baseline started as it is:
@@ -326,10 +362,14 @@ CampaignSpec parse_campaign(const Json& j, const std::string& source, const fs::
   std::set<std::string> ids{"baseline"};
   std::set<std::string> extra_inits;
   const Json* fams = r.raw("families");
-  if (!fams || !fams->is_array()) r.fail("families", "expected an array of fault families");
-  for (std::size_t fi = 0; fi < fams->size(); ++fi)
-    parse_family((*fams)[fi], src, "families[" + std::to_string(fi) + "]", spec, origin, ids,
-                 extra_inits);
+  const Json* random = r.raw("random");
+  if ((!fams && !random) || (fams && !fams->is_array()))
+    r.fail("families", "expected an array of fault families (or the key 'random')");
+  if (fams)
+    for (std::size_t fi = 0; fi < fams->size(); ++fi)
+      parse_family((*fams)[fi], src, "families[" + std::to_string(fi) + "]", spec, origin, ids,
+                   extra_inits);
+  if (random) add_random_runs(*random, src, spec, origin, ids);
   r.finish();
   add_init_baselines(spec, origin, extra_inits);
   expand_passes(spec, origin);
