@@ -825,3 +825,42 @@ TEST_CASE("every fault type of the registry has its FaultKind or is listed as se
     CHECK(vio::fault_kind_from_name(name) == static_cast<FaultKind>(k));
   }
 }
+
+TEST_CASE("run: camera stamps jittered by 3 ms while walking: named camera_jitter; protected, "
+          "the updates' pixel noise grows with it and the filter stays found") {
+  sim::SimulateConfig sc;
+  sc.duration_s = 20.0;
+  const Sequence seq = sim::simulate_sequence(sc);
+  // Plan 33 of campaigns/random_tracks.json (its seed draws this jitter).
+  const faults::FaultPlan plan = faults::parse_fault_plan(Json::parse(R"({"seed": 535283, "faults": [
+      {"id": "j", "type": "camera_jitter", "start": {"time_s": 7.42}, "duration": {"time_s": 8},
+       "sigma_s": 0.003135}]})"), "plan.json");
+  app::RunOptions opt;
+  opt.frontend = app::FrontendMode::kSimulated;
+  opt.init = app::InitMode::kAuto;
+  std::vector<StampedPose> ref;
+  for (const auto& g : seq.groundtruth) ref.push_back({g.t_ns, g.T_W_B});
+  auto ate = [&](const app::RunOutput& r) {
+    const metrics::EvalOptions eo;
+    return metrics::evaluate(app::estimate_poses(r.results), ref, eo).ate.at(0).translation_m.mean;
+  };
+  auto losses = [](const app::RunOutput& r) {
+    int n = 0;
+    for (const auto& f : r.results) n += (f.health.flags & vio::kFlagLost) ? 1 : 0;
+    return n;
+  };
+  app::RunConfig on;
+  on.msckf.resilience.mitigation = true;
+  const app::RunOutput prot = app::run_sequence(seq, on, opt, &plan, {}, "plan.json");
+  const app::RunOutput unprot = app::run_sequence(seq, app::RunConfig{}, opt, &plan, {}, "plan.json");
+  bool named = false;
+  for (const auto& f : prot.results)
+    named = named || (f.health.verdicts[0].p >= 0.5 &&
+                      f.health.verdicts[0].kind == FaultKind::kCameraJitter);
+  CHECK(named);
+  const double e_prot = ate(prot), e_unprot = ate(unprot);
+  MESSAGE("ATE: protected " << e_prot << " m, unprotected " << e_unprot << " m");
+  CHECK(losses(prot) == 0);
+  CHECK(e_prot < 0.02);
+  CHECK(e_unprot > 0.2);  // the control: the jitter's damage without the mitigation
+}

@@ -331,6 +331,14 @@ double FaultMonitor::gyro_bias_variance(double dt_s) const {
   return s * s * dt_s + gs * gs + gyro_.step_var;
 }
 
+double FaultMonitor::camera_time_sigma_s() const {
+  for (int c = 0; c < 2; ++c) {
+    const StreamVerdict& v = v_[static_cast<std::size_t>(c)];
+    if (detected(v) && v.kind == FaultKind::kCameraJitter) return timing_.jitter_sigma_s();
+  }
+  return 0.0;
+}
+
 double FaultMonitor::orientation_variance() const {
   const double gate_p = updates_.gate_p();
   if (gate_p < kDetectedP || camera_suspect_) return 0.0;

@@ -50,6 +50,10 @@ class FaultMonitor {
   /// Extra orientation variance at this frame (mitigation of an inconsistent propagation).
   double orientation_variance() const;
 
+  /// The cameras' time-stamp jitter std while a camera_jitter verdict stands [s], else 0
+  /// (mitigation: the updates' pixel noise grows by the image motion over it).
+  double camera_time_sigma_s() const;
+
   const Verdicts& verdicts() const { return v_; }
   /// The time-offset evidence (the updates' score test, set_offset_score) reached its alarm at
   /// some frame so far.

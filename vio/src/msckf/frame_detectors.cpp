@@ -223,6 +223,7 @@ void FrameTimingDetector::judge(const FrameInput& in, Verdicts& inst) {
   const double frac = static_cast<double>(off) /
                       static_cast<double>(std::max(frame_dt_.size(), kMinSpacings));
   const double mad = dev.size() >= 3 ? median_of(dev) : 0.0;
+  jitter_sigma_s_ = mad / (0.6745 * std::sqrt(2.0));
   const double p =
       std::max(ramp(frac, 0.0, cfg_.jitter_alarm_fraction + kJitterFractionSpan),
                ramp(mad, 0.5 * cfg_.frame_time_tolerance_s, cfg_.frame_time_tolerance_s));

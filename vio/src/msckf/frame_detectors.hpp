@@ -111,10 +111,14 @@ class FrameTimingDetector final : public FrameDetector {
  public:
   explicit FrameTimingDetector(const ResilienceConfig& cfg) : cfg_(cfg) {}
   void judge(const FrameInput& in, Verdicts& inst) override;
+  /// The stamps' jitter std the last frames show [s]: the median deviation of their spacings
+  /// from the median spacing over that of two independent normal jitters (0.6745 sqrt 2 sigma).
+  double jitter_sigma_s() const { return jitter_sigma_s_; }
 
  private:
   ResilienceConfig cfg_;
   std::deque<double> frame_dt_;  ///< spacings of the last frames [s]
+  double jitter_sigma_s_ = 0.0;
 };
 
 /// A camera-IMU time offset: the score test of the updates along the offset, and the filter's

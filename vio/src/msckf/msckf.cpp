@@ -218,6 +218,21 @@ void Msckf::guard(FrameHealth& h) {
   if (!(ps <= cfg_.max_position_sigma_m)) h.flags |= kFlagDiverged;
 }
 
+void Msckf::set_pixel_sigma(double rotation_rad, double dt_s) {
+  // Jittered stamps: the image moves over the stamp error by the rotation rate times the focal
+  // length and by the speed over the depth of the near features (a room seen from a head).
+  constexpr double kTypicalDepthM = 1.0;
+  double sigma = cfg_.sigma_px;
+  const double st = monitor_->camera_time_sigma_s();
+  if (st > 0.0 && dt_s > 0.0) {
+    const double f = rig_->cam[0].model.intrinsics()[0];
+    const double px_per_s = f * (rotation_rad / dt_s + s_.imu.v_W_B.norm() / kTypicalDepthM);
+    sigma = std::hypot(cfg_.sigma_px, px_per_s * st);
+  }
+  slam_updater_->set_pixel_sigma(sigma);
+  msckf_updater_->set_pixel_sigma(sigma);
+}
+
 FrameResult Msckf::make_result(const FrameHealth& h) const {
   FrameResult r;
   r.t_ns = h.t_ns;
@@ -271,6 +286,7 @@ FrameResult Msckf::process_frame(const FrameObservations& f, const FrontendStats
   h.mode = (h.flags & kFlagImuGap) ? Mode::kImuFallback : Mode::kImuOnly;
   const Mat3 R_prop = s_.imu.q_W_B.toRotationMatrix();
   const Vec3 v_prop = s_.imu.v_W_B;
+  if (mitigate) set_pixel_sigma(so3_log(R_prev.transpose() * R_prop).norm(), dt_s);
   const double P_theta = s_.P.block<3, 3>(kErrTheta, kErrTheta).trace(), P_v = s_.P.block<3, 3>(kErrVel, kErrVel).trace();
   if (update_with_frame(f, h) && h.mode == Mode::kImuOnly) h.mode = Mode::kVisualInertial;
   guard(h);

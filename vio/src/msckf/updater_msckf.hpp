@@ -26,6 +26,8 @@ class UpdaterMsckf {
   /// counts and statistics in h.
   void update(FilterState& s, const TrackDatabase& tracks, const std::vector<std::uint64_t>& ids,
               TimeNs t_now_ns, FrameHealth& h);
+  /// The pixel noise of the next updates [px] (mitigation; the config's sigma_px otherwise).
+  void set_pixel_sigma(double sigma_px) { cfg_.sigma_px = sigma_px; }
 
   /// The last update's evidence on the time offset along the clones' td directions: the score
   /// g = u^T H^T S^-1 r and its information u^T H^T S^-1 H u, a gyro bias error's directions

@@ -25,6 +25,8 @@ class UpdaterSlam {
   /// `obs[j]`: the observations of landmark j in the newest frame (one per camera, in camera
   /// order). Counts in h.n_slam_used and h.n_slam_gated.
   void update(FilterState& s, const std::vector<std::vector<SlamObs>>& obs, FrameHealth& h);
+  /// The pixel noise of the next updates [px] (mitigation; the config's sigma_px otherwise).
+  void set_pixel_sigma(double sigma_px) { cfg_.sigma_px = sigma_px; }
 
  private:
   MsckfConfig cfg_;

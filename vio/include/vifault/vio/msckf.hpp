@@ -83,6 +83,10 @@ class Msckf {
   /// divergence.
   void guard(FrameHealth& h);
   FrameResult make_result(const FrameHealth& h) const;
+  /// Mitigation: the updates' pixel noise for this frame, the configured one grown by the
+  /// image motion over the cameras' stamp jitter while camera_jitter is detected
+  /// (`rotation_rad` turned over the frame's `dt_s`).
+  void set_pixel_sigma(double rotation_rad, double dt_s);
   /// After a frame's updates, the loss monitor (loss_monitor.hpp); an inconsistent filter
   /// drops its state and starts re-initializing (MsckfConfig::recover).
   void check_lost(FrameHealth& h);
