@@ -158,7 +158,7 @@ std::vector<RandomPlan> draw_random_plans(const RandomStudy& s) {
 RandomStudy parse_random_study(const Json& j, const std::string& src, double default_t1_s) {
   JsonReader r(j, src, "random");
   RandomStudy s;
-  r.get_in("count", s.count, 1, 100000);
+  r.get_in("count", s.count, 1, 10000);
   r.get("seed", s.seed);
   r.get_in("max_faults", s.max_faults, 1, 2);
   if (const Json* t = r.raw("types")) {
