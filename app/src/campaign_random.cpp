@@ -180,8 +180,8 @@ RandomStudy parse_random_study(const Json& j, const std::string& src, double def
   std::vector<double> span = {2.0, default_t1_s};
   r.get("span_s", span);
   if (span.size() != 2 || !(std::isfinite(span[0]) && std::isfinite(span[1])) ||
-      !(span[0] >= 0.0 && span[1] - span[0] >= 1.0))
-    r.fail("span_s", "expected [t0, t1] in seconds with 0 <= t0 and t1 - t0 >= 1");
+      !(span[0] >= 0.0 && span[1] - span[0] >= 1.0 && span[1] <= 1e6))
+    r.fail("span_s", "expected [t0, t1] in seconds with 0 <= t0, t1 - t0 >= 1 and t1 <= 1e6");
   s.t0_s = span[0];
   s.t1_s = span[1];
   r.finish();
