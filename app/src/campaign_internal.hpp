@@ -31,6 +31,9 @@ struct RandomPlan {
   Json plan;
   Json params;
 };
+/// The duration of a simulated sequence whose config gives none (sim::SimulateConfig's
+/// default, held equal to it by a test; the campaign parser does not link the simulator).
+inline constexpr double kDefaultSimulateDurationS = 60.0;
 /// Strict; `default_t1_s` ends the default span [2, default_t1_s] (NaN: span_s is required).
 RandomStudy parse_random_study(const Json& j, const std::string& src, double default_t1_s);
 /// The plans of the study, the same for the same key byte for byte.

@@ -10,7 +10,6 @@
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
 #include "vifault/faults/plan.hpp"
-#include "vifault/sim/simulate.hpp"
 
 namespace fs = std::filesystem;
 
@@ -127,8 +126,7 @@ void add_random_runs(const Json& j, const std::string& src, CampaignSpec& spec,
   double t1 = std::nan("");
   if (spec.sequence.contains("simulate") && spec.sequence["simulate"].is_object()) {
     const Json& sim = spec.sequence["simulate"];
-    static const sim::SimulateConfig defaults;
-    const Json d = sim.value("duration_s", Json(defaults.duration_s));
+    const Json d = sim.value("duration_s", Json(campaign_internal::kDefaultSimulateDurationS));
     if (d.is_number()) t1 = d.get<double>() - 2.0;
   }
   const RandomStudy study = parse_random_study(j, src, t1);

@@ -7,11 +7,13 @@
 #include <set>
 #include <string>
 
+#include "../../app/src/campaign_internal.hpp"
 #include "test_util.hpp"
 #include "vifault/app/campaign.hpp"
 #include "vifault/core/config.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/faults/plan.hpp"
+#include "vifault/sim/simulate.hpp"
 
 namespace fs = std::filesystem;
 using namespace vifault;
@@ -81,6 +83,22 @@ TEST_CASE("campaign random: plans drawn deterministically within their ranges") 
   const app::CampaignSpec c =
       app::parse_campaign(random_campaign(R"({"count": 40, "seed": 4})"), "c.json", ".");
   CHECK(c.runs[1].plan.dump() != a.runs[1].plan.dump());
+}
+
+TEST_CASE("campaign random: the default span is the simulated sequence's") {
+  const sim::SimulateConfig defaults;
+  CHECK(app::campaign_internal::kDefaultSimulateDurationS == defaults.duration_s);
+  const app::CampaignSpec s = app::parse_campaign(
+      parse_json_text(R"({"name": "r", "sequence": {"simulate": {}}, "random": {"count": 30}})",
+                      "c.json"),
+      "c.json", ".");
+  double last_end = 0.0;
+  for (std::size_t i = 1; i < s.runs.size(); ++i)
+    for (const Json& f : s.runs[i].plan["faults"])
+      last_end = std::max(last_end, f["start"]["time_s"].get<double>() +
+                                        f["duration"]["time_s"].get<double>());
+  CHECK(last_end <= defaults.duration_s - 2.0 + 1e-3);
+  CHECK(last_end > 20.0);  // beyond the 20 s sequences of the other cases
 }
 
 TEST_CASE("campaign random: types, one fault at a time, the span") {

@@ -25,11 +25,13 @@ vifault_fuzzer(fault_plan DEPS vifault::faults)
 vifault_fuzzer(eval_options DEPS vifault::metrics)
 vifault_fuzzer(fault_log DEPS vifault::metrics)
 vifault_fuzzer(simulate_config DEPS vifault::sim)
-# The campaign parser alone (app/src/campaign_spec.cpp, util.cpp and progress.cpp need only core, CLI11 and the
-# version header), so the harness does not pull in the renderer and the VIO.
+# The campaign parser alone (app/src/campaign_spec.cpp, campaign_random.cpp, util.cpp and progress.cpp need
+# only core, the fault plans, CLI11 and the version header), so the harness does not pull in the renderer
+# and the VIO.
 vifault_fuzzer(campaign SOURCES ${PROJECT_SOURCE_DIR}/app/src/campaign_spec.cpp ${PROJECT_SOURCE_DIR}/app/src/util.cpp
+                       ${PROJECT_SOURCE_DIR}/app/src/campaign_random.cpp
                        ${PROJECT_SOURCE_DIR}/app/progress.cpp ${PROJECT_SOURCE_DIR}/app/src/estimator_spec.cpp
-               DEPS vifault::core CLI11::CLI11 Threads::Threads)
+               DEPS vifault::core vifault::faults CLI11::CLI11 Threads::Threads)
 target_include_directories(fuzz_campaign PRIVATE ${PROJECT_SOURCE_DIR}/app/include
                                                  ${PROJECT_BINARY_DIR}/app/gen)
 target_compile_definitions(fuzz_campaign PRIVATE VIFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
