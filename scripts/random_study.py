@@ -66,6 +66,8 @@ def main():
             1e3 * num(r["ate_on_m"]), r["detected"], r["windows"],
             "-" if r["kind_accuracy"] is None else "%.2f" % r["kind_accuracy"], r["false_alarms"]))
     worst = max(rows, key=lambda r: num(r["ate_on_m"]))
+    # Worse with mitigation: at all, and beyond run-to-run noise (5 % + 1 mm).
+    worse_any = [r for r in rows if num(r["ate_on_m"]) > num(r["ate_off_m"])]
     worse = [r for r in rows if num(r["ate_on_m"]) > num(r["ate_off_m"]) * 1.05 + 1e-3]
     windows = sum(r["windows"] for r in rows)
     detected = sum(r["detected"] for r in rows)
@@ -74,6 +76,7 @@ def main():
         "worst_ate_on_m": num(worst["ate_on_m"]), "worst_plan": worst["plan"],
         "plans_over_5cm_on": sum(1 for r in rows if num(r["ate_on_m"]) > 0.05),
         "plans_worse_with_mitigation": [r["plan"] for r in worse],
+        "plans_any_worse_with_mitigation": [r["plan"] for r in worse_any],
         "windows": windows, "detected": detected,
         "recall": detected / windows if windows else None,
         "false_alarms": sum(r["false_alarms"] for r in rows),
@@ -81,10 +84,11 @@ def main():
     }
     print()
     print("plans %d; worst ATE with mitigation %.1f mm (%s); over 5 cm: %d; worse with mitigation "
-          "than without (by more than 5 %% + 1 mm): %d %s; recall %s (%d of %d windows); false "
-          "alarms %d in %d plans" % (
+          "than without: %d %s, by more than 5 %% + 1 mm: %d %s; recall %s (%d of %d windows); "
+          "false alarms %d in %d plans" % (
               totals["plans"], 1e3 * totals["worst_ate_on_m"], totals["worst_plan"],
-              totals["plans_over_5cm_on"], len(worse), totals["plans_worse_with_mitigation"],
+              totals["plans_over_5cm_on"], len(worse_any), totals["plans_any_worse_with_mitigation"],
+              len(worse), totals["plans_worse_with_mitigation"],
               "-" if totals["recall"] is None else "%.3f" % totals["recall"], detected, windows,
               totals["false_alarms"], totals["plans_with_false_alarms"]))
     if a.json:

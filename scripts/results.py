@@ -296,14 +296,15 @@ def random_section(path, dur):
         return []
     t = load(path)["totals"]
     rec = "-" if t["recall"] is None else f"{t['recall']:.3f}"
-    worse = ", ".join(t["plans_worse_with_mitigation"]) or "none"
+    worse = (f"{len(t['plans_any_worse_with_mitigation'])} "
+             f"({len(t['plans_worse_with_mitigation'])} by more than 5 % + 1 mm)")
     return ["## A random fault study on simulated tracks", "",
             "`vifault campaign campaigns/random_tracks.json --out OUT` then "
             "`scripts/random_study.py OUT --json OUT/random_study.json`"
             + (f" ({minutes(dur)} for the campaign)" if dur else "") + f": {t['plans']} plans drawn "
             "by the campaign's key `random` (the draw ranges in docs/campaigns.md), init auto, our "
             "MSCKF's fault mitigation off and on; `random_study.py` prints every plan's row.", "",
-            "| plans | worst ATE, mitigation on | plans over 5 cm (on) | worse with mitigation | "
+            "| plans | worst ATE, mitigation on | plans over 5 cm (on) | plans worse with mitigation | "
             "recall | false alarms (plans) |",
             "|---|---|---|---|---|---|",
             f"| {t['plans']} | {1e3 * t['worst_ate_on_m']:.1f} mm ({t['worst_plan']}) | "

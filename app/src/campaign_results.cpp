@@ -136,10 +136,10 @@ std::vector<TimeNs> nominal_camera_times(const fs::path& out) {
 
 /// A run's poses are compared with its estimator's baseline at the same camera frame. Time
 /// faults (camera_time_offset, camera_jitter) move a frame's stamp, so the association
-/// tolerance is half the nominal frame spacing, not eval's default 10 ms (which the 20 ms
-/// offset of camera_time_offset x2 exceeded: no pose matched).
-/// The association tolerance for a baseline: half its median spacing, at least 10 ms, as
-/// "%.6f" prints it and strtold reads it back (the value `vifault eval --max-dt` used).
+/// tolerance is half the baseline's median spacing (at least 10 ms), not eval's default 10 ms
+/// (which the 20 ms offset of camera_time_offset x2 exceeded: no pose matched). Rounded as
+/// "%.6f" prints it and strtold reads it back: the value the scores had when they came from
+/// `vifault eval --max-dt`.
 double max_dt_for(const std::vector<StampedPose>& b) {
   std::vector<TimeNs> d;
   for (std::size_t i = 1; i < b.size(); ++i) d.push_back(b[i].t_ns - b[i - 1].t_ns);

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "vifault/app/run_pipeline.hpp"
+#include "vifault/core/config_keys.hpp"
 #include "vifault/core/frame_store.hpp"
 #include "vifault/core/error.hpp"
 #include "vifault/core/io.hpp"
@@ -130,6 +131,8 @@ sim::FeatureSimOutput simulated_tracks(const Sequence& seq, const RunConfig& cfg
 RunOutput run_sequence(const Sequence& seq, const RunConfig& given_cfg, const RunOptions& opt,
                        const faults::FaultPlan* plan, const ImageLoader& load,
                        const std::string& plan_source) {
+  // Every problem of the three configs at once, before any work (a config built in code).
+  throw_if_invalid(given_cfg.validate(), "run config", "run config");
   const RunConfig cfg = for_sequence(given_cfg, seq);
   RunOutput out;
   const std::vector<FrameObservations>* given = opt.tracks;

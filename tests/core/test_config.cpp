@@ -103,6 +103,7 @@ TEST_CASE("AtomicOutputDir: refuses existing output, leaves nothing on failure, 
 namespace {
 
 enum class Mode { kA, kB };
+const char* to_string(Mode m) { return m == Mode::kA ? "a" : "b"; }
 struct Demo {
   double sigma_px = 1.0;
   int clones = 10;
@@ -116,7 +117,7 @@ const ConfigKeys<Demo>& demo_keys() {
                                         .number("sigma_px", &Demo::sigma_px, Bounds::positive(), "px")
                                         .integer("clones", &Demo::clones, Bounds::in(3, 40))
                                         .flag("fej", &Demo::fej)
-                                        .choice("mode", &Demo::mode, {{Mode::kA, "a"}, {Mode::kB, "b"}})
+                                        .choice("mode", &Demo::mode, {Mode::kA, Mode::kB})
                                         .text("name", &Demo::name, {"x", "y"});
   return k;
 }

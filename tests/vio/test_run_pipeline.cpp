@@ -40,6 +40,32 @@ TEST_CASE("run config: strict keys for frontend, msckf, feature_sim; round trip"
                   InputError);
 }
 
+TEST_CASE("run config built in code: every problem of the three, named by its key, before any "
+          "work") {
+  app::RunConfig c;
+  CHECK(c.validate().empty());
+  c.frontend.max_features = 0;
+  c.msckf.sigma_px = -1.0;
+  c.feature_sim.target_tracks = 0;
+  const auto p = c.validate();
+  REQUIRE(p.size() == 3);
+  CHECK(p[0].rfind("frontend.max_features", 0) == 0);
+  CHECK(p[1].rfind("msckf.sigma_px", 0) == 0);
+  CHECK(p[2].rfind("feature_sim.target_tracks", 0) == 0);
+  const Sequence seq = test::short_sequence(3.0);
+  app::RunOptions opt;
+  opt.frontend = app::FrontendMode::kSimulated;
+  try {
+    app::run_sequence(seq, c, opt, nullptr, {}, "");
+    FAIL("no error");
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    for (const char* k : {"frontend.max_features", "msckf.sigma_px", "feature_sim.target_tracks"})
+      CHECK_MESSAGE(m.find(k) != std::string::npos, m);
+    CHECK(m.find('\n') == std::string::npos);
+  }
+}
+
 TEST_CASE("run: frontend auto picks images only when the sequence has them") {
   Sequence s = short_sequence();
   s.has_images = false;

@@ -92,9 +92,7 @@ const ConfigKeys<MsckfConfig>& msckf_keys() {
         .number("static_init_timeout_s", &C::static_init_timeout_s,
                 Bounds::in(0.0, 1e9).with_note("0: wait for rest forever"), "s")
         .choice("init_policy", &C::init_policy,
-                {{InitPolicy::kStatic, "static"},
-                 {InitPolicy::kDynamic, "dynamic"},
-                 {InitPolicy::kAuto, "auto"}})
+                {InitPolicy::kStatic, InitPolicy::kDynamic, InitPolicy::kAuto})
         .integer("dynamic_min_features", &C::dynamic_min_features, Bounds::at_least(3))
         .flag("recover", &C::recover)
         .number("lost_after_s", &C::lost_after_s, pos, "s")

@@ -8,7 +8,7 @@
 //     static const ConfigKeys<FooConfig> k = ConfigKeys<FooConfig>()
 //         .number("sigma_px", &FooConfig::sigma_px, Bounds::positive(), "px")
 //         .integer("max_clones", &FooConfig::max_clones, Bounds::in(3, 40))
-//         .choice("policy", &FooConfig::policy, {{Policy::kA, "a"}, {Policy::kB, "b"}});
+//         .choice("policy", &FooConfig::policy, {Policy::kA, Policy::kB});  // names: to_string
 //     return k;
 //   }
 //
@@ -138,11 +138,16 @@ class ConfigKeys {
     entries_.push_back(std::move(e));
     return *this;
   }
-  /// An enum member, named in JSON by `names` (parsed at this boundary, an enum after it).
+  /// An enum member taking one of `values`, each named in JSON by its `to_string` (found by
+  /// argument-dependent lookup; parsed at this boundary, an enum after it).
   template <class E>
-  ConfigKeys& choice(const std::string& key, E S::*m, std::vector<std::pair<E, std::string>> names) {
+  ConfigKeys& choice(const std::string& key, E S::*m, const std::vector<E>& values) {
+    std::vector<std::pair<E, std::string>> names;
     std::set<std::string> allowed;
-    for (const auto& [v, n] : names) allowed.insert(n);
+    for (const E v : values) {
+      names.emplace_back(v, to_string(v));
+      allowed.insert(names.back().second);
+    }
     Entry e;
     e.key = key;
     e.read = [key, m, names, allowed](JsonReader& r, S& s) {
